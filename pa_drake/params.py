@@ -1,0 +1,236 @@
+"""Typed parameters of the method, with the paper's Table 1 as defaults.
+
+Every parameter is a dataclass field declared with :func:`param`, which records its symbol in the
+paper, its unit, its valid range and where its default comes from. That metadata is the single
+source of truth for
+
+* validation: :meth:`Params.validate` raises :class:`ParameterError` naming the field, the value and
+  the valid range;
+* documentation: ``pa-drake params`` prints the table that the README carries.
+
+The dataclasses load from YAML with ``pydrake.common.yaml.yaml_load_typed`` (unknown keys and wrong
+types are rejected there); call :meth:`Params.validate` afterwards for the ranges.
+
+Equation numbers refer to Dimeas, Kastritsi, Papageorgiou, Doulgeri, "Progressive Automation of
+Periodic Movements".
+"""
+
+import dataclasses
+import math
+from typing import Any
+
+
+class ParameterError(ValueError):
+    """A parameter is out of its valid range (the message names field, value and range)."""
+
+
+def param(
+    default: Any,
+    symbol: str,
+    unit: str,
+    doc: str,
+    *,
+    source: str = "Table 1",
+    gt: float | None = None,
+    ge: float | None = None,
+    lt: float | None = None,
+    le: float | None = None,
+    choices: tuple[str, ...] | None = None,
+) -> Any:
+    """A dataclass field carrying the paper symbol, unit, range and provenance of a parameter.
+
+    ``source`` is "Table 1" for the paper's values, otherwise a short reason for the choice.
+    """
+    meta = dict(symbol=symbol, unit=unit, doc=doc, source=source, gt=gt, ge=ge, lt=lt, le=le,
+                choices=choices)
+    return dataclasses.field(default=default, metadata=meta)
+
+
+def _range_text(meta: dict) -> str:
+    if meta["choices"] is not None:
+        return "one of " + ", ".join(repr(c) for c in meta["choices"])
+    lo = hi = None
+    if meta["gt"] is not None:
+        lo = f"> {meta['gt']:g}"
+    if meta["ge"] is not None:
+        lo = f">= {meta['ge']:g}"
+    if meta["lt"] is not None:
+        hi = f"< {meta['lt']:g}"
+    if meta["le"] is not None:
+        hi = f"<= {meta['le']:g}"
+    parts = [p for p in (lo, hi) if p]
+    return " and ".join(parts) if parts else "any finite value"
+
+
+def _check_value(owner: str, name: str, value: Any, meta: dict) -> None:
+    where = f"{owner}.{name}"
+    if meta["choices"] is not None:
+        if value not in meta["choices"]:
+            raise ParameterError(
+                f"{where} = {value!r} is invalid: must be {_range_text(meta)}")
+        return
+    if isinstance(value, bool) or not isinstance(value, (int, float)):
+        raise ParameterError(f"{where} = {value!r} is invalid: must be a number")
+    if not math.isfinite(value):
+        raise ParameterError(
+            f"{where} = {value!r} is invalid: must be finite and {_range_text(meta)}")
+    ok = ((meta["gt"] is None or value > meta["gt"])
+          and (meta["ge"] is None or value >= meta["ge"])
+          and (meta["lt"] is None or value < meta["lt"])
+          and (meta["le"] is None or value <= meta["le"]))
+    if not ok:
+        raise ParameterError(
+            f"{where} = {value!r} is out of range: must be {_range_text(meta)}")
+
+
+class Params:
+    """Mixin: range validation and documentation rows from the field metadata."""
+
+    def validate(self, owner: str | None = None):
+        """Raise :class:`ParameterError` for the first out-of-range field; return ``self``."""
+        owner = owner or type(self).__name__
+        for f in dataclasses.fields(self):
+            value = getattr(self, f.name)
+            if isinstance(value, Params):
+                value.validate(f"{owner}.{f.name}")
+            elif "symbol" in f.metadata:
+                _check_value(owner, f.name, value, f.metadata)
+        self._validate_relations(owner)
+        return self
+
+    def _validate_relations(self, owner: str) -> None:
+        """Checks that involve more than one field (override where needed)."""
+
+    @classmethod
+    def doc_rows(cls) -> list[dict]:
+        """One dict per documented field: name, symbol, default, unit, range, doc, source."""
+        rows = []
+        for f in dataclasses.fields(cls):
+            if "symbol" not in f.metadata:
+                continue
+            m = f.metadata
+            rows.append(dict(name=f"{cls.__name__}.{f.name}", symbol=m["symbol"],
+                             default=f.default, unit=m["unit"], range=_range_text(m),
+                             doc=m["doc"], source=m["source"]))
+        return rows
+
+
+# --------------------------------------------------------------------------------------------
+# Learning core (paper §2.2–2.4)
+# --------------------------------------------------------------------------------------------
+
+@dataclasses.dataclass
+class OscillatorParams(Params):
+    """Adaptive frequency oscillators with Fourier series, eqs (1), (5)–(10)."""
+
+    coupling: float = param(50.0, "a", "1/(m·s)", "coupling constant of eqs (5)-(6)", gt=0)
+    learning_rate: float = param(1.0, "η", "1/s", "Fourier amplitude learning constant, eqs (9)-(10)",
+                                 gt=0)
+    num_harmonics: int = param(1, "M", "-", "number of Fourier components in eq (8)", ge=1, le=10)
+    initial_frequency: float = param(
+        2.0, "ω(0)", "rad/s", "initial frequency of every oscillator",
+        source="chosen: mid-range of the 0.8-4 rad/s hand movements the method targets", gt=0)
+    min_frequency: float = param(
+        0.5, "ω_min", "rad/s", "lower clamp of each ω before Ω = min ω_i (eq 1)",
+        source="chosen (method notes §2): keeps p̈/Ω² in eq (18) bounded after a shove", gt=0)
+    max_frequency: float = param(
+        20.0, "ω_max", "rad/s", "upper clamp of each ω",
+        source="chosen: above any hand-demonstrated rhythm (≈3 Hz)", gt=0)
+    gating: str = param(
+        "coupling", "-", "-",
+        "where (1 - κ) gates the phase: 'literal' eq (5) gates the whole phase rate, "
+        "'coupling' gates only the coupling term (method notes §2)",
+        source="chosen by measurement (see README)", choices=("coupling", "literal"))
+
+    def _validate_relations(self, owner):
+        if self.max_frequency <= self.min_frequency:
+            raise ParameterError(
+                f"{owner}.max_frequency = {self.max_frequency!r} is out of range: "
+                f"must be > min_frequency = {self.min_frequency!r}")
+        if not self.min_frequency <= self.initial_frequency <= self.max_frequency:
+            raise ParameterError(
+                f"{owner}.initial_frequency = {self.initial_frequency!r} is out of range: "
+                f"must lie in [min_frequency, max_frequency] = "
+                f"[{self.min_frequency!r}, {self.max_frequency!r}]")
+
+
+@dataclasses.dataclass
+class DmpParams(Params):
+    """Periodic DMP on a common phase, learned by RLS, eqs (11)–(18)."""
+
+    num_basis: int = param(30, "N", "-", "number of von Mises basis functions, eq (14)", ge=1,
+                           le=1000)
+    basis_width_per_basis: float = param(
+        2.5, "h/N", "-", "basis width h = (h/N)·N of eq (14)",
+        source="chosen: h = 2.5 N, the usual choice for periodic DMPs (method notes §3)", gt=0)
+    alpha_y: float = param(20.0, "a_y", "-", "transformation-system gain, eqs (12), (18)", gt=0)
+    beta_y: float = param(5.0, "β_y", "-", "transformation-system gain, eqs (12), (18)", gt=0)
+    forgetting: float = param(
+        0.999, "λ", "-", "RLS forgetting factor per reference period, eq (16)", gt=0, le=1)
+    forgetting_period: float = param(
+        0.001, "-", "s", "sample period at which λ applies; λ is rescaled to the control period",
+        source="chosen: the paper ran at 1 kHz (method notes §3)", gt=0)
+    initial_covariance: float = param(
+        1.0, "P(0)", "-", "initial RLS inverse covariance of every kernel, eq (16)",
+        source="chosen (method notes §3)", gt=0)
+    amplitude: float = param(1.0, "r", "-", "amplitude control parameter of eq (12)", gt=0)
+
+    @property
+    def basis_width(self) -> float:
+        """h of eq (14)."""
+        return self.basis_width_per_basis * self.num_basis
+
+
+@dataclasses.dataclass
+class RoleAllocationParams(Params):
+    """Automation level κ and variable stiffness, eqs (2)–(4)."""
+
+    k_max: float = param(2500.0, "k_max", "N/m", "maximum translational stiffness, eq (2)", gt=0)
+    f_r: float = param(1.0, "f_r", "s", "scaling term of the rate, eq (4)", gt=0)
+    f_min: float = param(0.01, "f_min", "1/s", "rate at κ = 0, eq (4)", gt=0)
+    lambda_1: float = param(0.02, "λ₁", "m", "tracking-error scale of eq (4)", gt=0)
+    lambda_2: float = param(10.0, "λ₂", "N", "operator-force scale of eq (4)", gt=0)
+    initial_level: float = param(0.0, "κ(0)", "-", "initial automation level, eq (3)", ge=0, le=1)
+
+
+# --------------------------------------------------------------------------------------------
+# Controller (paper §2.5, §3.2)
+# --------------------------------------------------------------------------------------------
+
+@dataclasses.dataclass
+class TankParams(Params):
+    """Energy tank of eqs (20)–(21) with the gates of method notes §1."""
+
+    capacity: float = param(10.0, "p̄_t", "J", "upper limit of the tank energy", gt=0)
+    initial_energy: float = param(
+        5.0, "p_t(0)", "J", "initial tank energy",
+        source="chosen: half full, so the tank can both give and take (method notes §1)", ge=0)
+    band: float = param(
+        0.5, "δ_p", "J", "width of the smooth gates near the bounds",
+        source="chosen (method notes §1)", gt=0)
+    floor: float = param(
+        0.1, "ε", "J", "energy below which draining is cut",
+        source="chosen (method notes §1)", ge=0)
+
+    def _validate_relations(self, owner):
+        if self.initial_energy > self.capacity:
+            raise ParameterError(
+                f"{owner}.initial_energy = {self.initial_energy!r} is out of range: "
+                f"must be <= capacity = {self.capacity!r}")
+        if self.floor + 2 * self.band > self.capacity:
+            raise ParameterError(
+                f"{owner}.band = {self.band!r} is out of range: floor + 2·band must be <= "
+                f"capacity = {self.capacity!r}")
+
+
+@dataclasses.dataclass
+class ForceControlParams(Params):
+    """PI normal-force law with feed-forward, eqs (26)–(27)."""
+
+    set_point: float = param(10.0, "f_sp", "N", "desired normal contact force, eq (27)",
+                             source="paper §3.2", ge=0)
+    k_p: float = param(1.0, "k_P", "-", "proportional gain of eq (27)", source="paper §3.2", ge=0)
+    k_i: float = param(1.0, "k_I", "1/s", "integral gain of eq (27)", source="paper §3.2", ge=0)
+    integral_limit: float = param(
+        10.0, "-", "N·s", "bound on |∫(F_h^Z - f_sp) dt| (anti-windup)",
+        source="chosen: caps the integral's share of the force at k_I·10 = 10 N", gt=0)
