@@ -1,0 +1,121 @@
+"""External force estimate from the arm's joint torques, as the robot itself would see it.
+
+The LWR4+ estimates the external joint torques from its joint torque sensors and its dynamic model;
+the operator force F_h of the paper (§3) is that estimate mapped to Cartesian space. This module
+does the same from the quantities a real controller has — joint positions, velocities and the
+torques it commanded — without reading the simulator's applied forces:
+
+    τ_ext[k] = M(q[k−1]) (v[k] − v[k−1]) / Δt + C(q, v)v[k−1] − τ_g(q[k−1]) − τ_cmd[k−1] + D v[k]   (1)
+
+(the discrete-time inverse-dynamics residual over the last control period; D the joints' viscous
+damping, which the plant applies implicitly), then
+
+    F_ext = argmin_F ‖Jᵀ F − τ_ext‖² + ρ²‖F‖²,   F = [n; f] at the tool tip, world frame     (2)
+
+and a first-order low-pass filter with cut-off ``cutoff_frequency`` on f, standing for the filtering
+of a torque-sensor estimate. The translational part f is the paper's F_h (operator plus contact
+forces: during wiping the surface's friction shows in its in-plane components, as in Fig. 4e).
+"""
+
+import math
+
+import numpy as np
+from pydrake.multibody.tree import JacobianWrtVariable
+from pydrake.systems.framework import BasicVector, LeafSystem
+
+
+def external_joint_torque(M, bias, gravity, tau_cmd, damping, v_prev, v_now, dt):
+    """Eq (1): the external joint torque over one control period [N·m]."""
+    return M @ ((v_now - v_prev) / dt) + bias - gravity - tau_cmd + damping * v_now
+
+
+def cartesian_force(J, tau_ext, rho=1e-3):
+    """Eq (2): damped least-squares wrench [n; f] with Jᵀ [n; f] ≈ τ_ext."""
+    A = J @ J.T
+    A[np.diag_indices_from(A)] += rho * rho
+    return np.linalg.solve(A, J @ tau_ext)
+
+
+class ExternalForceEstimator(LeafSystem):
+    """Estimate F_h from joint measurements and commanded torques (eqs 1–2 above).
+
+    Discrete at ``time_step``. One period of delay: the estimate at step k describes the period
+    [k−1, k].
+
+    Input ports:
+        robot_state: [q; v] of the arm (2n).
+        joint_torque: the torques commanded to the arm's actuators (n) [N·m].
+    Output ports:
+        external_force: filtered translational force on the tool, world frame (3) [N].
+        external_joint_torque: unfiltered τ_ext (n) [N·m].
+    """
+
+    def __init__(self, plant, arm_instance, frame, time_step: float = 1e-3,
+                 cutoff_frequency: float = 30.0, joint_damping=None):
+        super().__init__()
+        if not (time_step > 0):
+            raise ValueError(f"time_step = {time_step!r} is out of range: must be > 0 s")
+        if not (cutoff_frequency > 0 and math.isfinite(cutoff_frequency)):
+            raise ValueError(f"cutoff_frequency = {cutoff_frequency!r} is out of range: must be "
+                             "> 0 Hz")
+        self._plant = plant
+        self._arm = arm_instance
+        self._frame = frame
+        self._world = plant.world_frame()
+        self._n = n = plant.num_velocities(arm_instance)
+        if plant.num_velocities() != n:
+            raise ValueError("ExternalForceEstimator expects a plant whose only moving model is "
+                             "the arm")
+        self._dt = time_step
+        self._alpha = time_step / (time_step + 1.0 / (2 * math.pi * cutoff_frequency))
+        if joint_damping is None:
+            joint_damping = np.zeros(n)
+            for ji in plant.GetJointIndices(arm_instance):
+                joint = plant.get_joint(ji)
+                if joint.num_velocities() == 1:
+                    joint_damping[joint.velocity_start()] = joint.damping()
+        self._damping = np.asarray(joint_damping, dtype=float)
+        self._plant_context = plant.CreateDefaultContext()
+
+        self._state_in = self.DeclareVectorInputPort("robot_state", 2 * n)
+        self._tau_in = self.DeclareVectorInputPort("joint_torque", n)
+        # State: [q_prev (n), v_prev (n), tau_prev (n), tau_ext (n), f (3), started (1)]
+        self._xd = self.DeclareDiscreteState(4 * n + 4)
+        self.DeclarePeriodicDiscreteUpdateEvent(time_step, 0.0, self._update)
+        self.DeclareVectorOutputPort("external_force", 3, self._calc_force,
+                                     prerequisites_of_calc={self.xd_ticket()})
+        self.DeclareVectorOutputPort("external_joint_torque", n, self._calc_tau,
+                                     prerequisites_of_calc={self.xd_ticket()})
+
+    def _update(self, context, discrete_state):
+        n = self._n
+        s = context.get_discrete_state(0).get_value()
+        x = self._state_in.Eval(context)
+        tau = self._tau_in.Eval(context)
+        new = np.array(s)
+        if s[-1] > 0 and np.all(np.isfinite(x)) and np.all(np.isfinite(tau)):
+            q_prev, v_prev, tau_prev = s[:n], s[n:2 * n], s[2 * n:3 * n]
+            pc = self._plant_context
+            self._plant.SetPositionsAndVelocities(pc, np.concatenate([q_prev, v_prev]))
+            M = self._plant.CalcMassMatrix(pc)
+            bias = self._plant.CalcBiasTerm(pc)
+            grav = self._plant.CalcGravityGeneralizedForces(pc)
+            tau_ext = external_joint_torque(M, bias, grav, tau_prev, self._damping, v_prev,
+                                            x[n:], self._dt)
+            J = self._plant.CalcJacobianSpatialVelocity(
+                pc, JacobianWrtVariable.kV, self._frame, np.zeros(3), self._world, self._world)
+            f = cartesian_force(J, tau_ext)[3:]
+            new[3 * n:4 * n] = tau_ext
+            new[4 * n:4 * n + 3] = s[4 * n:4 * n + 3] + self._alpha * (f - s[4 * n:4 * n + 3])
+        new[:2 * n] = x
+        new[2 * n:3 * n] = tau
+        new[-1] = 1.0 if np.all(np.isfinite(x)) and np.all(np.isfinite(tau)) else 0.0
+        discrete_state.get_mutable_vector(0).SetFromVector(new)
+
+    def _calc_force(self, context, output: BasicVector):
+        n = self._n
+        output.SetFromVector(context.get_discrete_state(0).get_value()[4 * n:4 * n + 3])
+
+    def _calc_tau(self, context, output: BasicVector):
+        n = self._n
+        output.SetFromVector(context.get_discrete_state(0).get_value()[3 * n:4 * n])

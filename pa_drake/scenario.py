@@ -1,0 +1,261 @@
+"""Scenario files: typed schema, loading and validation.
+
+A scenario is a YAML file loaded into the :class:`Scenario` dataclass with
+``pydrake.common.yaml.yaml_load_typed`` (safe YAML: nothing in the file is executed; unknown keys and
+wrong types are rejected), then range-checked by :func:`validate_scenario`. Every error names the
+file, the field and the reason, and happens before any simulation is built.
+
+Schema (all units SI: s, m, N, rad/s, J)::
+
+    duration: 120.0                 # simulated time
+    task:
+      learned_axes: [x, y]          # Cartesian axes whose motion is learned (others held)
+      home_joint_positions_deg: [0, -38, 0, 91, 0, -51, 0]
+      time_step: 0.001              # control period and plant step
+      oscillators: {...}            # OscillatorParams overrides
+      dmp: {...}                    # DmpParams overrides
+      role_allocation: {...}        # RoleAllocationParams overrides
+      tank: {...}                   # TankParams overrides
+      impedance: {...}              # ImpedanceParams overrides
+    operator: {...}                 # OperatorParams: the person's arm (spring, damper, limits)
+    segments:                       # what the person does, in time order
+      - start: 0.0
+        pattern: {shape: circle, center: [0.55, 0.0, 0.30], size: [0.05, 0.05],
+                  frequency: 2.4, plane: xy}
+        release: {rule: automation, level: 0.99, hold: 2.0}
+
+See the README for every field.
+"""
+
+import dataclasses
+import math
+from pathlib import Path
+
+from pydrake.common.yaml import yaml_load_file, yaml_load_typed
+
+from pa_drake.params import (
+    DmpParams,
+    ForceControlParams,
+    OscillatorParams,
+    ParameterError,
+    Params,
+    RoleAllocationParams,
+    TankParams,
+    param,
+)
+
+AXES = ("x", "y", "z")
+PLANES = {"xy": (0, 1), "xz": (0, 2), "yz": (1, 2)}
+
+
+class ScenarioError(ValueError):
+    """A scenario file is malformed; the message names the file and the field."""
+
+
+@dataclasses.dataclass
+class PatternConfig(Params):
+    """The movement the person intends, drawn in a plane.
+
+    * ``circle``: radius ``size[0]``;
+    * ``ellipse``: semi-axes ``size[0]``, ``size[1]``;
+    * ``figure8``: u = size[0] sin(θ), v = size[1] sin(2θ) — the second plane axis moves at twice
+      the basic frequency;
+    * ``fourier``: u = Σ_k a_k cos(kθ) + b_k sin(kθ) with ``fourier_u = [a_1, b_1, a_2, b_2, ...]``
+      (likewise ``fourier_v``); ``size`` is ignored.
+
+    θ advances at ``frequency`` (the basic frequency, rad/s), optionally with jitter.
+    """
+
+    shape: str = param("circle", "-", "-", "shape of the intended path", source="scenario",
+                       choices=("circle", "ellipse", "figure8", "fourier"))
+    center: list[float] = dataclasses.field(default_factory=lambda: [0.55, 0.0, 0.30])
+    size: list[float] = dataclasses.field(default_factory=lambda: [0.05, 0.05])
+    plane: str = param("xy", "-", "-", "plane of the path", source="scenario",
+                       choices=tuple(PLANES))
+    frequency: float = param(2.4, "ω", "rad/s", "basic frequency of the intended movement",
+                             source="scenario", gt=0, le=30)
+    fourier_u: list[float] = dataclasses.field(default_factory=list)
+    fourier_v: list[float] = dataclasses.field(default_factory=list)
+    frequency_jitter: float = param(
+        0.0, "-", "-", "relative RMS of slow frequency variations of the person", source="scenario",
+        ge=0, le=0.2)
+    amplitude_jitter: float = param(
+        0.0, "-", "-", "relative RMS of slow amplitude variations of the person", source="scenario",
+        ge=0, le=0.5)
+    tremor: float = param(0.0, "-", "m", "RMS of the hand's 8-12 Hz tremor", source="scenario",
+                          ge=0, le=0.01)
+    seed: int = param(0, "-", "-", "seed of the variability", source="scenario", ge=0)
+
+    def _validate_relations(self, owner):
+        if len(self.center) != 3 or not all(math.isfinite(c) for c in self.center):
+            raise ParameterError(f"{owner}.center = {self.center!r} is invalid: must be three "
+                                 "finite numbers (m)")
+        if len(self.size) != 2 or not all(math.isfinite(s) and 0 < s <= 0.5 for s in self.size):
+            raise ParameterError(f"{owner}.size = {self.size!r} is invalid: must be two numbers "
+                                 "in (0, 0.5] m")
+        if self.shape == "fourier":
+            for name in ("fourier_u", "fourier_v"):
+                c = getattr(self, name)
+                if (len(c) == 0 or len(c) % 2 or not all(math.isfinite(x) for x in c)
+                        or sum(abs(x) for x in c) > 0.5):
+                    raise ParameterError(
+                        f"{owner}.{name} = {c!r} is invalid: a 'fourier' shape needs an even, "
+                        "non-empty list [a_1, b_1, a_2, b_2, ...] of finite amplitudes summing to "
+                        "at most 0.5 m")
+
+
+@dataclasses.dataclass
+class ReleaseConfig(Params):
+    """When the person lets go of the handle.
+
+    * ``automation``: once κ ≥ ``level`` has held for ``hold`` seconds (the person feels the robot
+      is stiff, as in the paper's experiments);
+    * ``time``: ``after`` seconds after the segment's start;
+    * ``never``: holds on until the next segment (or the end).
+    """
+
+    rule: str = param("automation", "-", "-", "release rule", source="scenario",
+                      choices=("automation", "time", "never"))
+    level: float = param(0.99, "κ", "-", "automation level that counts as 'robot leads'",
+                         source="scenario", gt=0, le=1)
+    hold: float = param(2.0, "-", "s", "how long κ ≥ level must hold", source="scenario", ge=0)
+    after: float = param(10.0, "-", "s", "release time after the segment's start (rule 'time')",
+                         source="scenario", gt=0)
+
+
+@dataclasses.dataclass
+class SegmentConfig:
+    """One demonstration (the first) or intervention (the others) of the person."""
+
+    start: float = 0.0
+    pattern: PatternConfig = dataclasses.field(default_factory=PatternConfig)
+    release: ReleaseConfig = dataclasses.field(default_factory=ReleaseConfig)
+
+
+@dataclasses.dataclass
+class OperatorParams(Params):
+    """The simulated person's arm: a spring-damper between hand and handle, with smooth grasps."""
+
+    stiffness: float = param(
+        1000.0, "k_h", "N/m", "stiffness of the human arm holding the handle",
+        source="chosen: within the 300-1500 N/m of measured human arm endpoint stiffness", gt=0)
+    damping: float = param(
+        40.0, "d_h", "N·s/m", "damping of the human arm holding the handle",
+        source="chosen: damping ratio ≈0.5 with the arm's ≈3 kg Cartesian inertia", ge=0)
+    force_limit: float = param(
+        60.0, "-", "N", "largest force the person applies", source="chosen: a firm push", gt=0)
+    grasp_time: float = param(0.3, "-", "s", "grip ramp-up time", source="chosen", gt=0)
+    release_time: float = param(0.5, "-", "s", "grip ramp-down time", source="chosen", gt=0)
+
+
+@dataclasses.dataclass
+class TableConfig(Params):
+    """The wiping surface (a horizontal table)."""
+
+    height: float = param(0.0, "-", "m", "height of the table top in the world",
+                          source="scenario", ge=-0.5, le=1.0)
+
+
+@dataclasses.dataclass
+class TaskConfig:
+    """What is learned and with which parameters."""
+
+    learned_axes: list[str] = dataclasses.field(default_factory=lambda: ["x", "y"])
+    home_joint_positions_deg: list[float] = dataclasses.field(
+        default_factory=lambda: [0.0, -38.0, 0.0, 91.0, 0.0, -51.0, 0.0])
+    time_step: float = 0.001
+    oscillators: OscillatorParams = dataclasses.field(default_factory=OscillatorParams)
+    dmp: DmpParams = dataclasses.field(default_factory=DmpParams)
+    role_allocation: RoleAllocationParams = dataclasses.field(
+        default_factory=RoleAllocationParams)
+    tank: TankParams = dataclasses.field(default_factory=TankParams)
+    force_control: ForceControlParams = dataclasses.field(default_factory=ForceControlParams)
+
+    def learned_axis_indices(self) -> list[int]:
+        return [AXES.index(a) for a in self.learned_axes]
+
+
+@dataclasses.dataclass
+class Scenario:
+    """A whole simulated session: the task, the person and what the person does."""
+
+    duration: float = 30.0
+    task: TaskConfig = dataclasses.field(default_factory=TaskConfig)
+    operator: OperatorParams = dataclasses.field(default_factory=OperatorParams)
+    segments: list[SegmentConfig] = dataclasses.field(default_factory=lambda: [SegmentConfig()])
+    table: TableConfig | None = None
+
+
+def _fail(where: str, message: str):
+    raise ScenarioError(f"{where}: {message}")
+
+
+def validate_scenario(scenario: Scenario, where: str = "scenario") -> Scenario:
+    """Range-check a loaded scenario; raise :class:`ScenarioError` naming ``where`` and the field."""
+    try:
+        _validate(scenario)
+    except ParameterError as e:
+        _fail(where, str(e))
+    return scenario
+
+
+def _validate(s: Scenario) -> None:
+    if not (math.isfinite(s.duration) and s.duration > 0):
+        raise ParameterError(f"duration = {s.duration!r} is out of range: must be > 0 s")
+    t = s.task
+    if not t.learned_axes or len(set(t.learned_axes)) != len(t.learned_axes) or any(
+            a not in AXES for a in t.learned_axes):
+        raise ParameterError(f"task.learned_axes = {t.learned_axes!r} is invalid: must be 1 to 3 "
+                             "distinct names from 'x', 'y', 'z'")
+    if len(t.home_joint_positions_deg) != 7 or not all(
+            math.isfinite(q) and abs(q) <= 170 for q in t.home_joint_positions_deg):
+        raise ParameterError(f"task.home_joint_positions_deg = {t.home_joint_positions_deg!r} is "
+                             "invalid: must be 7 finite angles within ±170 deg")
+    if not (math.isfinite(t.time_step) and 1e-4 <= t.time_step <= 5e-3):
+        raise ParameterError(f"task.time_step = {t.time_step!r} is out of range: must be in "
+                             "[0.0001, 0.005] s")
+    for name in ("oscillators", "dmp", "role_allocation", "tank", "force_control"):
+        getattr(t, name).validate(f"task.{name}")
+    s.operator.validate("operator")
+    if s.table is not None:
+        s.table.validate("table")
+    if not s.segments:
+        raise ParameterError("segments = [] is invalid: a scenario needs at least one segment")
+    previous = -math.inf
+    for i, seg in enumerate(s.segments):
+        w = f"segments[{i}]"
+        if not (math.isfinite(seg.start) and 0 <= seg.start < s.duration):
+            raise ParameterError(f"{w}.start = {seg.start!r} is out of range: must be in "
+                                 f"[0, duration = {s.duration!r}) s")
+        if seg.start <= previous:
+            raise ParameterError(f"{w}.start = {seg.start!r} is invalid: segments must start in "
+                                 f"increasing time order (previous starts at {previous!r} s)")
+        previous = seg.start
+        seg.pattern.validate(f"{w}.pattern")
+        seg.release.validate(f"{w}.release")
+        plane_axes = {AXES[k] for k in PLANES[seg.pattern.plane]}
+        if not plane_axes & set(t.learned_axes):
+            raise ParameterError(
+                f"{w}.pattern.plane = {seg.pattern.plane!r} is invalid: it shares no axis with "
+                f"task.learned_axes = {t.learned_axes!r}")
+
+
+def load_scenario(path: str | Path) -> Scenario:
+    """Load and validate a scenario file (safe YAML; typed; ranges checked)."""
+    path = Path(path)
+    if not path.is_file():
+        raise ScenarioError(f"{path}: no such scenario file")
+    try:
+        scenario = yaml_load_file(str(path), schema=Scenario)
+    except Exception as e:  # yaml_load_typed reports unknown keys / wrong types as RuntimeError
+        raise ScenarioError(f"{path}: {e}") from None
+    return validate_scenario(scenario, str(path))
+
+
+def load_scenario_text(text: str, where: str = "<string>") -> Scenario:
+    """Like :func:`load_scenario`, from YAML text."""
+    try:
+        scenario = yaml_load_typed(schema=Scenario, data=text)
+    except Exception as e:
+        raise ScenarioError(f"{where}: {e}") from None
+    return validate_scenario(scenario, where)
