@@ -1,0 +1,61 @@
+"""The simulated person's intended paths: geometry and frequency content."""
+
+import numpy as np
+import pytest
+
+from pa_drake.operator import IntendedPath
+from pa_drake.scenario import PatternConfig
+
+
+def _spectrum_peak(x, dt):
+    f = np.fft.rfftfreq(len(x), dt)
+    a = np.abs(np.fft.rfft(x - x.mean()))
+    return 2 * np.pi * f[np.argmax(a)]
+
+
+def test_circle_has_its_radius_centre_and_frequency():
+    p = IntendedPath(PatternConfig(shape="circle", center=[0.5, 0.1, 0.3], size=[0.05, 0.05],
+                                   frequency=2.4))
+    t = np.arange(0, 20, 0.01)
+    x = np.array([p.position(s) for s in t])
+    r = np.linalg.norm(x[:, :2] - [0.5, 0.1], axis=1)
+    np.testing.assert_allclose(r, 0.05, atol=1e-12)
+    np.testing.assert_allclose(x[:, 2], 0.3)
+    # Speed of a circle: r ω.
+    v = np.array([p.velocity(s) for s in t])
+    np.testing.assert_allclose(np.linalg.norm(v, axis=1), 0.05 * 2.4, rtol=1e-6)
+
+
+def test_figure8_second_axis_moves_at_twice_the_basic_frequency():
+    w = 1.1
+    p = IntendedPath(PatternConfig(shape="figure8", size=[0.08, 0.05], frequency=w))
+    dt = 0.01
+    t = np.arange(0, 2 * np.pi / w * 20, dt)
+    x = np.array([p.position(s) for s in t])
+    assert _spectrum_peak(x[:, 0], dt) == pytest.approx(w, rel=0.02)
+    assert _spectrum_peak(x[:, 1], dt) == pytest.approx(2 * w, rel=0.02)
+
+
+def test_variability_is_seeded_bounded_and_keeps_the_mean_frequency():
+    cfg = dict(shape="circle", frequency=2.0, frequency_jitter=0.05, amplitude_jitter=0.1,
+               tremor=0.001)
+    a = IntendedPath(PatternConfig(**cfg, seed=3))
+    b = IntendedPath(PatternConfig(**cfg, seed=3))
+    c = IntendedPath(PatternConfig(**cfg, seed=4))
+    t = np.linspace(0, 60, 3001)
+    xa = np.array([a.position(s) for s in t])
+    xb = np.array([b.position(s) for s in t])
+    xc = np.array([c.position(s) for s in t])
+    np.testing.assert_array_equal(xa, xb)
+    assert np.abs(xa - xc).max() > 1e-3
+    # The jitter integral is bounded, so the mean frequency over a long run is the nominal one.
+    assert a.phase(600.0) / 600.0 == pytest.approx(2.0, rel=0.01)
+
+
+def test_fourier_shape_matches_its_coefficients():
+    p = IntendedPath(PatternConfig(shape="fourier", center=[0, 0, 0], frequency=1.0,
+                                   fourier_u=[0.02, 0.0, 0.0, 0.01], fourier_v=[0.0, 0.03]))
+    th = 0.7
+    x = p.position(th)
+    assert x[0] == pytest.approx(0.02 * np.cos(th) + 0.01 * np.sin(2 * th))
+    assert x[1] == pytest.approx(0.03 * np.sin(th))
