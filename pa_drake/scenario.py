@@ -31,7 +31,7 @@ import dataclasses
 import math
 from pathlib import Path
 
-from pydrake.common.yaml import yaml_load_file, yaml_load_typed
+from pydrake.common.yaml import yaml_load_typed
 
 from pa_drake.params import (
     DmpParams,
@@ -246,7 +246,7 @@ def load_scenario(path: str | Path) -> Scenario:
     if not path.is_file():
         raise ScenarioError(f"{path}: no such scenario file")
     try:
-        scenario = yaml_load_file(str(path), schema=Scenario)
+        scenario = yaml_load_typed(schema=Scenario, filename=str(path))
     except Exception as e:  # yaml_load_typed reports unknown keys / wrong types as RuntimeError
         raise ScenarioError(f"{path}: {e}") from None
     return validate_scenario(scenario, str(path))
