@@ -87,11 +87,11 @@ class Simulation:
                                    plant_ctx)
 
 
-def tool_position_at(world, q) -> np.ndarray:
-    """Forward kinematics of the tool tip at joint positions q [m]."""
+def tool_pose_at(world, q):
+    """Forward kinematics of the tool tip at joint positions q (a RigidTransform)."""
     ctx = world.plant.CreateDefaultContext()
     world.plant.SetPositions(ctx, world.arm, q)
-    return world.tool_frame.CalcPoseInWorld(ctx).translation().copy()
+    return world.tool_frame.CalcPoseInWorld(ctx)
 
 
 def build_simulation(scenario: Scenario, meshcat=None) -> Simulation:
@@ -109,13 +109,14 @@ def build_simulation(scenario: Scenario, meshcat=None) -> Simulation:
     world = add_arm_world(builder, time_step=dt, table_height=table_height)
     plant = world.plant
     q_home = np.radians(task.home_joint_positions_deg)
-    p_home = tool_position_at(world, q_home)
+    X_home = tool_pose_at(world, q_home)
+    p_home = X_home.translation().copy()
 
     k_max = task.role_allocation.k_max
     fixed_stiffness = k_max * np.diag(held)
     controller = builder.AddNamedSystem("controller", TankImpedanceController(
         world, params=task.impedance, tank=task.tank, time_step=dt,
-        fixed_stiffness=fixed_stiffness, home_positions=q_home))
+        fixed_stiffness=fixed_stiffness, desired_orientation=X_home.rotation(), posture=q_home))
     builder.Connect(plant.get_state_output_port(world.arm),
                     controller.GetInputPort("robot_state"))
     builder.Connect(controller.GetOutputPort("joint_torque"),

@@ -9,6 +9,9 @@ smooth grip ramp, is applied to the handle body as an ``ExternallyAppliedSpatial
 with h the hand's target (the intended tool path plus the constant tool-tip→handle offset), x and
 ẋ the handle point's position and velocity, and g ∈ [0, 1] the grip. The person grasps at the start
 of each scenario segment and lets go by the segment's release rule (κ held high, a time, never).
+On grasping, the hand holds the handle where it took it (stopping a robot that still runs the old
+task: a decisive push) and blends into the new movement over ``transition_time``:
+h(τ) = s(τ) path(τ) + (1 − s(τ)) x_grasp, with s a smooth step from 0 to 1.
 
 The controller never reads this force: it sees only what the arm's joint torques reveal
 (:mod:`pa_drake.robot.force_estimate`).
@@ -17,8 +20,9 @@ The controller never reads this force: it sees only what the arm's joint torques
 import math
 
 import numpy as np
-from pydrake.common.value import AbstractValue
-from pydrake.multibody.math import SpatialForce
+from pydrake.common.value import AbstractValue, Value
+from pydrake.math import RigidTransform
+from pydrake.multibody.math import SpatialForce, SpatialVelocity
 from pydrake.multibody.plant import ExternallyAppliedSpatialForce
 from pydrake.systems.framework import BasicVector, LeafSystem
 
@@ -143,12 +147,13 @@ class SimulatedOperator(LeafSystem):
         grip: the grip level g ∈ [0, 1] (1).
         segment: index of the active scenario segment (1), −1 before the first starts.
 
-    State (discrete): [segment, grasped, ramp, hold_timer, force(3), intended(3)].
+    State (discrete): [segment, grasped, ramp, hold_timer, force(3), intended(3), grasp point(3)].
     """
 
     _SEG, _GRASPED, _RAMP, _HOLD = 0, 1, 2, 3
     _F = slice(4, 7)
     _X = slice(7, 10)
+    _G = slice(10, 13)
 
     def __init__(self, segments: list[SegmentConfig], params: OperatorParams,
                  handle_body_index, handle_point, tip_to_handle, time_step: float = 1e-3):
@@ -165,11 +170,12 @@ class SimulatedOperator(LeafSystem):
         self._handle_point = np.asarray(handle_point, dtype=float).reshape(3)
         self._tip_to_handle = np.asarray(tip_to_handle, dtype=float).reshape(3)
 
-        self._poses = self.DeclareAbstractInputPort("body_poses", AbstractValue.Make([]))
+        self._poses = self.DeclareAbstractInputPort("body_poses",
+                                                    Value[list[RigidTransform]]())
         self._vels = self.DeclareAbstractInputPort("body_spatial_velocities",
-                                                   AbstractValue.Make([]))
+                                                   Value[list[SpatialVelocity]]())
         self._kappa = self.DeclareVectorInputPort("automation_level", 1)
-        x0 = np.zeros(10)
+        x0 = np.zeros(13)
         x0[self._SEG] = -1
         if self._paths:
             x0[self._X] = self._paths[0].position(0.0)
@@ -225,6 +231,8 @@ class SimulatedOperator(LeafSystem):
             s[self._SEG] = k
             s[self._GRASPED] = 1.0 if k >= 0 else 0.0
             s[self._HOLD] = 0.0
+            if k >= 0:
+                s[self._G] = self._handle_state(context)[0] - self._tip_to_handle
         if k < 0:
             s[self._F] = 0.0
             discrete_state.get_mutable_vector(0).SetFromVector(s)
@@ -246,12 +254,20 @@ class SimulatedOperator(LeafSystem):
             s[self._RAMP] = max(0.0, s[self._RAMP] - self._dt / self._p.release_time)
         path = self._paths[k]
         target = path.position(tau)
+        target_dot = path.velocity(tau)
+        T = self._p.transition_time
+        if tau < T:
+            r = tau / T
+            blend, blend_dot = _smoothstep(r), 6.0 * r * (1.0 - r) / T
+            grasp = s[self._G]
+            target_dot = blend * target_dot + blend_dot * (target - grasp)
+            target = grasp + blend * (target - grasp)
         s[self._X] = target
         grip = _smoothstep(s[self._RAMP])
         if grip > 0.0:
             x, xdot = self._handle_state(context)
             h = target + self._tip_to_handle
-            hdot = path.velocity(tau)
+            hdot = target_dot
             f = self._p.stiffness * (h - x) + self._p.damping * (hdot - xdot)
             n = math.sqrt(float(f @ f))
             if n > self._p.force_limit:

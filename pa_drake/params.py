@@ -143,6 +143,9 @@ class OscillatorParams(Params):
         source="chosen by measurement (see README)", choices=("coupling", "literal"))
 
     def _validate_relations(self, owner):
+        if isinstance(self.num_harmonics, float) and not self.num_harmonics.is_integer():
+            raise ParameterError(f"{owner}.num_harmonics = {self.num_harmonics!r} is invalid: "
+                                 f"must be a whole number >= 1 and <= 10")
         if self.max_frequency <= self.min_frequency:
             raise ParameterError(
                 f"{owner}.max_frequency = {self.max_frequency!r} is out of range: "
@@ -179,6 +182,11 @@ class DmpParams(Params):
     def basis_width(self) -> float:
         """h of eq (14)."""
         return self.basis_width_per_basis * self.num_basis
+
+    def _validate_relations(self, owner):
+        if isinstance(self.num_basis, float) and not self.num_basis.is_integer():
+            raise ParameterError(f"{owner}.num_basis = {self.num_basis!r} is invalid: "
+                                 f"must be a whole number >= 1 and <= 1000")
 
 
 @dataclasses.dataclass
@@ -234,3 +242,52 @@ class ForceControlParams(Params):
     integral_limit: float = param(
         10.0, "-", "N·s", "bound on |∫(F_h^Z - f_sp) dt| (anti-windup)",
         source="chosen: caps the integral's share of the force at k_I·10 = 10 N", gt=0)
+
+
+@dataclasses.dataclass
+class ImpedanceParams(Params):
+    """Cartesian impedance of eq (19) on the 7-DoF arm: gains the paper leaves open.
+
+    Damping was chosen from the arm's Cartesian inertia Λ = (J M⁻¹ Jᵀ)⁻¹ at the tool tip at
+    HOME_Q (translational block eigenvalues 3.52, 3.61, 8.89 kg; tilt 0.127, 0.208 kg·m²; roll
+    about the tool axis 5.5e-4 kg·m², joint 7 plus the tool), with a 1 ms period: the largest
+    damping rate of the coupled joint-space system, max eig(M⁻¹ (Jᵀ D_d J + N D_n Nᵀ))·dt, is
+    0.47 ≤ 0.5 (performance notes). At k_max = 2500 N/m the translational damping ratio
+    d_p / (2 √(k_max Λ)) is 0.53, 0.53, 0.34 along the eigen-directions of Λ.
+    """
+
+    k_rot: float = param(
+        100.0, "k_rot", "N·m/rad", "rotational stiffness on the quaternion error ε_e, eq (20) "
+        "(torque −k_rot ε_e; k_rot/2 per radian for small angles)", source="paper §3", gt=0)
+    d_p: float = param(
+        100.0, "d_p", "N·s/m", "translational damping on the error velocity, eqs (19), (21)",
+        source="chosen: ζ = 0.53/0.53/0.34 at k_max with Λ at HOME_Q; the coupled damping "
+        "rate stays ≤ 0.5/dt", gt=0)
+    d_r: float = param(
+        1.5, "d_r", "N·m·s/rad", "rotational damping about the axes normal to the tool axis",
+        source="chosen: largest with the coupled damping rate ≤ 0.5/dt (the wrist joints' "
+        "small inertia sets the limit); ζ ≈ 0.2-0.4 in the tilt modes at k_rot", gt=0)
+    d_roll: float = param(
+        0.1, "d_roll", "N·m·s/rad", "rotational damping about the tool axis",
+        source="chosen: roll inertia 5.5e-4 kg·m² gives rate 0.18/dt; ζ = 0.30 at k_rot/2, "
+        "0.76 with joint 7's viscous damping", gt=0)
+    d_null: float = param(
+        2.0, "D_n", "N·m·s/rad", "passive null-space damping −N D_n Nᵀ q̇ (dynamically "
+        "consistent N)", source="chosen: self-motion inertia ≈ 0.056 kg·m² at HOME_Q, "
+        "decay time ≈ 28 ms, rate 0.04/dt (method notes §4)", ge=0)
+    k_null: float = param(
+        0.0, "K_n", "N·m/rad", "null-space posture spring N K_n (q_0 − q); off by default",
+        source="chosen: a posture spring is not passive without a tank (method notes §4)",
+        ge=0)
+    max_stiffness: float = param(
+        5000.0, "-", "N/m", "upper clamp of each variable and fixed translational stiffness",
+        source="chosen: 2·k_max; keeps √(K/Λ)·dt ≤ 0.13 at the lightest coupled mode", gt=0)
+    fallback_damping_rate: float = param(
+        50.0, "-", "1/s", "joint damping of the safe fallback per unit joint inertia, "
+        "d_j = rate·M_jj(HOME_Q)", source="chosen: velocity time constant 20 ms, rate·dt = "
+        "0.05", gt=0)
+    fallback_mode: str = param(
+        "latch", "-", "-", "after a non-finite input: 'latch' stays in the fallback until the "
+        "context is reset, 'resume' returns to impedance control once all inputs are finite",
+        source="chosen: a non-finite signal means a broken upstream system",
+        choices=("latch", "resume"))

@@ -36,6 +36,7 @@ from pydrake.common.yaml import yaml_load_typed
 from pa_drake.params import (
     DmpParams,
     ForceControlParams,
+    ImpedanceParams,
     OscillatorParams,
     ParameterError,
     Params,
@@ -145,6 +146,10 @@ class OperatorParams(Params):
     force_limit: float = param(
         60.0, "-", "N", "largest force the person applies", source="chosen: a firm push", gt=0)
     grasp_time: float = param(0.3, "-", "s", "grip ramp-up time", source="chosen", gt=0)
+    transition_time: float = param(
+        1.5, "-", "s", "after grasping, the hand blends from where it took the handle into the "
+        "new movement over this time", source="chosen: a person stops the arm, then shows the "
+        "new movement", gt=0)
     release_time: float = param(0.5, "-", "s", "grip ramp-down time", source="chosen", gt=0)
 
 
@@ -169,6 +174,7 @@ class TaskConfig:
     role_allocation: RoleAllocationParams = dataclasses.field(
         default_factory=RoleAllocationParams)
     tank: TankParams = dataclasses.field(default_factory=TankParams)
+    impedance: ImpedanceParams = dataclasses.field(default_factory=ImpedanceParams)
     force_control: ForceControlParams = dataclasses.field(default_factory=ForceControlParams)
 
     def learned_axis_indices(self) -> list[int]:
@@ -214,7 +220,7 @@ def _validate(s: Scenario) -> None:
     if not (math.isfinite(t.time_step) and 1e-4 <= t.time_step <= 5e-3):
         raise ParameterError(f"task.time_step = {t.time_step!r} is out of range: must be in "
                              "[0.0001, 0.005] s")
-    for name in ("oscillators", "dmp", "role_allocation", "tank", "force_control"):
+    for name in ("oscillators", "dmp", "role_allocation", "tank", "impedance", "force_control"):
         getattr(t, name).validate(f"task.{name}")
     s.operator.validate("operator")
     if s.table is not None:

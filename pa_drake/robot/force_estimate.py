@@ -72,8 +72,8 @@ class ExternalForceEstimator(LeafSystem):
             joint_damping = np.zeros(n)
             for ji in plant.GetJointIndices(arm_instance):
                 joint = plant.get_joint(ji)
-                if joint.num_velocities() == 1:
-                    joint_damping[joint.velocity_start()] = joint.damping()
+                for k, d in enumerate(joint.default_damping_vector()):
+                    joint_damping[joint.velocity_start() + k] = d
         self._damping = np.asarray(joint_damping, dtype=float)
         self._plant_context = plant.CreateDefaultContext()
 

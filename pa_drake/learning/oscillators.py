@@ -1,0 +1,339 @@
+"""Adaptive frequency oscillators with a Fourier series, gated by the automation level.
+
+Equations (1), (5)–(10) of the paper, one oscillator per learned task coordinate i = 1..m:
+
+* (5)  phase.  Two forms, chosen by ``OscillatorParams.gating``:
+
+  - ``"literal"``   φ̇_i = (1 − κ) (ω_i − a e_i sin φ_i)              (eq 5 as printed)
+  - ``"coupling"``  φ̇_i = ω_i − (1 − κ) a e_i sin φ_i                 (default)
+
+  With 0 < κ < 1 held, the literal form can only stay locked to a signal of frequency ω_true if
+  (1 − κ) ω_i = ω_true, so its ω_i settles at ω_true / (1 − κ); the coupling form settles at
+  ω_true.  Since Ω = min ω_i drives the DMP, the inflated frequency makes the DMP outrun the
+  operator while κ rises (method notes §2); the coupling form is therefore the default.  At
+  κ = 1 the literal form stops the phase, the coupling form lets it run at ω_i.
+* (6)  frequency  ω̇_i = −(1 − κ) a e_i sin φ_i  (both forms).
+* (7)  error      e_i = p_i − p̂_i.
+* (8)  estimate   p̂_i = Σ_{c=0..M} α_{i,c} cos(c φ_i) + β_{i,c} sin(c φ_i).
+* (9)  α̇_{i,c} = (1 − κ) η cos(c φ_i) e_i
+* (10) β̇_{i,c} = (1 − κ) η sin(c φ_i) e_i,  for c ≥ 2.  β_{i,1} is pinned to 0 (method notes §2):
+  it fixes the phase reference of the fundamental, so the phase locks with α_{i,1} > 0, and makes
+  convergence robust over a wide range of initial ω.  (β_{i,0} multiplies sin 0 and is absent.)
+* (1)  Ω = min_i ω_i.
+
+Choices where the paper is silent, and known behaviour:
+
+* Discretisation: explicit (forward) Euler at ``time_step``: every right-hand side is evaluated
+  with the state and the inputs at t_k.  The phase is wrapped to [0, 2π] after each step (the
+  estimate is 2π-periodic, and wrapping keeps full precision over long runs).
+* Frequency clamp: after each step ω_i is projected onto [min_frequency, max_frequency] (an
+  integrator with saturation: ω cannot wind up beyond the bounds).  The ``frequencies`` output
+  is this clamped state, and Ω is the minimum of the clamped values.
+* Automation level: κ is clipped to [0, 1] before forming the gate 1 − κ; a non-finite κ gives
+  the gate 0 (no learning from a corrupted supervisor).
+* A non-finite measured position on an axis suspends learning on that axis for the tick
+  (e_i is taken as 0): ω, α, β hold and the phase runs at its uncoupled rate ((1 − κ) ω_i for
+  the literal form, ω_i for the coupling form).
+* Slow, small signals converge slowly: the phase loop's natural frequency is about √(a A / 2)
+  (≈ 1.1 rad/s for a 5 cm amplitude A) and the DC term learns at η = 1/s, so below ≈ 1.5 rad/s
+  the fast phase and the slow adaptation are no longer separated (α_{i,0} follows part of the
+  signal).  With the paper's a, η a 5 cm signal at 2.4-4 rad/s settles within 2 % in ≈ 9 s, at
+  1.2 rad/s in ≈ 33 s, and at 0.8 rad/s it kept wandering by ±6 %; 10 cm at 0.8 rad/s settles
+  in ≈ 35 s (tests/test_oscillators.py).
+* The DC terms α_{i,0} should start at p_i(0) (method notes §2); the constructor takes a default
+  ``initial_offset`` and :meth:`AdaptiveFrequencyOscillators.set_initial_offset` sets it in a
+  context at run time.  φ_i(0) = 0, ω_i(0) = initial_frequency, α_{i,c≥1}(0) = β_{i,c}(0) = 0.
+
+Units: p, p̂, α, β in metres, φ in rad, ω and Ω in rad/s, a in 1/(m·s), η in 1/s.
+
+Ports of :class:`AdaptiveFrequencyOscillators` (all outputs are slices of the discrete state
+and depend on nothing else, so κ can be fed back without an algebraic loop):
+
+=========================== ====== =========================================================
+input ``measured_position``  m     p, the task coordinates to learn [m]
+input ``automation_level``   1     κ
+output ``frequencies``       m     ω_i, clamped to [min_frequency, max_frequency] [rad/s]
+output ``common_frequency``  1     Ω = min ω_i (eq 1) [rad/s]
+output ``position_estimate`` m     p̂ of eq (8) at the current state [m]
+output ``offset``            m     the DC terms α_{i,0} [m]
+=========================== ====== =========================================================
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+
+import numpy as np
+from pydrake.systems.framework import LeafSystem
+
+from pa_drake.params import OscillatorParams
+
+TWO_PI = 2.0 * math.pi
+
+
+def _check_count(name: str, value) -> int:
+    if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < 1:
+        raise ValueError(f"{name} = {value!r} is invalid: must be an integer >= 1")
+    return int(value)
+
+
+def _check_time_step(value) -> float:
+    if (isinstance(value, bool) or not isinstance(value, (int, float, np.floating))
+            or not math.isfinite(value) or value <= 0):
+        raise ValueError(f"time_step = {value!r} is invalid: must be finite and > 0 [s]")
+    return float(value)
+
+
+def _check_vector(name: str, value, size: int) -> np.ndarray:
+    try:
+        v = np.asarray(value, dtype=float).reshape(-1)
+    except (TypeError, ValueError):
+        v = np.empty(0)
+    if v.size != size or not np.all(np.isfinite(v)):
+        raise ValueError(f"{name} = {value!r} is invalid: must be {size} finite numbers")
+    return v
+
+
+# ------------------------------------------------------------------------------------------
+# Numerical core (plain Python floats: m ≤ 3 and M = 1 are far too small for numpy to pay off)
+# ------------------------------------------------------------------------------------------
+
+def fourier_estimate(phi: float, alpha: Sequence[float], beta: Sequence[float]) -> float:
+    """p̂ of eq (8) for one axis: Σ_{c=0..M} α_c cos(cφ) + β_c sin(cφ).
+
+    ``alpha`` and ``beta`` have M + 1 entries (index c); ``beta[0]`` is ignored.
+    """
+    c1 = math.cos(phi)
+    s1 = math.sin(phi)
+    est = alpha[0]
+    ck, sk = c1, s1
+    for c in range(1, len(alpha)):
+        est += alpha[c] * ck + beta[c] * sk
+        ck, sk = ck * c1 - sk * s1, sk * c1 + ck * s1
+    return est
+
+
+def oscillator_axis_step(phi: float, omega: float, alpha: Sequence[float],
+                         beta: Sequence[float], p: float, gate: float, dt: float,
+                         coupling: float, learning_rate: float, literal: bool,
+                         min_frequency: float, max_frequency: float):
+    """One explicit-Euler step of eqs (5)–(10) for one axis.
+
+    ``gate`` is 1 − κ (already clipped to [0, 1]).  ``alpha``/``beta`` hold α_{0..M}, β_{0..M}
+    (β_0 unused, β_1 pinned to 0).  Returns ``(phi, omega, alpha, beta, error)`` after the step:
+    φ wrapped to [0, 2π], ω clamped to [min_frequency, max_frequency], new lists for α and β,
+    and the error e = p − p̂ evaluated before the step (eq 7).
+    """
+    num_harmonics = len(alpha) - 1
+    c1 = math.cos(phi)
+    s1 = math.sin(phi)
+    # cos(cφ), sin(cφ) for c = 1..M by the angle-addition recurrence.
+    cos_c = [1.0] * (num_harmonics + 1)
+    sin_c = [0.0] * (num_harmonics + 1)
+    est = alpha[0]
+    ck, sk = c1, s1
+    for c in range(1, num_harmonics + 1):
+        cos_c[c] = ck
+        sin_c[c] = sk
+        est += alpha[c] * ck + beta[c] * sk
+        ck, sk = ck * c1 - sk * s1, sk * c1 + ck * s1
+    e = p - est
+    if not math.isfinite(e):
+        e = 0.0
+    pull = coupling * e * s1                      # a e sin φ
+    if literal:
+        phi_rate = gate * (omega - pull)          # eq (5) as printed
+    else:
+        phi_rate = omega - gate * pull            # coupling-only gating
+    omega_next = omega - dt * gate * pull         # eq (6)
+    if omega_next < min_frequency:
+        omega_next = min_frequency
+    elif omega_next > max_frequency:
+        omega_next = max_frequency
+    phi_next = (phi + dt * phi_rate) % TWO_PI
+    k = dt * gate * learning_rate * e
+    alpha_next = [alpha[c] + k * cos_c[c] for c in range(num_harmonics + 1)]   # eq (9)
+    beta_next = [0.0] * (num_harmonics + 1)
+    for c in range(2, num_harmonics + 1):
+        beta_next[c] = beta[c] + k * sin_c[c]                                  # eq (10)
+    return phi_next, omega_next, alpha_next, beta_next, e
+
+
+def gate_from_level(kappa: float) -> float:
+    """1 − κ with κ clipped to [0, 1]; a non-finite κ gives 0 (learning off)."""
+    if kappa <= 0.0:
+        return 1.0
+    if kappa < 1.0:
+        return 1.0 - kappa
+    return 0.0   # κ ≥ 1 or NaN
+
+
+# ------------------------------------------------------------------------------------------
+# Drake system
+# ------------------------------------------------------------------------------------------
+
+class AdaptiveFrequencyOscillators(LeafSystem):
+    """m adaptive frequency oscillators with Fourier series, gated by κ (eqs 1, 5–10).
+
+    See the module docstring for the equations, the choices and the port list.
+
+    Discrete state groups (``state_group(name)`` gives the index): ``frequencies`` (ω, m),
+    ``common_frequency`` (Ω, 1), ``position_estimate`` (p̂, m), ``offset`` (α_{·,0}, m) and
+    ``internal`` = [φ_1..φ_m, then per axis i: α_{i,1..M}, β_{i,1..M}] (m (1 + 2M)).
+    Ω and p̂ are stored (recomputed at the end of every step from the new state) so that every
+    output is a plain state output port, computed without calling into Python.
+    """
+
+    def __init__(self, num_axes: int, params: OscillatorParams = OscillatorParams(),
+                 time_step: float = 1e-3, initial_offset=None):
+        super().__init__()
+        m = _check_count("num_axes", num_axes)
+        self._dt = _check_time_step(time_step)
+        if not isinstance(params, OscillatorParams):
+            raise TypeError(f"params must be an OscillatorParams, got {type(params).__name__}")
+        params.validate()
+        self._params = params
+        self._m = m
+        self._M = int(params.num_harmonics)
+        self._a = float(params.coupling)
+        self._eta = float(params.learning_rate)
+        self._literal = params.gating == "literal"
+        self._wmin = float(params.min_frequency)
+        self._wmax = float(params.max_frequency)
+        offset0 = (np.zeros(m) if initial_offset is None
+                   else _check_vector("initial_offset", initial_offset, m))
+
+        self._p_port = self.DeclareVectorInputPort("measured_position", m)
+        self._kappa_port = self.DeclareVectorInputPort("automation_level", 1)
+
+        w0 = float(params.initial_frequency)
+        internal0 = np.zeros(m * (1 + 2 * self._M))
+        self._groups = {}
+        for name, value in (("frequencies", np.full(m, w0)),
+                            ("common_frequency", np.array([w0])),
+                            ("position_estimate", offset0.copy()),
+                            ("offset", offset0.copy()),
+                            ("internal", internal0)):
+            index = self.DeclareDiscreteState(value)
+            self._groups[name] = int(index)
+            if name != "internal":
+                self.DeclareStateOutputPort(name, index)
+        self._g_w = self._groups["frequencies"]
+        self._g_W = self._groups["common_frequency"]
+        self._g_est = self._groups["position_estimate"]
+        self._g_off = self._groups["offset"]
+        self._g_int = self._groups["internal"]
+        self.DeclarePeriodicDiscreteUpdateEvent(self._dt, 0.0, self._update)
+
+    # -- inspection -------------------------------------------------------------------------
+    @property
+    def num_axes(self) -> int:
+        return self._m
+
+    @property
+    def time_step(self) -> float:
+        return self._dt
+
+    @property
+    def params(self) -> OscillatorParams:
+        return self._params
+
+    def state_group(self, name: str) -> int:
+        """Index of the discrete state group ``name`` (see the class docstring)."""
+        return self._groups[name]
+
+    def phases(self, context) -> np.ndarray:
+        """φ_i [rad] held in ``context``."""
+        return context.get_discrete_state(self._g_int).value()[: self._m].copy()
+
+    def fourier_coefficients(self, context):
+        """(α, β) as (m, M + 1) arrays; column c is harmonic c (β[:, 0] ≡ 0, β[:, 1] ≡ 0)."""
+        m, M = self._m, self._M
+        x = context.get_discrete_state(self._g_int).value()
+        alpha = np.empty((m, M + 1))
+        beta = np.zeros((m, M + 1))
+        alpha[:, 0] = context.get_discrete_state(self._g_off).value()
+        alpha[:, 1:] = x[m: m + m * M].reshape(m, M)
+        beta[:, 1:] = x[m + m * M:].reshape(m, M)
+        return alpha, beta
+
+    # -- initial conditions -----------------------------------------------------------------
+    def set_initial_offset(self, context, offset) -> None:
+        """Set the DC terms α_{i,0} (and the estimate p̂ consistently) in ``context`` [m].
+
+        Call it with p(0) before a run (method notes §2); the diagram knows p(0) only then.
+        """
+        offset = _check_vector("offset", offset, self._m)
+        context.get_mutable_discrete_state(self._g_off).SetFromVector(offset)
+        alpha, beta = self.fourier_coefficients(context)
+        phi = self.phases(context)
+        est = [fourier_estimate(phi[i], alpha[i], beta[i]) for i in range(self._m)]
+        context.get_mutable_discrete_state(self._g_est).SetFromVector(est)
+
+    # -- update -----------------------------------------------------------------------------
+    def _update(self, context, discrete_state):
+        # The DiscreteValues handed to the handler start as a copy of the current state.
+        m, M = self._m, self._M
+        dt = self._dt
+        gate = gate_from_level(self._kappa_port.EvalBasicVector(context)[0])
+        p = self._p_port.EvalBasicVector(context)
+        x = discrete_state.get_mutable_value(self._g_int)
+        s = x.tolist()
+        w = discrete_state.get_mutable_vector(self._g_w)
+        off = discrete_state.get_mutable_vector(self._g_off)
+        est = discrete_state.get_mutable_vector(self._g_est)
+        a, eta, literal = self._a, self._eta, self._literal
+        wmin, wmax = self._wmin, self._wmax
+        common = wmax
+        if M == 1:
+            # Specialised M = 1 (the paper's choice): same equations, no lists.
+            for i in range(m):
+                phi = s[i]
+                a1 = s[m + i]
+                a0 = off[i]
+                omega = w[i]
+                c1 = math.cos(phi)
+                s1 = math.sin(phi)
+                e = p[i] - a0 - a1 * c1
+                if not math.isfinite(e):
+                    e = 0.0
+                pull = a * e * s1
+                if literal:
+                    phi = phi + dt * (gate * (omega - pull))
+                else:
+                    phi = phi + dt * (omega - gate * pull)
+                omega -= dt * gate * pull
+                if omega < wmin:
+                    omega = wmin
+                elif omega > wmax:
+                    omega = wmax
+                phi %= TWO_PI
+                k = dt * gate * eta * e
+                a0 += k
+                a1 += k * c1
+                x[i] = phi
+                x[m + i] = a1
+                off[i] = a0
+                w[i] = omega
+                est[i] = a0 + a1 * math.cos(phi)
+                if omega < common:
+                    common = omega
+        else:
+            ia = m
+            ib = m + m * M
+            for i in range(m):
+                alpha = [off[i]] + s[ia + i * M: ia + (i + 1) * M]
+                beta = [0.0] + s[ib + i * M: ib + (i + 1) * M]
+                phi, omega, alpha, beta, _ = oscillator_axis_step(
+                    s[i], w[i], alpha, beta, p[i], gate, dt, a, eta, literal, wmin, wmax)
+                s[i] = phi
+                s[ia + i * M: ia + (i + 1) * M] = alpha[1:]
+                s[ib + i * M: ib + (i + 1) * M] = beta[1:]
+                off[i] = alpha[0]
+                w[i] = omega
+                est[i] = fourier_estimate(phi, alpha, beta)
+                if omega < common:
+                    common = omega
+            x[:] = s
+        discrete_state.get_mutable_vector(self._g_W)[0] = common

@@ -1,0 +1,271 @@
+"""AdaptiveFrequencyOscillators: eqs (1), (5)-(10), fed from Drake source systems.
+
+Convergence times used below were measured with the paper's a = 50, η = 1, M = 1 and the default
+ω(0) = 2 rad/s (see the module docstring of the oscillators for why slow signals are slower):
+
+* 5 cm signals at 2.4-4 rad/s settle within 2 % in 8-9 s; at 1.6-2 rad/s in 11-17 s; at 1.2 rad/s
+  in 33 s.  Below the loop's own bandwidth (the phase loop's natural frequency is √(a A/2) ≈
+  1.1 rad/s for A = 5 cm, and the DC term learns at η = 1 /s) the separation between the fast phase
+  and the slow adaptation is gone: α₀ follows part of the signal and the frequency estimate wanders.
+  A 5 cm signal at 0.8 rad/s was still wandering by ±6 % after 120 s, so the two slowest cases use
+  a 10 cm amplitude (hand-demonstrated slow movements are large), settling within 2 % in 35 s
+  (0.8 rad/s) and 21 s (1.0 rad/s).  Each window below starts with a margin of ≥ 5 s.
+"""
+
+import math
+
+import numpy as np
+import pytest
+from pydrake.systems.analysis import Simulator
+from pydrake.systems.framework import DiagramBuilder
+from pydrake.systems.primitives import (Adder, ConstantVectorSource, LogVectorOutput, MatrixGain,
+                                        Sine)
+
+from pa_drake.learning.oscillators import (AdaptiveFrequencyOscillators, fourier_estimate,
+                                           gate_from_level, oscillator_axis_step)
+from pa_drake.params import OscillatorParams
+
+DT = 1e-3
+
+
+class Rig:
+    """p = offset + A sin(ω t + φ₀) per axis (Drake Sine + constant) → oscillators; κ constant."""
+
+    def __init__(self, freqs, amps, offsets, phases=None, kappa=0.0,
+                 params=OscillatorParams(), log_period=0.01):
+        m = len(freqs)
+        phases = np.zeros(m) if phases is None else np.asarray(phases, float)
+        b = DiagramBuilder()
+        sine = b.AddSystem(Sine(np.asarray(amps, float), np.asarray(freqs, float), phases))
+        const = b.AddSystem(ConstantVectorSource(np.asarray(offsets, float)))
+        adder = b.AddSystem(Adder(2, m))
+        b.Connect(sine.get_output_port(0), adder.get_input_port(0))
+        b.Connect(const.get_output_port(), adder.get_input_port(1))
+        self.kappa_source = b.AddSystem(ConstantVectorSource([float(kappa)]))
+        self.osc = b.AddSystem(AdaptiveFrequencyOscillators(m, params, DT))
+        b.Connect(adder.get_output_port(), self.osc.GetInputPort("measured_position"))
+        b.Connect(self.kappa_source.get_output_port(), self.osc.GetInputPort("automation_level"))
+        self.logs = {name: LogVectorOutput(self.osc.GetOutputPort(name), b, log_period)
+                     for name in ("frequencies", "common_frequency")}
+        self.diagram = b.Build()
+        self.sim = Simulator(self.diagram)
+        p0 = np.asarray(offsets, float) + np.asarray(amps, float) * np.sin(phases)
+        self.osc.set_initial_offset(self.context(), p0)     # α_{i,0}(0) = p_i(0)
+
+    def context(self):
+        return self.osc.GetMyMutableContextFromRoot(self.sim.get_mutable_context())
+
+    def set_kappa(self, kappa):
+        ctx = self.kappa_source.GetMyMutableContextFromRoot(self.sim.get_mutable_context())
+        self.kappa_source.get_mutable_source_value(ctx).set_value([float(kappa)])
+
+    def run(self, t):
+        self.sim.AdvanceTo(t)
+        return self
+
+    def log(self, name):
+        data = self.logs[name].FindLog(self.sim.get_context())
+        return data.sample_times(), data.data()
+
+    def state(self):
+        ctx = self.context()
+        return [ctx.get_discrete_state(i).value().copy()
+                for i in range(ctx.num_discrete_state_groups())]
+
+
+def worst_relative_error(rig, name, target, t0, t1, row=0):
+    t, data = rig.log(name)
+    sel = (t >= t0) & (t <= t1)
+    assert sel.sum() > 10
+    return np.max(np.abs(data[row, sel] - target) / target)
+
+
+def test_5cm_sinusoid_at_2_4_rad_s_within_2_percent_by_10_s():
+    rig = Rig([2.4], [0.05], [0.5]).run(15.0)
+    assert worst_relative_error(rig, "frequencies", 2.4, 10.0, 15.0) < 0.02
+    assert worst_relative_error(rig, "common_frequency", 2.4, 10.0, 15.0) < 0.02
+    # The DC term has found the 0.5 m offset.
+    offset = rig.osc.GetOutputPort("offset").Eval(rig.context())[0]
+    assert offset == pytest.approx(0.5, abs=2e-3)
+
+
+@pytest.mark.parametrize("freq, amplitude, t0", [
+    (4.0, 0.05, 10.0), (3.2, 0.05, 10.0), (2.4, 0.05, 10.0),
+    (2.0, 0.05, 20.0), (1.6, 0.05, 22.0),
+    (1.2, 0.05, 40.0),
+    (1.0, 0.10, 30.0), (0.8, 0.10, 40.0),
+])
+def test_frequency_sweep_from_one_initial_frequency(freq, amplitude, t0):
+    assert OscillatorParams().initial_frequency == 2.0
+    rig = Rig([freq], [amplitude], [0.5]).run(t0 + 5.0)
+    assert worst_relative_error(rig, "frequencies", freq, t0, t0 + 5.0) < 0.02
+
+
+def test_figure_8_common_frequency_is_the_minimum():
+    # x at ω, y at 2ω (the paper's shape "8" at 1.1 rad/s): ω_y → 2ω, ω_x → ω, Ω = min → ω.
+    w = 1.1
+    rig = Rig([w, 2 * w], [0.10, 0.05], [0.5, 0.2]).run(25.0)
+    assert worst_relative_error(rig, "common_frequency", w, 15.0, 25.0) < 0.03
+    assert worst_relative_error(rig, "frequencies", w, 15.0, 25.0, row=0) < 0.03
+    assert worst_relative_error(rig, "frequencies", 2 * w, 15.0, 25.0, row=1) < 0.03
+    t, omega = rig.log("frequencies")
+    _, common = rig.log("common_frequency")
+    np.testing.assert_array_equal(common[0], omega.min(axis=0))
+
+
+@pytest.mark.parametrize("gating", ["literal", "coupling"])
+def test_full_automation_freezes_the_learned_state_exactly(gating):
+    rig = Rig([2.4, 2.4], [0.05, 0.04], [0.5, 0.1], phases=[math.pi / 2, 0.0],
+              params=OscillatorParams(gating=gating)).run(3.0)
+    rig.set_kappa(1.0)
+    rig.run(3.0 + DT)          # the tick at t = 3 s still saw κ = 0 (inputs sampled at t_k)
+    osc = rig.osc
+    names = ("frequencies", "common_frequency", "offset", "position_estimate")
+    before = {n: osc.GetOutputPort(n).Eval(rig.context()).copy() for n in names}
+    alpha0, beta0 = osc.fourier_coefficients(rig.context())
+    phi0 = osc.phases(rig.context())
+    steps = 4000
+    rig.run(3.0 + DT + steps * DT)
+    alpha1, beta1 = osc.fourier_coefficients(rig.context())
+    np.testing.assert_array_equal(alpha1, alpha0)       # bitwise
+    np.testing.assert_array_equal(beta1, beta0)
+    for n in ("frequencies", "common_frequency", "offset"):
+        np.testing.assert_array_equal(osc.GetOutputPort(n).Eval(rig.context()), before[n])
+    phi1 = osc.phases(rig.context())
+    if gating == "literal":
+        # eq (5) as printed: φ̇ = (1 − κ)(…) = 0, so the whole state is frozen.
+        np.testing.assert_array_equal(phi1, phi0)
+        np.testing.assert_array_equal(osc.GetOutputPort("position_estimate").Eval(rig.context()),
+                                      before["position_estimate"])
+    else:
+        # φ̇ = ω − (1 − κ)(…) = ω: the phase free-runs at the frozen frequencies.
+        omega = before["frequencies"]
+        advance = np.angle(np.exp(1j * (phi1 - phi0 - omega * steps * DT)))
+        np.testing.assert_allclose(advance, 0.0, atol=1e-9)
+
+
+@pytest.mark.parametrize("gating, expected", [("literal", 2.4 / (1 - 0.25)), ("coupling", 2.4)])
+def test_gating_forms_at_constant_partial_automation(gating, expected):
+    # Held 0 < κ < 1: the literal form stays locked only with (1 − κ) ω = ω_true, so ω inflates to
+    # ω_true / (1 − κ) = 3.2 rad/s; the coupling form locks at ω_true.
+    rig = Rig([2.4], [0.05], [0.5], kappa=0.25, params=OscillatorParams(gating=gating)).run(35.0)
+    assert worst_relative_error(rig, "frequencies", expected, 30.0, 35.0) < 0.01
+
+
+def test_frequency_clamp():
+    # Signals outside [min_frequency, max_frequency] push ω onto a bound, never past it.
+    params = OscillatorParams(min_frequency=1.0, max_frequency=3.0, initial_frequency=2.0)
+    fast = Rig([9.0], [0.5], [0.0], params=params).run(5.0)
+    _, omega = fast.log("frequencies")
+    assert omega.min() >= 1.0 and omega.max() <= 3.0
+    assert np.mean(omega[0, -100:] == 3.0) > 0.5         # pinned at the upper bound
+    slow = Rig([0.6], [0.3], [0.0], params=params).run(20.0)
+    _, omega = slow.log("frequencies")
+    assert omega.min() >= 1.0 and omega.max() <= 3.0
+    assert np.all(omega[0, -100:] == 1.0)                 # pinned at the lower bound
+
+
+def test_non_finite_measurement_suspends_learning():
+    osc = AdaptiveFrequencyOscillators(2, time_step=DT, initial_offset=[0.5, 0.1])
+    sim = Simulator(osc)
+    ctx = sim.get_mutable_context()
+    osc.GetInputPort("measured_position").FixValue(ctx, [math.nan, 0.3])
+    osc.GetInputPort("automation_level").FixValue(ctx, [0.0])
+    sim.AdvanceTo(1.0)
+    omega = osc.GetOutputPort("frequencies").Eval(ctx)
+    offset = osc.GetOutputPort("offset").Eval(ctx)
+    assert omega[0] == OscillatorParams().initial_frequency and offset[0] == 0.5
+    assert np.all(np.isfinite(omega)) and np.all(np.isfinite(offset))
+    assert offset[1] > 0.1                  # the healthy axis keeps learning its offset
+
+
+def test_set_initial_offset_and_initial_outputs():
+    params = OscillatorParams(initial_frequency=3.0)
+    osc = AdaptiveFrequencyOscillators(3, params, DT, initial_offset=[1.0, 2.0, 3.0])
+    ctx = osc.CreateDefaultContext()
+    np.testing.assert_array_equal(osc.GetOutputPort("offset").Eval(ctx), [1.0, 2.0, 3.0])
+    np.testing.assert_array_equal(osc.GetOutputPort("frequencies").Eval(ctx), [3.0] * 3)
+    assert osc.GetOutputPort("common_frequency").Eval(ctx)[0] == 3.0
+    osc.set_initial_offset(ctx, [0.4, -0.2, 0.9])
+    np.testing.assert_array_equal(osc.GetOutputPort("offset").Eval(ctx), [0.4, -0.2, 0.9])
+    np.testing.assert_array_equal(osc.GetOutputPort("position_estimate").Eval(ctx),
+                                  [0.4, -0.2, 0.9])
+    with pytest.raises(ValueError, match="offset"):
+        osc.set_initial_offset(ctx, [0.0, 1.0])
+
+
+def test_fourier_estimate_matches_the_series():
+    alpha = [0.5, 0.1, -0.03, 0.02]
+    beta = [0.0, 0.0, 0.07, -0.01]
+    phi = 1.234
+    series = sum(alpha[c] * math.cos(c * phi) + beta[c] * math.sin(c * phi) for c in range(4))
+    assert fourier_estimate(phi, alpha, beta) == pytest.approx(series, rel=1e-14)
+
+
+def test_more_harmonics_lock_on_a_two_harmonic_signal():
+    # M = 2 on p = 0.05 sin(2.4 t) + 0.02 sin(4.8 t): the fundamental is found, and p̂ tracks p.
+    b = DiagramBuilder()
+    sine = b.AddSystem(Sine(np.array([0.05, 0.02]), np.array([2.4, 4.8]), np.zeros(2)))
+    mix = b.AddSystem(MatrixGain(np.array([[1.0, 1.0]])))
+    osc = b.AddSystem(AdaptiveFrequencyOscillators(1, OscillatorParams(num_harmonics=2), DT))
+    k = b.AddSystem(ConstantVectorSource([0.0]))
+    b.Connect(sine.get_output_port(0), mix.get_input_port())
+    b.Connect(mix.get_output_port(), osc.GetInputPort("measured_position"))
+    b.Connect(k.get_output_port(), osc.GetInputPort("automation_level"))
+    log_p = LogVectorOutput(mix.get_output_port(), b, DT)
+    log_e = LogVectorOutput(osc.GetOutputPort("position_estimate"), b, DT)
+    sim = Simulator(b.Build())
+    sim.AdvanceTo(40.0)
+    ctx = osc.GetMyContextFromRoot(sim.get_context())
+    assert osc.GetOutputPort("frequencies").Eval(ctx)[0] == pytest.approx(2.4, rel=0.02)
+    t = log_p.FindLog(sim.get_context()).sample_times()
+    p = log_p.FindLog(sim.get_context()).data()[0]
+    est = log_e.FindLog(sim.get_context()).data()[0]
+    tail = t > 35.0
+    assert np.sqrt(np.mean((p[tail] - est[tail]) ** 2)) < 0.1 * 0.05
+
+
+def test_outputs_have_no_direct_feedthrough():
+    osc = AdaptiveFrequencyOscillators(3)
+    for i in range(osc.num_input_ports()):
+        for o in range(osc.num_output_ports()):
+            assert not osc.HasDirectFeedthrough(i, o)
+
+
+def test_second_run_reproduces_the_first():
+    # All state is in the Context: resetting it reproduces a run bit for bit.
+    rig = Rig([2.4], [0.05], [0.5])
+    default = rig.diagram.CreateDefaultContext()
+    rig.run(2.0)
+    first = rig.state()
+    rig.sim.get_mutable_context().SetTimeStateAndParametersFrom(default)
+    rig.osc.set_initial_offset(rig.context(), [0.5])
+    rig.sim.Initialize()
+    rig.run(2.0)
+    for a, b in zip(first, rig.state()):
+        np.testing.assert_array_equal(a, b)
+
+
+@pytest.mark.parametrize("gating", ["literal", "coupling"])
+def test_system_matches_the_core_step_function(gating):
+    # The system's M = 1 path and the general per-axis core function implement the same step.
+    params = OscillatorParams(gating=gating)
+    osc = AdaptiveFrequencyOscillators(1, params, DT, initial_offset=[0.5])
+    ctx = osc.CreateDefaultContext()
+    osc.GetInputPort("automation_level").FixValue(ctx, [0.3])
+    sim = Simulator(osc, ctx)
+    phi, omega, alpha, beta = 0.0, params.initial_frequency, [0.5, 0.0], [0.0, 0.0]
+    gate = gate_from_level(0.3)
+    for k in range(1500):
+        p = 0.5 + 0.05 * math.sin(2.4 * k * DT)
+        osc.GetInputPort("measured_position").FixValue(ctx, [p])
+        sim.AdvanceTo((k + 0.5) * DT)
+        phi, omega, alpha, beta, _ = oscillator_axis_step(
+            phi, omega, alpha, beta, p, gate, DT, params.coupling, params.learning_rate,
+            gating == "literal", params.min_frequency, params.max_frequency)
+    a, b = osc.fourier_coefficients(ctx)
+    np.testing.assert_allclose(osc.phases(ctx), [phi], rtol=1e-9)
+    np.testing.assert_allclose(osc.GetOutputPort("frequencies").Eval(ctx), [omega], rtol=1e-9)
+    np.testing.assert_allclose(a[0], alpha, rtol=1e-9, atol=1e-12)
+    np.testing.assert_array_equal(b, 0.0)
+    assert omega != params.initial_frequency

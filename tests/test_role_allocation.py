@@ -1,0 +1,211 @@
+"""RoleAllocation: automation level κ (eqs 3-4) and stiffness K_v = κ k_max (eq 2)."""
+
+import math
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+from pydrake.systems.analysis import Simulator
+
+from pa_drake.learning.role_allocation import RoleAllocation, automation_level_step
+from pa_drake.params import RoleAllocationParams
+
+DT = 1e-3
+
+
+def make(params=RoleAllocationParams(), m=3, force_dim=3, force=None, p=None, pd=None):
+    """A RoleAllocation alone in a Simulator with fixed inputs."""
+    system = RoleAllocation(m, force_dim, params, DT)
+    sim = Simulator(system)
+    ctx = sim.get_mutable_context()
+    system.GetInputPort("external_force").FixValue(
+        ctx, np.zeros(force_dim) if force is None else np.asarray(force, float))
+    system.GetInputPort("measured_position").FixValue(
+        ctx, np.zeros(m) if p is None else np.asarray(p, float))
+    system.GetInputPort("desired_position").FixValue(
+        ctx, np.zeros(m) if pd is None else np.asarray(pd, float))
+    sim.Initialize()
+    return system, sim
+
+
+def kappa_of(system, sim):
+    return system.GetOutputPort("automation_level").Eval(sim.get_context())[0]
+
+
+def trace(system, sim, t_final):
+    """κ at every tick t_k = k·dt up to t_final (the value the output shows at t_k)."""
+    n = int(round(t_final / DT))
+    out = np.empty(n + 1)
+    out[0] = kappa_of(system, sim)
+    for k in range(1, n + 1):
+        sim.AdvanceTo(k * DT)
+        out[k] = kappa_of(system, sim)
+    return np.arange(n + 1) * DT, out
+
+
+@pytest.mark.parametrize("f_r, f_min", [(1.0, 0.01), (2.0, 0.05)])
+def test_free_growth_follows_the_exponential_and_reaches_one_on_time(f_r, f_min):
+    # Zero force and zero error: κ̇ = κ/f_r + f_min, κ(0) = 0 → κ = f_r f_min (e^{t/f_r} − 1).
+    params = RoleAllocationParams(f_r=f_r, f_min=f_min)
+    system, sim = make(params)
+    t_full = f_r * math.log(1.0 + 1.0 / (f_r * f_min))
+    t, kappa = trace(system, sim, t_full + 0.5)
+    grow = (t > 0.5) & (t < t_full - 0.05)
+    expected = f_r * f_min * np.expm1(t[grow] / f_r)
+    np.testing.assert_allclose(kappa[grow], expected, rtol=0.01)
+    reached = t[np.argmax(kappa >= 1.0)]
+    assert kappa.max() == 1.0
+    assert reached == pytest.approx(t_full, rel=0.01)
+    assert np.all(kappa[t >= reached] == 1.0)          # saturated, eq (3) at κ = 1
+
+
+def test_table_1_reaches_full_automation_at_4_615_s():
+    system, sim = make()
+    t, kappa = trace(system, sim, 5.0)
+    assert t[np.argmax(kappa >= 1.0)] == pytest.approx(4.615, rel=0.01)
+
+
+@pytest.mark.parametrize("force_n", [20.0, 12.0])
+def test_force_above_lambda_2_at_full_automation_drives_kappa_to_zero(force_n):
+    # κ(0) = 1, ‖F‖ > λ₂, no error: κ̇ = (κ/f_r + f_min) c with c = 1 − (F/λ₂)³ < 0, so
+    # κ + f_r f_min = (1 + f_r f_min) e^{c t/f_r}, and κ hits 0 at
+    # t = (f_r/|c|) ln(1 + 1/(f_r f_min)).
+    params = RoleAllocationParams(initial_level=1.0)
+    system, sim = make(params, force=[0.0, force_n, 0.0])
+    c = 1.0 - (force_n / params.lambda_2) ** 3
+    t_zero = params.f_r / -c * math.log(1.0 + 1.0 / (params.f_r * params.f_min))
+    t, kappa = trace(system, sim, t_zero + 0.5)
+    hit = t[np.argmax(kappa <= 0.0)]
+    assert hit == pytest.approx(t_zero, rel=0.01)
+    assert np.all(kappa[t >= hit] == 0.0)              # held at 0, eq (3) at κ = 0
+    assert np.all(np.diff(kappa) <= 0.0)
+
+
+def test_force_below_lambda_2_keeps_full_automation():
+    system, sim = make(RoleAllocationParams(initial_level=1.0), force=[9.0, 0.0, 0.0])
+    _, kappa = trace(system, sim, 1.0)
+    assert np.all(kappa == 1.0)
+
+
+def test_error_equal_to_lambda_1_holds_kappa():
+    # ‖p − p_d‖ = λ₁ makes the bracket of eq (4) zero: κ̇ = 0 wherever κ is.
+    params = RoleAllocationParams(initial_level=0.4, lambda_1=0.025)
+    system, sim = make(params, m=2, p=[0.515, 0.02], pd=[0.5, 0.0])   # error (0.015, 0.02)
+    _, kappa = trace(system, sim, 2.0)
+    np.testing.assert_allclose(kappa, 0.4, atol=1e-12)
+
+
+def test_larger_error_lowers_kappa_at_the_predicted_rate():
+    # ‖p̃‖ = 3 λ₁ at κ = 0.5: κ̇ = (0.5/f_r + f_min)(1 − 3) = −1.02 /s at the first tick.
+    params = RoleAllocationParams(initial_level=0.5)
+    system, sim = make(params, m=1, p=[0.06], pd=[0.0])
+    sim.AdvanceTo(DT)
+    assert kappa_of(system, sim) == pytest.approx(0.5 - DT * 1.02, rel=1e-12)
+
+
+@pytest.mark.parametrize("m", [1, 2, 3])
+def test_stiffness_is_kappa_times_k_max_on_every_axis(m):
+    params = RoleAllocationParams(k_max=1800.0, initial_level=0.3)
+    system, sim = make(params, m=m)
+    stiffness = system.GetOutputPort("stiffness")
+    assert stiffness.size() == m
+    for t in (0.0, 0.5, 1.7, 3.0):
+        sim.AdvanceTo(t)
+        kappa = kappa_of(system, sim)
+        np.testing.assert_allclose(stiffness.Eval(sim.get_context()), np.full(m, 1800.0 * kappa),
+                                   rtol=1e-15)
+    assert kappa > 0.3
+
+
+@pytest.mark.parametrize("bad", [[math.nan, 0.0, 0.0], [math.inf, 0.0, 0.0], [0.0, -math.inf, 1.0]])
+def test_non_finite_force_is_a_maximal_intervention(bad):
+    system, sim = make(RoleAllocationParams(initial_level=1.0), force=bad)
+    sim.AdvanceTo(DT)
+    assert kappa_of(system, sim) == 0.0
+    assert np.all(system.GetOutputPort("stiffness").Eval(sim.get_context()) == 0.0)
+
+
+def test_non_finite_error_is_a_maximal_intervention():
+    system, sim = make(RoleAllocationParams(initial_level=0.8), m=2, p=[math.nan, 0.0])
+    sim.AdvanceTo(0.1)
+    assert kappa_of(system, sim) == 0.0
+
+
+def test_only_the_force_norm_matters_and_force_dim_is_free():
+    # A 2-D force (the XY components of the wiping task) of norm 15 N in two directions.
+    params = RoleAllocationParams(initial_level=1.0)
+    results = []
+    for force in ([15.0, 0.0], [9.0, -12.0]):
+        system, sim = make(params, m=2, force_dim=2, force=force)
+        sim.AdvanceTo(0.2)
+        results.append(kappa_of(system, sim))
+    assert results[0] == pytest.approx(results[1], rel=1e-12)
+    assert results[0] < 1.0
+
+
+finite_or_not = st.one_of(st.floats(min_value=0.0, max_value=1e3),
+                          st.sampled_from([math.nan, math.inf, 1e300]))
+
+
+@settings(max_examples=300, deadline=None)
+@given(kappa=st.floats(min_value=0.0, max_value=1.0), force=finite_or_not, error=finite_or_not,
+       f_r=st.floats(min_value=1e-3, max_value=10.0),
+       f_min=st.floats(min_value=1e-4, max_value=1.0))
+def test_step_keeps_kappa_in_the_unit_interval(kappa, force, error, f_r, f_min):
+    nxt = automation_level_step(kappa, force, error, DT, f_r, f_min, 0.02, 10.0)
+    assert 0.0 <= nxt <= 1.0
+    if not (math.isfinite(force) and math.isfinite(error)):
+        assert nxt == 0.0
+
+
+@settings(max_examples=25, deadline=None)
+@given(forces=st.lists(st.tuples(st.floats(-40, 40), st.floats(-40, 40), st.floats(-40, 40)),
+                       min_size=1, max_size=8),
+       errors=st.lists(st.floats(-0.2, 0.2), min_size=1, max_size=8),
+       k0=st.floats(0.0, 1.0))
+def test_system_keeps_kappa_in_the_unit_interval(forces, errors, k0):
+    system, sim = make(RoleAllocationParams(initial_level=k0), m=1)
+    ctx = sim.get_mutable_context()
+    t = 0.0
+    for i in range(max(len(forces), len(errors))):
+        system.GetInputPort("external_force").FixValue(ctx, np.array(forces[i % len(forces)]))
+        system.GetInputPort("measured_position").FixValue(ctx, [errors[i % len(errors)]])
+        t += 0.05
+        sim.AdvanceTo(t)
+        kappa = kappa_of(system, sim)
+        assert 0.0 <= kappa <= 1.0
+
+
+def test_outputs_have_no_direct_feedthrough():
+    system = RoleAllocation(3)
+    for i in range(system.num_input_ports()):
+        for o in range(system.num_output_ports()):
+            assert not system.HasDirectFeedthrough(i, o)
+
+
+def test_state_lives_in_the_context():
+    # Two contexts of one system evolve independently and identically (nothing on self).
+    system = RoleAllocation(2, params=RoleAllocationParams(initial_level=0.2))
+    runs = []
+    for _ in range(2):
+        sim = Simulator(system)
+        ctx = sim.get_mutable_context()
+        system.GetInputPort("external_force").FixValue(ctx, [3.0, 0.0, 0.0])
+        system.GetInputPort("measured_position").FixValue(ctx, [0.01, 0.0])
+        system.GetInputPort("desired_position").FixValue(ctx, [0.0, 0.0])
+        sim.AdvanceTo(1.0)
+        runs.append(kappa_of(system, sim))
+    assert runs[0] == runs[1]
+    fresh = system.CreateDefaultContext()
+    assert system.GetOutputPort("automation_level").Eval(fresh)[0] == 0.2
+
+
+def test_set_automation_level():
+    system = RoleAllocation(2, params=RoleAllocationParams(k_max=1000.0))
+    ctx = system.CreateDefaultContext()
+    system.set_automation_level(ctx, 0.75)
+    assert system.GetOutputPort("automation_level").Eval(ctx)[0] == 0.75
+    np.testing.assert_array_equal(system.GetOutputPort("stiffness").Eval(ctx), [750.0, 750.0])
+    with pytest.raises(ValueError, match="kappa"):
+        system.set_automation_level(ctx, math.nan)
