@@ -147,13 +147,19 @@ class SimulatedOperator(LeafSystem):
         grip: the grip level g ∈ [0, 1] (1).
         segment: index of the active scenario segment (1), −1 before the first starts.
 
-    State (discrete): [segment, grasped, ramp, hold_timer, force(3), intended(3), grasp point(3)].
+    The person's arm stiffens to ``stiffness`` while guiding and relaxes towards
+    ``relaxed_stiffness`` over ``relax_time`` while the robot leads (κ ≥ the release level);
+    the damping scales with the square root of the stiffness.
+
+    State (discrete): [segment, grasped, ramp, hold_timer, force(3), intended(3), grasp point(3),
+    relax].
     """
 
     _SEG, _GRASPED, _RAMP, _HOLD = 0, 1, 2, 3
     _F = slice(4, 7)
     _X = slice(7, 10)
     _G = slice(10, 13)
+    _RELAX = 13
 
     def __init__(self, segments: list[SegmentConfig], params: OperatorParams,
                  handle_body_index, handle_point, tip_to_handle, time_step: float = 1e-3):
@@ -175,7 +181,7 @@ class SimulatedOperator(LeafSystem):
         self._vels = self.DeclareAbstractInputPort("body_spatial_velocities",
                                                    Value[list[SpatialVelocity]]())
         self._kappa = self.DeclareVectorInputPort("automation_level", 1)
-        x0 = np.zeros(13)
+        x0 = np.zeros(14)
         x0[self._SEG] = -1
         if self._paths:
             x0[self._X] = self._paths[0].position(0.0)
@@ -248,6 +254,10 @@ class SimulatedOperator(LeafSystem):
                     s[self._GRASPED] = 0.0
             elif rule == "time" and tau >= seg.release.after:
                 s[self._GRASPED] = 0.0
+        if kappa >= seg.release.level:
+            s[self._RELAX] = min(1.0, s[self._RELAX] + self._dt / self._p.relax_time)
+        else:
+            s[self._RELAX] = max(0.0, s[self._RELAX] - self._dt / self._p.relax_time)
         if s[self._GRASPED] > 0:
             s[self._RAMP] = min(1.0, s[self._RAMP] + self._dt / self._p.grasp_time)
         else:
@@ -268,7 +278,10 @@ class SimulatedOperator(LeafSystem):
             x, xdot = self._handle_state(context)
             h = target + self._tip_to_handle
             hdot = target_dot
-            f = self._p.stiffness * (h - x) + self._p.damping * (hdot - xdot)
+            k_h = self._p.stiffness + _smoothstep(s[self._RELAX]) * (
+                self._p.relaxed_stiffness - self._p.stiffness)
+            d_h = self._p.damping * math.sqrt(k_h / self._p.stiffness)
+            f = k_h * (h - x) + d_h * (hdot - xdot)
             n = math.sqrt(float(f @ f))
             if n > self._p.force_limit:
                 f *= self._p.force_limit / n

@@ -126,6 +126,11 @@ class OscillatorParams(Params):
     coupling: float = param(50.0, "a", "1/(m·s)", "coupling constant of eqs (5)-(6)", gt=0)
     learning_rate: float = param(1.0, "η", "1/s", "Fourier amplitude learning constant, eqs (9)-(10)",
                                  gt=0)
+    offset_learning_rate: float = param(
+        0.3, "η₀", "1/s", "learning constant of the DC terms α_{i,0} (eq 9 with c = 0)",
+        source="chosen: eq (9) uses η for every c; a DC rate well below the task frequencies "
+        "keeps the offset from absorbing the oscillation (measured: re-locking 2.4→1.8 rad/s "
+        "took 14 s with η₀ = η = 1, 6 s with η₀ = 0.3)", gt=0)
     num_harmonics: int = param(1, "M", "-", "number of Fourier components in eq (8)", ge=1, le=10)
     initial_frequency: float = param(
         2.0, "ω(0)", "rad/s", "initial frequency of every oscillator",
@@ -169,7 +174,11 @@ class DmpParams(Params):
     alpha_y: float = param(20.0, "a_y", "-", "transformation-system gain, eqs (12), (18)", gt=0)
     beta_y: float = param(5.0, "β_y", "-", "transformation-system gain, eqs (12), (18)", gt=0)
     forgetting: float = param(
-        0.999, "λ", "-", "RLS forgetting factor per reference period, eq (16)", gt=0, le=1)
+        0.9998, "λ", "-", "RLS forgetting factor per reference period, eq (16)",
+        source="chosen (Table 1: 0.999): at 1 kHz, 0.999 forgets 97 % of a kernel's data between "
+        "two passes of a 1.8 rad/s task, so each weight is re-learned from the leading half of "
+        "its kernel and the DMP lags the demonstration (measured 45 ms, 6.4 mm RMS on an 8 cm "
+        "circle); 0.9998 (5 s memory): 12 ms, 2.0 mm", gt=0, le=1)
     forgetting_period: float = param(
         0.001, "-", "s", "sample period at which λ applies; λ is rescaled to the control period",
         source="chosen: the paper ran at 1 kHz (method notes §3)", gt=0)
@@ -286,6 +295,11 @@ class ImpedanceParams(Params):
         50.0, "-", "1/s", "joint damping of the safe fallback per unit joint inertia, "
         "d_j = rate·M_jj(HOME_Q)", source="chosen: velocity time constant 20 ms, rate·dt = "
         "0.05", gt=0)
+    dynamics_update_ticks: int = param(
+        4, "-", "ticks", "period, in control ticks, of refreshing M, Λ and the null-space "
+        "projector N (the Jacobian, pose and gravity are evaluated every tick)",
+        source="chosen: at the task's joint speeds (≈0.3 rad/s) M changes by ≈0.1 % in 4 ms; "
+        "refreshing at 250 Hz cuts the average tick by about a third", ge=1, le=50)
     fallback_mode: str = param(
         "latch", "-", "-", "after a non-finite input: 'latch' stays in the fallback until the "
         "context is reset, 'resume' returns to impedance control once all inputs are finite",

@@ -143,6 +143,13 @@ class OperatorParams(Params):
     damping: float = param(
         40.0, "d_h", "N·s/m", "damping of the human arm holding the handle",
         source="chosen: damping ratio ≈0.5 with the arm's ≈3 kg Cartesian inertia", ge=0)
+    relaxed_stiffness: float = param(
+        300.0, "-", "N/m", "arm stiffness of the person once the robot leads (κ ≥ the release "
+        "level): people relax their grip on a partner that takes over",
+        source="chosen: relaxed human arm endpoint stiffness is a few hundred N/m; set it equal "
+        "to stiffness for a person who never yields", gt=0)
+    relax_time: float = param(0.5, "-", "s", "time to relax or stiffen the arm", source="chosen",
+                              gt=0)
     force_limit: float = param(
         60.0, "-", "N", "largest force the person applies", source="chosen: a firm push", gt=0)
     grasp_time: float = param(0.3, "-", "s", "grip ramp-up time", source="chosen", gt=0)

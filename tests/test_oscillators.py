@@ -262,7 +262,8 @@ def test_system_matches_the_core_step_function(gating):
         sim.AdvanceTo((k + 0.5) * DT)
         phi, omega, alpha, beta, _ = oscillator_axis_step(
             phi, omega, alpha, beta, p, gate, DT, params.coupling, params.learning_rate,
-            gating == "literal", params.min_frequency, params.max_frequency)
+            gating == "literal", params.min_frequency, params.max_frequency,
+            params.offset_learning_rate)
     a, b = osc.fourier_coefficients(ctx)
     np.testing.assert_allclose(osc.phases(ctx), [phi], rtol=1e-9)
     np.testing.assert_allclose(osc.GetOutputPort("frequencies").Eval(ctx), [omega], rtol=1e-9)

@@ -1,5 +1,6 @@
 """Parameter validation of the learning blocks: every bad value names field, value and range."""
 
+import dataclasses
 import math
 
 import pytest
@@ -88,15 +89,28 @@ def test_frequency_relations():
         OscillatorParams(initial_frequency=0.3).validate()
 
 
-def test_defaults_are_table_1_and_valid():
-    r = RoleAllocationParams().validate()
-    assert (r.k_max, r.f_r, r.f_min, r.lambda_1, r.lambda_2) == (2500.0, 1.0, 0.01, 0.02, 10.0)
-    d = DmpParams().validate()
-    assert (d.num_basis, d.forgetting, d.alpha_y, d.beta_y) == (30, 0.999, 20.0, 5.0)
-    assert d.basis_width == 75.0
-    o = OscillatorParams().validate()
-    assert (o.coupling, o.learning_rate, o.num_harmonics) == (50.0, 1.0, 1)
-    assert o.gating == "coupling"
+#: The paper's Table 1.
+TABLE_1 = {"k_max": 2500.0, "f_r": 1.0, "f_min": 0.01, "lambda_1": 0.02, "lambda_2": 10.0,
+           "coupling": 50.0, "learning_rate": 1.0, "num_harmonics": 1, "num_basis": 30,
+           "forgetting": 0.999, "alpha_y": 20.0, "beta_y": 5.0}
+
+
+def test_defaults_are_table_1_unless_a_documented_choice():
+    deviations = []
+    for cls in (RoleAllocationParams, DmpParams, OscillatorParams):
+        cls().validate()
+        for f in dataclasses.fields(cls):
+            if f.name not in TABLE_1:
+                continue
+            if f.default == TABLE_1[f.name]:
+                assert f.metadata["source"] == "Table 1", f.name
+            else:
+                # A deviation from the paper must say so, with the measured reason.
+                assert f.metadata["source"].startswith("chosen (Table 1:"), f.name
+                deviations.append(f.name)
+    assert deviations == ["forgetting"]
+    assert DmpParams().basis_width == 75.0
+    assert OscillatorParams().gating == "coupling"
 
 
 @pytest.mark.parametrize("make, params", [

@@ -117,7 +117,8 @@ def fourier_estimate(phi: float, alpha: Sequence[float], beta: Sequence[float]) 
 def oscillator_axis_step(phi: float, omega: float, alpha: Sequence[float],
                          beta: Sequence[float], p: float, gate: float, dt: float,
                          coupling: float, learning_rate: float, literal: bool,
-                         min_frequency: float, max_frequency: float):
+                         min_frequency: float, max_frequency: float,
+                         offset_learning_rate: float | None = None):
     """One explicit-Euler step of eqs (5)–(10) for one axis.
 
     ``gate`` is 1 − κ (already clipped to [0, 1]).  ``alpha``/``beta`` hold α_{0..M}, β_{0..M}
@@ -154,6 +155,8 @@ def oscillator_axis_step(phi: float, omega: float, alpha: Sequence[float],
     phi_next = (phi + dt * phi_rate) % TWO_PI
     k = dt * gate * learning_rate * e
     alpha_next = [alpha[c] + k * cos_c[c] for c in range(num_harmonics + 1)]   # eq (9)
+    if offset_learning_rate is not None:                                       # eq (9), c = 0
+        alpha_next[0] = alpha[0] + dt * gate * offset_learning_rate * e
     beta_next = [0.0] * (num_harmonics + 1)
     for c in range(2, num_harmonics + 1):
         beta_next[c] = beta[c] + k * sin_c[c]                                  # eq (10)
@@ -198,6 +201,7 @@ class AdaptiveFrequencyOscillators(LeafSystem):
         self._M = int(params.num_harmonics)
         self._a = float(params.coupling)
         self._eta = float(params.learning_rate)
+        self._eta0 = float(params.offset_learning_rate)
         self._literal = params.gating == "literal"
         self._wmin = float(params.min_frequency)
         self._wmax = float(params.max_frequency)
@@ -283,7 +287,7 @@ class AdaptiveFrequencyOscillators(LeafSystem):
         w = discrete_state.get_mutable_vector(self._g_w)
         off = discrete_state.get_mutable_vector(self._g_off)
         est = discrete_state.get_mutable_vector(self._g_est)
-        a, eta, literal = self._a, self._eta, self._literal
+        a, eta, eta0, literal = self._a, self._eta, self._eta0, self._literal
         wmin, wmax = self._wmin, self._wmax
         common = wmax
         if M == 1:
@@ -310,7 +314,7 @@ class AdaptiveFrequencyOscillators(LeafSystem):
                     omega = wmax
                 phi %= TWO_PI
                 k = dt * gate * eta * e
-                a0 += k
+                a0 += dt * gate * eta0 * e
                 a1 += k * c1
                 x[i] = phi
                 x[m + i] = a1
@@ -326,7 +330,7 @@ class AdaptiveFrequencyOscillators(LeafSystem):
                 alpha = [off[i]] + s[ia + i * M: ia + (i + 1) * M]
                 beta = [0.0] + s[ib + i * M: ib + (i + 1) * M]
                 phi, omega, alpha, beta, _ = oscillator_axis_step(
-                    s[i], w[i], alpha, beta, p[i], gate, dt, a, eta, literal, wmin, wmax)
+                    s[i], w[i], alpha, beta, p[i], gate, dt, a, eta, literal, wmin, wmax, eta0)
                 s[i] = phi
                 s[ia + i * M: ia + (i + 1) * M] = alpha[1:]
                 s[ib + i * M: ib + (i + 1) * M] = beta[1:]
