@@ -6,10 +6,11 @@ import sys
 
 def _cmd_params(args) -> int:
     from pa_drake import params as p
+    from pa_drake import scenario as s
 
     rows = []
-    for cls in (p.OscillatorParams, p.DmpParams, p.RoleAllocationParams, p.TankParams,
-                p.ForceControlParams):
+    for cls in (p.RoleAllocationParams, p.OscillatorParams, p.DmpParams, p.TankParams,
+                p.ImpedanceParams, p.ForceControlParams, s.OperatorParams):
         rows.extend(cls.doc_rows())
     print("| parameter | symbol | default | unit | valid range | what it does | source |")
     print("|---|---|---|---|---|---|---|")

@@ -63,17 +63,29 @@ class ExternalForceEstimator(LeafSystem):
         self._frame = frame
         self._world = plant.world_frame()
         self._n = n = plant.num_velocities(arm_instance)
-        if plant.num_velocities() != n:
-            raise ValueError("ExternalForceEstimator expects a plant whose only moving model is "
-                             "the arm")
+        # Other moving models (e.g. a movable table) are welded to the world through their own
+        # joints: their coordinates do not enter the arm's dynamics, so the arm's rows and
+        # columns of M, C v, τ_g and J are selected and the rest of the scratch state stays at
+        # its default.
+        self._full = plant.num_velocities() == n and plant.num_positions() == n
+        if not self._full:
+            starts = sorted(plant.get_joint(j).velocity_start()
+                            for j in plant.GetJointIndices(arm_instance)
+                            if plant.get_joint(j).num_velocities() == 1)
+            if len(starts) != n or plant.num_positions(arm_instance) != n:
+                raise ValueError("ExternalForceEstimator expects an arm of 1-DoF joints")
+            self._vsel = np.array(starts)
+            self._vsel_ix = np.ix_(self._vsel, self._vsel)
         self._dt = time_step
         self._alpha = time_step / (time_step + 1.0 / (2 * math.pi * cutoff_frequency))
         if joint_damping is None:
-            joint_damping = np.zeros(n)
+            joint_damping = np.zeros(plant.num_velocities())
             for ji in plant.GetJointIndices(arm_instance):
                 joint = plant.get_joint(ji)
                 for k, d in enumerate(joint.default_damping_vector()):
                     joint_damping[joint.velocity_start() + k] = d
+            if not self._full:
+                joint_damping = joint_damping[self._vsel]
         self._damping = np.asarray(joint_damping, dtype=float)
         self._plant_context = plant.CreateDefaultContext()
 
@@ -96,14 +108,21 @@ class ExternalForceEstimator(LeafSystem):
         if s[-1] > 0 and np.all(np.isfinite(x)) and np.all(np.isfinite(tau)):
             q_prev, v_prev, tau_prev = s[:n], s[n:2 * n], s[2 * n:3 * n]
             pc = self._plant_context
-            self._plant.SetPositionsAndVelocities(pc, np.concatenate([q_prev, v_prev]))
+            if self._full:
+                self._plant.SetPositionsAndVelocities(pc, np.concatenate([q_prev, v_prev]))
+            else:
+                self._plant.SetPositionsAndVelocities(pc, self._arm,
+                                                      np.concatenate([q_prev, v_prev]))
             M = self._plant.CalcMassMatrix(pc)
             bias = self._plant.CalcBiasTerm(pc)
             grav = self._plant.CalcGravityGeneralizedForces(pc)
-            tau_ext = external_joint_torque(M, bias, grav, tau_prev, self._damping, v_prev,
-                                            x[n:], self._dt)
             J = self._plant.CalcJacobianSpatialVelocity(
                 pc, JacobianWrtVariable.kV, self._frame, np.zeros(3), self._world, self._world)
+            if not self._full:
+                M, bias, grav = M[self._vsel_ix], bias[self._vsel], grav[self._vsel]
+                J = J[:, self._vsel]
+            tau_ext = external_joint_torque(M, bias, grav, tau_prev, self._damping, v_prev,
+                                            x[n:], self._dt)
             f = cartesian_force(J, tau_ext)[3:]
             new[3 * n:4 * n] = tau_ext
             new[4 * n:4 * n + 3] = s[4 * n:4 * n + 3] + self._alpha * (f - s[4 * n:4 * n + 3])

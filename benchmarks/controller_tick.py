@@ -1,0 +1,164 @@
+"""Cost of the tank impedance controller: one tick, and 20 s of the arm holding still.
+
+Prints
+
+* the cost of one controller tick (median and p99, µs): the controller's periodic discrete
+  update evaluated through Drake (``CalcForcedDiscreteVariableUpdate``) with a new arm state
+  before every call, as the simulator does at each step; the time to write the new state into
+  the input port is measured separately and subtracted;
+* the wall time of 20 s simulated of the arm holding still at HOME_Q under this controller
+  (κ = 1: 2500 N/m on all axes) versus the same world under Drake's C++
+  ``JointStiffnessController`` (gravity compensation plus joint PD), in the same run, and the
+  ratio.
+
+Targets: tick ≤ 80 µs median; ratio ≤ 3.0. Other processes sharing the CPU make the figures
+noisy; each measurement is repeated and the best repeat is reported next to the median.
+
+Usage: ``.venv/bin/python benchmarks/controller_tick.py [--seconds 20] [--ticks 5000]``
+"""
+
+import argparse
+import statistics
+import time
+
+import numpy as np
+from pydrake.multibody.plant import MultibodyPlant
+from pydrake.systems.analysis import Simulator
+from pydrake.systems.controllers import JointStiffnessController
+from pydrake.systems.framework import DiagramBuilder
+from pydrake.systems.primitives import ConstantVectorSource
+
+from pa_drake.control import TankImpedanceController
+from pa_drake.robot import HOME_Q, add_arm_world, home_tool_pose, set_home_pose
+
+K_MAX = 2500.0
+
+
+def tick_cost(n_ticks: int, seed: int = 0) -> tuple[float, float, float, float]:
+    """(median, p99, mean, input-write median) in µs of one controller tick."""
+    builder = DiagramBuilder()
+    world = add_arm_world(builder)
+    controller = TankImpedanceController(world)
+    context = controller.CreateDefaultContext()
+    p_home = home_tool_pose(world).translation()
+    controller.GetInputPort("desired_position").FixValue(context, p_home)
+    controller.GetInputPort("desired_velocity").FixValue(context, np.zeros(3))
+    controller.GetInputPort("desired_acceleration").FixValue(context, np.zeros(3))
+    controller.GetInputPort("variable_stiffness").FixValue(context, np.full(3, K_MAX))
+    state_port = controller.GetInputPort("robot_state")
+    rng = np.random.default_rng(seed)
+    states = np.concatenate((HOME_Q + 0.01 * rng.standard_normal((n_ticks, 7)),
+                             0.1 * rng.standard_normal((n_ticks, 7))), axis=1)
+    clock = time.perf_counter_ns
+    write, total = [], []
+    dt = controller.time_step
+    for k, x in enumerate(states[:200]):  # warm-up
+        context.SetTime(k * dt)
+        state_port.FixValue(context, x)
+        context.SetDiscreteState(controller.EvalUniquePeriodicDiscreteUpdate(context))
+    for k, x in enumerate(states):
+        context.SetTime((k + 200) * dt)  # ticks advance: the dynamics refresh runs on schedule
+        t0 = clock()
+        state_port.FixValue(context, x)
+        t1 = clock()
+        update = controller.EvalUniquePeriodicDiscreteUpdate(context)
+        t2 = clock()
+        context.SetDiscreteState(update)  # as the simulator does (not timed)
+        write.append(t1 - t0)
+        total.append(t2 - t1)
+    total = np.array(total) / 1e3
+    return float(np.median(total)), float(np.percentile(total, 99)), float(np.mean(total)), \
+        float(np.median(write) / 1e3)
+
+
+def _holding_diagram(use_python: bool):
+    builder = DiagramBuilder()
+    world = add_arm_world(builder)
+    plant: MultibodyPlant = world.plant
+    if use_python:
+        controller = builder.AddSystem(TankImpedanceController(world))
+        builder.Connect(world.state_output_port(), controller.GetInputPort("robot_state"))
+        builder.Connect(controller.GetOutputPort("joint_torque"), world.actuation_input_port())
+        p_home = home_tool_pose(world).translation()
+        for name, value in [("desired_position", p_home), ("desired_velocity", np.zeros(3)),
+                            ("desired_acceleration", np.zeros(3)),
+                            ("variable_stiffness", np.full(3, K_MAX))]:
+            source = builder.AddSystem(ConstantVectorSource(value))
+            builder.Connect(source.get_output_port(), controller.GetInputPort(name))
+    else:
+        # Joint gains scaled to the joint inertia at HOME_Q (uniform gains chatter the wrist).
+        context = plant.CreateDefaultContext()
+        set_home_pose(world, context)
+        m = np.diag(plant.CalcMassMatrix(context))
+        kp, kd = 400.0 * m, 40.0 * m
+        controller = builder.AddSystem(JointStiffnessController(plant, kp, kd))
+        builder.Connect(world.state_output_port(), controller.get_input_port_estimated_state())
+        builder.Connect(controller.get_output_port_actuation(),
+                        world.actuation_input_port())
+        desired = builder.AddSystem(ConstantVectorSource(np.concatenate((HOME_Q, np.zeros(7)))))
+        builder.Connect(desired.get_output_port(), controller.get_input_port_desired_state())
+    diagram = builder.Build()
+    simulator = Simulator(diagram)
+    set_home_pose(world, plant.GetMyMutableContextFromRoot(simulator.get_mutable_context()))
+    return simulator, world
+
+
+def holding_wall_time(use_python: bool, seconds: float) -> tuple[float, float, float]:
+    """(wall time in s, CPU time in s, max joint deviation from HOME_Q in rad) of ``seconds``
+    simulated."""
+    simulator, world = _holding_diagram(use_python)
+    simulator.Initialize()
+    t0, c0 = time.perf_counter(), time.process_time()
+    simulator.AdvanceTo(seconds)
+    wall, cpu = time.perf_counter() - t0, time.process_time() - c0
+    plant_context = world.plant.GetMyContextFromRoot(simulator.get_context())
+    deviation = float(np.max(np.abs(world.plant.GetPositions(plant_context) - HOME_Q)))
+    return wall, cpu, deviation
+
+
+def main():
+    parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    parser.add_argument("--seconds", type=float, default=20.0)
+    parser.add_argument("--ticks", type=int, default=5000)
+    parser.add_argument("--repeats", type=int, default=3)
+    args = parser.parse_args()
+
+    ticks = [tick_cost(args.ticks, seed) for seed in range(args.repeats)]
+    medians = [t[0] for t in ticks]
+    p99s = [t[1] for t in ticks]
+    means = [t[2] for t in ticks]
+    write = statistics.median(t[3] for t in ticks)
+
+    rows = []
+    cpu_ratios = []
+    for _ in range(args.repeats):
+        cpp, cpp_cpu, dev_cpp = holding_wall_time(False, args.seconds)
+        py, py_cpu, dev_py = holding_wall_time(True, args.seconds)
+        rows.append((cpp, py, py / cpp, dev_cpp, dev_py))
+        cpu_ratios.append(py_cpu / cpp_cpu)
+    ratios = [r[2] for r in rows]
+
+    print(f"controller tick ({args.ticks} ticks x {args.repeats} repeats), µs")
+    print(f"  {'':32s} {'median':>8s} {'p99':>8s} {'mean':>8s}")
+    print(f"  {'median of repeats':32s} {statistics.median(medians):8.1f} "
+          f"{statistics.median(p99s):8.1f} {statistics.median(means):8.1f}")
+    print(f"  {'best repeat':32s} {min(medians):8.1f} {min(p99s):8.1f} {min(means):8.1f}")
+    print("  (every 4th tick also refreshes M, Λ and N: the p99)")
+    print(f"  (writing the new state into the input port, not included: {write:.1f} µs)")
+    print(f"holding still for {args.seconds:g} s simulated (1 ms plant, SAP), wall s")
+    print(f"  {'repeat':>6s} {'C++ JointStiffness':>19s} {'TankImpedance':>14s} {'ratio':>6s}"
+          f" {'max |q-q_home| C++/Py, rad':>28s}")
+    for i, (cpp, py, ratio, dev_cpp, dev_py) in enumerate(rows):
+        print(f"  {i:6d} {cpp:19.2f} {py:14.2f} {ratio:6.2f} {dev_cpp:14.1e} {dev_py:13.1e}")
+    steps = args.seconds / 1e-3
+    extra = statistics.median((r[1] - r[0]) / steps * 1e6 for r in rows)
+    print(f"  per step: C++ {statistics.median(r[0] for r in rows) / steps * 1e6:.1f} µs, "
+          f"the Python controller adds {extra:.1f} µs (its tick runs slower between plant "
+          "steps than in isolation: caches)")
+    print(f"  median ratio {statistics.median(ratios):.2f}, best {min(ratios):.2f} "
+          f"(target <= 3.0); process CPU-time ratio median {statistics.median(cpu_ratios):.2f}")
+    print("  tick target <= 80 µs median")
+
+
+if __name__ == "__main__":
+    main()

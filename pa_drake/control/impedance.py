@@ -1,0 +1,481 @@
+"""Variable-stiffness Cartesian impedance with an energy tank, paper §2.5 (eqs 19–25).
+
+:class:`TankImpedanceController` realises, on the 7-DoF arm with gravity compensation, the
+Cartesian impedance (19) without inertia reshaping (desired inertia = the arm's Λ_x):
+
+    τ = g(q) + Jᵀ [Λ ẍ_d − D_d ṽ − K_d x̃ − F_f] + τ_null,        τ saturated to the joint limits
+
+* x = tool_tip pose; J the 6×7 geometric Jacobian of tool_tip in world, rows [ω; v];
+  Λ = (J M⁻¹ Jᵀ)⁻¹; ṽ = J q̇ − [0; ṗ_d]; x̃ = [ε_e; p − p_d] with ε_e the vector part of
+  Q ⊗ Q_d⁻¹ (sign chosen so that its scalar part is ≥ 0); ẍ_d = [0; p̈_d] (constant orientation,
+  ω_d = 0, as in the paper).
+* K_d (eq 20): translation β_r K_v + K_f, with K_v = diag(variable_stiffness) routed through the
+  energy tank and K_f = diag(fixed_stiffness) an ordinary, conservative spring (e.g. Z held at
+  k_max in the planar task); rotation k_rot on ε_e (torque −k_rot ε_e, i.e. k_rot/2 per radian
+  for small angles, with potential 2 k_rot (1 − |η̃|) = k_rot |Q − Q_d|² of eq 24).
+* D_d: d_p I on the translational error velocity; on rotation d_r about the two axes normal to
+  the tool axis and d_roll about it. The paper's D_d has one d_r; a single value cannot suit
+  both the tilt inertia (≈ 0.13–0.21 kg·m² at the tool tip) and the roll inertia of joint 7
+  and the tool (5.5e-4 kg·m²) at a 1 ms period. D_d stays positive definite, so (25) holds with
+  D_x = diag(d_p/2 I, D_r).
+* F_f (eqs 26–27): the ``force_feedforward`` input enters the left side of (19): the controller
+  applies −F_f at the tool tip; F_f = [0, 0, f] with f > 0 presses the tool down with f newtons.
+* τ_null = −N D_n Nᵀ q̇ (+ N K_n (q_0 − q) if a posture spring is configured, off by default: it
+  is not passive without a tank), N = I − Jᵀ J#ᵀ, J# = M⁻¹ Jᵀ Λ: dynamically consistent, so it
+  produces no task acceleration, and q̇ᵀ τ_null = −|Nᵀ q̇|²_{D_n} ≤ 0 (passive null space).
+* The Coriolis feed-forward μ_x ẋ_d of method notes §4 is not applied: Drake gives C(q, q̇) q̇ and
+  J̇ q̇, not C and J̇ themselves, and evaluating them along ẋ_d (two more bias-term evaluations and
+  a Jacobian derivative) would cost about as much as the rest of the tick. Measured along the
+  paper's 5 cm circle at 2.4 rad/s (0.12 m/s) at k_max it peaks at 0.23 N, i.e. 0.09 mm of
+  tracking error, against 0.26 mm of total tracking error with the Λ ẍ_d term and 0.97 mm
+  without it (tests/test_impedance.py checks the 0.3 N bound and the 0.5 mm tracking).
+* Refresh rate of the dynamics. M, Λ and N change slowly with q (≈ 0.1 % in 4 ms at the task's
+  ≈ 0.3 rad/s), so they are recomputed every ``dynamics_update_ticks`` ticks (4: 250 Hz) and kept
+  in a state group, with S = D_n N Nᵀ; the Jacobian, pose and gravity are evaluated every tick.
+  The null-space torque −S q̇ is passive for any N (S is positive semi-definite); a slightly old
+  N only lets a little of that damping act on the task as well.
+
+Energy tank (eq 21, gates of :mod:`pa_drake.control.tank`): the sampled power
+v = −p̃ᵀ K_v dp̃/dt and the damping power d_p |dp̃/dt|² advance p_t once per tick; β_r scales K_v.
+
+Timing. The controller is discrete with period ``time_step`` (1 ms by default, the LWR's 1 kHz
+research interface). At each tick it reads its inputs, computes the torque and stores it, with
+the tank energy, β_r, the measured tool position and velocity and the fallback flag, in its
+discrete state; every output port is one of those state groups. So the torque applied over a
+period was computed from the measurement one period earlier: a one-tick (1 ms) delay, as on the
+real arm's interface, and connecting ``tool_position`` back through learning systems into
+``desired_position`` makes no algebraic loop. An initialization event fills the state from the
+initial inputs (without advancing the tank), so the arm is gravity-compensated from t = 0.
+
+Safe fallback. If any input (robot state, desired position/velocity/acceleration, stiffness or
+feed-forward) is not finite, no impedance term is computed: the torque is gravity compensation
+plus joint damping d_j = rate·M_jj(HOME_Q) (``ImpedanceParams.fallback_damping_rate``), or, when
+the robot state itself is not finite, the last gravity torque computed from a finite state;
+``fallback_active`` reads 1 and the tank is frozen. With ``fallback_mode = "latch"`` (default)
+the controller stays in the fallback until its context is reset.
+
+Cost (benchmarks/controller_tick.py, 2-core machine shared with other work): a tick takes
+≈ 33 µs median in isolation (Drake queries for positions/velocities, Jacobian, gravity and the
+pose; the 3-vector maths in Python floats; a handful of small numpy products), ≈ 100 µs on the
+ticks that also refresh the dynamics (mass matrix and one 13×13 inverse). Between plant steps
+the same code runs ≈ 1.6× slower than in isolation (the plant's step evicts the interpreter's
+caches). A private plant context, made once in the constructor, is the scratch space for the
+queries; it holds no controller memory (all of that is in the Context).
+"""
+
+import math
+
+import numpy as np
+from pydrake.common.eigen_geometry import Quaternion
+from pydrake.math import RotationMatrix
+from pydrake.math import inv as _inv
+from pydrake.multibody.tree import JacobianWrtVariable
+from pydrake.systems.framework import BasicVector, EventStatus, LeafSystem
+
+from pa_drake.control.tank import tank_constants, tank_step
+from pa_drake.params import ImpedanceParams, TankParams
+
+__all__ = ["TankImpedanceController"]
+
+# Tiny Tikhonov term: Λ = (J M⁻¹ Jᵀ + εI)⁻¹ (the eigenvalues of J M⁻¹ Jᵀ are ≈ 0.1–2000 at the
+# home pose): invisible in regular poses, keeps Λ finite exactly at a singularity.
+_LAMBDA_REGULARIZATION = 1e-9
+# Layout of the dynamics cache: S (7×7), N (7×7), Λ[:, 3:] (6×3), g(q) (7), tick index.
+_CACHE_SIZE = 49 + 49 + 18 + 7 + 1
+_LAMBDA = slice(98, 116)
+_GRAVITY = slice(116, 123)
+
+
+class TankImpedanceController(LeafSystem):
+    """Tank-based variable-stiffness Cartesian impedance controller of the LWR4+ (paper §2.5).
+
+    Input ports:
+        robot_state (14): q, v of the arm (``plant.get_state_output_port(arm)``).
+        desired_position (3): p_d in world, m.
+        desired_velocity (3): ṗ_d, m/s.
+        desired_acceleration (3): p̈_d, m/s².
+        variable_stiffness (3): diagonal of K_v, N/m, routed through the tank (β_r, eq 20);
+            negative entries are treated as 0, entries above ``max_stiffness`` are clamped.
+        force_feedforward (3): F_f of eqs (26)–(27), N; zero if not connected.
+
+    Output ports (each a discrete-state group, so none depends directly on an input):
+        joint_torque (7): the torque command, saturated to the joint torque limits, N·m.
+        tank_energy (1): p_t, J.
+        stiffness_scale (1): β_r applied at the last tick (0 in the fallback).
+        tool_position (3): measured tool_tip position in world at the last tick, m.
+        tool_velocity (3): measured tool_tip translational velocity, m/s.
+        fallback_active (1): 1.0 while the safe fallback is in force, else 0.0.
+    """
+
+    def __init__(self, arm_world=None, params: ImpedanceParams | None = None,
+                 tank: TankParams | None = None, time_step: float = 1e-3,
+                 fixed_stiffness=(0.0, 0.0, 0.0), desired_orientation=None, *,
+                 plant=None, frame=None, model_instance=None, torque_limits=None,
+                 posture=None):
+        """
+        Args:
+            arm_world: an :class:`pa_drake.robot.plant.ArmWorld`; or give ``plant`` and
+                ``frame`` (and ``model_instance`` when the plant has more than the arm).
+            params: impedance gains (default :class:`ImpedanceParams`).
+            tank: energy tank parameters (default :class:`TankParams`).
+            time_step: control period, s.
+            fixed_stiffness: constant translational stiffness per axis (N/m), not routed through
+                the tank, e.g. [0, 0, k_max] for Z held stiff, [0, 0, 0] for a force-controlled Z.
+            desired_orientation: Q_d as a RotationMatrix, a Quaternion or (w, x, y, z);
+                default: the tool_tip orientation at HOME_Q.
+            plant, frame, model_instance: the plant, the controlled frame and the arm's model
+                instance when ``arm_world`` is not given.
+            torque_limits: joint torque limits (7), N·m; default: the arm_world's, else the
+                plant's actuator effort limits.
+            posture: q_0 of the optional null-space posture spring (default HOME_Q).
+        """
+        super().__init__()
+        from pa_drake.robot.plant import HOME_Q, NUM_JOINTS
+
+        if arm_world is not None:
+            plant = arm_world.plant
+            frame = arm_world.tool_frame
+            model_instance = arm_world.arm
+            if torque_limits is None:
+                torque_limits = arm_world.torque_limits
+        if plant is None or frame is None:
+            raise ValueError("give arm_world, or plant and frame")
+        self._params = (params or ImpedanceParams()).validate()
+        self._tank_params = (tank or TankParams()).validate()
+        if not time_step > 0:
+            raise ValueError(f"time_step = {time_step!r} must be > 0")
+        self._dt = float(time_step)
+        n = NUM_JOINTS
+
+        # The arm's coordinates inside the plant.
+        if plant.num_positions() == n and plant.num_velocities() == n:
+            self._full = True
+            self._vsel = None
+        else:
+            if model_instance is None:
+                raise ValueError("the plant has more than the arm's 7 DoF: give model_instance")
+            if (plant.num_positions(model_instance) != n
+                    or plant.num_velocities(model_instance) != n):
+                raise ValueError("the model instance must have 7 positions and 7 velocities")
+            self._full = False
+            starts = []
+            for j in plant.GetJointIndices(model_instance):
+                joint = plant.get_joint(j)
+                if joint.num_velocities() == 1:
+                    starts.append(joint.velocity_start())
+            self._vsel = np.array(sorted(starts))
+            self._vsel_ix = np.ix_(self._vsel, self._vsel)
+        self._plant = plant
+        self._instance = model_instance
+        self._frame = frame
+        self._world = plant.world_frame()
+        self._plant_context = plant.CreateDefaultContext()
+
+        if torque_limits is None:
+            if model_instance is None:
+                indices = plant.GetJointActuatorIndices()
+            else:
+                indices = plant.GetJointActuatorIndices(model_instance)
+            torque_limits = [plant.get_joint_actuator(i).effort_limit() for i in indices]
+        self._tau_max = np.asarray(torque_limits, dtype=float).reshape(n).copy()
+        if not np.all(np.isfinite(self._tau_max)) or np.any(self._tau_max <= 0):
+            raise ValueError(f"torque limits must be finite and > 0, got {self._tau_max}")
+        self._tau_min = -self._tau_max
+
+        kf = np.asarray(fixed_stiffness, dtype=float).reshape(3)
+        if not np.all(np.isfinite(kf)) or np.any(kf < 0):
+            raise ValueError(f"fixed_stiffness must be finite and >= 0, got {kf}")
+        self._fixed_stiffness = tuple(float(min(k, self._params.max_stiffness)) for k in kf)
+
+        q_home = np.asarray(HOME_Q, dtype=float)
+        self._posture = q_home.copy() if posture is None else \
+            np.asarray(posture, dtype=float).reshape(n).copy()
+
+        # Q_d as (w, x, y, z), and the fallback's joint damping, both from the home pose.
+        self._set_arm_positions(q_home)
+        if desired_orientation is None:
+            desired_orientation = frame.CalcPoseInWorld(self._plant_context).rotation()
+        self._qd = self._quaternion_tuple(desired_orientation)
+        m_home = self._mass_matrix()
+        self._fallback_damping = self._params.fallback_damping_rate * np.diag(m_home).copy()
+
+        # Constants in plain floats for the tick.
+        p = self._params
+        self._k_rot = float(p.k_rot)
+        self._d_p = float(p.d_p)
+        self._d_r = float(p.d_r)
+        self._d_roll = float(p.d_roll)
+        self._d_null = float(p.d_null)
+        self._k_null = float(p.k_null)
+        self._k_cap = float(p.max_stiffness)
+        self._latch = p.fallback_mode == "latch"
+        self._decimation = int(p.dynamics_update_ticks)
+        self._tank = tank_constants(self._tank_params)
+        self._zero3 = np.zeros(3)
+        # Scratch matrix [[M, Jᵀ], [J, −εI]] (overwritten each tick, holds no memory).
+        self._kkt = np.zeros((2 * n - 1, 2 * n - 1))
+        self._kkt[n:, n:] = -_LAMBDA_REGULARIZATION * np.eye(n - 1)
+
+        # Ports.
+        self._in_state = self.DeclareVectorInputPort("robot_state", 2 * n)
+        self._in_pd = self.DeclareVectorInputPort("desired_position", 3)
+        self._in_vd = self.DeclareVectorInputPort("desired_velocity", 3)
+        self._in_ad = self.DeclareVectorInputPort("desired_acceleration", 3)
+        self._in_kv = self.DeclareVectorInputPort("variable_stiffness", 3)
+        self._in_ff = self.DeclareVectorInputPort("force_feedforward", 3)
+
+        self._g_tau = self.DeclareDiscreteState(n)
+        self._g_energy = self.DeclareDiscreteState(
+            BasicVector([float(self._tank_params.initial_energy)]))
+        self._g_beta = self.DeclareDiscreteState(BasicVector([1.0]))
+        self._g_pos = self.DeclareDiscreteState(3)
+        self._g_vel = self.DeclareDiscreteState(3)
+        self._g_fallback = self.DeclareDiscreteState(1)
+        # Dynamics refreshed every `dynamics_update_ticks`: S = D_n N Nᵀ (49), N (49),
+        # Λ[:, 3:], the columns of Λ that multiply [0; p̈_d] (18), the gravity torque g(q)
+        # (7; the fallback holds it when the state itself is not finite) and the tick index it
+        # was computed at (1).
+        cache = np.zeros(_CACHE_SIZE)
+        cache[-1] = -1e9
+        self._g_cache = self.DeclareDiscreteState(BasicVector(cache))
+
+        self.DeclareStateOutputPort("joint_torque", self._g_tau)
+        self.DeclareStateOutputPort("tank_energy", self._g_energy)
+        self.DeclareStateOutputPort("stiffness_scale", self._g_beta)
+        self.DeclareStateOutputPort("tool_position", self._g_pos)
+        self.DeclareStateOutputPort("tool_velocity", self._g_vel)
+        self.DeclareStateOutputPort("fallback_active", self._g_fallback)
+
+        self.DeclarePeriodicDiscreteUpdateEvent(self._dt, 0.0, self._on_tick)
+        self.DeclareInitializationDiscreteUpdateEvent(self._on_initialize)
+
+    # ------------------------------------------------------------------------------------------
+    # Introspection (read-only)
+
+    @property
+    def params(self) -> ImpedanceParams:
+        return self._params
+
+    @property
+    def tank_params(self) -> TankParams:
+        return self._tank_params
+
+    @property
+    def time_step(self) -> float:
+        return self._dt
+
+    @property
+    def fixed_stiffness(self) -> tuple[float, float, float]:
+        return self._fixed_stiffness
+
+    @property
+    def desired_quaternion(self) -> tuple[float, float, float, float]:
+        """Q_d as (w, x, y, z)."""
+        return self._qd
+
+    @property
+    def torque_limits(self) -> np.ndarray:
+        return self._tau_max.copy()
+
+    @property
+    def fallback_damping(self) -> np.ndarray:
+        """Joint damping of the safe fallback, N·m·s/rad."""
+        return self._fallback_damping.copy()
+
+    # ------------------------------------------------------------------------------------------
+    # Helpers
+
+    @staticmethod
+    def _quaternion_tuple(orientation) -> tuple[float, float, float, float]:
+        if isinstance(orientation, RotationMatrix):
+            q = orientation.ToQuaternion().wxyz()
+        elif isinstance(orientation, Quaternion):
+            q = orientation.wxyz()
+        else:
+            q = np.asarray(orientation, dtype=float).reshape(4)
+        norm = float(np.linalg.norm(q))
+        if not math.isfinite(norm) or norm < 1e-9:
+            raise ValueError(f"desired_orientation must be a finite rotation, got {orientation}")
+        return tuple(float(c) / norm for c in q)
+
+    def _set_arm_positions(self, q):
+        if self._full:
+            self._plant.SetPositions(self._plant_context, q)
+        else:
+            self._plant.SetPositions(self._plant_context, self._instance, q)
+
+    def _mass_matrix(self):
+        m = self._plant.CalcMassMatrix(self._plant_context)
+        return m if self._full else m[self._vsel_ix]
+
+    def _gravity_torque(self):
+        """g(q): the torque that holds the arm against gravity (= −τ_g of Drake)."""
+        tau_g = self._plant.CalcGravityGeneralizedForces(self._plant_context)
+        return -(tau_g if self._full else tau_g[self._vsel])
+
+    # ------------------------------------------------------------------------------------------
+    # Events
+
+    def _on_initialize(self, context, discrete_state):
+        self._tick(context, discrete_state, False)
+        return EventStatus.Succeeded()
+
+    def _on_tick(self, context, discrete_state):
+        self._tick(context, discrete_state, True)
+        return EventStatus.Succeeded()
+
+    def _tick(self, context, ds, integrate):
+        ev = self.EvalVectorInput
+        x = ev(context, 0).value()
+        pdx, pdy, pdz = ev(context, 1).value().tolist()
+        vdx, vdy, vdz = ev(context, 2).value().tolist()
+        ad = ev(context, 3).value()
+        adx, ady, adz = ad.tolist()
+        kvx, kvy, kvz = ev(context, 4).value().tolist()
+        ff = ev(context, 5)
+        ffx, ffy, ffz = ff.value().tolist() if ff is not None else (0.0, 0.0, 0.0)
+        # One sum: finite iff every entry is (inf − inf and nan stay non-finite).
+        total = (sum(x.tolist()) + pdx + pdy + pdz + vdx + vdy + vdz + adx + ady + adz
+                 + kvx + kvy + kvz + ffx + ffy + ffz)
+        in_fallback = context.get_discrete_state(self._g_fallback).GetAtIndex(0) != 0.0
+        if not math.isfinite(total) or (self._latch and in_fallback):
+            self._fallback(context, ds, x)
+            return
+
+        plant = self._plant
+        pc = self._plant_context
+        if self._full:
+            plant.SetPositionsAndVelocities(pc, x)
+            J = plant.CalcJacobianSpatialVelocity(
+                pc, JacobianWrtVariable.kV, self._frame, self._zero3, self._world, self._world)
+            g = plant.CalcGravityGeneralizedForces(pc)
+        else:
+            plant.SetPositionsAndVelocities(pc, self._instance, x)
+            J = plant.CalcJacobianSpatialVelocity(
+                pc, JacobianWrtVariable.kV, self._frame, self._zero3, self._world,
+                self._world)[:, self._vsel]
+            g = plant.CalcGravityGeneralizedForces(pc)[self._vsel]
+        X = self._frame.CalcPoseInWorld(pc)
+        p = X.translation()
+        qw, qx, qy, qz = X.rotation().ToQuaternion().wxyz().tolist()
+        px, py, pz = p.tolist()
+
+        qdot = x[7:]
+        V = J @ qdot
+        wx, wy, wz, vx, vy, vz = V.tolist()
+        kcap = self._k_cap
+        kvx = 0.0 if kvx < 0.0 else (kcap if kvx > kcap else kvx)
+        kvy = 0.0 if kvy < 0.0 else (kcap if kvy > kcap else kvy)
+        kvz = 0.0 if kvz < 0.0 else (kcap if kvz > kcap else kvz)
+
+        # Translational error, tank power and the tank step (eqs 20-21).
+        ex, ey, ez = px - pdx, py - pdy, pz - pdz
+        ux, uy, uz = vx - vdx, vy - vdy, vz - vdz
+        power = -(ex * kvx * ux + ey * kvy * uy + ez * kvz * uz)
+        d_p = self._d_p
+        energy = context.get_discrete_state(self._g_energy).GetAtIndex(0)
+        new_energy, _, _, beta_r = tank_step(
+            energy, power, d_p * (ux * ux + uy * uy + uz * uz), self._dt, self._tank)
+        if not integrate:
+            new_energy = energy
+        kfx, kfy, kfz = self._fixed_stiffness
+        fx = -d_p * ux - (beta_r * kvx + kfx) * ex - ffx
+        fy = -d_p * uy - (beta_r * kvy + kfy) * ey - ffy
+        fz = -d_p * uz - (beta_r * kvz + kfz) * ez - ffz
+
+        # Orientation: Q~ = Q ⊗ Q_d⁻¹ (world-frame error, paired with ω in world).
+        dw, dx, dy, dz = self._qd
+        ew = qw * dw + qx * dx + qy * dy + qz * dz
+        ex_ = dw * qx - qw * dx - (qy * dz - qz * dy)
+        ey_ = dw * qy - qw * dy - (qz * dx - qx * dz)
+        ez_ = dw * qz - qw * dz - (qx * dy - qy * dx)
+        if ew < 0.0:
+            ex_, ey_, ez_ = -ex_, -ey_, -ez_
+        # Tool axis (z of the tool frame) in world, for the roll/tilt split of the damping.
+        ax = 2.0 * (qx * qz + qw * qy)
+        ay = 2.0 * (qy * qz - qw * qx)
+        az = 1.0 - 2.0 * (qx * qx + qy * qy)
+        d_r = self._d_r
+        roll = (self._d_roll - d_r) * (ax * wx + ay * wy + az * wz)
+        k_rot = self._k_rot
+
+        # Dynamics: M, Λ and the dynamically consistent null space, refreshed every
+        # `dynamics_update_ticks` ticks and kept in the cache group of the discrete state.
+        tick = int(round(context.get_time() / self._dt))
+        cache = context.get_discrete_state(self._g_cache).value()
+        if tick - cache[-1] >= self._decimation or not integrate:
+            cache = self._dynamics(tick, J, g)
+            ds.set_value(self._g_cache, cache)
+        wrench = np.array((-k_rot * ex_ - d_r * wx - roll * ax,
+                           -k_rot * ey_ - d_r * wy - roll * ay,
+                           -k_rot * ez_ - d_r * wz - roll * az, fx, fy, fz))
+        if adx != 0.0 or ady != 0.0 or adz != 0.0:   # + Λ [0; p̈_d]
+            wrench += cache[_LAMBDA].reshape(6, 3) @ ad
+        tau = J.T @ wrench
+        tau -= cache[:49].reshape(7, 7) @ qdot         # τ_null = −N D_n Nᵀ q̇
+        if self._k_null > 0.0:                        # + N K_n (q_0 − q)
+            tau += cache[49:98].reshape(7, 7) @ (self._k_null * (self._posture - x[:7]))
+        tau -= g
+        tau.clip(self._tau_min, self._tau_max, out=tau)
+
+        ds.set_value(self._g_tau, tau)
+        ds.get_mutable_vector(self._g_energy).SetAtIndex(0, new_energy)
+        ds.get_mutable_vector(self._g_beta).SetAtIndex(0, beta_r)
+        ds.set_value(self._g_pos, p)
+        ds.set_value(self._g_vel, V[3:])
+        if in_fallback:
+            ds.get_mutable_vector(self._g_fallback).SetAtIndex(0, 0.0)
+
+    def _dynamics(self, tick, J, g):
+        """[S = D_n N Nᵀ, N, Λ[:, 3:], g(q), tick] at the configuration in the scratch context
+        (``J`` its Jacobian, ``g`` Drake's gravity generalized force τ_g = −g(q)).
+
+        One inverse of the saddle-point matrix [[M, Jᵀ], [J, −εI]]: its top-left block is
+        P = M⁻¹ − J# J M⁻¹ = Nᵀ M⁻¹, so N = M P, and its bottom-right block is −Λ.
+        """
+        M = self._mass_matrix()
+        kkt = self._kkt
+        kkt[:7, :7] = M
+        kkt[:7, 7:] = J.T
+        kkt[7:, :7] = J
+        inverse = _inv(kkt)
+        N = M @ inverse[:7, :7]
+        cache = np.empty(_CACHE_SIZE)
+        cache[:49] = (self._d_null * (N @ N.T)).ravel()
+        cache[49:98] = N.ravel()
+        cache[_LAMBDA] = (-inverse[7:, 10:]).ravel()
+        cache[_GRAVITY] = -g
+        cache[-1] = tick
+        return cache
+
+    def _fallback(self, context, ds, x):
+        """Gravity compensation plus joint damping; never lets a non-finite value through."""
+        q = x[:7]
+        if math.isfinite(q.sum()):
+            v = x[7:]
+            v = np.where(np.isfinite(v), v, 0.0)
+            pc = self._plant_context
+            xv = np.concatenate((q, v))
+            if self._full:
+                self._plant.SetPositionsAndVelocities(pc, xv)
+            else:
+                self._plant.SetPositionsAndVelocities(pc, self._instance, xv)
+            gravity = self._gravity_torque()
+            tau = gravity - self._fallback_damping * v
+            cache = context.get_discrete_state(self._g_cache).value()
+            cache[_GRAVITY] = gravity
+            ds.set_value(self._g_cache, cache)
+            X = self._frame.CalcPoseInWorld(pc)
+            J = self._plant.CalcJacobianTranslationalVelocity(
+                pc, JacobianWrtVariable.kV, self._frame, self._zero3, self._world, self._world)
+            if not self._full:
+                J = J[:, self._vsel]
+            ds.get_mutable_vector(self._g_pos).SetFromVector(X.translation())
+            ds.get_mutable_vector(self._g_vel).SetFromVector(J @ v)
+        else:
+            # No usable configuration: hold the gravity torque of the last finite state.
+            tau = context.get_discrete_state(self._g_cache).value()[_GRAVITY]
+        tau = np.clip(tau, self._tau_min, self._tau_max)
+        ds.get_mutable_vector(self._g_tau).SetFromVector(tau)
+        ds.get_mutable_vector(self._g_beta).SetAtIndex(0, 0.0)
+        ds.get_mutable_vector(self._g_fallback).SetAtIndex(0, 1.0)

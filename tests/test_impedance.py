@@ -1,0 +1,555 @@
+"""The tank impedance controller (paper §2.5) on the simulated arm, checked against physics."""
+
+import math
+
+import numpy as np
+import pytest
+from pydrake.multibody.tree import JacobianWrtVariable
+from pydrake.systems.framework import DiagramBuilder, LeafSystem
+from pydrake.systems.primitives import ConstantVectorSource
+
+from conftest import build_loop
+from pa_drake.control import TankImpedanceController
+from pa_drake.params import ImpedanceParams, TankParams
+from pa_drake.robot import HOME_Q, add_arm_world, home_tool_pose, set_home_pose
+
+K_MAX = 2500.0
+F = 10.0
+HOME_TIP = home_tool_pose(add_arm_world(DiagramBuilder())).translation()
+
+INPUTS = {"robot_state": 14, "desired_position": 3, "desired_velocity": 3,
+          "desired_acceleration": 3, "variable_stiffness": 3, "force_feedforward": 3}
+OUTPUTS = {"joint_torque": 7, "tank_energy": 1, "stiffness_scale": 1, "tool_position": 3,
+           "tool_velocity": 3, "fallback_active": 1}
+
+
+def _jacobian(world, context):
+    plant = world.plant
+    return plant.CalcJacobianSpatialVelocity(
+        context, JacobianWrtVariable.kV, world.tool_frame, np.zeros(3), plant.world_frame(),
+        plant.world_frame())
+
+
+# ----------------------------------------------------------------------------------------------
+# Structure
+
+
+def test_ports_and_no_direct_feedthrough():
+    world = add_arm_world(DiagramBuilder())
+    controller = TankImpedanceController(world)
+    assert {controller.get_input_port(i).get_name(): controller.get_input_port(i).size()
+            for i in range(controller.num_input_ports())} == INPUTS
+    assert {controller.get_output_port(i).get_name(): controller.get_output_port(i).size()
+            for i in range(controller.num_output_ports())} == OUTPUTS
+    for i in range(controller.num_input_ports()):
+        for o in range(controller.num_output_ports()):
+            assert not controller.HasDirectFeedthrough(i, o)
+    assert controller.time_step == 1e-3
+
+
+class _Follow(LeafSystem):
+    """A stand-in for the learning systems: desired = measured + offset (direct feedthrough)."""
+
+    def __init__(self, offset):
+        super().__init__()
+        self._offset = np.asarray(offset, float)
+        self._u = self.DeclareVectorInputPort("u", 3)
+        self.DeclareVectorOutputPort("y", 3, self._calc)
+
+    def _calc(self, context, output):
+        output.SetFromVector(self._u.Eval(context) + self._offset)
+
+
+def test_tool_position_feeds_back_without_algebraic_loop():
+    builder = DiagramBuilder()
+    world = add_arm_world(builder)
+    controller = builder.AddSystem(TankImpedanceController(world))
+    builder.Connect(world.state_output_port(), controller.GetInputPort("robot_state"))
+    builder.Connect(controller.GetOutputPort("joint_torque"), world.actuation_input_port())
+    follow = builder.AddSystem(_Follow([0.0, 0.0, 0.0]))
+    builder.Connect(controller.GetOutputPort("tool_position"), follow.get_input_port())
+    builder.Connect(follow.get_output_port(), controller.GetInputPort("desired_position"))
+    for name in ("desired_velocity", "desired_acceleration", "variable_stiffness"):
+        source = builder.AddSystem(ConstantVectorSource(np.zeros(3)))
+        builder.Connect(source.get_output_port(), controller.GetInputPort(name))
+    diagram = builder.Build()  # raises on an algebraic loop
+    from pydrake.systems.analysis import Simulator
+    simulator = Simulator(diagram)
+    set_home_pose(world, world.plant.GetMyMutableContextFromRoot(simulator.get_mutable_context()))
+    simulator.AdvanceTo(0.05)
+
+
+def test_damping_keeps_every_mode_within_the_sampling_rule():
+    """max eig(M⁻¹ (Jᵀ D_d J + N D_n Nᵀ))·dt ≤ 0.5 at HOME_Q (performance notes), and the
+    translational damping ratio at k_max along Λ's eigen-directions (documented 0.53/0.53/0.34)."""
+    world = add_arm_world(DiagramBuilder())
+    params = ImpedanceParams()
+    plant = world.plant
+    context = plant.CreateDefaultContext()
+    set_home_pose(world, context)
+    M = plant.CalcMassMatrix(context)
+    J = _jacobian(world, context)
+    z = world.tool_frame.CalcPoseInWorld(context).rotation().matrix()[:, 2]
+    D = np.zeros((6, 6))
+    D[:3, :3] = params.d_r * (np.eye(3) - np.outer(z, z)) + params.d_roll * np.outer(z, z)
+    D[3:, 3:] = params.d_p * np.eye(3)
+    lam = np.linalg.inv(J @ np.linalg.solve(M, J.T))
+    N = np.eye(7) - J.T @ (np.linalg.solve(M, J.T) @ lam).T
+    Dq = J.T @ D @ J + params.d_null * N @ N.T
+    rate = np.max(np.linalg.eigvals(np.linalg.solve(M, Dq)).real) * 1e-3
+    assert rate <= 0.5
+    zeta = params.d_p / (2 * np.sqrt(K_MAX * np.linalg.eigvalsh(lam[3:, 3:])))
+    np.testing.assert_allclose(np.sort(zeta)[::-1], [0.53, 0.53, 0.34], atol=0.01)
+    # A single rotational damping d_r on all axes would break the rule (the roll inertia).
+    D[:3, :3] = params.d_r * np.eye(3)
+    Dq = J.T @ D @ J + params.d_null * N @ N.T
+    assert np.max(np.linalg.eigvals(np.linalg.solve(M, Dq)).real) * 1e-3 > 1.0
+
+
+# ----------------------------------------------------------------------------------------------
+# Statics: stiffness, gravity, orientation
+
+
+@pytest.mark.parametrize("kappa", [1.0, 0.5])
+@pytest.mark.parametrize("axis", [0, 1, 2])
+def test_static_deflection_is_force_over_stiffness(axis, kappa):
+    k = kappa * K_MAX
+    force = np.zeros(3)
+    force[axis] = F
+    loop = build_loop(stiffness=np.full(3, k), force=force).run(1.5)
+    _, tool = loop.log("tool")
+    deflection = tool[:, -1] - loop.home_tip
+    assert deflection[axis] == pytest.approx(F / k, rel=0.05)
+    off_axis = np.delete(deflection, axis)
+    assert np.all(np.abs(off_axis) < 0.05 * F / k)
+    _, beta = loop.log("beta")
+    assert beta.min() == 1.0  # a comfortable tank never scales the stiffness
+
+
+def test_gravity_compensation_holds_the_free_arm():
+    loop = build_loop(stiffness=(0.0, 0.0, 0.0)).run(2.0)
+    _, tool = loop.log("tool")
+    drift = np.linalg.norm(tool - loop.home_tip[:, None], axis=0)
+    assert drift.max() < 1e-3
+    _, fallback = loop.log("fallback")
+    assert fallback.max() == 0.0
+
+
+def test_free_arm_comes_to_rest_after_a_nudge_without_sagging():
+    """Zero stiffness, all joints nudged at 0.05 rad/s: the damping brings the arm to rest and
+    it stays there (the position at 1 s and 2 s agree), though it is away from home."""
+    loop = build_loop(stiffness=(0.0, 0.0, 0.0))
+    loop.world.plant.SetVelocities(loop.plant_context(), loop.world.arm, np.full(7, 0.05))
+    loop.run(2.0)
+    t, tool = loop.log("tool")
+    moved = np.linalg.norm(tool[:, -1] - loop.home_tip)
+    assert moved > 1e-3
+    assert np.linalg.norm(tool[:, -1] - tool[:, np.searchsorted(t, 1.0)]) < 1e-4
+    _, X = loop.log("state")
+    assert np.abs(X[7:, -1]).max() < 1e-3
+
+
+def test_without_gravity_compensation_the_arm_would_sag():
+    """The drift check above can fail: the same arm with the gravity term removed sags."""
+    loop = build_loop(stiffness=(0.0, 0.0, 0.0))
+    controller = loop.controller
+    plant = loop.world.plant
+    original = plant.CalcGravityGeneralizedForces
+
+    class Weightless:
+        def __getattr__(self, name):
+            return getattr(plant, name)
+
+        def CalcGravityGeneralizedForces(self, context):  # noqa: N802 (Drake's name)
+            return 0.0 * original(context)
+
+    controller._plant = Weightless()
+    loop.run(0.3)
+    _, tool = loop.log("tool")
+    assert np.linalg.norm(tool[:, -1] - loop.home_tip) > 0.01
+
+
+@pytest.mark.parametrize("axis", [0, 1])
+def test_orientation_held_under_lateral_force(axis):
+    force = np.zeros(3)
+    force[axis] = F
+    loop = build_loop(stiffness=np.full(3, K_MAX), force=force).run(1.5)
+    world = loop.world
+    R0 = home_tool_pose(world).rotation()
+    R = world.tool_frame.CalcPoseInWorld(loop.plant_context()).rotation()
+    angle = R0.inverse().multiply(R).ToAngleAxis().angle()
+    assert angle < math.radians(1.0)
+    # Statics: the handle's moment about the tool tip, |r × F|, is held by k_rot ε_e with
+    # |ε_e| = sin(θ/2).
+    r = world.handle_point - world.tool_frame.GetFixedPoseInBodyFrame().translation()
+    moment = np.linalg.norm(np.cross(R.matrix() @ r, force))
+    expected = 2 * math.asin(moment / ImpedanceParams().k_rot)
+    assert angle == pytest.approx(expected, rel=0.05)
+
+
+# ----------------------------------------------------------------------------------------------
+# Passivity of eqs (24)-(25) with the tank
+
+
+def _operator_force(seed, amplitude=15.0, t_release=3.0):
+    """Seeded random operator: four sinusoids per axis (0.3-2.5 Hz), |amplitude| N, released
+    at t_release so that the arm springs back on the tank's energy."""
+    rng = np.random.default_rng(seed)
+    freq = rng.uniform(0.3, 2.5, (3, 4))
+    amp = rng.normal(0.0, 1.0, (3, 4))
+    amp *= amplitude / np.sqrt((amp ** 2).sum(axis=1, keepdims=True))
+    phase = rng.uniform(0.0, 2 * np.pi, (3, 4))
+
+    def force(t):
+        if t >= t_release:
+            return np.zeros(3)
+        return min(1.0, t / 0.2) * (amp * np.sin(2 * np.pi * freq * t + phase)).sum(axis=1)
+    return force
+
+
+_SCHEDULE = [(0.0, 0.0), (0.5, K_MAX), (1.2, 500.0), (1.8, K_MAX), (2.5, 0.0), (3.2, K_MAX)]
+
+
+def _stiffness_schedule(t):
+    """Steps up and down while the operator holds the arm away from p_d."""
+    k = 0.0
+    for start, value in _SCHEDULE:
+        if t >= start:
+            k = value
+    return np.full(3, k)
+
+
+def _energy_balance(loop, stiffness_fn, fixed=(0.0, 0.0, 0.0)):
+    """Storage, supply, dissipation and the discretisation allowance along a logged run.
+
+    V = ½ q̇ᵀ M q̇ + 2 k_rot (1 − |η̃|) + ½ p̃ᵀ K_f p̃ + p_t: eq (24) (with ẋ_d = 0, ½ṽᵀΛṽ plus the
+    null-space kinetic energy, which starts at 0) and the conservative fixed springs; V_task is
+    the same with ½ṽᵀΛṽ alone.
+    Supply: Σ F_k · (p_handle(k+1) − p_handle(k)), the work of the zero-order-held operator force
+    (= ∫ F_hᵀ ṽ dt at the tool tip).
+    Dissipation: ∫ ṽᵀ D_x ṽ with D_x = diag(d_p/2 I, D_r) (eq 25), plus the two dissipations
+    outside (22): the joints' viscous damping (0.15 N·m·s/rad) and the null-space damping.
+    Allowance: dt ∫ ṽᵀ K_d ṽ dt with the applied stiffness K_d = diag(β_r K_v + K_f, k_rot/2).
+    """
+    world, controller = loop.world, loop.controller
+    params = controller.params
+    plant = world.plant
+    t, X = loop.log("state")
+    _, energy = loop.log("energy")
+    _, beta = loop.log("beta")
+    _, force = loop.log("force")
+    dt = t[1] - t[0]
+    qd = np.array(controller.desired_quaternion)
+    p_d = loop.home_tip
+    context = plant.CreateDefaultContext()
+    n = len(t)
+    V = np.empty(n)
+    V_task = np.empty(n)
+    handle = np.empty((n, 3))
+    dissipation = np.empty(n)
+    lag = np.empty(n)
+    damping = np.array([plant.GetJointByName(f"joint_{i}", world.arm).default_damping()
+                        for i in range(1, 8)])
+    for i in range(n):
+        plant.SetPositionsAndVelocities(context, X[:, i])
+        M = plant.CalcMassMatrix(context)
+        J = _jacobian(world, context)
+        v = X[7:, i]
+        X_WT = world.tool_frame.CalcPoseInWorld(context)
+        quat = X_WT.rotation().ToQuaternion().wxyz()
+        e = X_WT.translation() - p_d
+        V[i] = (0.5 * v @ M @ v + 2 * params.k_rot * (1 - abs(quat @ qd))
+                + 0.5 * e @ (np.asarray(fixed) * e) + energy[0, i])
+        handle[i] = plant.CalcPointsPositions(
+            context, world.handle_body.body_frame(), world.handle_point,
+            plant.world_frame()).ravel()
+        twist = J @ v
+        omega, vel = twist[:3], twist[3:]
+        z = X_WT.rotation().matrix()[:, 2]
+        D_r = params.d_r * (np.eye(3) - np.outer(z, z)) + params.d_roll * np.outer(z, z)
+        X7 = np.linalg.solve(M, J.T)
+        lam_twist = np.linalg.solve(J @ X7, twist)              # Λ ṽ
+        v_null = v - X7 @ lam_twist
+        V_task[i] = V[i] - 0.5 * v @ M @ v + 0.5 * twist @ lam_twist  # ½ṽᵀΛṽ instead
+        dissipation[i] = (0.5 * params.d_p * vel @ vel + omega @ D_r @ omega
+                          + v @ (damping * v) + params.d_null * v_null @ v_null)
+        k = beta[0, i] * stiffness_fn(t[i]) + np.asarray(fixed)
+        lag[i] = vel @ (k * vel) + 0.5 * params.k_rot * omega @ omega
+    supply = np.concatenate(([0.0], np.cumsum(np.einsum("ij,ij->i", force.T[:-1],
+                                                        np.diff(handle, axis=0)))))
+    integrate = lambda y: np.concatenate(([0.0], np.cumsum(y[:-1]) * dt))  # noqa: E731
+    return (t, V, supply, integrate(dissipation), dt * integrate(lag), energy[0], V_task)
+
+
+PASSIVITY_CASES = {
+    # The paper's tank, half full: never near its bounds here (exact regime of eq 25).
+    "paper-tank": dict(tank=TankParams(), seed=1),
+    # A 1 J tank starting low: driven to both bounds (stiffness cut, full-tank dissipation).
+    "small-tank": dict(tank=TankParams(capacity=1.0, initial_energy=0.3, band=0.1, floor=0.02),
+                       seed=2),
+    # Planar task: Z held by a fixed k_max spring outside the tank.
+    "fixed-z": dict(tank=TankParams(capacity=1.0, initial_energy=0.3, band=0.1, floor=0.02),
+                    seed=3, fixed=(0.0, 0.0, K_MAX), variable_axes=(1.0, 1.0, 0.0)),
+}
+
+
+@pytest.mark.parametrize("case", list(PASSIVITY_CASES))
+def test_passivity_under_random_operator_and_stiffness_steps(case):
+    """Eqs (24)-(25) on the simulated arm: V(t) − V(0) ≤ ∫F_hᵀṽ dt − ∫ṽᵀD_xṽ dt (− the other
+    dissipations) + tolerance, at every sample, and p_t ∈ [0, p̄_t].
+
+    What is exact in discrete time: p_t ∈ [0, p̄_t] and (β_r − β) v ≤ 0 at every tick
+    (pa_drake.control.tank). What is not: the torque computed from the state at one tick acts,
+    zero-order held, over the next period (the one-tick delay), so the springs act on a state
+    ≈ dt old; like a negative damping K dt, this adds up to about dt ∫ ṽᵀ K_d ṽ dt of work that
+    no sampled power accounts for. That is the tolerance. It vanishes linearly with dt (the
+    worst residual measured 0.062 J at 1 ms, 0.031 J at 0.5 ms, 0.015 J at 0.25 ms in the
+    paper-tank case; always ≈ 0.5 of this allowance), and it is small against what a
+    non-passive controller does: without β_r the small-tank run gains 0.33 J and an empty tank
+    1.0 J (see test_passivity_check_detects_an_ungated_spring).
+    """
+    cfg = PASSIVITY_CASES[case]
+    tank = cfg["tank"]
+    fixed = cfg.get("fixed", (0.0, 0.0, 0.0))
+    axes = np.asarray(cfg.get("variable_axes", (1.0, 1.0, 1.0)))
+    schedule = lambda t: axes * _stiffness_schedule(t)  # noqa: E731
+    loop = build_loop(stiffness=schedule, force=_operator_force(cfg["seed"]), tank=tank,
+                      fixed_stiffness=fixed).run(4.0)
+    t, V, supply, dissipation, allowance, energy, V_task = _energy_balance(loop, schedule, fixed)
+    assert energy.min() >= 0.0 and energy.max() <= tank.capacity
+    # Inequality (25), integrated, with every known dissipation on the right-hand side.
+    residual = V - V[0] - supply + dissipation
+    assert np.all(residual <= allowance + 1e-6), (residual.max(), allowance[residual.argmax()])
+    # The brief form V(t) − V(0) ≤ ∫F_hᵀṽ dt (+ tolerance) follows, also for eq (24) taken
+    # literally (½ṽᵀΛṽ: without the null-space kinetic energy, which starts at 0).
+    assert np.all(V - V[0] <= supply + allowance + 1e-6)
+    assert np.all(V_task - V_task[0] <= supply + allowance + 1e-6)
+    # The run exercised the tank: real energy went in and out.
+    assert supply.max() > 2.0
+    if case == "small-tank":
+        _, beta = loop.log("beta")
+        assert beta.min() < 1.0 and energy.max() > 0.9 * tank.capacity
+
+
+def test_passivity_check_detects_an_ungated_spring(monkeypatch):
+    """The same energy balance fails for a controller that ignores the tank (β_r ≡ 1)."""
+    from pa_drake.control import impedance
+
+    original = impedance.tank_step
+
+    def ungated(*args):
+        energy, mu, beta, _ = original(*args)
+        return energy, mu, beta, 1.0
+
+    monkeypatch.setattr(impedance, "tank_step", ungated)
+    tank = TankParams(capacity=1.0, initial_energy=0.3, band=0.1, floor=0.02)
+    loop = build_loop(stiffness=_stiffness_schedule, force=_operator_force(1), tank=tank)
+    loop.run(4.0)
+    t, V, supply, dissipation, allowance, _, _ = _energy_balance(loop, _stiffness_schedule)
+    residual = V - V[0] - supply + dissipation
+    assert np.max(residual - allowance) > 0.1
+
+
+def test_empty_tank_cuts_rising_stiffness():
+    """A target 2 cm away while K_v ramps 0 → k_max. Empty tank: β_r < 1, p_t never negative,
+    and the spring cannot pull the arm to the target. A low tank (0.3 J, inside the floor band):
+    β_r < 1 while it pays. Half-full: β_r = 1 and the arm reaches the target."""
+
+    def ramp(t):
+        return np.full(3, K_MAX * min(1.0, t / 0.5))
+
+    target_offset = np.array([0.02, 0.0, 0.0])
+    results = {}
+    for label, e0 in (("empty", 0.0), ("low", 0.3), ("half", 5.0)):
+        loop = build_loop(stiffness=ramp, tank=TankParams(initial_energy=e0),
+                          desired_position=HOME_TIP + target_offset)
+        home = loop.home_tip
+        loop.run(1.5)
+        _, tool = loop.log("tool")
+        _, energy = loop.log("energy")
+        _, beta = loop.log("beta")
+        assert energy.min() >= 0.0
+        results[label] = (np.linalg.norm(tool[:, -1] - (home + target_offset)), beta.min(),
+                          energy[0, -1])
+    distance, beta_min, _ = results["empty"]
+    assert beta_min < 1.0 and distance > 0.019  # stays put: nothing to pay the spring with
+    distance, beta_min, final = results["low"]
+    assert beta_min < 1.0 and final < 0.3  # softened, and the tank paid for the motion
+    distance, beta_min, _ = results["half"]
+    assert beta_min == 1.0 and distance < 1e-3
+
+
+# ----------------------------------------------------------------------------------------------
+# Safety: non-finite inputs and saturation
+
+
+def _standalone(**kwargs):
+    world = add_arm_world(DiagramBuilder())
+    controller = TankImpedanceController(world, **kwargs)
+    context = controller.CreateDefaultContext()
+    values = {"robot_state": np.concatenate((HOME_Q, 0.1 * np.ones(7))),
+              "desired_position": home_tool_pose(world).translation() + [0.01, 0.0, 0.0],
+              "desired_velocity": np.zeros(3), "desired_acceleration": np.zeros(3),
+              "variable_stiffness": np.full(3, K_MAX)}
+    for name, value in values.items():
+        controller.GetInputPort(name).FixValue(context, value)
+    return world, controller, context, values
+
+
+def _tick(controller, context):
+    """One periodic update: the new discrete state, applied to the context."""
+    update = controller.EvalUniquePeriodicDiscreteUpdate(context)
+    context.SetDiscreteState(update)
+    out = {controller.get_output_port(i).get_name():
+           controller.get_output_port(i).Eval(context).copy()
+           for i in range(controller.num_output_ports())}
+    return out
+
+
+def _fallback_torque(world, controller, x):
+    plant = world.plant
+    context = plant.CreateDefaultContext()
+    plant.SetPositionsAndVelocities(context, x)
+    tau = -plant.CalcGravityGeneralizedForces(context) - controller.fallback_damping * x[7:]
+    return np.clip(tau, -world.torque_limits, world.torque_limits)
+
+
+@pytest.mark.parametrize("port,index", [("desired_position", 0), ("desired_velocity", 1),
+                                        ("desired_acceleration", 2), ("variable_stiffness", 2),
+                                        ("force_feedforward", 0)])
+@pytest.mark.parametrize("bad", [math.nan, math.inf])
+def test_non_finite_input_gives_the_safe_fallback(port, index, bad):
+    world, controller, context, values = _standalone()
+    normal = _tick(controller, context)
+    assert normal["fallback_active"][0] == 0.0 and np.all(np.isfinite(normal["joint_torque"]))
+    value = values.get(port, np.zeros(3)).copy()
+    value[index] = bad
+    controller.GetInputPort(port).FixValue(context, value)
+    energy = normal["tank_energy"][0]
+    out = _tick(controller, context)
+    assert out["fallback_active"][0] == 1.0
+    np.testing.assert_allclose(out["joint_torque"],
+                               _fallback_torque(world, controller, values["robot_state"]),
+                               atol=1e-9)
+    assert out["tank_energy"][0] == energy  # frozen
+
+
+def test_non_finite_state_holds_last_gravity_torque():
+    world, controller, context, values = _standalone()
+    _tick(controller, context)
+    x = values["robot_state"].copy()
+    x[3] = math.nan
+    controller.GetInputPort("robot_state").FixValue(context, x)
+    out = _tick(controller, context)
+    assert out["fallback_active"][0] == 1.0
+    hold = _fallback_torque(world, controller, np.concatenate((HOME_Q, np.zeros(7))))
+    np.testing.assert_allclose(out["joint_torque"], hold, atol=1e-9)
+
+
+@pytest.mark.parametrize("mode", ["latch", "resume"])
+def test_fallback_latches_or_resumes(mode):
+    world, controller, context, values = _standalone(params=ImpedanceParams(fallback_mode=mode))
+    normal = _tick(controller, context)["joint_torque"]
+    controller.GetInputPort("desired_position").FixValue(context, np.full(3, math.nan))
+    assert _tick(controller, context)["fallback_active"][0] == 1.0
+    controller.GetInputPort("desired_position").FixValue(context, values["desired_position"])
+    out = _tick(controller, context)
+    if mode == "latch":
+        assert out["fallback_active"][0] == 1.0
+    else:
+        assert out["fallback_active"][0] == 0.0
+        np.testing.assert_allclose(out["joint_torque"], normal, rtol=1e-6, atol=1e-6)
+
+
+def test_nan_desired_position_in_closed_loop_never_reaches_the_arm():
+    """A NaN p_d from t = 0.3 s: the applied torques stay finite, equal gravity compensation plus
+    joint damping, and the arm stays where it was."""
+    home = HOME_TIP
+
+    def desired(t):
+        return np.full(3, math.nan) if t >= 0.3 else home
+    loop = build_loop(stiffness=np.full(3, K_MAX), desired_position=desired)
+    loop.run(1.3)
+    t, torque = loop.log("torque")
+    _, X = loop.log("state")
+    _, fallback = loop.log("fallback")
+    _, tool = loop.log("tool")
+    assert np.all(np.isfinite(torque))
+    assert fallback[0, t < 0.3].max() == 0.0 and fallback[0, t > 0.302].min() == 1.0
+    # The torque logged at t_k was computed from the state logged at t_{k-1}.
+    for k in np.flatnonzero(t > 0.31)[::50]:
+        np.testing.assert_allclose(torque[:, k],
+                                   _fallback_torque(loop.world, loop.controller, X[:, k - 1]),
+                                   atol=1e-8)
+    assert np.linalg.norm(tool[:, -1] - home) < 1e-3
+
+
+def test_torques_are_saturated_to_the_joint_limits():
+    world, controller, context, values = _standalone(
+        params=ImpedanceParams(max_stiffness=5000.0))
+    controller.GetInputPort("desired_position").FixValue(context, np.array([2.0, 2.0, -2.0]))
+    controller.GetInputPort("variable_stiffness").FixValue(context, np.full(3, 1e6))
+    tau = _tick(controller, context)["joint_torque"]
+    assert np.all(np.abs(tau) <= world.torque_limits + 1e-12)
+    assert np.any(np.isclose(np.abs(tau), world.torque_limits))
+
+
+# ----------------------------------------------------------------------------------------------
+# Tracking and the dropped Coriolis feed-forward
+
+
+def test_circle_tracking_and_negligible_coriolis_feedforward():
+    """A 5 cm circle at 2.4 rad/s (paper §3.1) at κ = 1: the arm tracks within 0.5 mm, and the
+    feed-forward μ_x ẋ_d the controller leaves out (method notes §4) stays below 0.3 N.
+
+    μ_x ẋ_d = Λ (J M⁻¹ C(q, q̇) − J̇) J# ẋ_d is evaluated along the logged run: C(q, q̇)u by
+    polarisation of Drake's C(q, w)w (Christoffel form, symmetric in its two velocities) and
+    J̇u by a central difference of J along q̇.
+    """
+    radius, omega = 0.05, 2.4
+    centre = HOME_TIP - [radius, 0.0, 0.0]
+
+    def p_d(t):
+        return centre + radius * np.array([np.cos(omega * t), np.sin(omega * t), 0.0])
+
+    def v_d(t):
+        return radius * omega * np.array([-np.sin(omega * t), np.cos(omega * t), 0.0])
+
+    def a_d(t):
+        return -radius * omega ** 2 * np.array([np.cos(omega * t), np.sin(omega * t), 0.0])
+
+    loop = build_loop(stiffness=np.full(3, K_MAX), desired_position=p_d,
+                      desired_velocity=v_d, desired_acceleration=a_d).run(3.0)
+    t, tool = loop.log("tool")
+    # tool_position at t_k was measured at t_{k-1}.
+    error = np.linalg.norm(tool - np.array([p_d(s - 1e-3) for s in t]).T, axis=0)
+    assert error[t > 0.5].max() < 5e-4
+
+    world = loop.world
+    plant = world.plant
+    context = plant.CreateDefaultContext()
+    _, X = loop.log("state")
+
+    def jacobian_at(q):
+        plant.SetPositions(context, q)
+        return _jacobian(world, context)
+
+    def bias(q, w):
+        plant.SetPositionsAndVelocities(context, np.concatenate((q, w)))
+        return plant.CalcBiasTerm(context)
+
+    worst = 0.0
+    for k in np.flatnonzero(t > 0.5)[::25]:
+        q, v = X[:7, k], X[7:, k]
+        plant.SetPositionsAndVelocities(context, X[:, k])
+        M = plant.CalcMassMatrix(context)
+        J = _jacobian(world, context)
+        X7 = np.linalg.solve(M, J.T)
+        lam = np.linalg.inv(J @ X7)
+        u = X7 @ lam @ np.concatenate((np.zeros(3), v_d(t[k])))
+        Cu = 0.25 * (bias(q, v + u) - bias(q, v - u))
+        h = 1e-6
+        Jdot_u = (jacobian_at(q + h * v) - jacobian_at(q - h * v)) @ u / (2 * h)
+        mu = lam @ (J @ np.linalg.solve(M, Cu) - Jdot_u)
+        worst = max(worst, np.linalg.norm(mu[3:]))
+    assert 0.0 < worst < 0.3
