@@ -9,9 +9,12 @@ smooth grip ramp, is applied to the handle body as an ``ExternallyAppliedSpatial
 with h the hand's target (the intended tool path plus the constant tool-tip→handle offset), x and
 ẋ the handle point's position and velocity, and g ∈ [0, 1] the grip. The person grasps at the start
 of each scenario segment and lets go by the segment's release rule (κ held high, a time, never).
-On grasping, the hand holds the handle where it took it (stopping a robot that still runs the old
-task: a decisive push) and blends into the new movement over ``transition_time``:
-h(τ) = s(τ) path(τ) + (1 − s(τ)) x_grasp, with s a smooth step from 0 to 1.
+On grasping, the hand blends into the new movement over ``transition_time``:
+h(τ) = s(τ) path(τ) + (1 − s(τ)) h₀(τ), with s a smooth step from 0 to 1 and h₀ where the hand
+comes from: the point where it took the handle for the first segment (and for interventions of
+kind ``stop``, which halt the robot first), or the previous movement continuing in time for
+interventions of kind ``steer`` (the person moves along with the robot and morphs its movement
+into the new one; the force grows as the two part, and κ falls).
 
 The controller never reads this force: it sees only what the arm's joint torques reveal
 (:mod:`pa_drake.robot.force_estimate`).
@@ -147,9 +150,10 @@ class SimulatedOperator(LeafSystem):
         grip: the grip level g ∈ [0, 1] (1).
         segment: index of the active scenario segment (1), −1 before the first starts.
 
-    The person's arm stiffens to ``stiffness`` while guiding and relaxes towards
-    ``relaxed_stiffness`` over ``relax_time`` while the robot leads (κ ≥ the release level);
-    the damping scales with the square root of the stiffness.
+    The person's arm is stiff (``stiffness``) while guiding and yields as the robot takes the
+    lead: its stiffness moves towards ``relaxed_stiffness`` in proportion to how far κ has risen
+    from ``relax_from`` to the release level (first-order, time constant ``relax_time``), and
+    stiffens again when κ falls; the damping scales with the square root of the stiffness.
 
     State (discrete): [segment, grasped, ramp, hold_timer, force(3), intended(3), grasp point(3),
     relax].
@@ -254,10 +258,9 @@ class SimulatedOperator(LeafSystem):
                     s[self._GRASPED] = 0.0
             elif rule == "time" and tau >= seg.release.after:
                 s[self._GRASPED] = 0.0
-        if kappa >= seg.release.level:
-            s[self._RELAX] = min(1.0, s[self._RELAX] + self._dt / self._p.relax_time)
-        else:
-            s[self._RELAX] = max(0.0, s[self._RELAX] - self._dt / self._p.relax_time)
+        lo, hi = self._p.relax_from, seg.release.level
+        target = 1.0 if kappa >= hi else max(0.0, (kappa - lo) / (hi - lo)) if hi > lo else 0.0
+        s[self._RELAX] += (self._dt / self._p.relax_time) * (target - s[self._RELAX])
         if s[self._GRASPED] > 0:
             s[self._RAMP] = min(1.0, s[self._RAMP] + self._dt / self._p.grasp_time)
         else:
@@ -269,9 +272,16 @@ class SimulatedOperator(LeafSystem):
         if tau < T:
             r = tau / T
             blend, blend_dot = _smoothstep(r), 6.0 * r * (1.0 - r) / T
-            grasp = s[self._G]
-            target_dot = blend * target_dot + blend_dot * (target - grasp)
-            target = grasp + blend * (target - grasp)
+            if k > 0 and self._p.intervention == "steer":
+                before = self._paths[k - 1]
+                tau_before = t - self._segments[k - 1].start
+                origin = before.position(tau_before)
+                origin_dot = before.velocity(tau_before)
+            else:
+                origin, origin_dot = s[self._G], 0.0
+            target_dot = (blend * target_dot + (1.0 - blend) * origin_dot
+                          + blend_dot * (target - origin))
+            target = origin + blend * (target - origin)
         s[self._X] = target
         grip = _smoothstep(s[self._RAMP])
         if grip > 0.0:

@@ -116,6 +116,8 @@ def build_loop(*, stiffness=(0.0, 0.0, 0.0), force=None, desired_position=None,
         "tool": LogVectorOutput(controller.GetOutputPort("tool_position"), builder, period),
         "fallback": LogVectorOutput(controller.GetOutputPort("fallback_active"), builder,
                                     period),
+        "damping": LogVectorOutput(controller.GetOutputPort("translational_damping"), builder,
+                                   period),
     }
     if force is not None:
         fn = force if callable(force) else (lambda t, f=np.asarray(force, float): f)

@@ -20,7 +20,7 @@ HOME_TIP = home_tool_pose(add_arm_world(DiagramBuilder())).translation()
 INPUTS = {"robot_state": 14, "desired_position": 3, "desired_velocity": 3,
           "desired_acceleration": 3, "variable_stiffness": 3, "force_feedforward": 3}
 OUTPUTS = {"joint_torque": 7, "tank_energy": 1, "stiffness_scale": 1, "tool_position": 3,
-           "tool_velocity": 3, "fallback_active": 1}
+           "tool_velocity": 3, "fallback_active": 1, "translational_damping": 3}
 
 
 def _jacobian(world, context):
@@ -140,11 +140,12 @@ def test_free_arm_comes_to_rest_after_a_nudge_without_sagging():
     it stays there (the position at 1 s and 2 s agree), though it is away from home."""
     loop = build_loop(stiffness=(0.0, 0.0, 0.0))
     loop.world.plant.SetVelocities(loop.plant_context(), loop.world.arm, np.full(7, 0.05))
-    loop.run(2.0)
+    loop.run(3.0)
     t, tool = loop.log("tool")
     moved = np.linalg.norm(tool[:, -1] - loop.home_tip)
     assert moved > 1e-3
-    assert np.linalg.norm(tool[:, -1] - tool[:, np.searchsorted(t, 1.0)]) < 1e-4
+    # d_p,min = 20 N·s/m on Λ ≤ 8.9 kg: time constant ≤ 0.45 s, so at rest well before 2 s.
+    assert np.linalg.norm(tool[:, -1] - tool[:, np.searchsorted(t, 2.0)]) < 1e-4
     _, X = loop.log("state")
     assert np.abs(X[7:, -1]).max() < 1e-3
 
@@ -227,7 +228,8 @@ def _energy_balance(loop, stiffness_fn, fixed=(0.0, 0.0, 0.0)):
     the same with ½ṽᵀΛṽ alone.
     Supply: Σ F_k · (p_handle(k+1) − p_handle(k)), the work of the zero-order-held operator force
     (= ∫ F_hᵀ ṽ dt at the tool tip).
-    Dissipation: ∫ ṽᵀ D_x ṽ with D_x = diag(d_p/2 I, D_r) (eq 25), plus the two dissipations
+    Dissipation: ∫ ṽᵀ D_x ṽ with D_x = diag(d_i/2, D_r) (eq 25; d_i the translational damping the
+    controller applied, logged from its ``translational_damping`` port), plus the two dissipations
     outside (22): the joints' viscous damping (0.15 N·m·s/rad) and the null-space damping.
     Allowance: dt ∫ ṽᵀ K_d ṽ dt with the applied stiffness K_d = diag(β_r K_v + K_f, k_rot/2).
     """
@@ -238,6 +240,7 @@ def _energy_balance(loop, stiffness_fn, fixed=(0.0, 0.0, 0.0)):
     _, energy = loop.log("energy")
     _, beta = loop.log("beta")
     _, force = loop.log("force")
+    _, d_trans = loop.log("damping")
     dt = t[1] - t[0]
     qd = np.array(controller.desired_quaternion)
     p_d = loop.home_tip
@@ -271,7 +274,7 @@ def _energy_balance(loop, stiffness_fn, fixed=(0.0, 0.0, 0.0)):
         lam_twist = np.linalg.solve(J @ X7, twist)              # Λ ṽ
         v_null = v - X7 @ lam_twist
         V_task[i] = V[i] - 0.5 * v @ M @ v + 0.5 * twist @ lam_twist  # ½ṽᵀΛṽ instead
-        dissipation[i] = (0.5 * params.d_p * vel @ vel + omega @ D_r @ omega
+        dissipation[i] = (0.5 * vel @ (d_trans[:, i] * vel) + omega @ D_r @ omega
                           + v @ (damping * v) + params.d_null * v_null @ v_null)
         k = beta[0, i] * stiffness_fn(t[i]) + np.asarray(fixed)
         lag[i] = vel @ (k * vel) + 0.5 * params.k_rot * omega @ omega
@@ -281,9 +284,26 @@ def _energy_balance(loop, stiffness_fn, fixed=(0.0, 0.0, 0.0)):
     return (t, V, supply, integrate(dissipation), dt * integrate(lag), energy[0], V_task)
 
 
+def _stiffness_ramps(t):
+    """The same levels reached at the rate eq (4) allows at most near κ = 1 (≈ 1/s of k_max)."""
+    k = 0.0
+    for start, value in _SCHEDULE:
+        if t >= start:
+            k = value if start == 0.0 else k + np.clip(value - k, -K_MAX * (t - start),
+                                                       K_MAX * (t - start))
+    return np.full(3, k)
+
+
+#: The paper's constant D_d (the default schedules the damping with the stiffness).
+CONSTANT_DAMPING = ImpedanceParams(d_p_min=ImpedanceParams().d_p)
+
 PASSIVITY_CASES = {
     # The paper's tank, half full: never near its bounds here (exact regime of eq 25).
     "paper-tank": dict(tank=TankParams(), seed=1),
+    # Default (stiffness-scheduled) damping: the stiffness ramps as eq (4) would move it; a step
+    # onto an arm that light damping let stray far is a discretisation stress the one-tick
+    # allowance does not cover (0.07 J over it).
+    "scheduled-damping": dict(tank=TankParams(), seed=1, damping="scheduled"),
     # A 1 J tank starting low: driven to both bounds (stiffness cut, full-tank dissipation).
     "small-tank": dict(tank=TankParams(capacity=1.0, initial_energy=0.3, band=0.1, floor=0.02),
                        seed=2),
@@ -312,9 +332,12 @@ def test_passivity_under_random_operator_and_stiffness_steps(case):
     tank = cfg["tank"]
     fixed = cfg.get("fixed", (0.0, 0.0, 0.0))
     axes = np.asarray(cfg.get("variable_axes", (1.0, 1.0, 1.0)))
-    schedule = lambda t: axes * _stiffness_schedule(t)  # noqa: E731
+    scheduled = cfg.get("damping") == "scheduled"
+    levels = _stiffness_ramps if scheduled else _stiffness_schedule
+    schedule = lambda t: axes * levels(t)  # noqa: E731
+    params = ImpedanceParams() if scheduled else CONSTANT_DAMPING
     loop = build_loop(stiffness=schedule, force=_operator_force(cfg["seed"]), tank=tank,
-                      fixed_stiffness=fixed).run(4.0)
+                      fixed_stiffness=fixed, params=params).run(4.0)
     t, V, supply, dissipation, allowance, energy, V_task = _energy_balance(loop, schedule, fixed)
     assert energy.min() >= 0.0 and energy.max() <= tank.capacity
     # Inequality (25), integrated, with every known dissipation on the right-hand side.
@@ -343,7 +366,8 @@ def test_passivity_check_detects_an_ungated_spring(monkeypatch):
 
     monkeypatch.setattr(impedance, "tank_step", ungated)
     tank = TankParams(capacity=1.0, initial_energy=0.3, band=0.1, floor=0.02)
-    loop = build_loop(stiffness=_stiffness_schedule, force=_operator_force(1), tank=tank)
+    loop = build_loop(stiffness=_stiffness_schedule, force=_operator_force(1), tank=tank,
+                      params=CONSTANT_DAMPING)
     loop.run(4.0)
     t, V, supply, dissipation, allowance, _, _ = _energy_balance(loop, _stiffness_schedule)
     residual = V - V[0] - supply + dissipation

@@ -13,7 +13,16 @@ Cartesian impedance (19) without inertia reshaping (desired inertia = the arm's 
   energy tank and K_f = diag(fixed_stiffness) an ordinary, conservative spring (e.g. Z held at
   k_max in the planar task); rotation k_rot on ε_e (torque −k_rot ε_e, i.e. k_rot/2 per radian
   for small angles, with potential 2 k_rot (1 − |η̃|) = k_rot |Q − Q_d|² of eq 24).
-* D_d: d_p I on the translational error velocity; on rotation d_r about the two axes normal to
+* Engagement of the reference. Per translational axis s_i = √(K_i/k_d) ∈ [0, 1] (K_i = K_v,i +
+  K_f,i, capped at k_d): the axis is damped with d_i = d_p,min + (d_p − d_p,min) s_i and driven
+  along s_i ṗ_d, s_i p̈_d. A stiff axis (κ = 1) gets exactly the paper's law; an axis the person
+  guides with zero stiffness (κ = 0) is "passively guided" as the paper's §2.1 says — gravity
+  compensation and light damping — instead of being pushed along the velocity and acceleration
+  of a DMP that is still learning (with the full reference, the arm followed the DMP's p̈_d, the
+  DMP learned the arm's acceleration back from eq 18, and a 1-2 Hz ripple sustained itself:
+  20-50 N against the person for 30 s after an intervention). Positive time-varying damping keeps
+  (25) with d_p/2 replaced by d_i/2, and the tank is charged with the damping power actually
+  dissipated, Σ d_i ṽ_i², as in eq 21. On rotation, d_r about the two axes normal to
   the tool axis and d_roll about it. The paper's D_d has one d_r; a single value cannot suit
   both the tilt inertia (≈ 0.13–0.21 kg·m² at the tool tip) and the roll inertia of joint 7
   and the tool (5.5e-4 kg·m²) at a 1 ms period. D_d stays positive definite, so (25) holds with
@@ -203,6 +212,8 @@ class TankImpedanceController(LeafSystem):
         p = self._params
         self._k_rot = float(p.k_rot)
         self._d_p = float(p.d_p)
+        self._d_p_min = min(float(p.d_p_min), self._d_p)
+        self._k_d = float(p.damping_reference_stiffness)
         self._d_r = float(p.d_r)
         self._d_roll = float(p.d_roll)
         self._d_null = float(p.d_null)
@@ -231,6 +242,7 @@ class TankImpedanceController(LeafSystem):
         self._g_pos = self.DeclareDiscreteState(3)
         self._g_vel = self.DeclareDiscreteState(3)
         self._g_fallback = self.DeclareDiscreteState(1)
+        self._g_damping = self.DeclareDiscreteState(BasicVector([self._d_p] * 3))
         # Dynamics refreshed every `dynamics_update_ticks`: S = D_n N Nᵀ (49), N (49),
         # Λ[:, 3:], the columns of Λ that multiply [0; p̈_d] (18), the gravity torque g(q)
         # (7; the fallback holds it when the state itself is not finite) and the tick index it
@@ -245,6 +257,7 @@ class TankImpedanceController(LeafSystem):
         self.DeclareStateOutputPort("tool_position", self._g_pos)
         self.DeclareStateOutputPort("tool_velocity", self._g_vel)
         self.DeclareStateOutputPort("fallback_active", self._g_fallback)
+        self.DeclareStateOutputPort("translational_damping", self._g_damping)
 
         self.DeclarePeriodicDiscreteUpdateEvent(self._dt, 0.0, self._on_tick)
         self.DeclareInitializationDiscreteUpdateEvent(self._on_initialize)
@@ -368,20 +381,27 @@ class TankImpedanceController(LeafSystem):
         kvy = 0.0 if kvy < 0.0 else (kcap if kvy > kcap else kvy)
         kvz = 0.0 if kvz < 0.0 else (kcap if kvz > kcap else kvz)
 
+        # Per-axis engagement s = √(K/k_d) ∈ [0, 1] of the reference: it schedules the damping
+        # and scales the reference velocity and acceleration the arm is driven along.
+        kfx, kfy, kfz = self._fixed_stiffness
+        k_d = self._k_d
+        sx = math.sqrt(min(1.0, (kvx + kfx) / k_d))
+        sy = math.sqrt(min(1.0, (kvy + kfy) / k_d))
+        sz = math.sqrt(min(1.0, (kvz + kfz) / k_d))
+        d_min, d_span = self._d_p_min, self._d_p - self._d_p_min
+        dpx, dpy, dpz = d_min + d_span * sx, d_min + d_span * sy, d_min + d_span * sz
         # Translational error, tank power and the tank step (eqs 20-21).
         ex, ey, ez = px - pdx, py - pdy, pz - pdz
-        ux, uy, uz = vx - vdx, vy - vdy, vz - vdz
+        ux, uy, uz = vx - sx * vdx, vy - sy * vdy, vz - sz * vdz
         power = -(ex * kvx * ux + ey * kvy * uy + ez * kvz * uz)
-        d_p = self._d_p
         energy = context.get_discrete_state(self._g_energy).GetAtIndex(0)
         new_energy, _, _, beta_r = tank_step(
-            energy, power, d_p * (ux * ux + uy * uy + uz * uz), self._dt, self._tank)
+            energy, power, dpx * ux * ux + dpy * uy * uy + dpz * uz * uz, self._dt, self._tank)
         if not integrate:
             new_energy = energy
-        kfx, kfy, kfz = self._fixed_stiffness
-        fx = -d_p * ux - (beta_r * kvx + kfx) * ex - ffx
-        fy = -d_p * uy - (beta_r * kvy + kfy) * ey - ffy
-        fz = -d_p * uz - (beta_r * kvz + kfz) * ez - ffz
+        fx = -dpx * ux - (beta_r * kvx + kfx) * ex - ffx
+        fy = -dpy * uy - (beta_r * kvy + kfy) * ey - ffy
+        fz = -dpz * uz - (beta_r * kvz + kfz) * ez - ffz
 
         # Orientation: Q~ = Q ⊗ Q_d⁻¹ (world-frame error, paired with ω in world).
         dw, dx, dy, dz = self._qd
@@ -409,8 +429,8 @@ class TankImpedanceController(LeafSystem):
         wrench = np.array((-k_rot * ex_ - d_r * wx - roll * ax,
                            -k_rot * ey_ - d_r * wy - roll * ay,
                            -k_rot * ez_ - d_r * wz - roll * az, fx, fy, fz))
-        if adx != 0.0 or ady != 0.0 or adz != 0.0:   # + Λ [0; p̈_d]
-            wrench += cache[_LAMBDA].reshape(6, 3) @ ad
+        if adx != 0.0 or ady != 0.0 or adz != 0.0:   # + Λ [0; s p̈_d]
+            wrench += cache[_LAMBDA].reshape(6, 3) @ np.array((sx * adx, sy * ady, sz * adz))
         tau = J.T @ wrench
         tau -= cache[:49].reshape(7, 7) @ qdot         # τ_null = −N D_n Nᵀ q̇
         if self._k_null > 0.0:                        # + N K_n (q_0 − q)
@@ -423,6 +443,10 @@ class TankImpedanceController(LeafSystem):
         ds.get_mutable_vector(self._g_beta).SetAtIndex(0, beta_r)
         ds.set_value(self._g_pos, p)
         ds.set_value(self._g_vel, V[3:])
+        damping = ds.get_mutable_vector(self._g_damping)
+        damping.SetAtIndex(0, dpx)
+        damping.SetAtIndex(1, dpy)
+        damping.SetAtIndex(2, dpz)
         if in_fallback:
             ds.get_mutable_vector(self._g_fallback).SetAtIndex(0, 0.0)
 
