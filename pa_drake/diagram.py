@@ -17,6 +17,13 @@ The diagram is one loop at the control period ``task.time_step``::
       └─ state, joint_torque ──► ExternalForceEstimator ──F_h──► RoleAllocation
     SimulatedOperator ──ExternallyAppliedSpatialForce──► plant
 
+Wiping (a table and ``task.force_controlled_axis``, paper §3.2): zero stiffness along the surface
+normal, and ``F_h, tool_position ──► NormalForceController ──F_f──► controller.force_feedforward``
+(eqs 26–27); the role allocation sees only the in-plane components of F_h (a MatrixGain selects
+them, force_dim = 2) and starts with the first demonstration, while the force law's approach
+brings the sponge onto the table. With ``table.drops`` the table is a PD-held body whose desired
+height follows the drops (a surface fault).
+
 Every feedback signal is a discrete state output, so the diagram has no algebraic loop.
 """
 
@@ -31,15 +38,18 @@ from pydrake.systems.primitives import (
     LinearSystem,
     LogVectorOutput,
     MatrixGain,
+    TrajectorySource,
 )
+from pydrake.trajectories import PiecewisePolynomial
 
+from pa_drake.control.force import NormalForceController, SurfaceContactForce
 from pa_drake.control.impedance import TankImpedanceController
 from pa_drake.learning.dmp import PeriodicDmp
 from pa_drake.learning.oscillators import AdaptiveFrequencyOscillators
 from pa_drake.learning.role_allocation import RoleAllocation
 from pa_drake.operator import SimulatedOperator
 from pa_drake.robot.force_estimate import ExternalForceEstimator
-from pa_drake.robot.plant import add_arm_world
+from pa_drake.robot.plant import TABLE_VISUAL_CENTER_XY, add_arm_world
 from pa_drake.scenario import Scenario
 
 #: Cut-off of the low-pass filter on the differentiated tool velocity (the p̈ of eq 18) [Hz].
@@ -105,15 +115,25 @@ def build_simulation(scenario: Scenario, meshcat=None) -> Simulation:
     held = np.eye(3) - S.T @ S
 
     builder = DiagramBuilder()
-    table_height = scenario.table.height if scenario.table is not None else None
-    world = add_arm_world(builder, time_step=dt, table_height=table_height)
+    table = scenario.table
+    table_height = table.height if table is not None else None
+    force_axis = task.force_axis_index() if table is not None else None
+    if table is not None:
+        world = add_arm_world(builder, time_step=dt, table_height=table_height,
+                              table_normal=table.unit_normal(), movable_table=bool(table.drops))
+    else:
+        world = add_arm_world(builder, time_step=dt, table_height=table_height)
     plant = world.plant
     q_home = np.radians(task.home_joint_positions_deg)
     X_home = tool_pose_at(world, q_home)
     p_home = X_home.translation().copy()
+    if force_axis is not None:
+        _check_approach(scenario, world.table_normal, p_home)
 
     k_max = task.role_allocation.k_max
     fixed_stiffness = k_max * np.diag(held)
+    if force_axis is not None:
+        fixed_stiffness[force_axis] = 0.0      # K^Z = 0 along the surface normal (§3.2)
     controller = builder.AddNamedSystem("controller", TankImpedanceController(
         world, params=task.impedance, tank=task.tank, time_step=dt,
         fixed_stiffness=fixed_stiffness, desired_orientation=X_home.rotation(), posture=q_home))
@@ -145,8 +165,20 @@ def build_simulation(scenario: Scenario, meshcat=None) -> Simulation:
     oscillators = builder.AddNamedSystem("oscillators", AdaptiveFrequencyOscillators(
         m, task.oscillators, time_step=dt))
     dmp = builder.AddNamedSystem("dmp", PeriodicDmp(m, task.dmp, time_step=dt))
-    role = builder.AddNamedSystem("role_allocation", RoleAllocation(
-        m, force_dim=3, params=task.role_allocation, time_step=dt))
+    if force_axis is None:
+        role = builder.AddNamedSystem("role_allocation", RoleAllocation(
+            m, force_dim=3, params=task.role_allocation, time_step=dt))
+        role_force = estimator.GetOutputPort("external_force")
+    else:
+        # Only the in-plane components of F_h count for eq (4) (§3.2); κ starts with the
+        # person's first demonstration, after the approach.
+        role = builder.AddNamedSystem("role_allocation", RoleAllocation(
+            m, force_dim=2, params=task.role_allocation, time_step=dt,
+            start_time=scenario.segments[0].start))
+        in_plane = np.delete(np.eye(3), force_axis, axis=0)
+        select_f = builder.AddNamedSystem("select_in_plane_force", MatrixGain(in_plane))
+        builder.Connect(estimator.GetOutputPort("external_force"), select_f.get_input_port())
+        role_force = select_f.get_output_port()
     kappa = role.GetOutputPort("automation_level")
 
     builder.Connect(select_p.get_output_port(), oscillators.GetInputPort("measured_position"))
@@ -158,8 +190,7 @@ def build_simulation(scenario: Scenario, meshcat=None) -> Simulation:
     builder.Connect(select_p.get_output_port(), dmp.GetInputPort("measured_position"))
     builder.Connect(select_v.get_output_port(), dmp.GetInputPort("measured_velocity"))
     builder.Connect(lowpass.get_output_port(), dmp.GetInputPort("measured_acceleration"))
-    builder.Connect(estimator.GetOutputPort("external_force"),
-                    role.GetInputPort("external_force"))
+    builder.Connect(role_force, role.GetInputPort("external_force"))
     builder.Connect(select_p.get_output_port(), role.GetInputPort("measured_position"))
     builder.Connect(dmp.GetOutputPort("desired_position"), role.GetInputPort("desired_position"))
 
@@ -213,17 +244,96 @@ def build_simulation(scenario: Scenario, meshcat=None) -> Simulation:
     log("grip", operator.GetOutputPort("grip"))
     log("segment", operator.GetOutputPort("segment"))
 
+    systems = {}
+    if force_axis is not None:
+        systems.update(_add_force_control(builder, scenario, world, controller, estimator, log))
+
     if meshcat is not None:
-        from pydrake.geometry import MeshcatVisualizer, MeshcatVisualizerParams
-        MeshcatVisualizer.AddToBuilder(builder, world.scene_graph, meshcat,
-                                       MeshcatVisualizerParams(publish_period=1 / 32))
+        # The arm, tool and table, and the review drawing (pa_drake.viz); both only read ports.
+        from pa_drake.viz import add_review_visualization
+        add_review_visualization(
+            builder, meshcat, world,
+            tool_position=controller.GetOutputPort("tool_position"),
+            desired_position=embed_p.get_output_port(),
+            intended_position=operator.GetOutputPort("intended_position"),
+            hand_force=operator.GetOutputPort("hand_force"),
+            grip=operator.GetOutputPort("grip"),
+            automation_level=kappa,
+            common_frequency=oscillators.GetOutputPort("common_frequency"),
+            tank_energy=controller.GetOutputPort("tank_energy"),
+            tip_to_handle=_tip_to_handle_in_world(world, q_home),
+            tank_capacity=task.tank.capacity, handle_axis=X_home.rotation().matrix()[:, 1])
 
     diagram = builder.Build()
     diagram.set_name("progressive_automation")
-    systems = dict(controller=controller, force_estimator=estimator, oscillators=oscillators,
+    systems.update(controller=controller, force_estimator=estimator, oscillators=oscillators,
                    dmp=dmp, role_allocation=role, operator=operator)
     return Simulation(scenario=scenario, diagram=diagram, world=world, systems=systems,
                       loggers=loggers, learned_axes=axes, home_tool_position=p_home)
+
+
+def _check_approach(scenario: Scenario, normal, p_home) -> None:
+    """The force law's approach must reach the table from the home pose: the tool tip starts
+    above the surface, within the travel guard's reach."""
+    fc = scenario.task.force_control
+    center = np.array([*TABLE_VISUAL_CENTER_XY, scenario.table.height])
+    gap = float(np.dot(normal, p_home - center))
+    # The contact counts from f_n ≥ contact_threshold (2 N: ≈1 mm of compression).
+    reach = fc.travel_limit - fc.travel_fade - 0.002
+    if not 0.0 < gap <= reach:
+        raise ValueError(
+            f"table.height = {scenario.table.height!r} is out of range for force-controlled "
+            f"wiping: the tool tip at the home pose is {gap * 1e3:.1f} mm above the surface; it "
+            f"must start above it and within {reach * 1e3:.1f} mm (task.force_control."
+            "travel_limit - travel_fade, less 2 mm for the sponge to feel the contact)")
+
+
+def _add_force_control(builder, scenario: Scenario, world, controller, estimator, log) -> dict:
+    """The normal-force law (eqs 26–27), its logs, the contact ground truth and the table's
+    motion (surface faults)."""
+    task = scenario.task
+    dt = task.time_step
+    plant = world.plant
+    # The normal axis has no stiffness; the impedance damps such an axis with d_p,min only. The
+    # force law tops it up to the paper's constant d_p (D_d = d_p I in eq 19).
+    imp = task.impedance
+    normal_damping = max(0.0, imp.d_p - getattr(imp, "d_p_min", imp.d_p))
+    force = builder.AddNamedSystem("force_controller", NormalForceController(
+        world.table_normal, params=task.force_control, time_step=dt,
+        normal_damping=normal_damping))
+    builder.Connect(estimator.GetOutputPort("external_force"),
+                    force.GetInputPort("external_force"))
+    builder.Connect(controller.GetOutputPort("tool_position"), force.GetInputPort("tool_position"))
+    builder.Connect(controller.GetOutputPort("tool_velocity"), force.GetInputPort("tool_velocity"))
+    builder.Connect(force.GetOutputPort("force_feedforward"),
+                    controller.GetInputPort("force_feedforward"))
+    for name in ("normal_force", "set_point", "force_feedforward", "integral", "contact",
+                 "travel"):
+        log("force_integral" if name == "integral" else name, force.GetOutputPort(name))
+    contact = builder.AddNamedSystem("surface_contact_force", SurfaceContactForce(
+        plant.GetCollisionGeometriesForBody(world.handle_body), world.table_geometry))
+    builder.Connect(plant.get_contact_results_output_port(),
+                    contact.GetInputPort("contact_results"))
+    log("surface_contact_force", contact.GetOutputPort("force"))
+    systems = dict(force_controller=force, surface_contact_force=contact)
+    if world.table_instance is not None:
+        times, heights = [0.0], [0.0]
+        for d in scenario.table.drops:
+            for t, q in ((d.start, 0.0), (d.start + d.drop_time, -d.depth),
+                         (d.start + d.drop_time + d.duration, -d.depth), (d.end, 0.0)):
+                if t > times[-1]:
+                    times.append(t)
+                    heights.append(q)
+        times.append(max(times[-1], scenario.duration) + 1.0)
+        heights.append(0.0)
+        samples = np.vstack([heights, np.zeros(len(heights))])
+        source = builder.AddNamedSystem("table_motion", TrajectorySource(
+            PiecewisePolynomial.FirstOrderHold(times, samples)))
+        builder.Connect(source.get_output_port(),
+                        plant.get_desired_state_input_port(world.table_instance))
+        log("table_position", plant.get_state_output_port(world.table_instance))
+        systems["table_motion"] = source
+    return systems
 
 
 def _tip_to_handle_in_world(world, q) -> np.ndarray:

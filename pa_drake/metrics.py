@@ -15,7 +15,17 @@ Definitions (SI units; a figure that does not apply is ``None``, written as JSON
 * ``peak_operator_force`` — largest ‖force the person applied‖ in the segment; ``peak_estimated_force``
   the largest ‖F_h‖ the robot estimated.
 * run level: ``tank_min``, ``tank_max``, ``max_z_deviation`` (largest |z − z(0)| of the tool tip
-  when z is not learned), ``sim_time``, ``wall_time``, ``real_time_factor``.
+  when z is neither learned nor force-controlled), ``sim_time``, ``wall_time``,
+  ``real_time_factor``.
+* wiping (a force-controlled axis, :func:`wiping_metrics`), over the *autonomous part* (the union
+  of the segments' autonomous windows): ``normal_force_mean`` and ``normal_force_rms_error``
+  (RMS of f_n − f_sp) of the normal force the robot estimates (f_n = n · F_h, the force law's
+  input), ``contact_lost`` (the contact force, as estimated or as the plant reports it, fell
+  below the force law's ``contact_threshold`` at some sample), ``min_automation_after_release``
+  (smallest κ), and for the record ``surface_force_mean`` (the plant's contact force along n),
+  ``in_plane_force_rms``/``_max`` (‖in-plane F_h‖: the friction the robot feels),
+  ``in_plane_error_rms``/``_max`` (‖p − p_d‖ on the learned axes), ``contact_time`` (first
+  contact) and ``autonomous_path_rms`` (largest over the segments).
 """
 
 import math
@@ -114,16 +124,80 @@ def run_metrics(scenario: Scenario, signals: dict, wall_time: float) -> dict:
     tank = signals["tank_energy"][:, 0]
     pos = signals["tool_position"]
     learned = set(int(a) for a in signals["learned_axes"])
-    z_dev = float(np.abs(pos[:, 2] - pos[0, 2]).max()) if 2 not in learned else None
+    force_axis = scenario.task.force_axis_index()
+    z_dev = (float(np.abs(pos[:, 2] - pos[0, 2]).max())
+             if 2 not in learned and force_axis != 2 else None)
     sim_time = float(t[-1])
-    return dict(
-        segments=segment_metrics(scenario, signals),
+    segments = segment_metrics(scenario, signals)
+    out = dict(
+        segments=segments,
         tank_min=float(tank.min()), tank_max=float(tank.max()),
         max_z_deviation=z_dev,
         fallback_steps=int((signals["fallback_active"][:, 0] > 0).sum()),
         sim_time=sim_time, wall_time=float(wall_time),
         real_time_factor=sim_time / wall_time if wall_time > 0 else None,
     )
+    if force_axis is not None and "normal_force" in signals:
+        out.update(wiping_metrics(scenario, signals, segments))
+    return out
+
+
+def autonomous_mask(scenario: Scenario, signals: dict, segments: list[dict]) -> np.ndarray:
+    """Samples in the autonomous windows: from each release to the next segment (or the end)."""
+    t = signals["time"]
+    mask = np.zeros(len(t), dtype=bool)
+    for s in segments:
+        if s["release_time"] is None:
+            continue
+        i = s["index"]
+        stop = scenario.segments[i + 1].start if i + 1 < len(scenario.segments) else t[-1]
+        mask |= (t >= s["release_time"]) & (t <= stop)
+    return mask
+
+
+def wiping_metrics(scenario: Scenario, signals: dict, segments: list[dict],
+                   mask: np.ndarray | None = None) -> dict:
+    """The normal-force and friction figures of the wiping task over the autonomous part
+    (or over ``mask``); see the module docstring."""
+    t = signals["time"]
+    fc = scenario.task.force_control
+    n = np.asarray(scenario.table.unit_normal())
+    axes = [int(a) for a in signals["learned_axes"]]
+    plane = [k for k in range(3) if k != scenario.task.force_axis_index()]
+    if mask is None:
+        mask = autonomous_mask(scenario, signals, segments)
+    fn = signals["normal_force"][:, 0]
+    contact = signals["contact"][:, 0]
+    hit = np.flatnonzero(contact > 0.5)
+    out = dict(normal_force_mean=None, normal_force_rms_error=None, normal_force_min=None,
+               normal_force_max=None, contact_lost=None, min_automation_after_release=None,
+               surface_force_mean=None, in_plane_force_rms=None, in_plane_force_max=None,
+               in_plane_error_rms=None, in_plane_error_max=None,
+               contact_time=float(t[hit[0]]) if hit.size else None,
+               autonomous_path_rms=None, autonomous_time=float(mask.sum()) * (
+                   float(t[1] - t[0]) if len(t) > 1 else 0.0))
+    rms = [s["autonomous_path_rms"] for s in segments if s["autonomous_path_rms"] is not None]
+    if rms:
+        out["autonomous_path_rms"] = float(max(rms))
+    if not mask.any():
+        return out
+    f = fn[mask]
+    true_fn = signals["surface_contact_force"][mask] @ n
+    f_xy = np.linalg.norm(signals["external_force"][mask][:, plane], axis=1)
+    err = np.linalg.norm(signals["tool_position"][mask][:, axes]
+                         - signals["desired_position"][mask][:, axes], axis=1)
+    out.update(
+        normal_force_mean=float(f.mean()),
+        normal_force_rms_error=float(np.sqrt(np.mean((f - fc.set_point) ** 2))),
+        normal_force_min=float(f.min()), normal_force_max=float(f.max()),
+        contact_lost=bool(f.min() < fc.contact_threshold
+                          or true_fn.min() < fc.contact_threshold),
+        min_automation_after_release=float(signals["automation_level"][mask, 0].min()),
+        surface_force_mean=float(true_fn.mean()),
+        in_plane_force_rms=float(np.sqrt(np.mean(f_xy ** 2))),
+        in_plane_force_max=float(f_xy.max()),
+        in_plane_error_rms=float(np.sqrt(np.mean(err ** 2))), in_plane_error_max=float(err.max()))
+    return out
 
 
 #: Floors of the free-space experiment (paper §3.1, Fig. 3), checked by ``check_floors``.
@@ -131,6 +205,30 @@ FREE_SPACE_FLOORS = dict(frequency_error=0.03, time_to_automation=20.0,
                          autonomous_duration=10.0, circle_path_rms=0.005,
                          figure8_path_rms=0.010, frequency_drift=0.005, time_to_yield=2.0,
                          max_z_deviation=0.002)
+
+#: Floors of the wiping experiment (paper §3.2, Fig. 4) over the autonomous part, checked by
+#: ``check_floors`` when the metrics carry the wiping figures (the free-space floors apply too:
+#: κ ≥ 0.99 within 20 s of the demonstration's start, 5 mm path RMS for a non-figure-8 shape).
+WIPING_FLOORS = dict(set_point=10.0, normal_force_mean_error=0.5, normal_force_rms_error=1.5,
+                     min_automation_after_release=0.95)
+
+
+def check_wiping_floors(metrics: dict, floors: dict = WIPING_FLOORS) -> list[str]:
+    """The wiping floors a run misses (empty when it meets them all)."""
+    fails = []
+    mean = metrics.get("normal_force_mean")
+    if mean is None or abs(mean - floors["set_point"]) > floors["normal_force_mean_error"]:
+        fails.append(f"normal force mean {mean} N not within {floors['normal_force_mean_error']}"
+                     f" N of {floors['set_point']} N")
+    rms = metrics.get("normal_force_rms_error")
+    if rms is None or rms >= floors["normal_force_rms_error"]:
+        fails.append(f"normal force RMS error {rms} N >= {floors['normal_force_rms_error']} N")
+    if metrics.get("contact_lost") is not False:
+        fails.append(f"contact lost during autonomous wiping: {metrics.get('contact_lost')}")
+    k = metrics.get("min_automation_after_release")
+    if k is None or k < floors["min_automation_after_release"]:
+        fails.append(f"κ after release fell to {k} < {floors['min_automation_after_release']}")
+    return fails
 
 
 def check_floors(metrics: dict, floors: dict = FREE_SPACE_FLOORS,
@@ -164,6 +262,8 @@ def check_floors(metrics: dict, floors: dict = FREE_SPACE_FLOORS,
     z = metrics["max_z_deviation"]
     if z is not None and z > floors["max_z_deviation"]:
         fails.append(f"z deviation {z} m > {floors['max_z_deviation']} m")
+    if "normal_force_mean" in metrics:
+        fails += check_wiping_floors(metrics)
     if metrics["tank_min"] < 0 or metrics["tank_max"] > tank_capacity:
         fails.append(f"tank left [0, {tank_capacity}] J: [{metrics['tank_min']}, "
                      f"{metrics['tank_max']}]")
@@ -189,4 +289,16 @@ def summary_text(metrics: dict) -> str:
         f"tank [{metrics['tank_min']:.3f}, {metrics['tank_max']:.3f}] J, max z deviation "
         f"{_fmt(metrics['max_z_deviation'], 1e3)} mm, {metrics['sim_time']:.1f} s simulated in "
         f"{metrics['wall_time']:.1f} s (real-time factor {_fmt(metrics['real_time_factor'])})")
+    if "normal_force_mean" in metrics:
+        m = metrics
+        lines.append(
+            f"wiping (autonomous part, {_fmt(m['autonomous_time'], 1, 1)} s): normal force mean "
+            f"{_fmt(m['normal_force_mean'], 1, 3)} N, RMS error "
+            f"{_fmt(m['normal_force_rms_error'], 1, 3)} N, range "
+            f"[{_fmt(m['normal_force_min'])}, {_fmt(m['normal_force_max'])}] N, contact lost "
+            f"{m['contact_lost']}, min κ {_fmt(m['min_automation_after_release'], 1, 4)}, "
+            f"in-plane F_h RMS {_fmt(m['in_plane_force_rms'])} N (max "
+            f"{_fmt(m['in_plane_force_max'])}), in-plane error RMS "
+            f"{_fmt(m['in_plane_error_rms'], 1e3)} mm (max {_fmt(m['in_plane_error_max'], 1e3)})"
+            f", first contact at {_fmt(m['contact_time'], 1, 3)} s")
     return "\n".join(lines)

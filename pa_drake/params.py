@@ -166,19 +166,24 @@ class OscillatorParams(Params):
 class DmpParams(Params):
     """Periodic DMP on a common phase, learned by RLS, eqs (11)–(18)."""
 
-    num_basis: int = param(30, "N", "-", "number of von Mises basis functions, eq (14)", ge=1,
-                           le=1000)
+    num_basis: int = param(
+        60, "N", "-", "number of von Mises basis functions, eq (14)",
+        source="chosen (Table 1: 30): the paper notes more basis functions resolve the common-"
+        "clock approximation; with online RLS, narrower kernels also shorten the causal lag of "
+        "each weight (measured on an 8 cm circle at 1.8 rad/s, λ = 0.9995: 4.0 mm RMS with 30, "
+        "2.9 mm with 60); the tick costs the same (benchmarks/learning_tick.py)", ge=1, le=1000)
     basis_width_per_basis: float = param(
         2.5, "h/N", "-", "basis width h = (h/N)·N of eq (14)",
         source="chosen: h = 2.5 N, the usual choice for periodic DMPs (method notes §3)", gt=0)
     alpha_y: float = param(20.0, "a_y", "-", "transformation-system gain, eqs (12), (18)", gt=0)
     beta_y: float = param(5.0, "β_y", "-", "transformation-system gain, eqs (12), (18)", gt=0)
     forgetting: float = param(
-        0.9998, "λ", "-", "RLS forgetting factor per reference period, eq (16)",
+        0.9995, "λ", "-", "RLS forgetting factor per reference period, eq (16)",
         source="chosen (Table 1: 0.999): at 1 kHz, 0.999 forgets 97 % of a kernel's data between "
         "two passes of a 1.8 rad/s task, so each weight is re-learned from the leading half of "
         "its kernel and the DMP lags the demonstration (measured 45 ms, 6.4 mm RMS on an 8 cm "
-        "circle); 0.9998 (5 s memory): 12 ms, 2.0 mm", gt=0, le=1)
+        "circle with N = 30); 0.9995 (2 s memory) with N = 60: 2.9 mm, and a new task is "
+        "absorbed within a few seconds", gt=0, le=1)
     forgetting_period: float = param(
         0.001, "-", "s", "sample period at which λ applies; λ is rescaled to the control period",
         source="chosen: the paper ran at 1 kHz (method notes §3)", gt=0)
@@ -242,15 +247,52 @@ class TankParams(Params):
 
 @dataclasses.dataclass
 class ForceControlParams(Params):
-    """PI normal-force law with feed-forward, eqs (26)–(27)."""
+    """PI normal-force law with feed-forward, eqs (26)–(27), and its safeguards
+    (:mod:`pa_drake.control.force`)."""
 
     set_point: float = param(10.0, "f_sp", "N", "desired normal contact force, eq (27)",
                              source="paper §3.2", ge=0)
     k_p: float = param(1.0, "k_P", "-", "proportional gain of eq (27)", source="paper §3.2", ge=0)
     k_i: float = param(1.0, "k_I", "1/s", "integral gain of eq (27)", source="paper §3.2", ge=0)
     integral_limit: float = param(
-        10.0, "-", "N·s", "bound on |∫(F_h^Z - f_sp) dt| (anti-windup)",
+        10.0, "-", "N·s", "bound on |∫(f_sp - f_n) dt| (anti-windup)",
         source="chosen: caps the integral's share of the force at k_I·10 = 10 N", gt=0)
+    contact_threshold: float = param(
+        2.0, "-", "N", "measured normal force below which the contact counts as lost: the "
+        "integral stops and leaks away, the travel guard takes its reference from the last "
+        "contact", source="chosen: 20 % of f_sp, well above the estimate's noise (< 0.1 N)",
+        gt=0)
+    integral_leak_rate: float = param(
+        2.0, "-", "1/s", "decay rate of the integral while the contact is lost",
+        source="chosen: a lost contact forgets the integral in ≈0.5 s", ge=0)
+    max_force: float = param(
+        30.0, "-", "N", "saturation of the feed-forward |F_f| (the integral stops in the "
+        "saturated direction)", source="chosen: 3 f_sp", gt=0)
+    ramp_time: float = param(
+        2.0, "-", "s", "the set-point rises smoothly from 0 to f_sp over this time from t = 0 "
+        "(the approach phase)", source="chosen: from 12 mm above the table, contact at 0.72 s "
+        "(measured), f_sp held from ≈2.3 s, before the demonstration at 5 s", ge=0)
+    travel_limit: float = param(
+        0.03, "-", "m", "largest travel into the surface beyond the last contact point: the "
+        "pressing force fades to zero at this travel (and a spring holds the tool there)",
+        source="chosen: a few cm, more than the 2 cm surface drop the guard must follow", gt=0)
+    travel_fade: float = param(
+        0.01, "-", "m", "width over which the pressing force fades before travel_limit",
+        source="chosen", gt=0)
+    guard_stiffness: float = param(
+        1000.0, "-", "N/m", "spring that pulls the tool back beyond travel_limit",
+        source="chosen: with the table removed the tool stopped after 32.8 mm of travel "
+        "(measured) and rested at the limit", ge=0)
+
+    def _validate_relations(self, owner):
+        if self.travel_fade > self.travel_limit:
+            raise ParameterError(
+                f"{owner}.travel_fade = {self.travel_fade!r} is out of range: must be <= "
+                f"travel_limit = {self.travel_limit!r}")
+        if self.set_point > 0 and self.contact_threshold >= self.set_point:
+            raise ParameterError(
+                f"{owner}.contact_threshold = {self.contact_threshold!r} is out of range: must "
+                f"be < set_point = {self.set_point!r}")
 
 
 @dataclasses.dataclass
@@ -262,7 +304,10 @@ class ImpedanceParams(Params):
     about the tool axis 5.5e-4 kg·m², joint 7 plus the tool), with a 1 ms period: the largest
     damping rate of the coupled joint-space system, max eig(M⁻¹ (Jᵀ D_d J + N D_n Nᵀ))·dt, is
     0.47 ≤ 0.5 (performance notes). At k_max = 2500 N/m the translational damping ratio
-    d_p / (2 √(k_max Λ)) is 0.53, 0.53, 0.34 along the eigen-directions of Λ.
+    d_p / (2 √(k_max Λ)) is 0.53, 0.53, 0.34 along the eigen-directions of Λ's translational
+    block. In the coupled 6-D modes at k_max (rotation at k_rot/2 per radian) the translational
+    modes are overdamped, the tilt modes have ζ = 0.20–0.48 (0.23–0.50 with the joints' viscous
+    damping) and the roll mode 0.30 (0.76).
     """
 
     k_rot: float = param(
@@ -272,6 +317,15 @@ class ImpedanceParams(Params):
         100.0, "d_p", "N·s/m", "translational damping on the error velocity, eqs (19), (21)",
         source="chosen: ζ = 0.53/0.53/0.34 at k_max with Λ at HOME_Q; the coupled damping "
         "rate stays ≤ 0.5/dt", gt=0)
+    d_p_min: float = param(
+        20.0, "d_p,min", "N·s/m", "translational damping at zero stiffness: each axis is damped "
+        "with d = d_p,min + (d_p − d_p,min)·√(K/k_d), K its total stiffness",
+        source="chosen: a constant d_p on ṗ − ṗ_d lets a DMP still learning drag a freely guided "
+        "arm (measured: 0.45 m/s of ṗ_d after an intervention gave 60 N against the person); "
+        "the √K law keeps the damping ratio of eq (19) at stiff axes", gt=0)
+    damping_reference_stiffness: float = param(
+        2500.0, "k_d", "N/m", "stiffness at and above which an axis gets the full d_p",
+        source="chosen: k_max of Table 1", gt=0)
     d_r: float = param(
         1.5, "d_r", "N·m·s/rad", "rotational damping about the axes normal to the tool axis",
         source="chosen: largest with the coupled damping rate ≤ 0.5/dt (the wrist joints' "
@@ -290,7 +344,8 @@ class ImpedanceParams(Params):
         ge=0)
     max_stiffness: float = param(
         5000.0, "-", "N/m", "upper clamp of each variable and fixed translational stiffness",
-        source="chosen: 2·k_max; keeps √(K/Λ)·dt ≤ 0.13 at the lightest coupled mode", gt=0)
+        source="chosen: 2·k_max; at HOME_Q the fastest translational mode then has "
+        "√(K/Λ)·dt = 0.13 (the roll mode at k_rot: 0.30)", gt=0)
     fallback_damping_rate: float = param(
         50.0, "-", "1/s", "joint damping of the safe fallback per unit joint inertia, "
         "d_j = rate·M_jj(HOME_Q)", source="chosen: velocity time constant 20 ms, rate·dt = "

@@ -101,7 +101,103 @@ def plot_paths(scenario: Scenario, sig: dict, metrics: dict, path: Path) -> Path
     return path
 
 
+def plot_wiping(scenario: Scenario, sig: dict, metrics: dict, path: Path) -> Path:
+    """The wiping task in the layout of Fig. 4: p and p_d per learned axis, Ω, κ, the in-plane
+    F_h (friction shows there once the person lets go), the normal force against its set-point,
+    and the path on the table."""
+    t = sig["time"]
+    axes_idx = [int(a) for a in sig["learned_axes"]]
+    force_axis = scenario.task.force_axis_index()
+    plane = [k for k in range(3) if k != force_axis]
+    n_rows = len(axes_idx) + 4
+    fig = plt.figure(figsize=(15, 1.9 * n_rows))
+    grid = fig.add_gridspec(n_rows, 3)
+    axs = [fig.add_subplot(grid[0, :2])]
+    axs += [fig.add_subplot(grid[r, :2], sharex=axs[0]) for r in range(1, n_rows)]
+    letters = iter("abcdefghij")
+    for row, k in enumerate(axes_idx):
+        ax = axs[row]
+        ax.plot(t, sig["tool_position"][:, k], lw=1.0, label="p (robot)")
+        ax.plot(t, sig["desired_position"][:, k], lw=1.0, ls="--", label="p_d (DMP)")
+        ax.set_ylabel(f"({next(letters)}) {AXES[k]} [m]")
+        ax.legend(loc="upper right", fontsize=8)
+    ax = axs[len(axes_idx)]
+    ax.plot(t, sig["common_frequency"][:, 0], color="k", lw=1.2, label="Ω")
+    for seg in scenario.segments:
+        ax.hlines(seg.pattern.frequency, seg.start, t[-1], colors="C3", lw=0.6, ls=":",
+                  label="intended")
+    ax.set_ylabel(f"({next(letters)}) Ω [rad/s]")
+    ax.legend(loc="upper right", fontsize=8)
+    ax = axs[len(axes_idx) + 1]
+    ax.plot(t, sig["automation_level"][:, 0], color="C2")
+    ax.set_ylim(-0.05, 1.05)
+    ax.set_ylabel(f"({next(letters)}) κ")
+    ax = axs[len(axes_idx) + 2]
+    for i, k in enumerate(plane):
+        ax.plot(t, sig["external_force"][:, k], lw=0.8, color=f"C{i}",
+                label=f"F_h,{AXES[k]} estimated")
+        ax.plot(t, sig["hand_force"][:, k], lw=0.6, ls=":", color=f"C{i}",
+                label=f"person, {AXES[k]}")
+    ax.set_ylabel(f"({next(letters)}) in-plane F_h [N]")
+    ax.legend(loc="upper right", fontsize=7, ncol=2)
+    ax = axs[len(axes_idx) + 3]
+    normal = np.asarray(scenario.table.unit_normal())
+    ax.plot(t, sig["normal_force"][:, 0], lw=0.9, label="f_n estimated (F_h along n)")
+    ax.plot(t, sig["surface_contact_force"] @ normal, lw=0.7, alpha=0.7,
+            label="contact force (plant)")
+    ax.plot(t, sig["set_point"][:, 0], color="k", lw=0.8, ls="--", label="f_sp")
+    ax.plot(t, sig["force_feedforward"] @ normal, lw=0.6, alpha=0.6, label="F_f (command)")
+    ax.set_ylabel(f"({next(letters)}) normal [N]")
+    ax.legend(loc="upper right", fontsize=7, ncol=2)
+    ax.set_xlabel("time [s]")
+    for ax in axs:
+        _shade_segments(ax, scenario, t[-1])
+        for s in metrics["segments"]:
+            if s["release_time"] is not None:
+                ax.axvline(s["release_time"], color="C3", lw=0.8, ls=":")
+        ax.grid(alpha=0.3)
+    for ax in axs[:-1]:
+        plt.setp(ax.get_xticklabels(), visible=False)
+
+    ax = fig.add_subplot(grid[:, 2])
+    pos = sig["tool_position"]
+    grip = sig["grip"][:, 0]
+    for s in metrics["segments"]:
+        seg = scenario.segments[s["index"]]
+        stop = (scenario.segments[s["index"] + 1].start
+                if s["index"] + 1 < len(scenario.segments) else t[-1])
+        u, v = PLANES[seg.pattern.plane]
+        curve = IntendedPath(seg.pattern).closed_curve(512)
+        ax.plot(np.r_[curve[:, u], curve[0, u]], np.r_[curve[:, v], curve[0, v]], "k--", lw=1,
+                label="intended" if s["index"] == 0 else None)
+        demo = (t >= seg.start) & (t <= stop) & (grip > 0)
+        ax.plot(pos[demo, u], pos[demo, v], lw=0.5, alpha=0.6, color="C0",
+                label="guided" if s["index"] == 0 else None)
+        if s["release_time"] is not None:
+            auto = (t >= s["release_time"]) & (t <= stop)
+            ax.plot(pos[auto, u], pos[auto, v], lw=1.0, color="C3",
+                    label="autonomous" if s["index"] == 0 else None)
+        ax.set_xlabel(f"{AXES[u]} [m]")
+        ax.set_ylabel(f"{AXES[v]} [m]")
+    title = f"({next(letters)}) path on the table"
+    if metrics.get("autonomous_path_rms") is not None:
+        title += (f"\nautonomous RMS {metrics['autonomous_path_rms'] * 1e3:.1f} mm; normal "
+                  f"force {metrics['normal_force_mean']:.2f} ± "
+                  f"{metrics['normal_force_rms_error']:.2f} N")
+    ax.set_title(title, fontsize=9)
+    ax.set_aspect("equal", adjustable="datalim")
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=7, loc="upper right")
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return path
+
+
 def write_plots(scenario: Scenario, sig: dict, metrics: dict, out_dir: Path) -> list[Path]:
     out_dir = Path(out_dir)
-    return [plot_time_series(scenario, sig, out_dir / "time_series.png"),
-            plot_paths(scenario, sig, metrics, out_dir / "paths.png")]
+    files = [plot_time_series(scenario, sig, out_dir / "time_series.png"),
+             plot_paths(scenario, sig, metrics, out_dir / "paths.png")]
+    if scenario.task.force_controlled_axis and "normal_force" in sig:
+        files.append(plot_wiping(scenario, sig, metrics, out_dir / "wiping.png"))
+    return files

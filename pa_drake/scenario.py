@@ -17,6 +17,9 @@ Schema (all units SI: s, m, N, rad/s, J)::
       role_allocation: {...}        # RoleAllocationParams overrides
       tank: {...}                   # TankParams overrides
       impedance: {...}              # ImpedanceParams overrides
+      force_controlled_axis: z      # wiping: pressed on the table by eqs (26)-(27); "" = none
+      force_control: {...}          # ForceControlParams overrides
+    table: {height: 0.19, normal: [0, 0, 1], drops: [{start: 30, depth: 0.02, duration: 3}]}
     operator: {...}                 # OperatorParams: the person's arm (spring, damper, limits)
     segments:                       # what the person does, in time order
       - start: 0.0
@@ -148,24 +151,75 @@ class OperatorParams(Params):
         "level): people relax their grip on a partner that takes over",
         source="chosen: relaxed human arm endpoint stiffness is a few hundred N/m; set it equal "
         "to stiffness for a person who never yields", gt=0)
-    relax_time: float = param(0.5, "-", "s", "time to relax or stiffen the arm", source="chosen",
-                              gt=0)
+    relax_from: float = param(
+        0.5, "-", "-", "automation level κ at which the person starts to yield: the arm relaxes "
+        "progressively from there to the release level", source="chosen: the person feels the "
+        "robot's growing stiffness", ge=0, lt=1)
+    relax_time: float = param(0.5, "-", "s", "time constant of relaxing or stiffening the arm",
+                              source="chosen", gt=0)
     force_limit: float = param(
         60.0, "-", "N", "largest force the person applies", source="chosen: a firm push", gt=0)
     grasp_time: float = param(0.3, "-", "s", "grip ramp-up time", source="chosen", gt=0)
     transition_time: float = param(
-        1.5, "-", "s", "after grasping, the hand blends from where it took the handle into the "
-        "new movement over this time", source="chosen: a person stops the arm, then shows the "
-        "new movement", gt=0)
+        1.5, "-", "s", "after grasping, the hand blends into the new movement over this time",
+        source="chosen: a second or two, as a person steers into a new rhythm", gt=0)
+    intervention: str = param(
+        "steer", "-", "-", "how the person takes the handle of a robot that runs the previous "
+        "task: 'steer' moves with the old movement and morphs it into the new one; 'stop' holds "
+        "the handle where it was taken, then moves into the new one", source="chosen",
+        choices=("steer", "stop"))
     release_time: float = param(0.5, "-", "s", "grip ramp-down time", source="chosen", gt=0)
 
 
 @dataclasses.dataclass
+class TableMotionConfig(Params):
+    """A surface fault: the table drops by ``depth`` along its normal and comes back."""
+
+    start: float = param(20.0, "-", "s", "when the table starts to drop", source="scenario",
+                         ge=0)
+    depth: float = param(0.02, "-", "m", "how far the table drops along its normal",
+                         source="scenario", gt=0, le=0.5)
+    duration: float = param(3.0, "-", "s", "how long it stays down", source="scenario", gt=0)
+    drop_time: float = param(0.05, "-", "s", "time the drop takes", source="scenario", gt=0)
+    return_time: float = param(0.5, "-", "s", "time the way back up takes", source="scenario",
+                               gt=0)
+
+    @property
+    def end(self) -> float:
+        """When the table is back at its height [s]."""
+        return self.start + self.drop_time + self.duration + self.return_time
+
+
+@dataclasses.dataclass
 class TableConfig(Params):
-    """The wiping surface (a horizontal table)."""
+    """The wiping surface: a flat table (a half-space), horizontal by default.
+
+    With ``drops`` the table is a body on a PD-held slide along its normal that follows the
+    listed drops (surface faults); without, it is welded to the world.
+    """
 
     height: float = param(0.0, "-", "m", "height of the table top in the world",
                           source="scenario", ge=-0.5, le=1.0)
+    normal: list[float] = dataclasses.field(default_factory=lambda: [0.0, 0.0, 1.0])
+    drops: list[TableMotionConfig] = dataclasses.field(default_factory=list)
+
+    def unit_normal(self) -> list[float]:
+        n = math.sqrt(sum(c * c for c in self.normal))
+        return [c / n for c in self.normal]
+
+    def _validate_relations(self, owner):
+        if (len(self.normal) != 3 or not all(math.isfinite(c) for c in self.normal)
+                or math.sqrt(sum(c * c for c in self.normal)) < 1e-6):
+            raise ParameterError(f"{owner}.normal = {self.normal!r} is invalid: must be three "
+                                 "finite numbers, not all zero (the table's outward normal)")
+        previous_end = -math.inf
+        for i, d in enumerate(self.drops):
+            d.validate(f"{owner}.drops[{i}]")
+            if d.start < previous_end:
+                raise ParameterError(
+                    f"{owner}.drops[{i}].start = {d.start!r} is invalid: drops must follow one "
+                    f"another in time (the previous one ends at {previous_end!r} s)")
+            previous_end = d.end
 
 
 @dataclasses.dataclass
@@ -183,9 +237,15 @@ class TaskConfig:
     tank: TankParams = dataclasses.field(default_factory=TankParams)
     impedance: ImpedanceParams = dataclasses.field(default_factory=ImpedanceParams)
     force_control: ForceControlParams = dataclasses.field(default_factory=ForceControlParams)
+    #: Axis pressed on the table by the force law of eqs (26)-(27) ("z" for wiping), "" for none.
+    force_controlled_axis: str = ""
 
     def learned_axis_indices(self) -> list[int]:
         return [AXES.index(a) for a in self.learned_axes]
+
+    def force_axis_index(self) -> int | None:
+        """Index of the force-controlled axis, or None."""
+        return AXES.index(self.force_controlled_axis) if self.force_controlled_axis else None
 
 
 @dataclasses.dataclass
@@ -232,6 +292,27 @@ def _validate(s: Scenario) -> None:
     s.operator.validate("operator")
     if s.table is not None:
         s.table.validate("table")
+    fa = t.force_controlled_axis
+    if fa:
+        if fa not in AXES:
+            raise ParameterError(f"task.force_controlled_axis = {fa!r} is invalid: must be '' "
+                                 "(none) or one of 'x', 'y', 'z'")
+        if fa in t.learned_axes:
+            raise ParameterError(
+                f"task.force_controlled_axis = {fa!r} is invalid: it is also in "
+                f"task.learned_axes = {t.learned_axes!r} (a force-controlled axis is not learned)")
+        if s.table is None:
+            raise ParameterError(f"task.force_controlled_axis = {fa!r} is invalid: it needs a "
+                                 "surface to press on (add a 'table')")
+        n = s.table.unit_normal()
+        if abs(n[AXES.index(fa)]) < 1.0 - 1e-6:
+            raise ParameterError(
+                f"table.normal = {s.table.normal!r} is invalid: it must be parallel to "
+                f"task.force_controlled_axis = {fa!r} (the force and position subspaces are "
+                "defined by the surface's orientation)")
+    if s.table is not None and s.table.drops and not fa:
+        raise ParameterError("table.drops is invalid without task.force_controlled_axis: a "
+                             "surface fault tests the force-controlled wiping task")
     if not s.segments:
         raise ParameterError("segments = [] is invalid: a scenario needs at least one segment")
     previous = -math.inf
@@ -251,6 +332,10 @@ def _validate(s: Scenario) -> None:
             raise ParameterError(
                 f"{w}.pattern.plane = {seg.pattern.plane!r} is invalid: it shares no axis with "
                 f"task.learned_axes = {t.learned_axes!r}")
+        if fa and fa in plane_axes:
+            raise ParameterError(
+                f"{w}.pattern.plane = {seg.pattern.plane!r} is invalid: it contains "
+                f"task.force_controlled_axis = {fa!r} (the pattern lies on the surface)")
 
 
 def load_scenario(path: str | Path) -> Scenario:

@@ -298,7 +298,7 @@ def test_set_initial_position():
     np.testing.assert_array_equal(dmp.GetOutputPort("desired_position").Eval(ctx),
                                   [0.4, 0.5, 0.6])
     np.testing.assert_array_equal(dmp.GetOutputPort("desired_velocity").Eval(ctx), 0.0)
-    assert dmp.GetOutputPort("weights").size() == 3 * 30
+    assert dmp.GetOutputPort("weights").size() == 3 * dmp.num_basis
     with pytest.raises(ValueError, match="p0"):
         dmp.set_initial_position(ctx, [0.0, math.inf, 0.0])
 

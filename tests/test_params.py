@@ -108,8 +108,8 @@ def test_defaults_are_table_1_unless_a_documented_choice():
                 # A deviation from the paper must say so, with the measured reason.
                 assert f.metadata["source"].startswith("chosen (Table 1:"), f.name
                 deviations.append(f.name)
-    assert deviations == ["forgetting"]
-    assert DmpParams().basis_width == 75.0
+    assert deviations == ["num_basis", "forgetting"]
+    assert DmpParams().basis_width == 2.5 * DmpParams().num_basis
     assert OscillatorParams().gating == "coupling"
 
 

@@ -96,11 +96,18 @@ class RoleAllocation(LeafSystem):
     ``force_dim`` the dimension of ``external_force``.  Discrete state groups:
     ``automation_level`` (κ, 1) and ``stiffness`` (K_v, m), written together at every update.
     See the module docstring for the equations, the choices and the port list.
+
+    ``start_time`` [s]: before it κ holds its initial level (eq 3 starts there), e.g. while the
+    wiping task's approach brings the sponge onto the table before the person's demonstration.
     """
 
     def __init__(self, num_axes: int, force_dim: int = 3,
-                 params: RoleAllocationParams = RoleAllocationParams(), time_step: float = 1e-3):
+                 params: RoleAllocationParams = RoleAllocationParams(), time_step: float = 1e-3,
+                 *, start_time: float = 0.0):
         super().__init__()
+        if not (isinstance(start_time, (int, float)) and math.isfinite(start_time)):
+            raise ValueError(f"start_time = {start_time!r} is invalid: must be finite [s]")
+        self._start = float(start_time)
         m = _check_count("num_axes", num_axes)
         nf = _check_count("force_dim", force_dim)
         self._dt = _check_time_step(time_step)
@@ -153,6 +160,8 @@ class RoleAllocation(LeafSystem):
             np.full(self._m, kappa * self._kmax))
 
     def _update(self, context, discrete_state):
+        if context.get_time() < self._start - 1e-9:
+            return
         f = self._u_force.EvalBasicVector(context)
         p = self._u_p.EvalBasicVector(context)
         pd = self._u_pd.EvalBasicVector(context)

@@ -1,0 +1,317 @@
+"""Normal-force control for wiping: the PI law with feed-forward of the paper's eqs (26)–(27).
+
+Hybrid impedance/force control (paper §3.2): the Cartesian impedance (19) has zero stiffness along
+the surface normal n, and the feed-forward F_f enters the left side of (19):
+
+    F_f = F n                                                                            (26)
+    F   = f_sp + k_P (f_sp − f_n) + k_I ∫ (f_sp − f_n) dt                              (27)
+
+* n: the surface's outward unit normal (+z for a horizontal table), world frame.
+* f_n = n · F_h [N]: the normal reaction in the robot's force estimate F_h
+  (:mod:`pa_drake.robot.force_estimate`: the force the environment exerts on the tool, from the
+  joint torques). Pressed on the table, the table pushes the sponge up: f_n > 0.
+* F [N]: the pressing force. :class:`~pa_drake.control.impedance.TankImpedanceController`
+  applies −F_f at the tool tip, so F > 0 presses the tool into the surface with F newtons.
+* f_sp [N] the set-point (10 N), k_P = 1 [-], k_I = 1 [1/s] (paper §3.2).
+
+The normal axis keeps the damping of (19): in the paper D_d = d_p I is constant, so with K = 0
+along n the arm is still damped there with d_p. The project's impedance controller damps an
+axis without stiffness only with d_p,min (it scales the damping with the axis's stiffness, for
+free guidance), so this system adds ``normal_damping`` on the normal velocity v_n = n · ṗ:
+F_f = (F + d_n v_n) n, i.e. −d_n v_n n at the tool (the diagram sets d_n = d_p − d_p,min, making
+the total the paper's d_p). Damping only dissipates: the tank-based passivity argument of
+(24)–(25) is unchanged.
+
+Sign of the error. The paper prints the error as (F_h^Z − f_sp). Read with F_h^Z = f_n, that
+law is a positive feedback: with k_P = 1 the net normal force on the arm is
+F − f_n = k_I ∫ (f_n − f_sp), so an arm that presses too hard is pushed further in. Linearised
+on a contact of stiffness k_c, with the arm's normal inertia Λ and damping d, the loop is
+Λ s³ + d s² + (1 − k_P) k_c s − k_I k_c, which has a root in the right half-plane for every
+k_I > 0. The error must be the force deficit f_sp − f_n, as above: the loop is then
+Λ s³ + d s² + (1 + k_P) k_c s + k_I k_c, stable whenever d (1 + k_P) > Λ k_I (here 2·100 N·s/m
+against ≤ 9 kg·1/s), and at rest f_n = f_sp with the integral at zero: the feed-forward f_sp
+carries the set-point and the integral absorbs only what the model misses (e.g. a person's push
+along the normal while guiding).
+
+Safeguards (the paper does not need them on a table that stays put; a lost contact must not make
+an arm with zero normal stiffness run away):
+
+* Anti-windup: |∫| ≤ ``integral_limit``; the integral runs only while in contact
+  (f_n ≥ ``contact_threshold``) and not in the direction of a saturated output
+  (|F| ≤ ``max_force``); while the contact is lost it leaks to zero at ``integral_leak_rate``.
+* Travel guard: the bounded integral alone does not stop a free arm — with K = 0 along n even
+  f_sp (1 + k_P) = 20 N drives it at ≈ 0.2 m/s against the damping. So the pressing force fades
+  smoothly to zero between ``travel_limit − travel_fade`` and ``travel_limit`` of travel into
+  the surface beyond the last point where the contact was felt, and beyond ``travel_limit`` a
+  spring ``guard_stiffness`` pulls the tool back. A retracting command (F < 0) is never faded.
+  Before any contact the reference is the tool's position at the first tick.
+* Approach: the set-point rises smoothly from 0 to f_sp over ``ramp_time`` from t = 0, so the
+  force law alone brings the sponge down onto the surface at a few cm/s.
+* Non-finite inputs: the output is F_f = 0 (no pressing), the state holds, contact reads 0.
+
+Discretisation: one update per period ``time_step``; backward-Euler integral,
+I_k = I_{k−1} + dt (f_sp − f_n[k]), F_k = f_sp + k_P (f_sp − f_n[k]) + k_I I_k, so with a constant
+deficit e the output is exactly f_sp + k_P e + k_I e k dt until the bound. Outputs are state
+output ports (one tick of delay, like the rest of the loop: no algebraic loop).
+
+Ports of :class:`NormalForceController`:
+
+========================== ==== ==============================================================
+input  ``external_force``    3   F_h, estimated force on the tool, world [N]
+input  ``tool_position``     3   tool tip position p, world [m]
+input  ``tool_velocity``     3   tool tip velocity ṗ, world [m/s]
+output ``force_feedforward`` 3   F_f = (F + d_n v_n) n [N] (→ the impedance controller)
+output ``normal_force``      1   f_n = n · F_h [N]
+output ``set_point``         1   f_sp(t) after the ramp [N]
+output ``integral``          1   ∫ (f_sp − f_n) dt [N·s]
+output ``contact``           1   1 while f_n ≥ contact_threshold, else 0
+output ``travel``            1   travel into the surface beyond the last contact point [m]
+========================== ==== ==============================================================
+"""
+
+import math
+
+import numpy as np
+from pydrake.systems.framework import BasicVector, LeafSystem
+
+from pa_drake.params import ForceControlParams
+
+__all__ = ["NormalForceController", "SurfaceContactForce", "fade", "pi_force_step",
+           "set_point_at", "travel_guard"]
+
+
+# ------------------------------------------------------------------------------------------
+# Numerical core (plain floats)
+# ------------------------------------------------------------------------------------------
+
+def fade(x: float, lo: float, hi: float) -> float:
+    """1 for x ≤ lo, 0 for x ≥ hi, a half cosine between."""
+    if x <= lo:
+        return 1.0
+    if x >= hi:
+        return 0.0
+    return 0.5 + 0.5 * math.cos(math.pi * (x - lo) / (hi - lo))
+
+
+def set_point_at(t: float, set_point: float, ramp_time: float) -> float:
+    """f_sp(t): a smooth step from 0 at t = 0 to ``set_point`` at ``ramp_time`` [N]."""
+    if ramp_time <= 0.0 or t >= ramp_time:
+        return set_point
+    if t <= 0.0:
+        return 0.0
+    r = t / ramp_time
+    return set_point * r * r * (3.0 - 2.0 * r)
+
+
+def pi_force_step(integral: float, normal_force: float, set_point: float, dt: float,
+                  k_p: float, k_i: float, in_contact: bool, integral_limit: float,
+                  leak_rate: float, max_force: float) -> tuple[float, float]:
+    """One tick of eq (27) with anti-windup; returns (F [N], new integral [N·s]).
+
+    In contact: I ← clip(I + dt (f_sp − f_n), ±integral_limit); out of contact:
+    I ← I / (1 + leak_rate dt). F = f_sp + k_P (f_sp − f_n) + k_I I, saturated to ±max_force;
+    when saturated, an integration step that pushes further into the saturation is undone.
+    """
+    e = set_point - normal_force
+    if in_contact:
+        new = integral + dt * e
+        if new > integral_limit:
+            new = integral_limit
+        elif new < -integral_limit:
+            new = -integral_limit
+    else:
+        new = integral / (1.0 + leak_rate * dt)
+    base = set_point + k_p * e
+    force = base + k_i * new
+    if force > max_force:
+        if k_i * (new - integral) > 0.0:
+            new = integral
+        force = min(base + k_i * new, max_force)
+    elif force < -max_force:
+        if k_i * (new - integral) < 0.0:
+            new = integral
+        force = max(base + k_i * new, -max_force)
+    return force, new
+
+
+def travel_guard(force: float, travel: float, travel_limit: float, travel_fade: float,
+                 guard_stiffness: float) -> float:
+    """Fade a pressing force (> 0) to zero as the travel beyond the last contact reaches
+    ``travel_limit``; beyond it add the pull-back spring [N]."""
+    if force > 0.0:
+        force *= fade(travel, travel_limit - travel_fade, travel_limit)
+    if travel > travel_limit:
+        force -= guard_stiffness * (travel - travel_limit)
+    return force
+
+
+# ------------------------------------------------------------------------------------------
+# Drake system
+# ------------------------------------------------------------------------------------------
+
+class NormalForceController(LeafSystem):
+    """The PI normal-force law with feed-forward (eqs 26–27) and its safeguards.
+
+    See the module docstring for the law, the sign convention, the safeguards and the ports.
+    State groups (discrete, in the Context): ``integral`` (1), ``reference`` (1: n · p at the
+    last contact, NaN before the first tick), and the outputs ``force_feedforward`` (3),
+    ``normal_force``, ``set_point``, ``contact``, ``travel`` (1 each).
+    """
+
+    def __init__(self, normal=(0.0, 0.0, 1.0), params: ForceControlParams | None = None,
+                 time_step: float = 1e-3, normal_damping: float = 0.0):
+        """
+        Args:
+            normal: the surface's outward normal in world (normalised here).
+            params: the force law's parameters (default :class:`ForceControlParams`).
+            time_step: update period [s].
+            normal_damping: d_n, damping added on the normal velocity [N·s/m] (≥ 0).
+        """
+        super().__init__()
+        if not (isinstance(normal_damping, (int, float)) and math.isfinite(normal_damping)
+                and normal_damping >= 0):
+            raise ValueError(f"normal_damping = {normal_damping!r} is invalid: must be finite "
+                             "and >= 0 [N·s/m]")
+        self._d_n = float(normal_damping)
+        if (isinstance(time_step, bool) or not isinstance(time_step, (int, float))
+                or not math.isfinite(time_step) or time_step <= 0):
+            raise ValueError(f"time_step = {time_step!r} is invalid: must be finite and > 0 [s]")
+        n = np.asarray(normal, dtype=float).reshape(3)
+        norm = float(np.linalg.norm(n))
+        if not math.isfinite(norm) or norm < 1e-9:
+            raise ValueError(f"normal = {normal!r} is invalid: must be a finite non-zero vector")
+        self._n = tuple(float(c) / norm for c in n)
+        p = (params or ForceControlParams()).validate("force_control")
+        self._params = p
+        self._dt = float(time_step)
+        self._fsp = float(p.set_point)
+        self._kp = float(p.k_p)
+        self._ki = float(p.k_i)
+        self._ilim = float(p.integral_limit)
+        self._threshold = float(p.contact_threshold)
+        self._leak = float(p.integral_leak_rate)
+        self._fmax = float(p.max_force)
+        self._ramp = float(p.ramp_time)
+        self._travel_limit = float(p.travel_limit)
+        self._travel_fade = float(p.travel_fade)
+        self._k_guard = float(p.guard_stiffness)
+
+        self._u_force = self.DeclareVectorInputPort("external_force", 3)
+        self._u_pos = self.DeclareVectorInputPort("tool_position", 3)
+        self._u_vel = self.DeclareVectorInputPort("tool_velocity", 3)
+        self._g_int = self.DeclareDiscreteState(1)
+        self._g_ref = self.DeclareDiscreteState(BasicVector([math.nan]))
+        self._g_ff = self.DeclareDiscreteState(3)
+        self._g_fn = self.DeclareDiscreteState(1)
+        self._g_sp = self.DeclareDiscreteState(1)
+        self._g_contact = self.DeclareDiscreteState(1)
+        self._g_travel = self.DeclareDiscreteState(1)
+        self.DeclareStateOutputPort("force_feedforward", self._g_ff)
+        self.DeclareStateOutputPort("normal_force", self._g_fn)
+        self.DeclareStateOutputPort("set_point", self._g_sp)
+        self.DeclareStateOutputPort("integral", self._g_int)
+        self.DeclareStateOutputPort("contact", self._g_contact)
+        self.DeclareStateOutputPort("travel", self._g_travel)
+        self.DeclarePeriodicDiscreteUpdateEvent(self._dt, 0.0, self._update)
+
+    @property
+    def params(self) -> ForceControlParams:
+        return self._params
+
+    @property
+    def normal(self) -> tuple[float, float, float]:
+        return self._n
+
+    @property
+    def time_step(self) -> float:
+        return self._dt
+
+    @property
+    def normal_damping(self) -> float:
+        return self._d_n
+
+    def set_integral(self, context, value: float) -> None:
+        """Set ∫ (f_sp − f_n) dt in ``context`` (clipped to the bound)."""
+        value = float(value)
+        if not math.isfinite(value):
+            raise ValueError(f"integral = {value!r} is invalid: must be finite")
+        value = min(max(value, -self._ilim), self._ilim)
+        context.get_mutable_discrete_state(self._g_int).SetFromVector([value])
+
+    def _update(self, context, discrete_state):
+        fx, fy, fz = self._u_force.Eval(context).tolist()
+        px, py, pz = self._u_pos.Eval(context).tolist()
+        vx, vy, vz = self._u_vel.Eval(context).tolist()
+        nx, ny, nz = self._n
+        f_n = nx * fx + ny * fy + nz * fz
+        height = nx * px + ny * py + nz * pz
+        v_n = nx * vx + ny * vy + nz * vz
+        f_sp = set_point_at(context.get_time(), self._fsp, self._ramp)
+        ff = discrete_state.get_mutable_vector(self._g_ff)
+        if not (math.isfinite(f_n) and math.isfinite(height) and math.isfinite(v_n)):
+            ff.SetFromVector((0.0, 0.0, 0.0))
+            discrete_state.get_mutable_vector(self._g_contact).SetAtIndex(0, 0.0)
+            discrete_state.get_mutable_vector(self._g_sp).SetAtIndex(0, f_sp)
+            return
+        integral = context.get_discrete_state(self._g_int).GetAtIndex(0)
+        reference = context.get_discrete_state(self._g_ref).GetAtIndex(0)
+        in_contact = f_n >= self._threshold
+        if in_contact or not math.isfinite(reference):
+            reference = height
+        travel = reference - height
+        force, integral = pi_force_step(integral, f_n, f_sp, self._dt, self._kp, self._ki,
+                                        in_contact, self._ilim, self._leak, self._fmax)
+        force = travel_guard(force, travel, self._travel_limit, self._travel_fade,
+                             self._k_guard) + self._d_n * v_n
+        ff.SetFromVector((force * nx, force * ny, force * nz))
+        discrete_state.get_mutable_vector(self._g_int).SetAtIndex(0, integral)
+        discrete_state.get_mutable_vector(self._g_ref).SetAtIndex(0, reference)
+        discrete_state.get_mutable_vector(self._g_fn).SetAtIndex(0, f_n)
+        discrete_state.get_mutable_vector(self._g_sp).SetAtIndex(0, f_sp)
+        discrete_state.get_mutable_vector(self._g_contact).SetAtIndex(
+            0, 1.0 if in_contact else 0.0)
+        discrete_state.get_mutable_vector(self._g_travel).SetAtIndex(0, travel)
+
+
+class SurfaceContactForce(LeafSystem):
+    """The force the surface exerts on the tool, from the plant's contact results (3) [N].
+
+    Ground truth for logs and metrics only (the force law sees nothing but the joint-torque
+    estimate): the sum, over the hydroelastic and point contacts between the tool's geometries
+    and the surface's geometry, of the force on the tool, world frame. Its output is computed
+    on demand, so a logger sampling it at its own period costs one evaluation per sample.
+
+    Input port ``contact_results`` (abstract ``ContactResults``); output port ``force`` (3).
+    """
+
+    def __init__(self, tool_geometries, surface_geometry):
+        super().__init__()
+        from pydrake.common.value import Value
+        from pydrake.multibody.plant import ContactResults
+
+        self._tool = set(tool_geometries)
+        self._surface = surface_geometry
+        self._in = self.DeclareAbstractInputPort("contact_results", Value(ContactResults()))
+        self.DeclareVectorOutputPort("force", 3, self._calc)
+
+    def _calc(self, context, output):
+        results = self._in.Eval(context)
+        total = np.zeros(3)
+        tool, surface = self._tool, self._surface
+        for i in range(results.num_hydroelastic_contacts()):
+            info = results.hydroelastic_contact_info(i)
+            surf = info.contact_surface()
+            f = info.F_Ac_W().translational()       # on the body of geometry M
+            if surf.id_M() in tool and surf.id_N() == surface:
+                total += f
+            elif surf.id_N() in tool and surf.id_M() == surface:
+                total -= f
+        for i in range(results.num_point_pair_contacts()):
+            info = results.point_pair_contact_info(i)
+            pair = info.point_pair()
+            f = info.contact_force()                # on body B (geometry id_B)
+            if pair.id_B in tool and pair.id_A == surface:
+                total += f
+            elif pair.id_A in tool and pair.id_B == surface:
+                total -= f
+        output.SetFromVector(total)
