@@ -31,7 +31,9 @@ def simulate(scenario: Scenario, progress=True, meshcat=None, chunk: float = 1.0
     role_ctx = sim.systems["role_allocation"].GetMyContextFromRoot(ctx)
     osc_ctx = sim.systems["oscillators"].GetMyContextFromRoot(ctx)
     if meshcat is not None:
-        meshcat.StartRecording(set_visualizations_while_recording=True)
+        from pa_drake.viz import RECORDING_FPS
+        meshcat.StartRecording(frames_per_second=RECORDING_FPS,
+                               set_visualizations_while_recording=True)
     t_end = scenario.duration
     wall0 = time.perf_counter()
     t = 0.0
@@ -63,7 +65,11 @@ def _json_default(x):
 
 def run_scenario(scenario: Scenario, out_dir, progress=True, meshcat=None,
                  plots=True) -> RunResult:
-    """Simulate, then write ``metrics.json``, ``signals.npz`` and the plots into ``out_dir``."""
+    """Simulate, then write ``metrics.json``, ``signals.npz`` and the plots into ``out_dir``.
+
+    With a ``meshcat``, the run is drawn there and recorded, and ``replay.html``, a page that
+    replays it offline, is written too.
+    """
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     sim, signals, wall = simulate(scenario, progress=progress, meshcat=meshcat)
@@ -74,6 +80,9 @@ def run_scenario(scenario: Scenario, out_dir, progress=True, meshcat=None,
     if plots:
         from pa_drake.plots import write_plots
         files += write_plots(scenario, signals, metrics, out)
+    if meshcat is not None:
+        from pa_drake.viz import write_replay
+        files.append(write_replay(meshcat, out / "replay.html"))
     return RunResult(metrics=metrics, signals=signals, files=files)
 
 
