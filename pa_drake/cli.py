@@ -30,12 +30,25 @@ def _cmd_run(args) -> int:
     try:
         scenario = load_scenario(args.scenario)
         if args.duration is not None:
-            scenario = dataclasses.replace(scenario, duration=args.duration)
+            # A shorter run keeps the segments that start within it.
+            kept = [g for g in scenario.segments if g.start < args.duration] or scenario.segments
+            scenario = dataclasses.replace(scenario, duration=args.duration, segments=kept)
             validate_scenario(scenario, f"{args.scenario} (--duration)")
     except ScenarioError as e:
         print(f"error: {e}", file=sys.stderr)
         return 2
-    result = run_scenario(scenario, args.out, progress=not args.quiet)
+    meshcat = None
+    if args.meshcat or args.replay:
+        from pa_drake.viz import start_meshcat
+        try:
+            meshcat = start_meshcat(host=args.host, port=args.port)
+        except RuntimeError as e:
+            print(f"error: cannot start Meshcat on {args.host}:{args.port or 'auto'}: {e}",
+                  file=sys.stderr)
+            return 2
+        if args.meshcat:
+            print(f"Meshcat: {meshcat.web_url()}", flush=True)
+    result = run_scenario(scenario, args.out, progress=not args.quiet, meshcat=meshcat)
     print_summary(result)
     fails = check_floors(result.metrics)
     if fails:
@@ -43,6 +56,13 @@ def _cmd_run(args) -> int:
     else:
         print("all floors met")
     return 0
+
+
+def _port(text: str) -> int:
+    port = int(text)
+    if not 1 <= port <= 65535:
+        raise argparse.ArgumentTypeError(f"port {port} is out of range: must be in [1, 65535]")
+    return port
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -58,6 +78,15 @@ def build_parser() -> argparse.ArgumentParser:
     rp.add_argument("--duration", type=float, default=None,
                     help="simulate only this many seconds")
     rp.add_argument("--quiet", action="store_true", help="no progress display")
+    rp.add_argument("--meshcat", action="store_true",
+                    help="show the run live in Meshcat (prints the URL) and write replay.html")
+    rp.add_argument("--replay", action="store_true",
+                    help="record the run and write replay.html, a page that replays it offline "
+                         "(no need to open the live page)")
+    rp.add_argument("--host", default="localhost",
+                    help="interface Meshcat listens on (default: localhost only)")
+    rp.add_argument("--port", type=_port, default=None,
+                    help="Meshcat's port (default: the first free one from 7000)")
     rp.set_defaults(func=_cmd_run)
     return parser
 

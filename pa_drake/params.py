@@ -318,7 +318,7 @@ class ImpedanceParams(Params):
         source="chosen: ζ = 0.53/0.53/0.34 at k_max with Λ at HOME_Q; the coupled damping "
         "rate stays ≤ 0.5/dt", gt=0)
     d_p_min: float = param(
-        20.0, "d_p,min", "N·s/m", "translational damping at zero stiffness: each axis is damped "
+        10.0, "d_p,min", "N·s/m", "translational damping at zero stiffness: each axis is damped "
         "with d = d_p,min + (d_p − d_p,min)·√(K/k_d), K its total stiffness",
         source="chosen: a constant d_p on ṗ − ṗ_d lets a DMP still learning drag a freely guided "
         "arm (measured: 0.45 m/s of ṗ_d after an intervention gave 60 N against the person); "

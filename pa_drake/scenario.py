@@ -20,6 +20,11 @@ Schema (all units SI: s, m, N, rad/s, J)::
       force_controlled_axis: z      # wiping: pressed on the table by eqs (26)-(27); "" = none
       force_control: {...}          # ForceControlParams overrides
     table: {height: 0.19, normal: [0, 0, 1], drops: [{start: 30, depth: 0.02, duration: 3}]}
+    faults:                         # optional sensor faults on the estimated F_h
+      bias: {force: [5, 0, 0], start: 12, duration: 3}
+      noise: {rms: 2.0, start: 16, duration: 3, seed: 0}
+      dropout: {start: 20, duration: 0.5}
+      nan_at: [23.0]
     operator: {...}                 # OperatorParams: the person's arm (spring, damper, limits)
     segments:                       # what the person does, in time order
       - start: 0.0
@@ -32,9 +37,12 @@ See the README for every field.
 
 import dataclasses
 import math
+import types
+import typing
 from pathlib import Path
 
-from pydrake.common.yaml import yaml_load_typed
+import yaml
+from pydrake.common.yaml import yaml_load_data, yaml_load_typed
 
 from pa_drake.params import (
     DmpParams,
@@ -66,18 +74,24 @@ class PatternConfig(Params):
       the basic frequency;
     * ``fourier``: u = Σ_k a_k cos(kθ) + b_k sin(kθ) with ``fourier_u = [a_1, b_1, a_2, b_2, ...]``
       (likewise ``fourier_v``); ``size`` is ignored.
+    * ``line``: u = size[0] sin(θ), v = 0 — a back-and-forth stroke; at ``frequency`` ≈ 50 rad/s
+      (8 Hz) with size[0] ≈ 1 cm, a person shaking the handle (robustness tests);
+    * ``random_walk``: u = size[0] Σ_k c sin(r_k θ + φ_k), likewise v with size[1]: six
+      sinusoids per axis with seeded incommensurate rates r_k ∈ [0.1, 1] (unit RMS) — a
+      wandering, non-periodic movement (robustness tests); ``frequency`` sets its time scale.
 
     θ advances at ``frequency`` (the basic frequency, rad/s), optionally with jitter.
     """
 
     shape: str = param("circle", "-", "-", "shape of the intended path", source="scenario",
-                       choices=("circle", "ellipse", "figure8", "fourier"))
+                       choices=("circle", "ellipse", "figure8", "fourier", "line",
+                                "random_walk"))
     center: list[float] = dataclasses.field(default_factory=lambda: [0.55, 0.0, 0.30])
     size: list[float] = dataclasses.field(default_factory=lambda: [0.05, 0.05])
     plane: str = param("xy", "-", "-", "plane of the path", source="scenario",
                        choices=tuple(PLANES))
     frequency: float = param(2.4, "ω", "rad/s", "basic frequency of the intended movement",
-                             source="scenario", gt=0, le=30)
+                             source="scenario: up to 60 rad/s for an 8 Hz shake", gt=0, le=60)
     fourier_u: list[float] = dataclasses.field(default_factory=list)
     fourier_v: list[float] = dataclasses.field(default_factory=list)
     frequency_jitter: float = param(
@@ -152,7 +166,7 @@ class OperatorParams(Params):
         source="chosen: relaxed human arm endpoint stiffness is a few hundred N/m; set it equal "
         "to stiffness for a person who never yields", gt=0)
     relax_from: float = param(
-        0.5, "-", "-", "automation level κ at which the person starts to yield: the arm relaxes "
+        0.3, "-", "-", "automation level κ at which the person starts to yield: the arm relaxes "
         "progressively from there to the release level", source="chosen: the person feels the "
         "robot's growing stiffness", ge=0, lt=1)
     relax_time: float = param(0.5, "-", "s", "time constant of relaxing or stiffening the arm",
@@ -161,7 +175,7 @@ class OperatorParams(Params):
         60.0, "-", "N", "largest force the person applies", source="chosen: a firm push", gt=0)
     grasp_time: float = param(0.3, "-", "s", "grip ramp-up time", source="chosen", gt=0)
     transition_time: float = param(
-        1.5, "-", "s", "after grasping, the hand blends into the new movement over this time",
+        1.0, "-", "s", "after grasping, the hand blends into the new movement over this time",
         source="chosen: a second or two, as a person steers into a new rhythm", gt=0)
     intervention: str = param(
         "steer", "-", "-", "how the person takes the handle of a robot that runs the previous "
@@ -222,6 +236,69 @@ class TableConfig(Params):
             previous_end = d.end
 
 
+#: "Until the end of the run" for a fault window's duration [s].
+UNTIL_END = 1e9
+
+
+@dataclasses.dataclass
+class FaultWindow(Params):
+    """A time window [start, start + duration) of a sensor fault."""
+
+    start: float = param(0.0, "-", "s", "when the fault begins", source="scenario", ge=0)
+    duration: float = param(UNTIL_END, "-", "s", "how long it lasts (default: to the end)",
+                            source="scenario", gt=0)
+
+
+@dataclasses.dataclass
+class BiasFault(FaultWindow):
+    """A constant offset added to the estimated F_h."""
+
+    force: list[float] = dataclasses.field(default_factory=lambda: [5.0, 0.0, 0.0])
+
+    def _validate_relations(self, owner):
+        if len(self.force) != 3 or not all(math.isfinite(c) and abs(c) <= 100.0
+                                           for c in self.force):
+            raise ParameterError(f"{owner}.force = {self.force!r} is invalid: must be three "
+                                 "finite numbers within ±100 N")
+
+
+@dataclasses.dataclass
+class NoiseFault(FaultWindow):
+    """White Gaussian noise added to each component of the estimated F_h at every tick."""
+
+    rms: float = param(2.0, "-", "N", "RMS of the noise per component", source="scenario",
+                       ge=0, le=50)
+    seed: int = param(0, "-", "-", "seed of the noise", source="scenario", ge=0)
+
+
+@dataclasses.dataclass
+class FaultConfig(Params):
+    """Faults injected into the estimated operator force F_h (pa_drake.robot.sensor_faults).
+
+    ``bias``, ``noise`` and ``dropout`` (F_h reads 0) each act in their own window;
+    ``nan_at`` lists times at which one control tick of F_h reads NaN.
+    """
+
+    bias: BiasFault | None = None
+    noise: NoiseFault | None = None
+    dropout: FaultWindow | None = None
+    nan_at: list[float] = dataclasses.field(default_factory=list)
+
+    def _validate_relations(self, owner):
+        for name in ("bias", "noise", "dropout"):
+            window = getattr(self, name)
+            if window is not None:
+                window.validate(f"{owner}.{name}")
+        if not isinstance(self.nan_at, list):
+            raise ParameterError(f"{owner}.nan_at = {self.nan_at!r} is invalid: must be a list "
+                                 "of times (s), e.g. [23.0]")
+        for i, t in enumerate(self.nan_at):
+            if isinstance(t, bool) or not isinstance(t, (int, float)) or not (
+                    math.isfinite(t) and t >= 0):
+                raise ParameterError(f"{owner}.nan_at[{i}] = {t!r} is invalid: must be a "
+                                     "finite time >= 0 s")
+
+
 @dataclasses.dataclass
 class TaskConfig:
     """What is learned and with which parameters."""
@@ -257,6 +334,8 @@ class Scenario:
     operator: OperatorParams = dataclasses.field(default_factory=OperatorParams)
     segments: list[SegmentConfig] = dataclasses.field(default_factory=lambda: [SegmentConfig()])
     table: TableConfig | None = None
+    #: Sensor faults on the estimated F_h (robustness tests); none by default.
+    faults: FaultConfig | None = None
 
 
 def _fail(where: str, message: str):
@@ -292,6 +371,12 @@ def _validate(s: Scenario) -> None:
     s.operator.validate("operator")
     if s.table is not None:
         s.table.validate("table")
+    if s.faults is not None:
+        s.faults.validate("faults")
+        for i, when in enumerate(s.faults.nan_at):
+            if when >= s.duration:
+                raise ParameterError(f"faults.nan_at[{i}] = {when!r} is out of range: must be "
+                                     f"before the end of the run, duration = {s.duration!r} s")
     fa = t.force_controlled_axis
     if fa:
         if fa not in AXES:
@@ -338,22 +423,87 @@ def _validate(s: Scenario) -> None:
                 f"task.force_controlled_axis = {fa!r} (the pattern lies on the surface)")
 
 
+def _type_name(tp) -> str:
+    if dataclasses.is_dataclass(tp):
+        return f"a mapping ({tp.__name__})"
+    origin = typing.get_origin(tp)
+    if origin is list:
+        return "a list"
+    return {float: "a number", int: "an integer", str: "a string", bool: "true or false"}.get(
+        tp, getattr(tp, "__name__", str(tp)))
+
+
+def _check_raw(value, tp, where: str) -> None:
+    """Check the raw YAML ``value`` against the schema type ``tp``; raise ParameterError naming
+    ``where`` (the field's path) for a wrong kind of value, an unknown field or a YAML tag.
+
+    yaml_load_typed does the same checks, but some of its messages do not name the field (a
+    number where a list is expected, a string that is not a number); this walk runs first.
+    """
+    if typing.get_origin(tp) in (typing.Union, types.UnionType):
+        args = [a for a in typing.get_args(tp) if a is not type(None)]
+        if value is None and len(args) < len(typing.get_args(tp)):
+            return
+        tp = args[0]
+    if isinstance(value, dict) and "_tag" in value:
+        raise ParameterError(f"{where} has the YAML tag {value['_tag']!r}: tags are not "
+                             "allowed in a scenario file")
+    if dataclasses.is_dataclass(tp):
+        if not isinstance(value, dict):
+            raise ParameterError(f"{where} = {value!r} is invalid: must be {_type_name(tp)}")
+        hints = typing.get_type_hints(tp)
+        for key, item in value.items():
+            if key not in hints:
+                raise ParameterError(f"{f'{where}.' if where else ''}{key} is an unknown field of {tp.__name__} "
+                                     f"(fields: {', '.join(hints)})")
+            _check_raw(item, hints[key], f"{where}.{key}" if where else str(key))
+        return
+    if typing.get_origin(tp) is list:
+        if not isinstance(value, list):
+            raise ParameterError(f"{where} = {value!r} is invalid: must be a list")
+        (item_type,) = typing.get_args(tp)
+        for i, item in enumerate(value):
+            _check_raw(item, item_type, f"{where}[{i}]")
+        return
+    ok = {float: lambda v: isinstance(v, (int, float)) and not isinstance(v, bool),
+          int: lambda v: isinstance(v, int) and not isinstance(v, bool),
+          str: lambda v: isinstance(v, str),
+          bool: lambda v: isinstance(v, bool)}.get(tp, lambda v: True)
+    if not ok(value):
+        raise ParameterError(f"{where} = {value!r} is invalid: must be {_type_name(tp)}")
+
+
+def _load(text, where: str) -> Scenario:
+    """Safe YAML (no tag constructs anything), the schema walk, then typed loading."""
+    try:
+        raw = yaml_load_data(text)
+    except yaml.constructor.ConstructorError as e:
+        raise ScenarioError(f"{where}: a YAML tag is used where it cannot be (tags are not "
+                            f"allowed; nothing in a scenario file is executed): {e}") from None
+    except Exception as e:
+        raise ScenarioError(f"{where}: not valid YAML: {e}") from None
+    if raw is None:
+        _fail(where, "the scenario is empty: it needs at least 'segments'")
+    try:
+        _check_raw(raw, Scenario, "")
+    except ParameterError as e:
+        _fail(where, str(e) if isinstance(raw, dict) else
+              f"the root must be a mapping of fields, got {type(raw).__name__} {raw!r}")
+    try:
+        scenario = yaml_load_typed(schema=Scenario, data=text)
+    except Exception as e:  # yaml_load_typed reports unknown keys / wrong types as RuntimeError
+        raise ScenarioError(f"{where}: {e}") from None
+    return validate_scenario(scenario, where)
+
+
 def load_scenario(path: str | Path) -> Scenario:
     """Load and validate a scenario file (safe YAML; typed; ranges checked)."""
     path = Path(path)
     if not path.is_file():
         raise ScenarioError(f"{path}: no such scenario file")
-    try:
-        scenario = yaml_load_typed(schema=Scenario, filename=str(path))
-    except Exception as e:  # yaml_load_typed reports unknown keys / wrong types as RuntimeError
-        raise ScenarioError(f"{path}: {e}") from None
-    return validate_scenario(scenario, str(path))
+    return _load(path.read_text(), str(path))
 
 
 def load_scenario_text(text: str, where: str = "<string>") -> Scenario:
     """Like :func:`load_scenario`, from YAML text."""
-    try:
-        scenario = yaml_load_typed(schema=Scenario, data=text)
-    except Exception as e:
-        raise ScenarioError(f"{where}: {e}") from None
-    return validate_scenario(scenario, where)
+    return _load(text, where)

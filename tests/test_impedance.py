@@ -4,11 +4,12 @@ import math
 
 import numpy as np
 import pytest
-from pydrake.multibody.tree import JacobianWrtVariable
 from pydrake.systems.framework import DiagramBuilder, LeafSystem
 from pydrake.systems.primitives import ConstantVectorSource
 
 from conftest import build_loop
+from conftest import energy_balance as _energy_balance
+from conftest import tool_jacobian as _jacobian
 from pa_drake.control import TankImpedanceController
 from pa_drake.params import ImpedanceParams, TankParams
 from pa_drake.robot import HOME_Q, add_arm_world, home_tool_pose, set_home_pose
@@ -21,13 +22,6 @@ INPUTS = {"robot_state": 14, "desired_position": 3, "desired_velocity": 3,
           "desired_acceleration": 3, "variable_stiffness": 3, "force_feedforward": 3}
 OUTPUTS = {"joint_torque": 7, "tank_energy": 1, "stiffness_scale": 1, "tool_position": 3,
            "tool_velocity": 3, "fallback_active": 1, "translational_damping": 3}
-
-
-def _jacobian(world, context):
-    plant = world.plant
-    return plant.CalcJacobianSpatialVelocity(
-        context, JacobianWrtVariable.kV, world.tool_frame, np.zeros(3), plant.world_frame(),
-        plant.world_frame())
 
 
 # ----------------------------------------------------------------------------------------------
@@ -140,12 +134,14 @@ def test_free_arm_comes_to_rest_after_a_nudge_without_sagging():
     it stays there (the position at 1 s and 2 s agree), though it is away from home."""
     loop = build_loop(stiffness=(0.0, 0.0, 0.0))
     loop.world.plant.SetVelocities(loop.plant_context(), loop.world.arm, np.full(7, 0.05))
-    loop.run(3.0)
+    d_min = ImpedanceParams().d_p_min
+    tau = 8.89 / d_min                       # slowest task-space mode: Λ ≤ 8.89 kg at home
+    t_rest = 7.0 * tau                       # e^-7: < 0.1 % of the initial speed left
+    loop.run(t_rest + 1.0)
     t, tool = loop.log("tool")
     moved = np.linalg.norm(tool[:, -1] - loop.home_tip)
     assert moved > 1e-3
-    # d_p,min = 20 N·s/m on Λ ≤ 8.9 kg: time constant ≤ 0.45 s, so at rest well before 2 s.
-    assert np.linalg.norm(tool[:, -1] - tool[:, np.searchsorted(t, 2.0)]) < 1e-4
+    assert np.linalg.norm(tool[:, -1] - tool[:, np.searchsorted(t, t_rest)]) < 1e-4
     _, X = loop.log("state")
     assert np.abs(X[7:, -1]).max() < 1e-3
 
@@ -218,70 +214,6 @@ def _stiffness_schedule(t):
         if t >= start:
             k = value
     return np.full(3, k)
-
-
-def _energy_balance(loop, stiffness_fn, fixed=(0.0, 0.0, 0.0)):
-    """Storage, supply, dissipation and the discretisation allowance along a logged run.
-
-    V = ½ q̇ᵀ M q̇ + 2 k_rot (1 − |η̃|) + ½ p̃ᵀ K_f p̃ + p_t: eq (24) (with ẋ_d = 0, ½ṽᵀΛṽ plus the
-    null-space kinetic energy, which starts at 0) and the conservative fixed springs; V_task is
-    the same with ½ṽᵀΛṽ alone.
-    Supply: Σ F_k · (p_handle(k+1) − p_handle(k)), the work of the zero-order-held operator force
-    (= ∫ F_hᵀ ṽ dt at the tool tip).
-    Dissipation: ∫ ṽᵀ D_x ṽ with D_x = diag(d_i/2, D_r) (eq 25; d_i the translational damping the
-    controller applied, logged from its ``translational_damping`` port), plus the two dissipations
-    outside (22): the joints' viscous damping (0.15 N·m·s/rad) and the null-space damping.
-    Allowance: dt ∫ ṽᵀ K_d ṽ dt with the applied stiffness K_d = diag(β_r K_v + K_f, k_rot/2).
-    """
-    world, controller = loop.world, loop.controller
-    params = controller.params
-    plant = world.plant
-    t, X = loop.log("state")
-    _, energy = loop.log("energy")
-    _, beta = loop.log("beta")
-    _, force = loop.log("force")
-    _, d_trans = loop.log("damping")
-    dt = t[1] - t[0]
-    qd = np.array(controller.desired_quaternion)
-    p_d = loop.home_tip
-    context = plant.CreateDefaultContext()
-    n = len(t)
-    V = np.empty(n)
-    V_task = np.empty(n)
-    handle = np.empty((n, 3))
-    dissipation = np.empty(n)
-    lag = np.empty(n)
-    damping = np.array([plant.GetJointByName(f"joint_{i}", world.arm).default_damping()
-                        for i in range(1, 8)])
-    for i in range(n):
-        plant.SetPositionsAndVelocities(context, X[:, i])
-        M = plant.CalcMassMatrix(context)
-        J = _jacobian(world, context)
-        v = X[7:, i]
-        X_WT = world.tool_frame.CalcPoseInWorld(context)
-        quat = X_WT.rotation().ToQuaternion().wxyz()
-        e = X_WT.translation() - p_d
-        V[i] = (0.5 * v @ M @ v + 2 * params.k_rot * (1 - abs(quat @ qd))
-                + 0.5 * e @ (np.asarray(fixed) * e) + energy[0, i])
-        handle[i] = plant.CalcPointsPositions(
-            context, world.handle_body.body_frame(), world.handle_point,
-            plant.world_frame()).ravel()
-        twist = J @ v
-        omega, vel = twist[:3], twist[3:]
-        z = X_WT.rotation().matrix()[:, 2]
-        D_r = params.d_r * (np.eye(3) - np.outer(z, z)) + params.d_roll * np.outer(z, z)
-        X7 = np.linalg.solve(M, J.T)
-        lam_twist = np.linalg.solve(J @ X7, twist)              # Λ ṽ
-        v_null = v - X7 @ lam_twist
-        V_task[i] = V[i] - 0.5 * v @ M @ v + 0.5 * twist @ lam_twist  # ½ṽᵀΛṽ instead
-        dissipation[i] = (0.5 * vel @ (d_trans[:, i] * vel) + omega @ D_r @ omega
-                          + v @ (damping * v) + params.d_null * v_null @ v_null)
-        k = beta[0, i] * stiffness_fn(t[i]) + np.asarray(fixed)
-        lag[i] = vel @ (k * vel) + 0.5 * params.k_rot * omega @ omega
-    supply = np.concatenate(([0.0], np.cumsum(np.einsum("ij,ij->i", force.T[:-1],
-                                                        np.diff(handle, axis=0)))))
-    integrate = lambda y: np.concatenate(([0.0], np.cumsum(y[:-1]) * dt))  # noqa: E731
-    return (t, V, supply, integrate(dissipation), dt * integrate(lag), energy[0], V_task)
 
 
 def _stiffness_ramps(t):
