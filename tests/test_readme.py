@@ -1,0 +1,36 @@
+"""The README keeps its promises: the CI test command and the parameter table are current."""
+
+import io
+import re
+from contextlib import redirect_stdout
+from pathlib import Path
+
+from pa_drake.cli import main
+
+ROOT = Path(__file__).resolve().parents[1]
+README = (ROOT / "README.md").read_text()
+
+
+def test_ci_runs_the_readme_test_command():
+    ci = (ROOT / ".ci" / "run").read_text()
+    command = next(line for line in ci.splitlines() if line.startswith("python3.12 -m venv"))
+    assert command in README
+
+
+def test_parameter_table_matches_the_code():
+    out = io.StringIO()
+    with redirect_stdout(out):
+        assert main(["params"]) == 0
+    rows = [line for line in out.getvalue().splitlines() if line.startswith("| `")]
+    assert len(rows) > 40
+    missing = [r for r in rows if r not in README]
+    assert not missing, "README parameter table is stale; paste `pa-drake params`:\n" + "\n".join(
+        missing[:5])
+
+
+def test_readme_starts_with_the_two_commands():
+    first_block = re.search(r"```bash\n(.*?)```", README, re.S).group(1)
+    commands = [line for line in first_block.splitlines() if line and not line.startswith("#")]
+    assert len(commands) == 2
+    assert "pa-drake run sims/free_space.yaml" in commands[0]
+    assert "pytest" in commands[1]
