@@ -22,7 +22,8 @@ normal, and ``F_h, tool_position ──► NormalForceController ──F_f──
 (eqs 26–27); the role allocation sees only the in-plane components of F_h (a MatrixGain selects
 them, force_dim = 2) and starts with the first demonstration, while the force law's approach
 brings the sponge onto the table. With ``table.drops`` the table is a PD-held body whose desired
-height follows the drops (a surface fault).
+height follows the drops (a surface fault). With a ``faults`` block, a ForceSensorFault between
+the estimator and its readers injects bias, noise, dropout or NaN samples into F_h.
 
 Every feedback signal is a discrete state output, so the diagram has no algebraic loop.
 """
@@ -50,6 +51,7 @@ from pa_drake.learning.role_allocation import RoleAllocation
 from pa_drake.operator import SimulatedOperator
 from pa_drake.robot.force_estimate import ExternalForceEstimator
 from pa_drake.robot.plant import TABLE_VISUAL_CENTER_XY, add_arm_world
+from pa_drake.robot.sensor_faults import ForceSensorFault
 from pa_drake.scenario import Scenario
 
 #: Cut-off of the low-pass filter on the differentiated tool velocity (the p̈ of eq 18) [Hz].
@@ -148,6 +150,14 @@ def build_simulation(scenario: Scenario, meshcat=None) -> Simulation:
                     estimator.GetInputPort("robot_state"))
     builder.Connect(controller.GetOutputPort("joint_torque"),
                     estimator.GetInputPort("joint_torque"))
+    # F_h as the role allocation and the force law see it: with injected faults if the
+    # scenario asks for them (pa_drake.robot.sensor_faults), else the estimate itself.
+    sensed_force = estimator.GetOutputPort("external_force")
+    if scenario.faults is not None:
+        fault = builder.AddNamedSystem("force_sensor_fault", ForceSensorFault(
+            scenario.faults, time_step=dt))
+        builder.Connect(sensed_force, fault.get_input_port())
+        sensed_force = fault.get_output_port()
 
     # Learned-axis measurements: p, ṗ, and p̈ by a discrete derivative of ṗ, low-passed.
     select_p = builder.AddNamedSystem("select_position", MatrixGain(S))
@@ -168,7 +178,7 @@ def build_simulation(scenario: Scenario, meshcat=None) -> Simulation:
     if force_axis is None:
         role = builder.AddNamedSystem("role_allocation", RoleAllocation(
             m, force_dim=3, params=task.role_allocation, time_step=dt))
-        role_force = estimator.GetOutputPort("external_force")
+        role_force = sensed_force
     else:
         # Only the in-plane components of F_h count for eq (4) (§3.2); κ starts with the
         # person's first demonstration, after the approach.
@@ -177,7 +187,7 @@ def build_simulation(scenario: Scenario, meshcat=None) -> Simulation:
             start_time=scenario.segments[0].start))
         in_plane = np.delete(np.eye(3), force_axis, axis=0)
         select_f = builder.AddNamedSystem("select_in_plane_force", MatrixGain(in_plane))
-        builder.Connect(estimator.GetOutputPort("external_force"), select_f.get_input_port())
+        builder.Connect(sensed_force, select_f.get_input_port())
         role_force = select_f.get_output_port()
     kappa = role.GetOutputPort("automation_level")
 
@@ -240,13 +250,16 @@ def build_simulation(scenario: Scenario, meshcat=None) -> Simulation:
     log("phase", dmp.GetOutputPort("phase"))
     log("external_force", estimator.GetOutputPort("external_force"))
     log("hand_force", operator.GetOutputPort("hand_force"))
+    if scenario.faults is not None:
+        log("sensed_force", sensed_force)
     log("intended_position", operator.GetOutputPort("intended_position"))
     log("grip", operator.GetOutputPort("grip"))
     log("segment", operator.GetOutputPort("segment"))
 
     systems = {}
     if force_axis is not None:
-        systems.update(_add_force_control(builder, scenario, world, controller, estimator, log))
+        systems.update(_add_force_control(builder, scenario, world, controller, sensed_force,
+                                          log))
 
     if meshcat is not None:
         # The arm, tool and table, and the review drawing (pa_drake.viz); both only read ports.
@@ -288,7 +301,8 @@ def _check_approach(scenario: Scenario, normal, p_home) -> None:
             "travel_limit - travel_fade, less 2 mm for the sponge to feel the contact)")
 
 
-def _add_force_control(builder, scenario: Scenario, world, controller, estimator, log) -> dict:
+def _add_force_control(builder, scenario: Scenario, world, controller, sensed_force,
+                       log) -> dict:
     """The normal-force law (eqs 26–27), its logs, the contact ground truth and the table's
     motion (surface faults)."""
     task = scenario.task
@@ -301,8 +315,7 @@ def _add_force_control(builder, scenario: Scenario, world, controller, estimator
     force = builder.AddNamedSystem("force_controller", NormalForceController(
         world.table_normal, params=task.force_control, time_step=dt,
         normal_damping=normal_damping))
-    builder.Connect(estimator.GetOutputPort("external_force"),
-                    force.GetInputPort("external_force"))
+    builder.Connect(sensed_force, force.GetInputPort("external_force"))
     builder.Connect(controller.GetOutputPort("tool_position"), force.GetInputPort("tool_position"))
     builder.Connect(controller.GetOutputPort("tool_velocity"), force.GetInputPort("tool_velocity"))
     builder.Connect(force.GetOutputPort("force_feedforward"),

@@ -20,6 +20,7 @@ The controller never reads this force: it sees only what the arm's joint torques
 (:mod:`pa_drake.robot.force_estimate`).
 """
 
+import functools
 import math
 
 import numpy as np
@@ -67,9 +68,26 @@ class _Variability:
         return float(np.dot(amp / w, np.cos(ph) - np.cos(w * t + ph)))
 
 
+@functools.lru_cache(maxsize=32)
+def _walk_components(seed: int):
+    """Rates (× θ), phases and amplitudes of the ``random_walk`` shape: 6 sinusoids per plane
+    axis with incommensurate rates in [0.1, 1], unit RMS in sum (seeded, deterministic)."""
+    rng = np.random.default_rng((seed, 8))
+    rates = rng.uniform(0.1, 1.0, (2, 6))
+    phases = rng.uniform(0.0, 2 * np.pi, (2, 6))
+    return rates, phases, math.sqrt(2.0 / 6)
+
+
 def _shape_uv(pattern: PatternConfig, theta: float) -> tuple[float, float]:
     """Plane coordinates (u, v) of the shape at phase θ, relative to its centre [m]."""
     a, b = pattern.size
+    if pattern.shape == "line":
+        return a * math.sin(theta), 0.0
+    if pattern.shape == "random_walk":
+        rates, phases, amp = _walk_components(pattern.seed)
+        u = amp * float(np.sin(rates[0] * theta + phases[0]).sum())
+        v = amp * float(np.sin(rates[1] * theta + phases[1]).sum())
+        return a * u, b * v
     if pattern.shape == "circle":
         return a * math.cos(theta), a * math.sin(theta)
     if pattern.shape == "ellipse":
@@ -180,6 +198,10 @@ class SimulatedOperator(LeafSystem):
         self._handle_point = np.asarray(handle_point, dtype=float).reshape(3)
         self._tip_to_handle = np.asarray(tip_to_handle, dtype=float).reshape(3)
 
+        # The plant's own pose and velocity outputs: read only on the ticks that need the
+        # handle (held or grasped), they reuse the kinematics the plant computes for its step
+        # (measured 2.9 µs against 4.6 µs for the same from the plant state in a private
+        # plant context).
         self._poses = self.DeclareAbstractInputPort("body_poses",
                                                     Value[list[RigidTransform]]())
         self._vels = self.DeclareAbstractInputPort("body_spatial_velocities",
@@ -235,7 +257,8 @@ class SimulatedOperator(LeafSystem):
     # -- dynamics -----------------------------------------------------------------------------
     def _update(self, context, discrete_state):
         t = context.get_time()
-        s = np.array(context.get_discrete_state(0).get_value())
+        # The DiscreteValues handed to the handler start as a copy of the current state.
+        s = discrete_state.get_mutable_value(0)
         k = self.segment_at(t)
         if k != int(s[self._SEG]):
             s[self._SEG] = k
@@ -245,7 +268,6 @@ class SimulatedOperator(LeafSystem):
                 s[self._G] = self._handle_state(context)[0] - self._tip_to_handle
         if k < 0:
             s[self._F] = 0.0
-            discrete_state.get_mutable_vector(0).SetFromVector(s)
             return
         seg = self._segments[k]
         tau = t - seg.start
@@ -298,7 +320,6 @@ class SimulatedOperator(LeafSystem):
             s[self._F] = grip * f
         else:
             s[self._F] = 0.0
-        discrete_state.get_mutable_vector(0).SetFromVector(s)
 
     # -- outputs ------------------------------------------------------------------------------
     def _state(self, context):

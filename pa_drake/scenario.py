@@ -454,7 +454,8 @@ def _check_raw(value, tp, where: str) -> None:
         hints = typing.get_type_hints(tp)
         for key, item in value.items():
             if key not in hints:
-                raise ParameterError(f"{f'{where}.' if where else ''}{key} is an unknown field of {tp.__name__} "
+                path = f"{where}.{key}" if where else str(key)
+                raise ParameterError(f"{path} is an unknown field of {tp.__name__} "
                                      f"(fields: {', '.join(hints)})")
             _check_raw(item, hints[key], f"{where}.{key}" if where else str(key))
         return

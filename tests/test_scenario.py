@@ -61,6 +61,35 @@ BAD = [
     ("task: {learned_axes: [z]}\nsegments: [{start: 0, pattern: {plane: xy}}]",
      "segments[0].pattern.plane"),
     ("duration: !!python/object/apply:os.system ['true']", "duration"),
+    # A value of the wrong kind is named by its field (the schema walk before typed loading).
+    ("segments: [{start: 0, pattern: {center: 3}}]", "segments[0].pattern.center"),
+    ("table: {normal: 1}", "table.normal"),
+    ("task: {learned_axes: x}", "task.learned_axes"),
+    ("duration: abc", "duration"),
+    ("segments: {start: 0}", "segments"),
+    ("task: {dmp: {num_basis: 1e9}}", "task.dmp.num_basis"),
+    ("task: {force_controlled_axis: 3}", "task.force_controlled_axis"),
+    ("segments: [{start: 0, release: {rule: true}}]", "segments[0].release.rule"),
+    ("table: !!python/object:os.system {a: 1}", "table"),
+    ("task: {tank: {initial_energy: 20}}", "task.tank.initial_energy"),
+    ("task: {tank: {band: 6}}", "task.tank.band"),
+    ("task: {oscillators: {min_frequency: 5, max_frequency: 4}}",
+     "task.oscillators.max_frequency"),
+    ("task: {force_controlled_axis: z}", "task.force_controlled_axis"),
+    ("table: {drops: [{start: 1}]}", "table.drops"),
+    ("duration: 1e400", "duration"),
+    # The faults block (pa_drake.robot.sensor_faults).
+    ("faults: 1", "faults"),
+    ("faults: {spike: 1}", "faults.spike"),
+    ("faults: {bias: {force: [1, 2]}}", "faults.bias.force"),
+    ("faults: {bias: {force: [1, 2, .inf]}}", "faults.bias.force"),
+    ("faults: {noise: {rms: -1}}", "faults.noise.rms"),
+    ("faults: {noise: {seed: 1.5}}", "faults.noise.seed"),
+    ("faults: {dropout: {duration: 0}}", "faults.dropout.duration"),
+    ("faults: {dropout: {start: -1}}", "faults.dropout.start"),
+    ("faults: {nan_at: 3}", "faults.nan_at"),
+    ("faults: {nan_at: [.nan]}", "faults.nan_at[0]"),
+    ("duration: 10\nfaults: {nan_at: [12]}", "faults.nan_at[0]"),
 ]
 
 
@@ -71,6 +100,43 @@ def test_bad_input_names_file_and_field(text, field):
     msg = str(e.value)
     assert msg.startswith("bad.yaml:"), msg
     assert field.split(".")[-1].split("[")[0] in msg, msg
+
+
+@pytest.mark.parametrize("text,field", [b for b in BAD if "." in b[1] or "[" in b[1]])
+def test_bad_input_names_the_full_path(text, field):
+    """Nested fields are named by their whole path (e.g. segments[0].pattern.center)."""
+    with pytest.raises(ScenarioError) as e:
+        load_scenario_text(text, "bad.yaml")
+    assert field in str(e.value), str(e.value)
+
+
+@pytest.mark.parametrize("text,message", [
+    ("", "empty"),
+    ("duration: [1", "not valid YAML"),
+    ("- 1\n- 2", "root must be a mapping"),
+    ("!!python/object/apply:os.system ['touch /tmp/pa_drake_pwned']", "tags are not allowed"),
+])
+def test_malformed_files_fail_clearly(text, message, tmp_path):
+    path = tmp_path / "bad.yaml"
+    path.write_text(text)
+    with pytest.raises(ScenarioError, match=message):
+        load_scenario(path)
+    assert not Path("/tmp/pa_drake_pwned").exists()
+
+
+def test_faults_block_loads():
+    s = load_scenario_text("""
+duration: 30
+faults:
+  bias: {force: [5, 0, 0], start: 10, duration: 3}
+  noise: {rms: 2.0, start: 14}
+  dropout: {start: 20, duration: 0.5}
+  nan_at: [23.0]
+""")
+    f = s.faults
+    assert f.bias.force == [5.0, 0.0, 0.0] and f.noise.rms == 2.0 and f.noise.start == 14.0
+    assert f.dropout.duration == 0.5 and f.nan_at == [23.0]
+    assert load_scenario_text("duration: 30").faults is None
 
 
 def test_missing_file(tmp_path):

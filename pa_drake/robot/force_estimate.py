@@ -21,7 +21,7 @@ import math
 
 import numpy as np
 from pydrake.multibody.tree import JacobianWrtVariable
-from pydrake.systems.framework import BasicVector, LeafSystem
+from pydrake.systems.framework import LeafSystem
 
 
 def external_joint_torque(M, bias, gravity, tau_cmd, damping, v_prev, v_now, dt):
@@ -32,7 +32,7 @@ def external_joint_torque(M, bias, gravity, tau_cmd, damping, v_prev, v_now, dt)
 def cartesian_force(J, tau_ext, rho=1e-3):
     """Eq (2): damped least-squares wrench [n; f] with Jᵀ [n; f] ≈ τ_ext."""
     A = J @ J.T
-    A[np.diag_indices_from(A)] += rho * rho
+    A.flat[:: A.shape[0] + 1] += rho * rho
     return np.linalg.solve(A, J @ tau_ext)
 
 
@@ -88,53 +88,47 @@ class ExternalForceEstimator(LeafSystem):
                 joint_damping = joint_damping[self._vsel]
         self._damping = np.asarray(joint_damping, dtype=float)
         self._plant_context = plant.CreateDefaultContext()
+        self._zero3 = np.zeros(3)
 
         self._state_in = self.DeclareVectorInputPort("robot_state", 2 * n)
         self._tau_in = self.DeclareVectorInputPort("joint_torque", n)
-        # State: [q_prev (n), v_prev (n), tau_prev (n), tau_ext (n), f (3), started (1)]
-        self._xd = self.DeclareDiscreteState(4 * n + 4)
+        # State groups: memory [q_prev (n), v_prev (n), tau_prev (n), started (1)], τ_ext (n)
+        # and f (3); the outputs are state output ports (no Python call to evaluate them).
+        self._g_memory = self.DeclareDiscreteState(3 * n + 1)
+        self._g_tau_ext = self.DeclareDiscreteState(n)
+        self._g_force = self.DeclareDiscreteState(3)
         self.DeclarePeriodicDiscreteUpdateEvent(time_step, 0.0, self._update)
-        self.DeclareVectorOutputPort("external_force", 3, self._calc_force,
-                                     prerequisites_of_calc={self.xd_ticket()})
-        self.DeclareVectorOutputPort("external_joint_torque", n, self._calc_tau,
-                                     prerequisites_of_calc={self.xd_ticket()})
+        self.DeclareStateOutputPort("external_force", self._g_force)
+        self.DeclareStateOutputPort("external_joint_torque", self._g_tau_ext)
 
     def _update(self, context, discrete_state):
+        # The DiscreteValues handed to the handler start as a copy of the current state: the
+        # previous sample is read from it before it is overwritten in place.
         n = self._n
-        s = context.get_discrete_state(0).get_value()
+        s = discrete_state.get_mutable_value(self._g_memory)
         x = self._state_in.Eval(context)
         tau = self._tau_in.Eval(context)
-        new = np.array(s)
-        if s[-1] > 0 and np.all(np.isfinite(x)) and np.all(np.isfinite(tau)):
-            q_prev, v_prev, tau_prev = s[:n], s[n:2 * n], s[2 * n:3 * n]
-            pc = self._plant_context
+        finite = bool(np.isfinite(x).all() and np.isfinite(tau).all())
+        if s[-1] > 0 and finite:
+            plant, pc = self._plant, self._plant_context
             if self._full:
-                self._plant.SetPositionsAndVelocities(pc, np.concatenate([q_prev, v_prev]))
+                plant.SetPositionsAndVelocities(pc, s[:2 * n])
             else:
-                self._plant.SetPositionsAndVelocities(pc, self._arm,
-                                                      np.concatenate([q_prev, v_prev]))
-            M = self._plant.CalcMassMatrix(pc)
-            bias = self._plant.CalcBiasTerm(pc)
-            grav = self._plant.CalcGravityGeneralizedForces(pc)
-            J = self._plant.CalcJacobianSpatialVelocity(
-                pc, JacobianWrtVariable.kV, self._frame, np.zeros(3), self._world, self._world)
+                plant.SetPositionsAndVelocities(pc, self._arm, s[:2 * n])
+            M = plant.CalcMassMatrix(pc)
+            bias = plant.CalcBiasTerm(pc)
+            grav = plant.CalcGravityGeneralizedForces(pc)
+            J = plant.CalcJacobianSpatialVelocity(
+                pc, JacobianWrtVariable.kV, self._frame, self._zero3, self._world, self._world)
             if not self._full:
                 M, bias, grav = M[self._vsel_ix], bias[self._vsel], grav[self._vsel]
                 J = J[:, self._vsel]
-            tau_ext = external_joint_torque(M, bias, grav, tau_prev, self._damping, v_prev,
-                                            x[n:], self._dt)
+            tau_ext = external_joint_torque(M, bias, grav, s[2 * n:3 * n], self._damping,
+                                            s[n:2 * n], x[n:], self._dt)
             f = cartesian_force(J, tau_ext)[3:]
-            new[3 * n:4 * n] = tau_ext
-            new[4 * n:4 * n + 3] = s[4 * n:4 * n + 3] + self._alpha * (f - s[4 * n:4 * n + 3])
-        new[:2 * n] = x
-        new[2 * n:3 * n] = tau
-        new[-1] = 1.0 if np.all(np.isfinite(x)) and np.all(np.isfinite(tau)) else 0.0
-        discrete_state.get_mutable_vector(0).SetFromVector(new)
-
-    def _calc_force(self, context, output: BasicVector):
-        n = self._n
-        output.SetFromVector(context.get_discrete_state(0).get_value()[4 * n:4 * n + 3])
-
-    def _calc_tau(self, context, output: BasicVector):
-        n = self._n
-        output.SetFromVector(context.get_discrete_state(0).get_value()[3 * n:4 * n])
+            discrete_state.get_mutable_value(self._g_tau_ext)[:] = tau_ext
+            f_prev = discrete_state.get_mutable_value(self._g_force)
+            f_prev += self._alpha * (f - f_prev)
+        s[:2 * n] = x
+        s[2 * n:3 * n] = tau
+        s[-1] = 1.0 if finite else 0.0
