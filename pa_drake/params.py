@@ -19,6 +19,8 @@ import dataclasses
 import math
 from typing import Any
 
+import numpy as np
+
 
 class ParameterError(ValueError):
     """A parameter is out of its valid range (the message names field, value and range)."""
@@ -113,6 +115,36 @@ class Params:
                              default=f.default, unit=m["unit"], range=_range_text(m),
                              doc=m["doc"], source=m["source"]))
         return rows
+
+
+# --------------------------------------------------------------------------------------------
+# Constructor-argument checks shared by the systems
+# --------------------------------------------------------------------------------------------
+
+def check_count(name: str, value) -> int:
+    """An integer ≥ 1 (e.g. a number of axes), or ValueError naming ``name`` and the value."""
+    if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < 1:
+        raise ValueError(f"{name} = {value!r} is invalid: must be an integer >= 1")
+    return int(value)
+
+
+def check_time_step(value) -> float:
+    """A finite period > 0 [s], or ValueError naming the value."""
+    if (isinstance(value, bool) or not isinstance(value, (int, float, np.floating))
+            or not math.isfinite(value) or value <= 0):
+        raise ValueError(f"time_step = {value!r} is invalid: must be finite and > 0 [s]")
+    return float(value)
+
+
+def check_vector(name: str, value, size: int) -> np.ndarray:
+    """``size`` finite numbers as a float array, or ValueError naming ``name`` and the value."""
+    try:
+        v = np.asarray(value, dtype=float).reshape(-1)
+    except (TypeError, ValueError):
+        v = np.empty(0)
+    if v.size != size or not np.all(np.isfinite(v)):
+        raise ValueError(f"{name} = {value!r} is invalid: must be {size} finite numbers")
+    return v
 
 
 # --------------------------------------------------------------------------------------------

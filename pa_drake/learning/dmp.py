@@ -68,7 +68,7 @@ import math
 import numpy as np
 from pydrake.systems.framework import LeafSystem
 
-from pa_drake.params import DmpParams
+from pa_drake.params import DmpParams, check_count, check_time_step, check_vector
 
 TWO_PI = 2.0 * math.pi
 
@@ -77,27 +77,7 @@ _mul, _add, _sub, _div, _exp, _dot = (np.multiply, np.add, np.subtract, np.divid
 _reduce = np.add.reduce
 
 
-def _check_count(name: str, value) -> int:
-    if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < 1:
-        raise ValueError(f"{name} = {value!r} is invalid: must be an integer >= 1")
-    return int(value)
 
-
-def _check_time_step(value) -> float:
-    if (isinstance(value, bool) or not isinstance(value, (int, float, np.floating))
-            or not math.isfinite(value) or value <= 0):
-        raise ValueError(f"time_step = {value!r} is invalid: must be finite and > 0 [s]")
-    return float(value)
-
-
-def _check_vector(name: str, value, size: int) -> np.ndarray:
-    try:
-        v = np.asarray(value, dtype=float).reshape(-1)
-    except (TypeError, ValueError):
-        v = np.empty(0)
-    if v.size != size or not np.all(np.isfinite(v)):
-        raise ValueError(f"{name} = {value!r} is invalid: must be {size} finite numbers")
-    return v
 
 
 # ------------------------------------------------------------------------------------------
@@ -186,8 +166,8 @@ class PeriodicDmp(LeafSystem):
     def __init__(self, num_axes: int, params: DmpParams = DmpParams(), time_step: float = 1e-3,
                  initial_position=None):
         super().__init__()
-        m = _check_count("num_axes", num_axes)
-        self._dt = _check_time_step(time_step)
+        m = check_count("num_axes", num_axes)
+        self._dt = check_time_step(time_step)
         if not isinstance(params, DmpParams):
             raise TypeError(f"params must be a DmpParams, got {type(params).__name__}")
         params.validate()
@@ -202,7 +182,7 @@ class PeriodicDmp(LeafSystem):
         self._width = float(params.basis_width)
         self._coef = basis_coefficients(self._centres, self._width)
         p0 = (np.zeros(m) if initial_position is None
-              else _check_vector("initial_position", initial_position, m))
+              else check_vector("initial_position", initial_position, m))
 
         self._u_freq = self.DeclareVectorInputPort("common_frequency", 1)
         self._u_anchor = self.DeclareVectorInputPort("anchor", m)
@@ -290,7 +270,7 @@ class PeriodicDmp(LeafSystem):
     # -- initial conditions -----------------------------------------------------------------
     def set_initial_position(self, context, p0) -> None:
         """p_d(0) = p0 [m] in ``context`` (the robot starts where it is); z, ṗ_d, p̈_d are 0."""
-        p0 = _check_vector("p0", p0, self._m)
+        p0 = check_vector("p0", p0, self._m)
         context.get_mutable_discrete_state(self._g_pos).SetFromVector(p0)
         context.get_mutable_discrete_state(self._g_vel).SetFromVector(np.zeros(self._m))
         context.get_mutable_discrete_state(self._g_acc).SetFromVector(np.zeros(self._m))

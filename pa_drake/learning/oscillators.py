@@ -67,32 +67,12 @@ from collections.abc import Sequence
 import numpy as np
 from pydrake.systems.framework import LeafSystem
 
-from pa_drake.params import OscillatorParams
+from pa_drake.params import OscillatorParams, check_count, check_time_step, check_vector
 
 TWO_PI = 2.0 * math.pi
 
 
-def _check_count(name: str, value) -> int:
-    if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < 1:
-        raise ValueError(f"{name} = {value!r} is invalid: must be an integer >= 1")
-    return int(value)
 
-
-def _check_time_step(value) -> float:
-    if (isinstance(value, bool) or not isinstance(value, (int, float, np.floating))
-            or not math.isfinite(value) or value <= 0):
-        raise ValueError(f"time_step = {value!r} is invalid: must be finite and > 0 [s]")
-    return float(value)
-
-
-def _check_vector(name: str, value, size: int) -> np.ndarray:
-    try:
-        v = np.asarray(value, dtype=float).reshape(-1)
-    except (TypeError, ValueError):
-        v = np.empty(0)
-    if v.size != size or not np.all(np.isfinite(v)):
-        raise ValueError(f"{name} = {value!r} is invalid: must be {size} finite numbers")
-    return v
 
 
 # ------------------------------------------------------------------------------------------
@@ -191,8 +171,8 @@ class AdaptiveFrequencyOscillators(LeafSystem):
     def __init__(self, num_axes: int, params: OscillatorParams = OscillatorParams(),
                  time_step: float = 1e-3, initial_offset=None):
         super().__init__()
-        m = _check_count("num_axes", num_axes)
-        self._dt = _check_time_step(time_step)
+        m = check_count("num_axes", num_axes)
+        self._dt = check_time_step(time_step)
         if not isinstance(params, OscillatorParams):
             raise TypeError(f"params must be an OscillatorParams, got {type(params).__name__}")
         params.validate()
@@ -206,7 +186,7 @@ class AdaptiveFrequencyOscillators(LeafSystem):
         self._wmin = float(params.min_frequency)
         self._wmax = float(params.max_frequency)
         offset0 = (np.zeros(m) if initial_offset is None
-                   else _check_vector("initial_offset", initial_offset, m))
+                   else check_vector("initial_offset", initial_offset, m))
 
         self._p_port = self.DeclareVectorInputPort("measured_position", m)
         self._kappa_port = self.DeclareVectorInputPort("automation_level", 1)
@@ -268,7 +248,7 @@ class AdaptiveFrequencyOscillators(LeafSystem):
 
         Call it with p(0) before a run (method notes §2); the diagram knows p(0) only then.
         """
-        offset = _check_vector("offset", offset, self._m)
+        offset = check_vector("offset", offset, self._m)
         context.get_mutable_discrete_state(self._g_off).SetFromVector(offset)
         alpha, beta = self.fourier_coefficients(context)
         phi = self.phases(context)

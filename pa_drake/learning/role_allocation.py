@@ -39,20 +39,9 @@ import math
 import numpy as np
 from pydrake.systems.framework import LeafSystem
 
-from pa_drake.params import RoleAllocationParams
+from pa_drake.params import RoleAllocationParams, check_count, check_time_step
 
 
-def _check_count(name: str, value) -> int:
-    if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < 1:
-        raise ValueError(f"{name} = {value!r} is invalid: must be an integer >= 1")
-    return int(value)
-
-
-def _check_time_step(value) -> float:
-    if (isinstance(value, bool) or not isinstance(value, (int, float, np.floating))
-            or not math.isfinite(value) or value <= 0):
-        raise ValueError(f"time_step = {value!r} is invalid: must be finite and > 0 [s]")
-    return float(value)
 
 
 # ------------------------------------------------------------------------------------------
@@ -108,9 +97,9 @@ class RoleAllocation(LeafSystem):
         if not (isinstance(start_time, (int, float)) and math.isfinite(start_time)):
             raise ValueError(f"start_time = {start_time!r} is invalid: must be finite [s]")
         self._start = float(start_time)
-        m = _check_count("num_axes", num_axes)
-        nf = _check_count("force_dim", force_dim)
-        self._dt = _check_time_step(time_step)
+        m = check_count("num_axes", num_axes)
+        nf = check_count("force_dim", force_dim)
+        self._dt = check_time_step(time_step)
         if not isinstance(params, RoleAllocationParams):
             raise TypeError(f"params must be a RoleAllocationParams, got {type(params).__name__}")
         params.validate()
