@@ -18,18 +18,22 @@ def _shade_segments(ax, scenario, t_end):
             ax.axvline(seg.start, color="0.6", lw=0.8, ls=":")
 
 
+def _plot_p_and_pd(axs, t, sig, axes_idx, labels):
+    """One row per learned axis: the robot's p and the DMP's p_d."""
+    for ax, k, label in zip(axs, axes_idx, labels):
+        ax.plot(t, sig["tool_position"][:, k], lw=1.0, label="p (robot)")
+        ax.plot(t, sig["desired_position"][:, k], lw=1.0, ls="--", label="p_d (DMP)")
+        ax.set_ylabel(label)
+        ax.legend(loc="upper right", fontsize=8)
+
+
 def plot_time_series(scenario: Scenario, sig: dict, path: Path) -> Path:
     """p and p_d per learned axis, Ω (and every ω_i), κ, ‖F_h‖, tank energy (Fig. 3a–e)."""
     t = sig["time"]
     axes_idx = [int(a) for a in sig["learned_axes"]]
     n_rows = len(axes_idx) + 4
     fig, axs = plt.subplots(n_rows, 1, figsize=(11, 2.0 * n_rows), sharex=True)
-    for row, k in enumerate(axes_idx):
-        ax = axs[row]
-        ax.plot(t, sig["tool_position"][:, k], lw=1.0, label="p (robot)")
-        ax.plot(t, sig["desired_position"][:, k], lw=1.0, ls="--", label="p_d (DMP)")
-        ax.set_ylabel(f"{AXES[k]} [m]")
-        ax.legend(loc="upper right", fontsize=8)
+    _plot_p_and_pd(axs, t, sig, axes_idx, [f"{AXES[k]} [m]" for k in axes_idx])
     ax = axs[len(axes_idx)]
     for i, k in enumerate(axes_idx):
         ax.plot(t, sig["frequencies"][:, i], lw=0.8, alpha=0.6, label=f"ω_{AXES[k]}")
@@ -115,12 +119,7 @@ def plot_wiping(scenario: Scenario, sig: dict, metrics: dict, path: Path) -> Pat
     axs = [fig.add_subplot(grid[0, :2])]
     axs += [fig.add_subplot(grid[r, :2], sharex=axs[0]) for r in range(1, n_rows)]
     letters = iter("abcdefghij")
-    for row, k in enumerate(axes_idx):
-        ax = axs[row]
-        ax.plot(t, sig["tool_position"][:, k], lw=1.0, label="p (robot)")
-        ax.plot(t, sig["desired_position"][:, k], lw=1.0, ls="--", label="p_d (DMP)")
-        ax.set_ylabel(f"({next(letters)}) {AXES[k]} [m]")
-        ax.legend(loc="upper right", fontsize=8)
+    _plot_p_and_pd(axs, t, sig, axes_idx, [f"({next(letters)}) {AXES[k]} [m]" for k in axes_idx])
     ax = axs[len(axes_idx)]
     ax.plot(t, sig["common_frequency"][:, 0], color="k", lw=1.2, label="Ω")
     for seg in scenario.segments:
