@@ -67,28 +67,35 @@ def plot_time_series(scenario: Scenario, sig: dict, path: Path) -> Path:
     return path
 
 
+def _draw_segment_paths(ax, scenario, sig, s, labelled):
+    """One segment in its plane: intended curve, guided path, autonomous path; returns (u, v)."""
+    t, pos, grip = sig["time"], sig["tool_position"], sig["grip"][:, 0]
+    seg = scenario.segments[s["index"]]
+    stop = (scenario.segments[s["index"] + 1].start
+            if s["index"] + 1 < len(scenario.segments) else t[-1])
+    u, v = PLANES[seg.pattern.plane]
+    curve = IntendedPath(seg.pattern).closed_curve(512)
+    ax.plot(np.r_[curve[:, u], curve[0, u]], np.r_[curve[:, v], curve[0, v]], "k--", lw=1,
+            label="intended" if labelled else None)
+    demo = (t >= seg.start) & (t <= stop) & (grip > 0)
+    ax.plot(pos[demo, u], pos[demo, v], lw=0.6, alpha=0.6, color="C0",
+            label="guided" if labelled else None)
+    if s["release_time"] is not None:
+        auto = (t >= s["release_time"]) & (t <= stop)
+        ax.plot(pos[auto, u], pos[auto, v], lw=1.0, color="C3",
+                label="autonomous" if labelled else None)
+    return u, v
+
+
 def plot_paths(scenario: Scenario, sig: dict, metrics: dict, path: Path) -> Path:
     """Per segment: the intended curve, the demonstrated path and the autonomous path (Fig. 3f–i)."""
-    t = sig["time"]
-    pos = sig["tool_position"]
-    grip = sig["grip"][:, 0]
     segs = metrics["segments"]
     n = max(1, len(segs))
     fig, axs = plt.subplots(1, n, figsize=(4.2 * n, 4.2), squeeze=False)
     for j, s in enumerate(segs):
         ax = axs[0, j]
         seg = scenario.segments[s["index"]]
-        stop = (scenario.segments[s["index"] + 1].start
-                if s["index"] + 1 < len(scenario.segments) else t[-1])
-        u, v = PLANES[seg.pattern.plane]
-        curve = IntendedPath(seg.pattern).closed_curve(512)
-        ax.plot(np.r_[curve[:, u], curve[0, u]], np.r_[curve[:, v], curve[0, v]], "k--", lw=1,
-                label="intended")
-        demo = (t >= seg.start) & (t <= stop) & (grip > 0)
-        ax.plot(pos[demo, u], pos[demo, v], lw=0.6, alpha=0.6, color="C0", label="guided")
-        if s["release_time"] is not None:
-            auto = (t >= s["release_time"]) & (t <= stop)
-            ax.plot(pos[auto, u], pos[auto, v], lw=1.0, color="C3", label="autonomous")
+        u, v = _draw_segment_paths(ax, scenario, sig, s, labelled=True)
         rms = s["autonomous_path_rms"]
         title = f"{s['index']}: {s['shape']} {seg.pattern.frequency:g} rad/s"
         if rms is not None:
@@ -159,23 +166,8 @@ def plot_wiping(scenario: Scenario, sig: dict, metrics: dict, path: Path) -> Pat
         plt.setp(ax.get_xticklabels(), visible=False)
 
     ax = fig.add_subplot(grid[:, 2])
-    pos = sig["tool_position"]
-    grip = sig["grip"][:, 0]
     for s in metrics["segments"]:
-        seg = scenario.segments[s["index"]]
-        stop = (scenario.segments[s["index"] + 1].start
-                if s["index"] + 1 < len(scenario.segments) else t[-1])
-        u, v = PLANES[seg.pattern.plane]
-        curve = IntendedPath(seg.pattern).closed_curve(512)
-        ax.plot(np.r_[curve[:, u], curve[0, u]], np.r_[curve[:, v], curve[0, v]], "k--", lw=1,
-                label="intended" if s["index"] == 0 else None)
-        demo = (t >= seg.start) & (t <= stop) & (grip > 0)
-        ax.plot(pos[demo, u], pos[demo, v], lw=0.5, alpha=0.6, color="C0",
-                label="guided" if s["index"] == 0 else None)
-        if s["release_time"] is not None:
-            auto = (t >= s["release_time"]) & (t <= stop)
-            ax.plot(pos[auto, u], pos[auto, v], lw=1.0, color="C3",
-                    label="autonomous" if s["index"] == 0 else None)
+        u, v = _draw_segment_paths(ax, scenario, sig, s, labelled=s["index"] == 0)
         ax.set_xlabel(f"{AXES[u]} [m]")
         ax.set_ylabel(f"{AXES[v]} [m]")
     title = f"({next(letters)}) path on the table"
