@@ -20,7 +20,9 @@ In one run, on the same model (``pa_drake.robot.plant.add_arm_world``) and time 
    system the callback times are summed, and the table gives the median and p99 over the ticks
    and the median's share of the 1 ms period.
    "all Python systems" is the per-tick sum; it excludes the framework's own dispatch of the
-   calls and the plant;
+   calls and the plant. The controller's row includes the F_h estimate, which it computes in
+   its own tick (``TankImpedanceController(estimate_external_force=True)``; there is no
+   separate estimator system in the diagram);
 5. **tick growth** with the number of basis functions N and learned axes m: the three learning
    systems in a Simulator, stepped tick by tick (``benchmarks/learning_tick.py``'s diagram and
    timer), median µs per tick;

@@ -9,12 +9,13 @@ The diagram is one loop at the control period ``task.time_step``::
       │                 ▼
       │       AdaptiveFrequencyOscillators ──Ω, offsets──► PeriodicDmp ──p_d, ṗ_d, p̈_d──┐
       │                 ▲                                   ▲                            │
-      │                 └──────── κ ── RoleAllocation ◄─────┴── p − p_d, ‖F_h‖            │
+      │                 └── κ (learning_level) ── RoleAllocation ◄──┴── p − p_d, ‖F_h‖    │
       │                                    │ K_v = κ k_max                               │
       │                                    ▼                                             ▼
       │                 embed into 3-D (Sᵀ, held axes at their home value) ──► controller inputs
       │
-      └─ state, joint_torque ──► ExternalForceEstimator ──F_h──► RoleAllocation
+      └─ controller.external_force (F_h from the joint torques, the estimate of
+         pa_drake.robot.force_estimate computed in the controller's tick) ──► RoleAllocation
     SimulatedOperator ──ExternallyAppliedSpatialForce──► plant
 
 Wiping (a table and ``task.force_controlled_axis``, paper §3.2): zero stiffness along the surface
@@ -23,7 +24,7 @@ normal, and ``F_h, tool_position ──► NormalForceController ──F_f──
 them, force_dim = 2) and starts with the first demonstration, while the force law's approach
 brings the sponge onto the table. With ``table.drops`` the table is a PD-held body whose desired
 height follows the drops (a surface fault). With a ``faults`` block, a ForceSensorFault between
-the estimator and its readers injects bias, noise, dropout or NaN samples into F_h.
+the estimate and its readers injects bias, noise, dropout or NaN samples into F_h.
 
 Every feedback signal is a discrete state output, so the diagram has no algebraic loop.
 """
@@ -49,7 +50,6 @@ from pa_drake.learning.dmp import PeriodicDmp
 from pa_drake.learning.oscillators import AdaptiveFrequencyOscillators
 from pa_drake.learning.role_allocation import RoleAllocation
 from pa_drake.operator import SimulatedOperator
-from pa_drake.robot.force_estimate import ExternalForceEstimator
 from pa_drake.robot.plant import TABLE_VISUAL_CENTER_XY, add_arm_world
 from pa_drake.robot.sensor_faults import ForceSensorFault
 from pa_drake.scenario import Scenario
@@ -136,23 +136,21 @@ def build_simulation(scenario: Scenario, meshcat=None) -> Simulation:
     fixed_stiffness = k_max * np.diag(held)
     if force_axis is not None:
         fixed_stiffness[force_axis] = 0.0      # K^Z = 0 along the surface normal (§3.2)
+    # The controller also estimates F_h from the joint torques (pa_drake.robot.force_estimate,
+    # the same estimate as an ExternalForceEstimator on its robot_state and joint_torque): it
+    # evaluates the Jacobian, gravity and mass matrix of that state anyway.
     controller = builder.AddNamedSystem("controller", TankImpedanceController(
         world, params=task.impedance, tank=task.tank, time_step=dt,
-        fixed_stiffness=fixed_stiffness, desired_orientation=X_home.rotation(), posture=q_home))
+        fixed_stiffness=fixed_stiffness, desired_orientation=X_home.rotation(), posture=q_home,
+        estimate_external_force=True))
     builder.Connect(plant.get_state_output_port(world.arm),
                     controller.GetInputPort("robot_state"))
     builder.Connect(controller.GetOutputPort("joint_torque"),
                     plant.get_actuation_input_port(world.arm))
-
-    estimator = builder.AddNamedSystem("force_estimator", ExternalForceEstimator(
-        plant, world.arm, world.tool_frame, time_step=dt))
-    builder.Connect(plant.get_state_output_port(world.arm),
-                    estimator.GetInputPort("robot_state"))
-    builder.Connect(controller.GetOutputPort("joint_torque"),
-                    estimator.GetInputPort("joint_torque"))
+    estimate = controller.GetOutputPort("external_force")
     # F_h as the role allocation and the force law see it: with injected faults if the
     # scenario asks for them (pa_drake.robot.sensor_faults), else the estimate itself.
-    sensed_force = estimator.GetOutputPort("external_force")
+    sensed_force = estimate
     if scenario.faults is not None:
         fault = builder.AddNamedSystem("force_sensor_fault", ForceSensorFault(
             scenario.faults, time_step=dt))
@@ -190,13 +188,16 @@ def build_simulation(scenario: Scenario, meshcat=None) -> Simulation:
         builder.Connect(sensed_force, select_f.get_input_port())
         role_force = select_f.get_output_port()
     kappa = role.GetOutputPort("automation_level")
+    # The learners read κ as the role allocation lets them: κ itself, or 1 (learning frozen)
+    # while a force-sensor fault is latched (pa_drake.learning.role_allocation).
+    learning_kappa = role.GetOutputPort("learning_level")
 
     builder.Connect(select_p.get_output_port(), oscillators.GetInputPort("measured_position"))
-    builder.Connect(kappa, oscillators.GetInputPort("automation_level"))
+    builder.Connect(learning_kappa, oscillators.GetInputPort("automation_level"))
     builder.Connect(oscillators.GetOutputPort("common_frequency"),
                     dmp.GetInputPort("common_frequency"))
     builder.Connect(oscillators.GetOutputPort("offset"), dmp.GetInputPort("anchor"))
-    builder.Connect(kappa, dmp.GetInputPort("automation_level"))
+    builder.Connect(learning_kappa, dmp.GetInputPort("automation_level"))
     builder.Connect(select_p.get_output_port(), dmp.GetInputPort("measured_position"))
     builder.Connect(select_v.get_output_port(), dmp.GetInputPort("measured_velocity"))
     builder.Connect(lowpass.get_output_port(), dmp.GetInputPort("measured_acceleration"))
@@ -244,11 +245,13 @@ def build_simulation(scenario: Scenario, meshcat=None) -> Simulation:
     log("joint_torque", controller.GetOutputPort("joint_torque"))
     log("robot_state", plant.get_state_output_port(world.arm))
     log("automation_level", kappa)
+    log("learning_level", learning_kappa)
+    log("sensor_fault", role.GetOutputPort("sensor_fault"))
     log("frequencies", oscillators.GetOutputPort("frequencies"))
     log("common_frequency", oscillators.GetOutputPort("common_frequency"))
     log("offset", oscillators.GetOutputPort("offset"))
     log("phase", dmp.GetOutputPort("phase"))
-    log("external_force", estimator.GetOutputPort("external_force"))
+    log("external_force", estimate)
     log("hand_force", operator.GetOutputPort("hand_force"))
     if scenario.faults is not None:
         log("sensed_force", sensed_force)
@@ -279,7 +282,7 @@ def build_simulation(scenario: Scenario, meshcat=None) -> Simulation:
 
     diagram = builder.Build()
     diagram.set_name("progressive_automation")
-    systems.update(controller=controller, force_estimator=estimator, oscillators=oscillators,
+    systems.update(controller=controller, oscillators=oscillators,
                    dmp=dmp, role_allocation=role, operator=operator)
     return Simulation(scenario=scenario, diagram=diagram, world=world, systems=systems,
                       loggers=loggers, learned_axes=axes, home_tool_position=p_home)

@@ -20,6 +20,7 @@ The controller never reads this force: it sees only what the arm's joint torques
 (:mod:`pa_drake.robot.force_estimate`).
 """
 
+import bisect
 import functools
 import math
 
@@ -104,14 +105,86 @@ def _shape_uv(pattern: PatternConfig, theta: float) -> tuple[float, float]:
     return u, v
 
 
+def _fast_point(pattern: PatternConfig, center, axes):
+    """For a shape without variability: a function τ ↦ (x, y, z) with the very arithmetic of
+    :func:`_shape_uv` and :meth:`IntendedPath.position` (same floats), or None."""
+    a, b = (float(c) for c in pattern.size)
+    w = float(pattern.frequency)
+    cos, sin = math.cos, math.sin
+    if pattern.shape == "circle":
+        def uv(th):
+            return a * cos(th), a * sin(th)
+    elif pattern.shape == "ellipse":
+        def uv(th):
+            return a * cos(th), b * sin(th)
+    elif pattern.shape == "figure8":
+        def uv(th):
+            return a * sin(th), b * sin(2.0 * th)
+    elif pattern.shape == "line":
+        def uv(th):
+            return a * sin(th), 0.0
+    else:
+        return None
+    a0, a1 = axes
+    c0, c1 = center[a0], center[a1]
+    rest = 3 - a0 - a1
+    cr = center[rest]
+    if (a0, a1) == (0, 1):
+        def point(tau):
+            u, v = uv(w * tau)
+            return c0 + u, c1 + v, cr
+    elif (a0, a1) == (0, 2):
+        def point(tau):
+            u, v = uv(w * tau)
+            return c0 + u, cr, c1 + v
+    else:
+        def point(tau):
+            u, v = uv(w * tau)
+            return cr, c0 + u, c1 + v
+    return point
+
+
 class IntendedPath:
-    """The path a person intends: position [m] of the tool tip at time τ since the segment start."""
+    """The path a person intends: position [m] of the tool tip at time τ since the segment start.
+
+    :meth:`point` and :meth:`point_velocity` give the same numbers as :meth:`position` and
+    :meth:`velocity` as tuples of Python floats (what the operator's 1 kHz update uses).
+    """
 
     def __init__(self, pattern: PatternConfig):
         self.pattern = pattern
         self.center = np.asarray(pattern.center, dtype=float)
         self.axes = PLANES[pattern.plane]
         self.var = _Variability(pattern)
+        self._center = tuple(float(c) for c in self.center)
+        plain = (pattern.frequency_jitter <= 0 and pattern.amplitude_jitter <= 0
+                 and pattern.tremor <= 0)
+        self._fast = _fast_point(pattern, self._center, self.axes) if plain else None
+
+    def point(self, tau: float) -> tuple[float, float, float]:
+        """:meth:`position` as a tuple of floats."""
+        if self._fast is not None:
+            return self._fast(tau)
+        p = self.pattern
+        u, v = _shape_uv(p, self.phase(tau))
+        if p.amplitude_jitter > 0:
+            s = 1.0 + p.amplitude_jitter * self.var.value(self.var.ampl, tau)
+            u, v = s * u, s * v
+        if p.tremor > 0:
+            u += p.tremor * self.var.value(self.var.tremor_u, tau)
+            v += p.tremor * self.var.value(self.var.tremor_v, tau)
+        x = list(self._center)
+        a0, a1 = self.axes
+        x[a0] += u
+        x[a1] += v
+        return x[0], x[1], x[2]
+
+    def point_velocity(self, tau: float, h: float = 1e-5) -> tuple[float, float, float]:
+        """:meth:`velocity` as a tuple of floats."""
+        a = self.point(tau + h)
+        b = self.point(tau - h)
+        h2 = 2 * h
+        return (a[0] - b[0]) / h2, (a[1] - b[1]) / h2, (a[2] - b[2]) / h2
 
     def phase(self, tau: float) -> float:
         p = self.pattern
@@ -191,12 +264,20 @@ class SimulatedOperator(LeafSystem):
         params.validate("operator")
         self._segments = list(segments)
         self._starts = [s.start for s in self._segments]
+        # t ≥ start − 1e-12 selects a segment; with increasing starts (as scenarios have them)
+        # the last such segment is found by bisection.
+        self._thresholds = [st - 1e-12 for st in self._starts]
+        self._sorted = all(a < b for a, b in zip(self._thresholds, self._thresholds[1:]))
         self._paths = [IntendedPath(s.pattern) for s in self._segments]
         self._p = params
         self._dt = time_step
         self._body = int(handle_body_index)
         self._handle_point = np.asarray(handle_point, dtype=float).reshape(3)
         self._tip_to_handle = np.asarray(tip_to_handle, dtype=float).reshape(3)
+        self._hp = tuple(self._handle_point.tolist())
+        # |f|² above which the force limit is checked exactly (below it, |f| < the limit).
+        self._limit_guard = params.force_limit ** 2 * (1.0 - 1e-9)
+        self._th = tuple(self._tip_to_handle.tolist())
 
         # The plant's own pose and velocity outputs: read only on the ticks that need the
         # handle (held or grasped), they reuse the kinematics the plant computes for its step
@@ -218,6 +299,7 @@ class SimulatedOperator(LeafSystem):
         force_template.body_index = handle_body_index
         force_template.p_BoBq_B = self._handle_point
         self._template = force_template
+        self._zero3 = np.zeros(3)
         self.DeclareAbstractOutputPort(
             "spatial_force", lambda: AbstractValue.Make([ExternallyAppliedSpatialForce()]),
             self._calc_spatial_force, prerequisites_of_calc={self.xd_ticket()})
@@ -233,6 +315,8 @@ class SimulatedOperator(LeafSystem):
     # -- helpers ------------------------------------------------------------------------------
     def segment_at(self, t: float) -> int:
         """Index of the segment active at time t (−1 before the first)."""
+        if self._sorted:
+            return bisect.bisect_right(self._thresholds, t) - 1
         k = -1
         for i, s in enumerate(self._starts):
             if t >= s - 1e-12:
@@ -243,94 +327,117 @@ class SimulatedOperator(LeafSystem):
         return self._paths[index]
 
     def _handle_state(self, context):
+        """Position and velocity of the handle point in world (two tuples of 3 floats)."""
         X = self._poses.Eval(context)[self._body]
         V = self._vels.Eval(context)[self._body]
-        R = X.rotation().matrix()
-        r = R @ self._handle_point
-        x = X.translation() + r
-        w = V.rotational()
-        xdot = V.translational() + np.array([w[1] * r[2] - w[2] * r[1],
-                                             w[2] * r[0] - w[0] * r[2],
-                                             w[0] * r[1] - w[1] * r[0]])
-        return x, xdot
+        (r00, r01, r02, px), (r10, r11, r12, py), (r20, r21, r22, pz) = \
+            X.GetAsMatrix34().tolist()
+        hx, hy, hz = self._hp
+        rx = r00 * hx + r01 * hy + r02 * hz
+        ry = r10 * hx + r11 * hy + r12 * hz
+        rz = r20 * hx + r21 * hy + r22 * hz
+        wx, wy, wz, vx, vy, vz = V.get_coeffs().tolist()
+        return ((px + rx, py + ry, pz + rz),
+                (vx + (wy * rz - wz * ry), vy + (wz * rx - wx * rz), vz + (wx * ry - wy * rx)))
 
     # -- dynamics -----------------------------------------------------------------------------
     def _update(self, context, discrete_state):
+        # Hot path (1 kHz): the state as a list of floats, written back once; 3-vectors as
+        # floats. The DiscreteValues handed to the handler start as a copy of the current state.
         t = context.get_time()
-        # The DiscreteValues handed to the handler start as a copy of the current state.
-        s = discrete_state.get_mutable_value(0)
+        state = discrete_state.get_mutable_value(0)
+        s = state.tolist()
         k = self.segment_at(t)
         if k != int(s[self._SEG]):
             s[self._SEG] = k
             s[self._GRASPED] = 1.0 if k >= 0 else 0.0
             s[self._HOLD] = 0.0
             if k >= 0:
-                s[self._G] = self._handle_state(context)[0] - self._tip_to_handle
+                x, _ = self._handle_state(context)
+                th = self._th
+                s[10:13] = [x[0] - th[0], x[1] - th[1], x[2] - th[2]]
         if k < 0:
-            s[self._F] = 0.0
+            s[4:7] = [0.0, 0.0, 0.0]
+            state[:] = s
             return
+        prm = self._p
+        dt = self._dt
         seg = self._segments[k]
         tau = t - seg.start
-        kappa = float(self._kappa.Eval(context)[0])
+        kappa = self._kappa.EvalBasicVector(context)[0]
+        release = seg.release
         if s[self._GRASPED] > 0:
-            rule = seg.release.rule
+            rule = release.rule
             if rule == "automation":
-                s[self._HOLD] = s[self._HOLD] + self._dt if kappa >= seg.release.level else 0.0
-                if s[self._HOLD] >= seg.release.hold:
+                s[self._HOLD] = s[self._HOLD] + dt if kappa >= release.level else 0.0
+                if s[self._HOLD] >= release.hold:
                     s[self._GRASPED] = 0.0
-            elif rule == "time" and tau >= seg.release.after:
+            elif rule == "time" and tau >= release.after:
                 s[self._GRASPED] = 0.0
-        lo, hi = self._p.relax_from, seg.release.level
+        lo, hi = prm.relax_from, release.level
         target = 1.0 if kappa >= hi else max(0.0, (kappa - lo) / (hi - lo)) if hi > lo else 0.0
-        s[self._RELAX] += (self._dt / self._p.relax_time) * (target - s[self._RELAX])
+        s[self._RELAX] += (dt / prm.relax_time) * (target - s[self._RELAX])
         if s[self._GRASPED] > 0:
-            s[self._RAMP] = min(1.0, s[self._RAMP] + self._dt / self._p.grasp_time)
+            s[self._RAMP] = min(1.0, s[self._RAMP] + dt / prm.grasp_time)
         else:
-            s[self._RAMP] = max(0.0, s[self._RAMP] - self._dt / self._p.release_time)
+            s[self._RAMP] = max(0.0, s[self._RAMP] - dt / prm.release_time)
         path = self._paths[k]
-        target = path.position(tau)
-        target_dot = path.velocity(tau)
-        T = self._p.transition_time
+        tx, ty, tz = path.point(tau)
+        tdx, tdy, tdz = path.point_velocity(tau)
+        T = prm.transition_time
         if tau < T:
             r = tau / T
             blend, blend_dot = _smoothstep(r), 6.0 * r * (1.0 - r) / T
-            if k > 0 and self._p.intervention == "steer":
+            if k > 0 and prm.intervention == "steer":
                 before = self._paths[k - 1]
                 tau_before = t - self._segments[k - 1].start
-                origin = before.position(tau_before)
-                origin_dot = before.velocity(tau_before)
+                ox, oy, oz = before.point(tau_before)
+                odx, ody, odz = before.point_velocity(tau_before)
+                rest = 1.0 - blend
+                tdx = blend * tdx + rest * odx + blend_dot * (tx - ox)
+                tdy = blend * tdy + rest * ody + blend_dot * (ty - oy)
+                tdz = blend * tdz + rest * odz + blend_dot * (tz - oz)
             else:
-                origin, origin_dot = s[self._G], 0.0
-            target_dot = (blend * target_dot + (1.0 - blend) * origin_dot
-                          + blend_dot * (target - origin))
-            target = origin + blend * (target - origin)
-        s[self._X] = target
+                ox, oy, oz = s[10:13]
+                rest = (1.0 - blend) * 0.0
+                tdx = blend * tdx + rest + blend_dot * (tx - ox)
+                tdy = blend * tdy + rest + blend_dot * (ty - oy)
+                tdz = blend * tdz + rest + blend_dot * (tz - oz)
+            tx = ox + blend * (tx - ox)
+            ty = oy + blend * (ty - oy)
+            tz = oz + blend * (tz - oz)
+        s[7:10] = [tx, ty, tz]
         grip = _smoothstep(s[self._RAMP])
         if grip > 0.0:
-            x, xdot = self._handle_state(context)
-            h = target + self._tip_to_handle
-            hdot = target_dot
-            k_h = self._p.stiffness + _smoothstep(s[self._RELAX]) * (
-                self._p.relaxed_stiffness - self._p.stiffness)
-            d_h = self._p.damping * math.sqrt(k_h / self._p.stiffness)
-            f = k_h * (h - x) + d_h * (hdot - xdot)
-            n = math.sqrt(float(f @ f))
-            if n > self._p.force_limit:
-                f *= self._p.force_limit / n
-            s[self._F] = grip * f
+            (x0, x1, x2), (xd0, xd1, xd2) = self._handle_state(context)
+            th = self._th
+            stiffness = prm.stiffness
+            k_h = stiffness + _smoothstep(s[self._RELAX]) * (prm.relaxed_stiffness - stiffness)
+            d_h = prm.damping * math.sqrt(k_h / stiffness)
+            fx = k_h * (tx + th[0] - x0) + d_h * (tdx - xd0)
+            fy = k_h * (ty + th[1] - x1) + d_h * (tdy - xd1)
+            fz = k_h * (tz + th[2] - x2) + d_h * (tdz - xd2)
+            limit = prm.force_limit
+            if fx * fx + fy * fy + fz * fz > self._limit_guard:
+                # At (or within rounding of) the limit: the norm exactly as numpy forms it.
+                f = np.array((fx, fy, fz))
+                n = math.sqrt(float(f @ f))
+                if n > limit:
+                    c = limit / n
+                    fx, fy, fz = fx * c, fy * c, fz * c
+            s[4:7] = [grip * fx, grip * fy, grip * fz]
         else:
-            s[self._F] = 0.0
+            s[4:7] = [0.0, 0.0, 0.0]
+        state[:] = s
 
     # -- outputs ------------------------------------------------------------------------------
     def _state(self, context):
         return context.get_discrete_state(0).get_value()
 
     def _calc_spatial_force(self, context, output):
-        f = self._state(context)[self._F]
-        force = ExternallyAppliedSpatialForce()
-        force.body_index = self._template.body_index
-        force.p_BoBq_B = self._handle_point
-        force.F_Bq_W = SpatialForce(np.zeros(3), np.array(f))
+        # The template (body, point) is scratch: its force is overwritten from the state here.
+        force = self._template
+        force.F_Bq_W = SpatialForce(tau=self._zero3, f=self._state(context)[self._F])
         output.set_value([force])
 
     def _calc_force(self, context, output: BasicVector):

@@ -245,6 +245,17 @@ class RoleAllocationParams(Params):
     lambda_1: float = param(0.02, "λ₁", "m", "tracking-error scale of eq (4)", gt=0)
     lambda_2: float = param(10.0, "λ₂", "N", "operator-force scale of eq (4)", gt=0)
     initial_level: float = param(0.0, "κ(0)", "-", "initial automation level, eq (3)", ge=0, le=1)
+    force_hold_time: float = param(
+        0.05, "-", "s", "a non-finite F_h sample is replaced by the last finite one for up to "
+        "this long; a longer run of non-finite samples latches the sensor fault",
+        source="chosen: bridges isolated bad samples (one NaN tick cost the automation: Ω "
+        "2.40 → 0.50 rad/s, measured) while delaying the reaction to a person's push by at "
+        "most 50 ms, against the 0.3 s over which a grasp builds up", ge=0, le=1)
+    fault_fall_time: float = param(
+        0.5, "-", "s", "with the sensor fault latched κ falls linearly from 1 to 0 in this time "
+        "(compliant, safe) and the learning is frozen",
+        source="chosen: a smooth fall, no torque jump (a one-tick fall of K_v from k_max steps "
+        "the force by k_max·|p̃|); as fast as the person's release_time", gt=0, le=10)
 
 
 # --------------------------------------------------------------------------------------------

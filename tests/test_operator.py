@@ -59,3 +59,20 @@ def test_fourier_shape_matches_its_coefficients():
     x = p.position(th)
     assert x[0] == pytest.approx(0.02 * np.cos(th) + 0.01 * np.sin(2 * th))
     assert x[1] == pytest.approx(0.03 * np.sin(th))
+
+
+@pytest.mark.parametrize("shape", ["circle", "ellipse", "figure8", "line", "fourier",
+                                   "random_walk"])
+@pytest.mark.parametrize("plane", ["xy", "xz", "yz"])
+@pytest.mark.parametrize("jitter", [0.0, 0.05])
+def test_float_point_is_position_bit_for_bit(shape, plane, jitter):
+    # The operator's 1 kHz update uses point()/point_velocity(): the same floats as
+    # position()/velocity().
+    extra = ({"fourier_u": [0.02, 0.0, 0.0, 0.01], "fourier_v": [0.0, 0.03]}
+             if shape == "fourier" else {})
+    p = IntendedPath(PatternConfig(shape=shape, plane=plane, center=[0.5, 0.1, 0.3],
+                                   size=[0.05, 0.03], frequency=2.4, frequency_jitter=jitter,
+                                   tremor=jitter / 50, **extra))
+    for t in np.linspace(0.0, 30.0, 301):
+        np.testing.assert_array_equal(p.position(t), p.point(t))
+        np.testing.assert_array_equal(p.velocity(t), p.point_velocity(t))

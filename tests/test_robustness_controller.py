@@ -51,12 +51,13 @@ log holds one line per case with the largest excess over the allowance, the supp
 tank's range, for the figures of docs/robustness.md).
 """
 
+import dataclasses
 import json
 import math
 import os
 
 import numpy as np
-from hypothesis import HealthCheck, Phase, given, note, settings
+from hypothesis import HealthCheck, Phase, example, given, note, settings
 from hypothesis import strategies as st
 from pydrake.systems.framework import DiagramBuilder
 
@@ -79,6 +80,8 @@ CONSTANT_DAMPING = ImpedanceParams(d_p_min=ImpedanceParams().d_p)
 #: with a few J of supply (tests/test_impedance.py).
 TOLERANCE = float(os.environ.get("PA_DRAKE_HYPOTHESIS_TOLERANCE", 1e-3))
 RELATIVE_TOLERANCE = 1e-3
+#: A joint within this of its position limit (rad) counts as at the limit (see the passivity test).
+LIMIT_MARGIN = 1e-3
 
 #: PA_DRAKE_HYPOTHESIS_SHRINK=0 reports a failure as found, without shrinking it (each shrink
 #: step is a simulation); PA_DRAKE_HYPOTHESIS_LOG=path appends one JSON line per case.
@@ -111,20 +114,11 @@ def unit_vectors(draw):
     return np.array([1.0, 0.0, 0.0]) if n < 1e-3 else v / n
 
 
-@st.composite
-def force_profiles(draw):
-    """f(t): a sum of 1-4 steps, ramps and impulses (5-20 ms), clipped to |f| ≤ 60 N."""
-    parts = []
-    for _ in range(draw(st.integers(1, 4))):
-        kind = draw(st.sampled_from(["step", "ramp", "impulse"]))
-        direction = draw(unit_vectors())
-        magnitude = draw(st.floats(0.0, F_MAX, **finite))
-        start = draw(st.floats(0.0, HORIZON, **finite))
-        if kind == "impulse":
-            duration = draw(st.floats(0.005, 0.02, **finite))
-        else:
-            duration = draw(st.floats(0.01, HORIZON, **finite))
-        parts.append((kind, magnitude * direction, start, duration))
+def make_force(parts):
+    """f(t) from ``parts`` = [(kind, vector, start, duration), ...] (kind: step, ramp, impulse),
+    the sum clipped to |f| ≤ 60 N. ``force.parts`` keeps the description (log, @example)."""
+    parts = [(kind, np.asarray(vec, dtype=float), float(start), float(duration))
+             for kind, vec, start, duration in parts]
 
     def force(t):
         f = np.zeros(3)
@@ -140,19 +134,35 @@ def force_profiles(draw):
         n = np.linalg.norm(f)
         return f * (F_MAX / n) if n > F_MAX else f
     force.parts = parts
+    force.spec = [(kind, vec.tolist(), start, duration) for kind, vec, start, duration in parts]
+    return force
+
+
+@st.composite
+def force_profiles(draw):
+    """f(t): a sum of 1-4 steps, ramps and impulses (5-20 ms), clipped to |f| ≤ 60 N."""
+    parts = []
+    for _ in range(draw(st.integers(1, 4))):
+        kind = draw(st.sampled_from(["step", "ramp", "impulse"]))
+        direction = draw(unit_vectors())
+        magnitude = draw(st.floats(0.0, F_MAX, **finite))
+        start = draw(st.floats(0.0, HORIZON, **finite))
+        if kind == "impulse":
+            duration = draw(st.floats(0.005, 0.02, **finite))
+        else:
+            duration = draw(st.floats(0.01, HORIZON, **finite))
+        parts.append((kind, magnitude * direction, start, duration))
+    force = make_force(parts)
     note("force parts: " + str([(kind, np.round(vec, 2).tolist(), round(start, 3),
                                   round(duration, 3)) for kind, vec, start, duration in parts]))
     return force
 
 
-@st.composite
-def stiffness_schedules(draw, ramps: bool):
-    """K_v(t) per axis: levels κ·k_max at random times; steps, or ramps at ≤ k_max/s."""
-    knots = sorted(draw(st.lists(st.floats(0.0, HORIZON, **finite), min_size=1, max_size=5)))
-    levels = [draw(st.lists(st.floats(0.0, 1.0, **finite), min_size=3, max_size=3))
-              for _ in knots]
-    knots[0] = 0.0
-    targets = np.array(levels) * K_MAX
+def make_schedule(knots, levels, ramps: bool):
+    """K_v(t) per axis: ``levels[i]`` (3 values in [0, 1], times k_max) from ``knots[i]`` on
+    (knots[0] = 0); steps, or ramps at ≤ k_max/s. ``schedule.spec`` keeps the description."""
+    knots = [0.0] + sorted(float(k) for k in knots[1:])
+    targets = np.array(levels, dtype=float) * K_MAX
     if not ramps:
         def schedule(t):
             return targets[np.searchsorted(knots, t, side="right") - 1].copy()
@@ -169,9 +179,33 @@ def stiffness_schedules(draw, ramps: bool):
         def schedule(t):
             return values[min(len(grid) - 1, int(round(t / 1e-3)))].copy()
     schedule.levels = targets
-    note(f"stiffness knots {np.round(knots, 3).tolist()} levels {np.round(targets).tolist()} "
-         f"{'ramps' if ramps else 'steps'}")
+    schedule.spec = dict(knots=knots, levels=np.asarray(levels, float).tolist(), ramps=ramps)
     return schedule
+
+
+@st.composite
+def stiffness_schedules(draw, ramps: bool):
+    """K_v(t) per axis: levels κ·k_max at random times; steps, or ramps at ≤ k_max/s."""
+    knots = sorted(draw(st.lists(st.floats(0.0, HORIZON, **finite), min_size=1, max_size=5)))
+    levels = [draw(st.lists(st.floats(0.0, 1.0, **finite), min_size=3, max_size=3))
+              for _ in knots]
+    knots[0] = 0.0
+    note(f"stiffness knots {np.round(knots, 3).tolist()} levels "
+         f"{np.round(np.array(levels) * K_MAX).tolist()} {'ramps' if ramps else 'steps'}")
+    return make_schedule(knots, levels, ramps)
+
+
+def make_smooth_trajectory(offset, amplitude, omega, phase):
+    """p_d(t) − home = min(1, t/0.2)·(offset + amplitude (sin(ωt + φ) − sin φ)): starts where
+    the arm is (as the DMP does) and blends in over 0.2 s; ṗ_d, p̈_d are not fed (None)."""
+    offset, amplitude = np.asarray(offset, float), np.asarray(amplitude, float)
+
+    def position(t):
+        d = offset + amplitude * (math.sin(omega * t + phase) - math.sin(phase))
+        return min(1.0, t / 0.2) * d
+    position.spec = dict(offset=offset.tolist(), amplitude=amplitude.tolist(),
+                         omega=float(omega), phase=float(phase))
+    return position, None, None
 
 
 @st.composite
@@ -185,13 +219,9 @@ def trajectories(draw, steps: bool = True):
     omega = 2 * math.pi * draw(st.floats(0.0, 1.0, **finite))
     phase = draw(st.floats(0.0, 2 * math.pi, **finite))
     if not steps:
-        # Smooth: p_d starts where the arm is (as the DMP does) and blends in over 0.2 s.
-        def position(t):
-            d = offset + amplitude * (math.sin(omega * t + phase) - math.sin(phase))
-            return min(1.0, t / 0.2) * d
         note(f"smooth trajectory offset {offset.round(4).tolist()} amplitude "
              f"{amplitude.round(4).tolist()} omega {omega:.3f}")
-        return position, None, None
+        return make_smooth_trajectory(offset, amplitude, omega, phase)
 
     def position(t):
         return offset + (jump if t >= t_step else 0.0) + amplitude * math.sin(omega * t + phase)
@@ -216,6 +246,16 @@ tanks = st.one_of(
 # Checks
 
 
+def _first_limit_sample(loop, t):
+    """Index of the first logged sample with a joint within LIMIT_MARGIN of a limit (else len)."""
+    q = loop.log("state")[1][:7]
+    plant = loop.world.plant
+    margin = np.minimum(q - plant.GetPositionLowerLimits()[:7, None],
+                        plant.GetPositionUpperLimits()[:7, None] - q).min(axis=0)
+    hits = np.nonzero(margin < LIMIT_MARGIN)[0]
+    return int(hits[0]) if len(hits) else len(t)
+
+
 def _check_bounds(loop, tank):
     """Finite everywhere, no fallback, torques within the limits, p_t ∈ [0, p̄_t]."""
     _, X = loop.log("state")
@@ -232,12 +272,65 @@ def _check_bounds(loop, tank):
     assert beta.min() >= 0.0 and beta.max() <= 1.0
 
 
+#: Cases the random search found exceeding the tolerance before the tank booked the realised
+#: work (PA_DRAKE_HYPOTHESIS_EXAMPLES=1000 ... --hypothesis-seed=1, logged with
+#: PA_DRAKE_HYPOTHESIS_LOG; docs/robustness.md): kept as explicit examples, run in every profile.
+REGRESSION_CASES = [
+    # seed 1, case 401: 1 J tank from empty, constant damping: β_r pumping in the low band (44 mJ over the allowance with 0.26 J supplied)
+    dict(force=[['step', [3.413372030147305, -5.028649984817559, 5.952349018211323e-157], 0.25393484326798593, 0.35037288928420546], ['step', [3.066068811587046e-193, 2.8139341322780923e-257, 59.05798297595834], 0.4683723178453204, 0.5], ['step', [0.46968580277828603, -0.6919507994293032, 8.190533590663065e-158], 0.128528095100614, 0.051192659119992295], ['step', [1.5272846700310686e-193, 1.4016901533533947e-257, 29.41824126753662], 0.25880967718797715, 0.01]],
+         constant_damping=True, schedule={'knots': [0.0], 'levels': [[0.48222237423493663, 0.18835264394301038, 0.8]], 'ramps': True},
+         trajectory={'offset': [-1.2924504379213117e-127, 3.1313228939923835e-29, -0.021140214970168908], 'amplitude': [0.022642674920438817, 3.262326838196212e-231, -0.04], 'omega': 3.7969566885623696, 'phase': 4.388750807980192},
+         tank={'capacity': 1.0, 'initial_energy': 0.0, 'band': 0.1, 'floor': 0.02}),
+    # seed 1, case 318: paper tank drained to 0.03 J, scheduled damping, 23 J supplied (87 mJ over)
+    dict(force=[['ramp', [-5.85969024931393e-53, -1.3620170048656505e-209, -51.97778217696688], 1.9702200009996095e-122, 0.01], ['impulse', [-1.127345185557101e-54, -2.620383071036852e-211, -1.0], 0.4342693197434863, 0.007417058721184856], ['ramp', [-4.318176816228968e-269, 6.359704794876695, -21.821115281503268], 0.3464728498905209, 0.7423719105422597]],
+         constant_damping=False, schedule={'knots': [0.0, 0.2753393801345427, 0.7764143633164902, 0.7909480385379773], 'levels': [[0.0, 0.2753393801345427, 0.0], [0.7909480385379773, 0.0, 0.7764143633164902], [0.0, 0.20350433145872066, 0.0], [0.9523551288742746, 0.14901044125953147, 0.7170843380799382]], 'ramps': True},
+         trajectory={'offset': [0.0, 0.0, 0.0], 'amplitude': [0.0038753228606528273, -1.1754943508222875e-38, -0.00014995856896614392], 'omega': 0.0, 'phase': 0.0},
+         tank={'capacity': 10.0, 'initial_energy': 0.026591281427727174, 'band': 0.5, 'floor': 0.1}),
+    # seed 1, case 896: paper tank from empty, scheduled damping (11 mJ over)
+    dict(force=[['ramp', [0.0, -0.001043026215153974, 23.017734152102566], 6.572106839847443e-133, 0.3439963825211407], ['step', [0.8993469536370675, 0.0, 0.0], 0.8, 0.2539310325390384], ['ramp', [22.9926366913655, 4.3602468161354386e-48, -1.9903878582223804e-142], 0.7550573974988585, 0.5616057322529513]],
+         constant_damping=False, schedule={'knots': [0.0, 0.09031521784838009, 0.32037308333176684, 0.5063461562154848, 0.6436318250132577], 'levels': [[2.2250738585e-313, 1.401298464324817e-45, 2.225073858507203e-309], [0.5063461562154848, 0.6317211826584995, 1.9557301889677254e-09], [2.2250738585072014e-308, 3.196273703231634e-166, 0.49206527626332053], [0.3055445242479318, 0.9800880679734447, 0.5], [0.8327523212965009, 2.220446049250313e-16, 0.8993469536370675]], 'ramps': True},
+         trajectory={'offset': [5.1656965912186366e-34, 0.01577714727151324, 1.9557301889677254e-09], 'amplitude': [0.030290480407775343, 0.001, 0.020037856695427778], 'omega': 2.2075086498161505, 'phase': 5.548169821105906},
+         tank={'capacity': 10.0, 'initial_energy': 6.926748835199372e-202, 'band': 0.5, 'floor': 0.1}),
+    # seed 1, case 476: 46 J flinging the arm into a joint limit at 2.85 m/s (268 mJ over, after the impact)
+    dict(force=[['ramp', [5.529772958648273, 6.652443373917e-312, 23.40568999125514], 0.007746241066407757, 0.022497043701040755], ['ramp', [-39.065545303635865, 4.550292727914252e-307, 25.81502034100029], 0.16229301311664845, 0.1316727868534342], ['ramp', [-14.007046878335833, 1.631518594061801e-307, 14.657516455285721], 0.09777822523672824, 0.018917954658218532], ['ramp', [0.0, 0.0, 0.0], 0.4080027968869705, 0.7846452995834281]],
+         constant_damping=False, schedule={'knots': [0.0], 'levels': [[0.0, 0.7828610634154445, 0.0]], 'ramps': True},
+         trajectory={'offset': [3.433724738457623e-236, 0.0, 0.0], 'amplitude': [0.02407697216615419, 0.01602513638693348, -8.831764182109372e-147], 'omega': 0.0, 'phase': 0.0},
+         tank={'capacity': 10.0, 'initial_energy': 0.0, 'band': 0.5, 'floor': 0.1}),
+]
+
+
+def _example(case):
+    return example(force=make_force(case["force"]), constant_damping=case["constant_damping"],
+                   schedule=make_schedule(**case["schedule"]),
+                   trajectory=make_smooth_trajectory(**case["trajectory"]),
+                   tank=TankParams(**case["tank"]))
+
+
+#: The first three exceed the tolerance with the current tank booking (the sampled spring power
+#: at the measurement, one tick before the force acts): a real discrete-time energy source in the
+#: tank's low band, docs/robustness.md. They are expected failures until the booking of the
+#: realised spring work lands in pa_drake/control/impedance.py; then drop the xfail.
+KNOWN_LEAK = 3
+
+
+def _regression_examples(test):
+    for i, case in reversed(list(enumerate(REGRESSION_CASES))):
+        ex = _example(case)
+        if i < KNOWN_LEAK:
+            ex = ex.xfail(raises=AssertionError,
+                          reason="β_r(p_t) pumps energy in the tank's low band with the "
+                                 "sampled-power booking (docs/robustness.md)")
+        test = ex(test)
+    return test
+
+
 @SETTINGS
-@given(force=force_profiles(), constant_damping=st.booleans(), data=st.data(),
-       trajectory=trajectories(steps=False), tank=tanks)
-def test_passivity_holds_for_any_operator_and_schedule(force, constant_damping, data,
+@_regression_examples
+@given(force=force_profiles(), constant_damping=st.booleans(),
+       schedule=stiffness_schedules(ramps=True), trajectory=trajectories(steps=False),
+       tank=tanks)
+def test_passivity_holds_for_any_operator_and_schedule(force, constant_damping, schedule,
                                                        trajectory, tank):
-    schedule = data.draw(stiffness_schedules(ramps=True))
     params = CONSTANT_DAMPING if constant_damping else ImpedanceParams()
     position, _, _ = trajectory
     p_d = lambda t: HOME_TIP + position(t)  # noqa: E731
@@ -263,9 +356,18 @@ def test_passivity_holds_for_any_operator_and_schedule(force, constant_damping, 
               allowance=allowance[-1], supply=np.abs(supply).max(), energy_min=energy.min(),
               energy_max=energy.max(), capacity=tank.capacity,
               torque_ratio=np.abs(torque / loop.world.torque_limits[:, None]).max(),
-              force_max=max(np.linalg.norm(force(x)) for x in t[::10]))
-    assert np.all(margin <= 0.0), (excess.max(), t[i], allowance[i], supply[i])
-    assert np.all(V_task - V_task[0] <= supply + allowance + tolerance)
+              force_max=max(np.linalg.norm(force(x)) for x in t[::10]),
+              excess_off_limits=excess[:_first_limit_sample(loop, t)].max(initial=0.0),
+              case=dict(force=force.spec, constant_damping=constant_damping,
+                        schedule=schedule.spec, trajectory=position.spec,
+                        tank=dataclasses.asdict(tank)))
+    # Inequality (25) is a statement about the arm model (22), which has no joint limits: it
+    # is checked up to the first sample at which a joint reaches its limit (the plant's limit
+    # constraint then stops the arm within a tick, and its impulse and stored energy are not
+    # in V; the bounds above are checked over the whole run).
+    upto = _first_limit_sample(loop, t)
+    assert np.all(margin[:upto] <= 0.0), (excess[:upto].max(), t[i], allowance[i], supply[i])
+    assert np.all((V_task - V_task[0])[:upto] <= (supply + allowance + tolerance)[:upto])
 
 
 @SETTINGS

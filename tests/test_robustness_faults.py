@@ -10,17 +10,19 @@ suffers in turn a 5 N bias (24-26 s), 2 N RMS white noise (26.5-28.5 s), a dropo
   κ stays 1, K_v and the torques are unchanged (largest torque change per 5 ms log sample as
   before the faults, 0.047-0.054 N·m), the circle and Ω are unchanged. F_h reaches nothing
   else in free space: the oscillators and the DMP learn from the measured positions.
-* a NaN sample: the role allocation treats it as a maximal intervention (eq 4 in the limit
-  ‖F_h‖ → ∞): κ = 0 at that tick; the controller never sees the NaN (it reads K_v = κ k_max,
-  finite), so the torques stay finite and the fallback does not engage; the stiffness drop at
-  a ≈ 1 mm tracking error changes the torque by 0.76 N·m within 5 ms. But the person has let
-  go, so the compliant arm coasts to rest, and with κ ≈ 0 the oscillators learn that: Ω falls
-  to its clamp ω_min = 0.5 rad/s within 2.5 s, and κ, growing again from 0 at the rate f_min,
-  resumes a task that has lost its frequency. Bounded (Ω ∈ [ω_min, ω_max], weights finite,
-  |w| ≤ 5.2 m as before, the arm at rest near the circle), safe (compliant), but the learned
-  task is not kept: a single bad sample costs the automation. A tolerance for isolated
-  non-finite samples in the role allocation would avoid that; it is not implemented (a safety
-  decision: how long may κ be held while the force sensor is blind).
+* non-finite F_h samples (pa_drake.learning.role_allocation): a run of up to
+  ``force_hold_time`` = 50 ms is bridged by the last finite sample, so the single NaN sample at
+  30.5 s (and one at 10.0 s, while the person still teaches and κ rises) changes nothing: κ, Ω
+  and the path go on. A longer run (here 0.5 s of NaN from 31.5 s, appended to the scenario by
+  this module) latches the ``sensor_fault`` condition: κ falls linearly to 0 in
+  ``fault_fall_time`` = 0.5 s (compliant; the spring force fades, no torque jump), and the
+  learning is frozen (the oscillators and the DMP read the learning level 1): the learned Ω
+  and the DMP weights do not change while the arm, left alone, coasts to rest. The fault stays
+  latched after F_h is finite again. The controller never sees a NaN (K_v is finite): torques
+  finite, no fallback.
+  Before this (κ = 0 at the first NaN tick, learning open): one NaN sample while the robot led
+  alone dropped κ to 0 and the oscillators learned the coasting arm, Ω 2.40 → 0.50 rad/s in
+  2.5 s.
 """
 
 import math
@@ -32,8 +34,8 @@ from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.primitives import ConstantVectorSource
 
 from pa_drake.robot.sensor_faults import ForceSensorFault
-from pa_drake.run import simulate
-from pa_drake.scenario import load_scenario, load_scenario_text
+from pa_drake.diagram import build_simulation, collect_signals
+from pa_drake.scenario import load_scenario_text
 
 SCENARIO = Path(__file__).resolve().parents[1] / "sims" / "free_space_faults.yaml"
 
@@ -76,15 +78,40 @@ def test_injector_dropout_and_single_nan_tick():
     assert np.all(np.isnan(y[5]))
 
 
+#: The 0.5 s NaN block appended to sims/free_space_faults.yaml (one NaN tick per 1 ms).
+NAN_BLOCK = (31.5, 32.0)
+DURATION = 34.5
+#: Times at which the learned state is read during the run.
+SNAPSHOTS = (9.9, 30.4, 31.45, 31.6, 32.0, DURATION)
+
+
 @pytest.fixture(scope="module")
 def run():
-    scenario = load_scenario(SCENARIO)
-    sim, signals, _ = simulate(scenario, progress=False)
-    context = sim.simulator.get_context()
-    dmp = sim.systems["dmp"]
+    text = SCENARIO.read_text()
+    block = [round(NAN_BLOCK[0] + k * 1e-3, 6) for k in range(
+        int(round((NAN_BLOCK[1] - NAN_BLOCK[0]) / 1e-3)))]
+    text = text.replace("duration: 33.0", f"duration: {DURATION}").replace(
+        "nan_at: [30.5]", "nan_at: [10.0, 30.5, " + ", ".join(map(str, block)) + "]")
+    scenario = load_scenario_text(text)
+    assert len(scenario.faults.nan_at) == 502
+    sim = build_simulation(scenario)
+    simulator = sim.make_simulator()
+    context = simulator.get_context()
+    dmp, osc = sim.systems["dmp"], sim.systems["oscillators"]
+    role = sim.systems["role_allocation"]
+    snapshots = {}
+    for t in SNAPSHOTS:
+        simulator.AdvanceTo(t)
+        snapshots[t] = dict(
+            weights=dmp.weights(dmp.GetMyContextFromRoot(context)).copy(),
+            omega=osc.GetOutputPort("common_frequency").Eval(
+                osc.GetMyContextFromRoot(context)).copy(),
+            fault=role.sensor_fault(role.GetMyContextFromRoot(context)))
+    signals = collect_signals(sim)
     dmp_context = dmp.GetMyContextFromRoot(context)
     signals["final_weights"] = dmp.weights(dmp_context)
     signals["final_covariance"] = dmp.covariance(dmp_context)
+    signals["snapshots"] = snapshots
     return scenario, signals
 
 
@@ -132,26 +159,71 @@ def test_bias_noise_and_dropout_change_nothing_while_the_robot_leads(run, name, 
     assert np.abs(omega - 2.4).max() < 0.03
 
 
-def test_a_nan_sample_is_an_intervention_bounded_and_without_a_torque_jump(run):
+def _at(signals, t):
+    return int(np.searchsorted(signals["time"], t))
+
+
+def test_single_nan_samples_change_nothing(run):
+    _, signals = run
+    kappa = signals["automation_level"][:, 0]
+    omega = signals["common_frequency"][:, 0]
+    steps = _torque_steps(signals)
+    # While the person teaches (κ rising, 0 < κ < 1): κ goes on through the NaN tick at 10.0 s.
+    i = _at(signals, 10.0)
+    assert 0.0 < kappa[i - 1] < 1.0
+    slope = kappa[i - 1] - kappa[i - 2]                   # per 5 ms log sample
+    assert abs(kappa[i + 1] - (kappa[i - 1] + 2 * slope)) < 1e-3
+    assert abs(omega[i + 1] - omega[i - 1]) < 1e-3
+    # While the robot leads alone: κ stays 1, Ω and the circle go on, no torque change.
+    after = _window(signals, 30.5, 31.5)
+    assert kappa[after].min() > 1.0 - 1e-3
+    assert signals["sensor_fault"][_window(signals, 0.0, NAN_BLOCK[0]), 0].max() == 0.0
+    assert np.abs(omega[after] - omega[_at(signals, 30.45)]).max() < 1e-3
+    before = _window(signals, 29.6, 30.5)
+    assert steps[after].max() <= 1.5 * steps[before].max() + 0.02
+    r = _radius(signals, after)
+    assert 0.043 < r.min() and r.max() < 0.052
+
+
+def test_a_long_nan_run_latches_the_fault_kappa_falls_and_learning_is_frozen(run):
     scenario, signals = run
     t = signals["time"]
     kappa = signals["automation_level"][:, 0]
-    after = _window(signals, 30.5, 33.0)
-    assert kappa[np.searchsorted(t, 30.51)] < 1e-2    # κ → 0 at the NaN tick
+    fault = signals["sensor_fault"][:, 0]
+    role = scenario.task.role_allocation
+    start = NAN_BLOCK[0]
+    latch = start + role.force_hold_time
+    # Bridged for the hold window, then latched (and latched to the end).
+    assert fault[_window(signals, start, latch - 0.002)].max() == 0.0
+    assert fault[_window(signals, latch + 0.003, DURATION)].min() == 1.0
+    assert signals["learning_level"][_window(signals, latch + 0.003, DURATION), 0].min() == 1.0
+    # κ falls linearly from 1 to 0 in fault_fall_time: compliant, the safe side.
+    for when in (0.1, 0.25, 0.4):
+        expected = 1.0 - when / role.fault_fall_time
+        assert kappa[_at(signals, latch + when)] == pytest.approx(expected, abs=0.015)
+    assert kappa[_window(signals, latch + role.fault_fall_time + 0.01, DURATION)].max() == 0.0
+    # No torque jump, no runaway: the arm, left alone, coasts to rest near the circle.
+    during = _window(signals, start, DURATION)
     steps = _torque_steps(signals)
-    assert steps[after].max() < 2.0                   # N·m per 5 ms: no jump
-    speed = np.linalg.norm(signals["tool_velocity"][after], axis=1)
-    assert speed.max() < 0.15                         # no runaway: the arm coasts to rest
-    r = _radius(signals, after)
-    assert 0.02 < r.min() and r.max() < 0.06          # and stays near the circle
-    # Learning stays bounded: Ω within its clamps, weights and P finite.
-    osc = scenario.task.oscillators
-    omega = signals["common_frequency"][:, 0]
-    assert osc.min_frequency <= omega.min() and omega.max() <= osc.max_frequency
+    assert np.all(np.isfinite(signals["joint_torque"]))
+    assert signals["fallback_active"].max() == 0.0
+    assert steps[during].max() < 1.0                          # N·m per 5 ms
+    speed = np.linalg.norm(signals["tool_velocity"][during], axis=1)
+    assert speed.max() < 0.15
+    assert speed[t[during] >= DURATION - 0.5].max() < 0.01     # at rest
+    r = _radius(signals, during)
+    assert 0.03 < r.min() and r.max() < 0.06
+    # Learning frozen: Ω and the DMP weights as learned before the fault, to the last bit.
+    snaps = signals["snapshots"]
+    for when in (31.6, 32.0, DURATION):
+        np.testing.assert_array_equal(snaps[when]["weights"], snaps[31.6]["weights"])
+        np.testing.assert_array_equal(snaps[when]["omega"], snaps[31.45]["omega"])
+    assert snaps[DURATION]["fault"] and not snaps[31.45]["fault"]
+    omega = signals["common_frequency"][_window(signals, start, DURATION), 0]
+    assert np.abs(omega - 2.4).max() < 0.03
+    # (Weights at 31.45 s vs 31.6 s: 50 ms of the bridged hold at κ = 1, gate 0: equal too.)
+    np.testing.assert_array_equal(snaps[31.45]["weights"], snaps[31.6]["weights"])
     w = signals["final_weights"]
-    # (f_d of eq 18 carries a_y ṗ/Ω: a 5 cm circle at 2.4 rad/s learns |w| ≈ 4.9 m; after the
-    # coast-down at ω_min the weights measured ≤ 5.0.)
     assert np.all(np.isfinite(w)) and np.abs(w).max() < 10.0
     P = signals["final_covariance"]
     assert np.all(np.isfinite(P)) and P.max() <= scenario.task.dmp.initial_covariance
-    assert math.isfinite(signals["offset"][-1].sum())

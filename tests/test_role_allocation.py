@@ -8,7 +8,8 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from pydrake.systems.analysis import Simulator
 
-from pa_drake.learning.role_allocation import RoleAllocation, automation_level_step
+from pa_drake.learning.role_allocation import (RoleAllocation, automation_level_step,
+                                               nan_hold_ticks)
 from pa_drake.params import RoleAllocationParams
 
 DT = 1e-3
@@ -118,12 +119,101 @@ def test_stiffness_is_kappa_times_k_max_on_every_axis(m):
     assert kappa > 0.3
 
 
-@pytest.mark.parametrize("bad", [[math.nan, 0.0, 0.0], [math.inf, 0.0, 0.0], [0.0, -math.inf, 1.0]])
-def test_non_finite_force_is_a_maximal_intervention(bad):
-    system, sim = make(RoleAllocationParams(initial_level=1.0), force=bad)
-    sim.AdvanceTo(DT)
-    assert kappa_of(system, sim) == 0.0
-    assert np.all(system.GetOutputPort("stiffness").Eval(sim.get_context()) == 0.0)
+def feed(system, sim, forces, p=None):
+    """Feed one F_h sample per tick (sample k at t_k = k·dt); κ, learning level and fault after
+    each tick."""
+    ctx = sim.get_mutable_context()
+    port = system.GetInputPort("external_force")
+    if p is not None:
+        system.GetInputPort("measured_position").FixValue(ctx, np.asarray(p, float))
+    out = []
+    k0 = int(round(ctx.get_time() / DT))
+    for k, f in enumerate(forces):
+        port.FixValue(ctx, np.asarray(f, float))
+        sim.AdvanceTo((k0 + k + 1) * DT)     # exactly one update (no drift of the time)
+        c = sim.get_context()
+        out.append((kappa_of(system, sim),
+                    system.GetOutputPort("learning_level").Eval(c)[0],
+                    system.GetOutputPort("sensor_fault").Eval(c)[0]))
+    return np.array(out)
+
+
+HOLD = nan_hold_ticks(RoleAllocationParams().force_hold_time, DT)
+
+
+def test_hold_window_in_ticks():
+    assert HOLD == 50
+    assert nan_hold_ticks(0.02, 1e-3) == 20 and nan_hold_ticks(0.0, 1e-3) == 0
+    assert nan_hold_ticks(0.05, 5e-4) == 100
+
+
+@pytest.mark.parametrize("bad", [math.nan, math.inf, -math.inf])
+def test_a_single_non_finite_force_sample_changes_nothing(bad):
+    # κ rising during a demonstration (5 N, 5 mm): one bad sample in the middle is bridged by
+    # the last finite one, and the trace equals the one without it.
+    params = RoleAllocationParams(initial_level=0.3)
+    samples = [[5.0, 0.0, 0.0]] * 200
+    faulty = list(samples)
+    faulty[100] = [bad, 0.0, 0.0]
+    runs = []
+    for forces in (samples, faulty):
+        system, sim = make(params, p=[0.005, 0.0, 0.0])
+        runs.append(feed(system, sim, forces))
+    np.testing.assert_array_equal(runs[0], runs[1])
+    assert runs[1][:, 2].max() == 0.0                    # no fault latched
+    np.testing.assert_array_equal(runs[1][:, 1], runs[1][:, 0])   # learners see κ
+
+
+def test_bad_samples_are_bridged_up_to_the_hold_window_then_the_fault_latches():
+    params = RoleAllocationParams(initial_level=1.0)
+    system, sim = make(params)
+    nan = [math.nan, 0.0, 0.0]
+    # 50 bad ticks: bridged (κ stays 1 with the last finite force, 0).
+    out = feed(system, sim, [nan] * HOLD)
+    assert out[:, 0].min() == 1.0 and out[:, 2].max() == 0.0
+    # The 51st latches the fault: κ falls linearly at 1/fault_fall_time, the learners see 1.
+    out = feed(system, sim, [nan] * 100)
+    assert out[:, 2].min() == 1.0 and out[:, 1].min() == 1.0
+    fall = DT / params.fault_fall_time
+    np.testing.assert_allclose(out[:, 0], 1.0 - fall * np.arange(1, 101), atol=1e-12)
+    # Latched: finite samples again do not unlatch it; κ reaches 0 and stays there.
+    out = feed(system, sim, [[0.0, 0.0, 0.0]] * 500)
+    assert out[:, 2].min() == 1.0 and out[:, 1].min() == 1.0
+    assert out[-1, 0] == 0.0 and np.all(np.diff(out[:, 0]) <= 0.0)
+    K = system.GetOutputPort("stiffness").Eval(sim.get_context())
+    assert np.all(K == 0.0)
+    # A supervisor's reset: eq (4) again from κ = 0 (zero force and error: κ grows at f_min).
+    system.clear_sensor_fault(sim.get_mutable_context())
+    out = feed(system, sim, [[0.0, 0.0, 0.0]] * 100)
+    assert out[:, 2].max() == 0.0 and 0.0 < out[-1, 0] < 0.01
+    np.testing.assert_array_equal(out[:, 1], out[:, 0])
+
+
+def test_a_run_of_bad_samples_shorter_than_the_hold_resets_the_count():
+    system, sim = make(RoleAllocationParams(initial_level=1.0))
+    nan = [math.nan, 0.0, 0.0]
+    ok = [0.0, 0.0, 0.0]
+    out = feed(system, sim, ([nan] * (HOLD - 1) + [ok]) * 4)   # 4 × 49 bad ticks, never 51
+    assert out[:, 2].max() == 0.0 and out[:, 0].min() == 1.0
+
+
+def test_zero_hold_latches_at_the_first_bad_sample():
+    system, sim = make(RoleAllocationParams(initial_level=1.0, force_hold_time=0.0))
+    out = feed(system, sim, [[math.inf, 0.0, 0.0]])
+    assert out[0, 2] == 1.0 and out[0, 0] == pytest.approx(1.0 - DT / 0.5)
+
+
+def test_hold_uses_the_last_finite_force():
+    # A person pushing 30 N (> λ₂): κ falls; the bridged NaN ticks keep pushing it down exactly
+    # as the held 30 N would.
+    params = RoleAllocationParams(initial_level=1.0)
+    push = [[30.0, 0.0, 0.0]]
+    runs = []
+    for forces in (push * 40, push * 10 + [[math.nan] * 3] * 30):
+        system, sim = make(params)
+        runs.append(feed(system, sim, forces))
+    np.testing.assert_array_equal(runs[0], runs[1])
+    assert runs[1][-1, 0] < 0.5
 
 
 def test_non_finite_error_is_a_maximal_intervention():
@@ -175,6 +265,31 @@ def test_system_keeps_kappa_in_the_unit_interval(forces, errors, k0):
         sim.AdvanceTo(t)
         kappa = kappa_of(system, sim)
         assert 0.0 <= kappa <= 1.0
+
+
+@settings(max_examples=40, deadline=None)
+@given(samples=st.lists(st.tuples(st.sampled_from([0.0, 5.0, 12.0, 40.0, math.nan, math.inf]),
+                                  st.integers(1, 80)), min_size=1, max_size=8),
+       k0=st.floats(0.0, 1.0), hold=st.sampled_from([0.0, 0.005, 0.02]))
+def test_any_sequence_of_force_samples_keeps_the_outputs_bounded(samples, k0, hold):
+    """Runs of finite and non-finite samples: κ, K_v and the learning level stay finite and in
+    range, and the fault latches exactly when a run of bad samples exceeds the hold window."""
+    params = RoleAllocationParams(initial_level=k0, force_hold_time=hold)
+    system, sim = make(params, m=1, p=[0.004])
+    forces = [[value, 0.0, 0.0] for value, n in samples for _ in range(n)]
+    out = feed(system, sim, forces)
+    assert np.all(np.isfinite(out)) and out.min() >= 0.0 and out.max() <= 1.0
+    limit = nan_hold_ticks(hold, DT)
+    run, expected = 0, []
+    latched = False
+    for f in forces:
+        run = 0 if math.isfinite(f[0]) else run + 1
+        latched = latched or run > limit
+        expected.append(1.0 if latched else 0.0)
+    np.testing.assert_array_equal(out[:, 2], expected)
+    assert np.all(out[out[:, 2] == 1.0, 1] == 1.0)
+    K = system.GetOutputPort("stiffness").Eval(sim.get_context())[0]
+    assert K == pytest.approx(out[-1, 0] * params.k_max, rel=1e-15, abs=0)
 
 
 def test_outputs_have_no_direct_feedthrough():

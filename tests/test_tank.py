@@ -163,3 +163,14 @@ def test_point_mass_check_detects_an_ungated_spring():
     _, residual, allowance = _point_mass_run(0, tank, gate=False)
     assert np.max(residual - allowance) > 0.5
     assert math.isfinite(residual.max())
+
+
+def test_fast_path_is_the_general_step_bit_for_bit():
+    from pa_drake.control.tank import tank_step_general
+    c = tank_constants(TankParams())
+    rng = np.random.default_rng(7)
+    for _ in range(20000):
+        e = rng.uniform(-0.5, 10.5)
+        p = rng.normal() * rng.choice([1e-3, 1.0, 100.0, 1e4])
+        d = abs(rng.normal()) * rng.choice([1e-3, 1.0, 100.0])
+        assert tank_step(e, p, d, 1e-3, c) == tank_step_general(e, p, d, 1e-3, c)

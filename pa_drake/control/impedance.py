@@ -63,13 +63,23 @@ the robot state itself is not finite, the last gravity torque computed from a fi
 ``fallback_active`` reads 1 and the tank is frozen. With ``fallback_mode = "latch"`` (default)
 the controller stays in the fallback until its context is reset.
 
+External force estimate. With ``estimate_external_force=True`` (as in the diagram) the tick
+also runs the estimate of :mod:`pa_drake.robot.force_estimate` (eqs 1–2 there): it evaluates
+M and C v at the state it has just set in its scratch context, keeps them with the Jacobian,
+the gravity torque, v and the torque commanded over the period in one state group (the
+*sample*), and at the next tick forms F_h from that sample and the new velocity. The
+``external_force`` and ``external_joint_torque`` outputs are an ExternalForceEstimator's on
+the same signals, bit for bit, without a second LeafSystem repeating the Jacobian, gravity and
+mass-matrix queries.
+
 Cost (benchmarks/controller_tick.py, 2-core machine shared with other work): a tick takes
-≈ 33 µs median in isolation (Drake queries for positions/velocities, Jacobian, gravity and the
-pose; the 3-vector maths in Python floats; a handful of small numpy products), ≈ 100 µs on the
-ticks that also refresh the dynamics (mass matrix and one 13×13 inverse). Between plant steps
-the same code runs ≈ 1.6× slower than in isolation (the plant's step evicts the interpreter's
-caches). A private plant context, made once in the constructor, is the scratch space for the
-queries; it holds no controller memory (all of that is in the Context).
+≈ 30 µs median in isolation (Drake queries for positions/velocities, Jacobian, gravity and the
+pose; the 3-vector maths in Python floats, 3-vector inputs read entry by entry, a handful of
+small numpy products), ≈ 70 µs on the ticks that also refresh the dynamics (mass matrix and one
+13×13 inverse); the force estimate adds ≈ 15 µs. Between plant steps the same code runs ≈ 2×
+slower than in isolation (the plant's step evicts the interpreter's caches). A private plant
+context, made once in the constructor, is the scratch space for the queries; it holds no
+controller memory (all of that is in the Context).
 """
 
 import math
@@ -83,6 +93,14 @@ from pydrake.systems.framework import BasicVector, EventStatus, LeafSystem
 
 from pa_drake.control.tank import tank_constants, tank_step
 from pa_drake.params import ImpedanceParams, TankParams
+from pa_drake.robot.force_estimate import (
+    default_joint_damping,
+    estimate_step,
+    filter_coefficient,
+    memory_order,
+    pack_sample,
+    sample_size,
+)
 
 __all__ = ["TankImpedanceController"]
 
@@ -120,7 +138,8 @@ class TankImpedanceController(LeafSystem):
                  tank: TankParams | None = None, time_step: float = 1e-3,
                  fixed_stiffness=(0.0, 0.0, 0.0), desired_orientation=None, *,
                  plant=None, frame=None, model_instance=None, torque_limits=None,
-                 posture=None):
+                 posture=None, estimate_external_force=False, force_cutoff_frequency=30.0,
+                 joint_damping=None):
         """
         Args:
             arm_world: an :class:`pa_drake.robot.plant.ArmWorld`; or give ``plant`` and
@@ -137,6 +156,15 @@ class TankImpedanceController(LeafSystem):
             torque_limits: joint torque limits (7), N·m; default: the arm_world's, else the
                 plant's actuator effort limits.
             posture: q_0 of the optional null-space posture spring (default HOME_Q).
+            estimate_external_force: also estimate F_h from the joint torques
+                (:mod:`pa_drake.robot.force_estimate`, eqs 1–2 there) and give it on the
+                ``external_force`` and ``external_joint_torque`` outputs: the same estimate as
+                an :class:`~pa_drake.robot.force_estimate.ExternalForceEstimator` fed with this
+                controller's ``robot_state`` and ``joint_torque``, bit for bit, but reusing the
+                Jacobian, gravity and configuration this tick evaluates anyway.
+            force_cutoff_frequency: cut-off of the estimate's low-pass filter, Hz.
+            joint_damping: the joints' viscous damping D for the estimate (default: the
+                plant's joint damping).
         """
         super().__init__()
         from pa_drake.robot.plant import HOME_Q, NUM_JOINTS
@@ -259,6 +287,27 @@ class TankImpedanceController(LeafSystem):
         self.DeclareStateOutputPort("fallback_active", self._g_fallback)
         self.DeclareStateOutputPort("translational_damping", self._g_damping)
 
+        # External force estimate (pa_drake.robot.force_estimate): the sample of the last period
+        # [M, C v, τ_g, J, v, τ_cmd, valid] (packed by pack_sample), f (3) and τ_ext (7).
+        self._estimate = bool(estimate_external_force)
+        if self._estimate:
+            if not (force_cutoff_frequency > 0 and math.isfinite(force_cutoff_frequency)):
+                raise ValueError(f"force_cutoff_frequency = {force_cutoff_frequency!r} is out "
+                                 "of range: must be > 0 Hz")
+            self._est_alpha = filter_coefficient(self._dt, force_cutoff_frequency)
+            if joint_damping is None:
+                joint_damping = default_joint_damping(plant, model_instance, self._vsel)
+            self._est_damping = np.asarray(joint_damping, dtype=float).reshape(n).copy()
+            # How Drake lays out M and J here (flattened and restored in the same order).
+            self._m_order = memory_order(m_home)
+            self._j_order = memory_order(self._jacobian())
+            self._g_sample = self.DeclareDiscreteState(sample_size(n))
+            self._g_force = self.DeclareDiscreteState(3)
+            self._g_tau_ext = self.DeclareDiscreteState(n)
+            self._sample_flag = sample_size(n) - 1
+            self.DeclareStateOutputPort("external_force", self._g_force)
+            self.DeclareStateOutputPort("external_joint_torque", self._g_tau_ext)
+
         self.DeclarePeriodicDiscreteUpdateEvent(self._dt, 0.0, self._on_tick)
         self.DeclareInitializationDiscreteUpdateEvent(self._on_initialize)
 
@@ -321,6 +370,16 @@ class TankImpedanceController(LeafSystem):
         m = self._plant.CalcMassMatrix(self._plant_context)
         return m if self._full else m[self._vsel_ix]
 
+    def _jacobian(self):
+        J = self._plant.CalcJacobianSpatialVelocity(
+            self._plant_context, JacobianWrtVariable.kV, self._frame, self._zero3, self._world,
+            self._world)
+        return J if self._full else J[:, self._vsel]
+
+    def _bias(self):
+        c = self._plant.CalcBiasTerm(self._plant_context)
+        return c if self._full else c[self._vsel]
+
     def _gravity_torque(self):
         """g(q): the torque that holds the arm against gravity (= −τ_g of Drake)."""
         tau_g = self._plant.CalcGravityGeneralizedForces(self._plant_context)
@@ -338,21 +397,32 @@ class TankImpedanceController(LeafSystem):
         return EventStatus.Succeeded()
 
     def _tick(self, context, ds, integrate):
-        ev = self.EvalVectorInput
-        x = ev(context, 0).value()
-        pdx, pdy, pdz = ev(context, 1).value().tolist()
-        vdx, vdy, vdz = ev(context, 2).value().tolist()
-        ad = ev(context, 3).value()
-        adx, ady, adz = ad.tolist()
-        kvx, kvy, kvz = ev(context, 4).value().tolist()
-        ff = ev(context, 5)
-        ffx, ffy, ffz = ff.value().tolist() if ff is not None else (0.0, 0.0, 0.0)
+        # Hot path (1 kHz): few calls into Drake and numpy; the 3-vector maths in Python floats.
+        # (3-vectors entry by entry: cheaper than exporting a numpy view of each.)
+        x = self._in_state.EvalBasicVector(context).value()
+        u = self._in_pd.EvalBasicVector(context)
+        pdx, pdy, pdz = u.GetAtIndex(0), u.GetAtIndex(1), u.GetAtIndex(2)
+        u = self._in_vd.EvalBasicVector(context)
+        vdx, vdy, vdz = u.GetAtIndex(0), u.GetAtIndex(1), u.GetAtIndex(2)
+        u = self._in_ad.EvalBasicVector(context)
+        adx, ady, adz = u.GetAtIndex(0), u.GetAtIndex(1), u.GetAtIndex(2)
+        u = self._in_kv.EvalBasicVector(context)
+        kvx, kvy, kvz = u.GetAtIndex(0), u.GetAtIndex(1), u.GetAtIndex(2)
+        if self._in_ff.HasValue(context):
+            u = self._in_ff.EvalBasicVector(context)
+            ffx, ffy, ffz = u.GetAtIndex(0), u.GetAtIndex(1), u.GetAtIndex(2)
+        else:
+            ffx = ffy = ffz = 0.0
         # One sum: finite iff every entry is (inf − inf and nan stay non-finite).
-        total = (sum(x.tolist()) + pdx + pdy + pdz + vdx + vdy + vdz + adx + ady + adz
+        state_sum = sum(x.tolist())
+        total = (state_sum + pdx + pdy + pdz + vdx + vdy + vdz + adx + ady + adz
                  + kvx + kvy + kvz + ffx + ffy + ffz)
         in_fallback = context.get_discrete_state(self._g_fallback).GetAtIndex(0) != 0.0
+        estimate = self._estimate and integrate
+        if estimate:
+            self._estimate_force(context, ds, x, math.isfinite(state_sum))
         if not math.isfinite(total) or (self._latch and in_fallback):
-            self._fallback(context, ds, x)
+            self._fallback(context, ds, x, estimate)
             return
 
         plant = self._plant
@@ -374,7 +444,7 @@ class TankImpedanceController(LeafSystem):
         px, py, pz = p.tolist()
 
         qdot = x[7:]
-        V = J @ qdot
+        V = J.dot(qdot)
         wx, wy, wz, vx, vy, vz = V.tolist()
         kcap = self._k_cap
         kvx = 0.0 if kvx < 0.0 else (kcap if kvx > kcap else kvx)
@@ -421,23 +491,29 @@ class TankImpedanceController(LeafSystem):
 
         # Dynamics: M, Λ and the dynamically consistent null space, refreshed every
         # `dynamics_update_ticks` ticks and kept in the cache group of the discrete state.
+        # The estimate needs M at every tick (and C v): both at this state.
+        M = self._mass_matrix() if estimate else None
         tick = int(round(context.get_time() / self._dt))
         cache = context.get_discrete_state(self._g_cache).value()
         if tick - cache[-1] >= self._decimation or not integrate:
-            cache = self._dynamics(tick, J, g)
+            cache = self._dynamics(tick, J, g, M)
             ds.set_value(self._g_cache, cache)
         wrench = np.array((-k_rot * ex_ - d_r * wx - roll * ax,
                            -k_rot * ey_ - d_r * wy - roll * ay,
                            -k_rot * ez_ - d_r * wz - roll * az, fx, fy, fz))
         if adx != 0.0 or ady != 0.0 or adz != 0.0:   # + Λ [0; s p̈_d]
-            wrench += cache[_LAMBDA].reshape(6, 3) @ np.array((sx * adx, sy * ady, sz * adz))
-        tau = J.T @ wrench
-        tau -= cache[:49].reshape(7, 7) @ qdot         # τ_null = −N D_n Nᵀ q̇
+            wrench += cache[_LAMBDA].reshape(6, 3).dot(np.array((sx * adx, sy * ady, sz * adz)))
+        tau = J.T.dot(wrench)
+        tau -= cache[:49].reshape(7, 7).dot(qdot)     # τ_null = −N D_n Nᵀ q̇
         if self._k_null > 0.0:                        # + N K_n (q_0 − q)
-            tau += cache[49:98].reshape(7, 7) @ (self._k_null * (self._posture - x[:7]))
+            tau += cache[49:98].reshape(7, 7).dot(self._k_null * (self._posture - x[:7]))
         tau -= g
-        tau.clip(self._tau_min, self._tau_max, out=tau)
+        np.minimum(np.maximum(tau, self._tau_min, out=tau), self._tau_max, out=tau)
 
+        if estimate:   # the sample of this period, for the next tick's estimate
+            ds.set_value(self._g_sample, pack_sample(
+                M, self._bias(), g, J, qdot, context.get_discrete_state(self._g_tau).value(),
+                self._m_order, self._j_order))
         ds.set_value(self._g_tau, tau)
         ds.get_mutable_vector(self._g_energy).SetAtIndex(0, new_energy)
         ds.get_mutable_vector(self._g_beta).SetAtIndex(0, beta_r)
@@ -450,29 +526,48 @@ class TankImpedanceController(LeafSystem):
         if in_fallback:
             ds.get_mutable_vector(self._g_fallback).SetAtIndex(0, 0.0)
 
-    def _dynamics(self, tick, J, g):
+    def _estimate_force(self, context, ds, x, finite):
+        """F_h over the last period from the sample stored at the previous tick and v now
+        (:func:`pa_drake.robot.force_estimate.estimate_step`); no estimate after a tick with a
+        non-finite state, or on the first tick."""
+        sample = context.get_discrete_state(self._g_sample).value()
+        if sample[-1] > 0.0 and finite:
+            f_prev = context.get_discrete_state(self._g_force)
+            tau_ext, f = estimate_step(
+                sample, x[7:], self._est_damping, self._dt,
+                (f_prev.GetAtIndex(0), f_prev.GetAtIndex(1), f_prev.GetAtIndex(2)),
+                self._est_alpha, self._m_order, self._j_order)
+            ds.set_value(self._g_tau_ext, tau_ext)
+            out = ds.get_mutable_vector(self._g_force)
+            out.SetAtIndex(0, f[0])
+            out.SetAtIndex(1, f[1])
+            out.SetAtIndex(2, f[2])
+
+    def _dynamics(self, tick, J, g, M=None):
         """[S = D_n N Nᵀ, N, Λ[:, 3:], g(q), tick] at the configuration in the scratch context
-        (``J`` its Jacobian, ``g`` Drake's gravity generalized force τ_g = −g(q)).
+        (``J`` its Jacobian, ``g`` Drake's gravity generalized force τ_g = −g(q), ``M`` its mass
+        matrix if already evaluated).
 
         One inverse of the saddle-point matrix [[M, Jᵀ], [J, −εI]]: its top-left block is
         P = M⁻¹ − J# J M⁻¹ = Nᵀ M⁻¹, so N = M P, and its bottom-right block is −Λ.
         """
-        M = self._mass_matrix()
+        if M is None:
+            M = self._mass_matrix()
         kkt = self._kkt
         kkt[:7, :7] = M
         kkt[:7, 7:] = J.T
         kkt[7:, :7] = J
         inverse = _inv(kkt)
-        N = M @ inverse[:7, :7]
+        N = M.dot(inverse[:7, :7])
         cache = np.empty(_CACHE_SIZE)
-        cache[:49] = (self._d_null * (N @ N.T)).ravel()
+        cache[:49] = (self._d_null * N.dot(N.T)).ravel()
         cache[49:98] = N.ravel()
         cache[_LAMBDA] = (-inverse[7:, 10:]).ravel()
         cache[_GRAVITY] = -g
         cache[-1] = tick
         return cache
 
-    def _fallback(self, context, ds, x):
+    def _fallback(self, context, ds, x, estimate=False):
         """Gravity compensation plus joint damping; never lets a non-finite value through."""
         q = x[:7]
         if math.isfinite(q.sum()):
@@ -486,7 +581,7 @@ class TankImpedanceController(LeafSystem):
                 self._plant.SetPositionsAndVelocities(pc, self._instance, xv)
             gravity = self._gravity_torque()
             tau = gravity - self._fallback_damping * v
-            cache = context.get_discrete_state(self._g_cache).value()
+            cache = context.get_discrete_state(self._g_cache).value().copy()
             cache[_GRAVITY] = gravity
             ds.set_value(self._g_cache, cache)
             X = self._frame.CalcPoseInWorld(pc)
@@ -499,6 +594,15 @@ class TankImpedanceController(LeafSystem):
         else:
             # No usable configuration: hold the gravity torque of the last finite state.
             tau = context.get_discrete_state(self._g_cache).value()[_GRAVITY]
+        if estimate:
+            # The estimate's sample of this period (as an ExternalForceEstimator would keep it).
+            if math.isfinite(x.sum()):
+                ds.set_value(self._g_sample, pack_sample(
+                    self._mass_matrix(), self._bias(), -gravity, self._jacobian(), v,
+                    context.get_discrete_state(self._g_tau).value(), self._m_order,
+                    self._j_order))
+            else:
+                ds.get_mutable_vector(self._g_sample).SetAtIndex(self._sample_flag, 0.0)
         tau = np.clip(tau, self._tau_min, self._tau_max)
         ds.get_mutable_vector(self._g_tau).SetFromVector(tau)
         ds.get_mutable_vector(self._g_beta).SetAtIndex(0, 0.0)

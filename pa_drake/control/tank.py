@@ -52,7 +52,8 @@ import math
 
 from pa_drake.params import TankParams
 
-__all__ = ["rise", "fall", "gates", "tank_step", "TankConstants", "tank_constants"]
+__all__ = ["TankConstants", "fall", "gates", "rise", "tank_constants", "tank_step",
+           "tank_step_general"]
 
 
 def rise(x: float, lo: float, hi: float) -> float:
@@ -118,6 +119,22 @@ def tank_step(energy: float, power: float, damping_power: float, dt: float,
     ``damping_power`` is d_p |dp̃/dt|² (≥ 0); half of it, gated by μ, flows into the tank.
     The new energy is exactly within [0, p̄_t] (see the module docstring for the two guards).
     """
+    capacity, band, floor = constants
+    if floor + band <= energy <= capacity - band:
+        # Fast path (the usual case): every gate is exactly 1 inside the band-free range, so
+        # this is the general formula below with μ = β = β_r = 1, to the last bit.
+        new = energy + dt * (0.5 * damping_power - power)
+        if new > capacity:
+            new = capacity
+        elif new < 0.0:     # (needs one step to drain more than ε + δ_p)
+            return tank_step_general(energy, power, damping_power, dt, constants)
+        return new, 1.0, 1.0, 1.0
+    return tank_step_general(energy, power, damping_power, dt, constants)
+
+
+def tank_step_general(energy: float, power: float, damping_power: float, dt: float,
+                      constants: TankConstants) -> tuple[float, float, float, float]:
+    """:func:`tank_step` through :func:`gates` for any energy (no fast path)."""
     mu, beta, beta_r = gates(energy, power, constants)
     inflow = 0.5 * mu * damping_power
     new = energy + dt * (inflow - beta * power)

@@ -222,6 +222,12 @@ class PeriodicDmp(LeafSystem):
         self._fd = np.empty((m, 1))
         self._fd_flat = self._fd.reshape(-1)
         self._diff = np.empty((m, N))
+        # Everything the update needs, unpacked in one go.
+        self._hot = (m, N, self._dt, self._ay, self._by, self._r, self._lam0, self._tmp,
+                     self._gain, self._fd, self._fd_flat, self._diff, self._trig, self._coef,
+                     self._u_freq, self._u_anchor, self._u_kappa, self._u_p, self._u_v,
+                     self._u_a, self._g_pos, self._g_vel, self._g_acc, self._g_phase,
+                     self._g_w, self._g_int, range(m))
         self.DeclarePeriodicDiscreteUpdateEvent(self._dt, 0.0, self._update)
 
     # -- inspection -------------------------------------------------------------------------
@@ -281,85 +287,84 @@ class PeriodicDmp(LeafSystem):
     # -- update -----------------------------------------------------------------------------
     def _update(self, context, discrete_state):
         # The DiscreteValues handed to the handler start as a copy of the current state, so a
-        # group that is not written keeps its value.  Hot path: m-vectors as Python floats,
+        # group that is not written keeps its value.  Hot path: m-vectors as Python floats read
+        # and written entry by entry (exporting a numpy view of a small vector costs more),
         # N-vectors with preallocated numpy calls (positional ``out``; scalars as 0-d arrays).
-        m, N, dt, ay, by, r = self._consts
-        freq = self._u_freq.EvalBasicVector(context)[0]
-        gv = self._u_anchor.EvalBasicVector(context)
-        g = [gv[i] for i in range(m)]
-        vel = discrete_state.get_mutable_vector(self._g_vel)
-        acc = discrete_state.get_mutable_vector(self._g_acc)
+        (m, N, dt, ay, by, r, lam0, tmp, gain, fd_col, fd, diff, trig, coef, u_freq, u_anchor,
+         u_kappa, u_p, u_v, u_a, g_pos, g_vel, g_acc, g_phase, g_w, g_int, axes) = self._hot
+        freq = u_freq.EvalBasicVector(context).GetAtIndex(0)
+        gv = u_anchor.EvalBasicVector(context)
+        g = [gv.GetAtIndex(i) for i in axes]
         if not (freq > 0.0 and math.isfinite(freq) and math.isfinite(sum(g))):
-            for i in range(m):
-                vel[i] = 0.0
-                acc[i] = 0.0
+            discrete_state.get_mutable_vector(g_vel).SetZero()
+            discrete_state.get_mutable_vector(g_acc).SetZero()
             return
-        gate = _gate_from_level(self._u_kappa.EvalBasicVector(context)[0])
+        kappa = u_kappa.EvalBasicVector(context).GetAtIndex(0)
+        gate = 1.0 if kappa <= 0.0 else (1.0 - kappa if kappa < 1.0 else 0.0)   # NaN → 0
 
-        internal = discrete_state.get_mutable_value(self._g_int)
+        internal = discrete_state.get_mutable_value(g_int)
         zf = internal[: 2 * m].tolist()
         cov = internal[2 * m: 2 * m + N]
         psi = internal[2 * m + N:]
-        pos = discrete_state.get_mutable_vector(self._g_pos)
-        phase_vec = discrete_state.get_mutable_vector(self._g_phase)
+        pos = discrete_state.get_mutable_vector(g_pos)
+        phase_vec = discrete_state.get_mutable_vector(g_phase)
 
         # Transformation system, eqs (12)-(13): semi-implicit Euler with Ψ(Φ_k) and w_k.
         wdt = dt * freq
         pd = [0.0] * m
-        for i in range(m):
+        for i in axes:
             zi = zf[i]
-            pdi = pos[i]
+            pdi = pos.GetAtIndex(i)
             zi += wdt * (ay * (by * (g[i] - pdi) - zi) + r * zf[m + i])
             pd[i] = pdi + wdt * zi
             zf[i] = zi
         # Canonical system, eq (11).
-        phase = (phase_vec[0] + wdt) % TWO_PI
+        phase = (phase_vec.GetAtIndex(0) + wdt) % TWO_PI
 
         # RLS, eqs (15)-(17): the sample at t_k paired with Ψ(Φ_k).
-        tmp = self._tmp
         _mul(psi, cov, tmp)
-        _add(tmp, self._lam0, tmp)
+        _add(tmp, lam0, tmp)
         _div(cov, tmp, cov)                                             # eq (16)
-        weights = discrete_state.get_mutable_value(self._g_w).reshape(m, N)
+        weights = discrete_state.get_mutable_value(g_w).reshape(m, N)
         if gate > 0.0:
-            pv = self._u_p.EvalBasicVector(context)
-            vv = self._u_v.EvalBasicVector(context)
-            av = self._u_a.EvalBasicVector(context)
+            pv = u_p.EvalBasicVector(context)
+            vv = u_v.EvalBasicVector(context)
+            av = u_a.EvalBasicVector(context)
             inv_f = 1.0 / freq
             inv_f2 = inv_f * inv_f
-            fd = self._fd_flat
             total = 0.0
-            for i in range(m):
-                fdi = av[i] * inv_f2 - ay * (by * (g[i] - pv[i]) - vv[i] * inv_f)   # eq (18)
+            for i in axes:
+                fdi = (av.GetAtIndex(i) * inv_f2
+                       - ay * (by * (g[i] - pv.GetAtIndex(i)) - vv.GetAtIndex(i) * inv_f))  # (18)
                 fd[i] = fdi
                 total += fdi
             if math.isfinite(total):
-                gain = self._gain
                 _mul(psi, cov, gain)
                 if gate < 1.0:
                     gate0 = self._gate0
                     gate0[()] = gate
                     _mul(gain, gate0, gain)                             # (1 − κ) Ψ_j P_j
-                diff = self._diff
-                _sub(self._fd, weights, diff)
+                _sub(fd_col, weights, diff)
                 _mul(diff, gain, diff)
                 _add(weights, diff, weights)                            # eqs (15), (17)
 
         # Basis (eq 14) and forcing term at the new phase, for the outputs and the next step.
-        trig = self._trig
         trig[0] = math.cos(phase)
         trig[1] = math.sin(phase)
-        _dot(trig, self._coef, psi)
+        _dot(trig, coef, psi)
         _exp(psi, psi)
         inv_sum = 1.0 / _reduce(psi)
         wpsi = weights.dot(psi).tolist()
-        for i in range(m):
+        vel = discrete_state.get_mutable_vector(g_vel)
+        acc = discrete_state.get_mutable_vector(g_acc)
+        ww = freq * freq
+        for i in axes:
             fi = wpsi[i] * inv_sum
             zi = zf[i]
             pdi = pd[i]
-            pos[i] = pdi
-            vel[i] = freq * zi
-            acc[i] = freq * freq * (ay * (by * (g[i] - pdi) - zi) + r * fi)   # Ω ż, eq (12)
+            pos.SetAtIndex(i, pdi)
+            vel.SetAtIndex(i, freq * zi)
+            acc.SetAtIndex(i, ww * (ay * (by * (g[i] - pdi) - zi) + r * fi))   # Ω ż, eq (12)
             zf[m + i] = fi
         internal[: 2 * m] = zf
-        phase_vec[0] = phase
+        phase_vec.SetAtIndex(0, phase)

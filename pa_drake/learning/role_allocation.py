@@ -13,12 +13,28 @@ step would cross it.  With ‖F_h‖ = ‖p̃‖ = 0 the continuous solution is
 κ(t) = f_r f_min (e^{t/f_r} − 1), which reaches 1 at t = f_r ln(1 + 1/(f_r f_min)) (4.615 s with
 Table 1); explicit Euler at 1 ms reaches it at the 4618th tick, 4.618 s.
 
-Non-finite inputs: a force or tracking error that is NaN or infinite is treated as an infinitely
-large force, the limit of eq (4) — a maximal intervention: κ_r = −∞, and the clipped step gives
-κ = 0 at that tick (the robot becomes compliant, the safe side for a person in contact).  κ, and
-so K_v, is therefore always finite and in [0, 1].  Only the norm of ``external_force`` is used, so
-its dimension (``force_dim``) is free: 3 for the translational force, 2 when only the XY
-components count (the wiping task of §3.2).
+Non-finite inputs.  F_h is a sensor reading and may drop out for a sample or two (a corrupted
+packet, a NaN from the estimator); p and p_d come from the controller and the DMP.
+
+* A non-finite F_h sample is replaced by the last finite one for up to ``force_hold_time``
+  (default 50 ms): κ follows eq (4) with the held force, so an isolated bad sample changes
+  nothing (one NaN tick used to drop κ to 0 and cost the learned task, docs/robustness.md).
+* A longer run of non-finite F_h samples latches ``sensor_fault``: the force sensor is blind, the
+  robot cannot feel a person push, so κ falls linearly from 1 to 0 in ``fault_fall_time``
+  (compliant: the safe side; linear, so the spring force fades without a jump), and the
+  learning is frozen: the ``learning_level`` output, which the oscillators and the DMP read as
+  their κ (gate 1 − κ), reads 1 while the fault is latched, so they keep the task they learned
+  instead of learning the arm coasting to rest.  The fault stays latched (also when F_h is
+  finite again) until :meth:`RoleAllocation.clear_sensor_fault` or a new context: a sensor that
+  went blind for longer than the hold window is a broken sensor, as the controller's fallback
+  latches on a non-finite input.
+* A non-finite tracking error (p or p_d) is treated as an infinitely large error, the limit of
+  eq (4): κ_r = −∞ and the clipped step gives κ = 0 at that tick (the controller, which reads
+  the same p_d, falls back to gravity compensation anyway).
+
+κ, K_v and the learning level are therefore always finite and in [0, 1] (K_v in [0, k_max]).
+Only the norm of ``external_force`` is used, so its dimension (``force_dim``) is free: 3 for the
+translational force, 2 when only the XY components count (the wiping task of §3.2).
 
 Ports of :class:`RoleAllocation` (outputs are state output ports, so the κ feedback into the
 learning systems forms no algebraic loop):
@@ -29,6 +45,9 @@ input ``measured_position``  m           p [m]
 input ``desired_position``   m           p_d [m]
 output ``automation_level``  1           κ ∈ [0, 1]
 output ``stiffness``         m           K_v = κ k_max on every axis [N/m] (eq 2)
+output ``learning_level``    1           κ as the learners must see it: κ, or 1 (learning
+                                         frozen) while ``sensor_fault`` is latched
+output ``sensor_fault``      1           1.0 while the F_h sensor fault is latched, else 0.0
 =========================== =========== ============================================
 """
 
@@ -69,6 +88,11 @@ def automation_level_step(kappa: float, force_norm: float, error_norm: float, dt
     return 0.0   # also catches −∞ and NaN
 
 
+def nan_hold_ticks(hold_time: float, dt: float) -> int:
+    """How many consecutive non-finite F_h samples are bridged by the last finite one."""
+    return int(math.floor(hold_time / dt + 1e-9))
+
+
 def time_to_full_automation(f_r: float, f_min: float) -> float:
     """t at which κ(t) = f_r f_min (e^{t/f_r} − 1) (zero force and error) reaches 1 [s]."""
     return f_r * math.log1p(1.0 / (f_r * f_min))
@@ -82,9 +106,11 @@ class RoleAllocation(LeafSystem):
     """Automation level κ (eqs 3–4) and the stiffness K_v = κ k_max it sets (eq 2).
 
     ``num_axes`` is m, the dimension of the tracking error p − p_d (and of ``stiffness``);
-    ``force_dim`` the dimension of ``external_force``.  Discrete state groups:
-    ``automation_level`` (κ, 1) and ``stiffness`` (K_v, m), written together at every update.
-    See the module docstring for the equations, the choices and the port list.
+    ``force_dim`` the dimension of ``external_force``.  Discrete state groups, written together
+    at every update: ``automation_level`` (κ, 1), ``stiffness`` (K_v, m), ``learning_level``
+    (1), ``sensor_fault`` (1), the last finite F_h (force_dim) and the number of consecutive
+    non-finite F_h samples (1).  See the module docstring for the equations, the fault handling
+    and the port list.
 
     ``start_time`` [s]: before it κ holds its initial level (eq 3 starts there), e.g. while the
     wiping task's approach brings the sponge onto the table before the person's demonstration.
@@ -110,6 +136,8 @@ class RoleAllocation(LeafSystem):
         self._f_min = float(params.f_min)
         self._l1 = float(params.lambda_1)
         self._l2 = float(params.lambda_2)
+        self._hold = nan_hold_ticks(params.force_hold_time, self._dt)
+        self._fall = self._dt / float(params.fault_fall_time)
 
         self._u_force = self.DeclareVectorInputPort("external_force", nf)
         self._u_p = self.DeclareVectorInputPort("measured_position", m)
@@ -117,9 +145,17 @@ class RoleAllocation(LeafSystem):
         k0 = float(params.initial_level)
         i_kappa = self.DeclareDiscreteState(np.array([k0]))
         i_stiff = self.DeclareDiscreteState(np.full(m, k0 * self._kmax))
+        i_learn = self.DeclareDiscreteState(np.array([k0]))
+        i_fault = self.DeclareDiscreteState(np.zeros(1))
+        i_last = self.DeclareDiscreteState(np.zeros(nf))
+        i_bad = self.DeclareDiscreteState(np.zeros(1))
         self._g_kappa, self._g_stiff = int(i_kappa), int(i_stiff)
+        self._g_learn, self._g_fault = int(i_learn), int(i_fault)
+        self._g_last, self._g_bad = int(i_last), int(i_bad)
         self.DeclareStateOutputPort("automation_level", i_kappa)
         self.DeclareStateOutputPort("stiffness", i_stiff)
+        self.DeclareStateOutputPort("learning_level", i_learn)
+        self.DeclareStateOutputPort("sensor_fault", i_fault)
         self.DeclarePeriodicDiscreteUpdateEvent(self._dt, 0.0, self._update)
 
     @property
@@ -139,7 +175,7 @@ class RoleAllocation(LeafSystem):
         return self._params
 
     def set_automation_level(self, context, kappa: float) -> None:
-        """Set κ (clipped to [0, 1]) and K_v consistently in ``context``."""
+        """Set κ (clipped to [0, 1]), K_v and the learning level consistently in ``context``."""
         kappa = float(kappa)
         if not math.isfinite(kappa):
             raise ValueError(f"kappa = {kappa!r} is invalid: must be finite")
@@ -147,6 +183,20 @@ class RoleAllocation(LeafSystem):
         context.get_mutable_discrete_state(self._g_kappa).SetFromVector([kappa])
         context.get_mutable_discrete_state(self._g_stiff).SetFromVector(
             np.full(self._m, kappa * self._kmax))
+        if not self.sensor_fault(context):
+            context.get_mutable_discrete_state(self._g_learn).SetFromVector([kappa])
+
+    def sensor_fault(self, context) -> bool:
+        """Whether the F_h sensor fault is latched in ``context``."""
+        return context.get_discrete_state(self._g_fault).GetAtIndex(0) != 0.0
+
+    def clear_sensor_fault(self, context) -> None:
+        """Unlatch the sensor fault (a supervisor's reset): κ then follows eq (4) again from its
+        current value and the learners see κ."""
+        context.get_mutable_discrete_state(self._g_fault).SetFromVector([0.0])
+        context.get_mutable_discrete_state(self._g_bad).SetFromVector([0.0])
+        kappa = context.get_discrete_state(self._g_kappa).GetAtIndex(0)
+        context.get_mutable_discrete_state(self._g_learn).SetFromVector([kappa])
 
     def _update(self, context, discrete_state):
         if context.get_time() < self._start - 1e-9:
@@ -154,20 +204,43 @@ class RoleAllocation(LeafSystem):
         f = self._u_force.EvalBasicVector(context)
         p = self._u_p.EvalBasicVector(context)
         pd = self._u_pd.EvalBasicVector(context)
+        fault = discrete_state.get_mutable_vector(self._g_fault)
+        bad = discrete_state.get_mutable_vector(self._g_bad)
+        last = discrete_state.get_mutable_vector(self._g_last)
         s = 0.0
         for i in range(self._nf):
             fi = f[i]
             s += fi * fi
+        if math.isfinite(s):
+            for i in range(self._nf):
+                last[i] = f[i]
+            bad[0] = 0.0
+        else:
+            # Bridge a short run of bad samples with the last finite one; latch a longer one.
+            bad[0] += 1.0
+            if bad[0] > self._hold:
+                fault[0] = 1.0
+            s = 0.0
+            for i in range(self._nf):
+                fi = last[i]
+                s += fi * fi
         force_norm = math.sqrt(s)
-        s = 0.0
-        for i in range(self._m):
-            ei = p[i] - pd[i]
-            s += ei * ei
-        error_norm = math.sqrt(s)
         kvec = discrete_state.get_mutable_vector(self._g_kappa)
-        kappa = automation_level_step(kvec[0], force_norm, error_norm, self._dt, self._f_r,
-                                      self._f_min, self._l1, self._l2)
+        if fault[0] != 0.0:
+            kappa = kvec[0] - self._fall
+            kappa = kappa if kappa > 0.0 else 0.0
+            learning = 1.0
+        else:
+            s = 0.0
+            for i in range(self._m):
+                ei = p[i] - pd[i]
+                s += ei * ei
+            error_norm = math.sqrt(s)
+            kappa = automation_level_step(kvec[0], force_norm, error_norm, self._dt, self._f_r,
+                                          self._f_min, self._l1, self._l2)
+            learning = kappa
         kvec[0] = kappa
+        discrete_state.get_mutable_vector(self._g_learn)[0] = learning
         stiff = discrete_state.get_mutable_vector(self._g_stiff)
         k = kappa * self._kmax
         for i in range(self._m):
