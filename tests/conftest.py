@@ -175,6 +175,12 @@ def energy_balance(loop, stiffness_fn, fixed=(0.0, 0.0, 0.0), desired_position=N
     exceeded the spring allowance alone by 0.16 mJ (residual 0.34 mJ); with this term the
     allowance over the run is 1.3 mJ.
 
+    Timing of p_t: the controller books the work its forces did over a period once it has
+    measured the displacement, at the next tick, so the tank level that matches the arm's state
+    sampled at t_i is the one logged at t_{i+1} (``p_t`` returned is the logged one). Without the
+    shift V shows a one-tick transient whenever a force jumps (a stiffness step onto an arm held
+    away from p_d: +5.6 mJ for one sample, given back over the next ones).
+
     Returns (t, V, supply, dissipation, allowance, p_t, V_task), each sampled at the log.
     """
     world, controller = loop.world, loop.controller
@@ -196,6 +202,7 @@ def energy_balance(loop, stiffness_fn, fixed=(0.0, 0.0, 0.0), desired_position=N
     lag = np.empty(n)
     damping = np.array([plant.GetJointByName(f"joint_{i}", world.arm).default_damping()
                         for i in range(1, 8)])
+    booked = np.concatenate((energy[0, 1:], energy[0, -1:]))   # p_t matching the state at t_i
     for i in range(n):
         plant.SetPositionsAndVelocities(context, X[:, i])
         M = plant.CalcMassMatrix(context)
@@ -206,7 +213,7 @@ def energy_balance(loop, stiffness_fn, fixed=(0.0, 0.0, 0.0), desired_position=N
         p_d = loop.home_tip if desired_position is None else desired_position(t[i])
         e = X_WT.translation() - p_d
         V[i] = (0.5 * v @ M @ v + 2 * params.k_rot * (1 - abs(quat @ qd))
-                + 0.5 * e @ (np.asarray(fixed) * e) + energy[0, i])
+                + 0.5 * e @ (np.asarray(fixed) * e) + booked[i])
         handle[i] = plant.CalcPointsPositions(
             context, world.handle_body.body_frame(), world.handle_point,
             plant.world_frame()).ravel()

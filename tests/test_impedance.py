@@ -270,7 +270,8 @@ def test_passivity_under_random_operator_and_stiffness_steps(case):
     params = ImpedanceParams() if scheduled else CONSTANT_DAMPING
     loop = build_loop(stiffness=schedule, force=_operator_force(cfg["seed"]), tank=tank,
                       fixed_stiffness=fixed, params=params).run(4.0)
-    t, V, supply, dissipation, allowance, energy, V_task = _energy_balance(loop, schedule, fixed)
+    t, V, supply, dissipation, allowance, energy, V_task = _energy_balance(loop, schedule, fixed,
+                                                                        gravity_lag=True)
     assert energy.min() >= 0.0 and energy.max() <= tank.capacity
     # Inequality (25), integrated, with every known dissipation on the right-hand side.
     residual = V - V[0] - supply + dissipation
@@ -290,13 +291,13 @@ def test_passivity_check_detects_an_ungated_spring(monkeypatch):
     """The same energy balance fails for a controller that ignores the tank (β_r ≡ 1)."""
     from pa_drake.control import impedance
 
-    original = impedance.tank_step
+    original = impedance.tank_step_work
 
     def ungated(*args):
-        energy, mu, beta, _ = original(*args)
-        return energy, mu, beta, 1.0
+        energy, _ = original(*args)
+        return energy, 1.0
 
-    monkeypatch.setattr(impedance, "tank_step", ungated)
+    monkeypatch.setattr(impedance, "tank_step_work", ungated)
     tank = TankParams(capacity=1.0, initial_energy=0.3, band=0.1, floor=0.02)
     loop = build_loop(stiffness=_stiffness_schedule, force=_operator_force(1), tank=tank,
                       params=CONSTANT_DAMPING)

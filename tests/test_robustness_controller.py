@@ -306,21 +306,12 @@ def _example(case):
                    tank=TankParams(**case["tank"]))
 
 
-#: The first three exceed the tolerance with the current tank booking (the sampled spring power
-#: at the measurement, one tick before the force acts): a real discrete-time energy source in the
-#: tank's low band, docs/robustness.md. They are expected failures until the booking of the
-#: realised spring work lands in pa_drake/control/impedance.py; then drop the xfail.
-KNOWN_LEAK = 3
-
-
+#: The first three exceeded the tolerance with the earlier tank booking (the sampled spring
+#: power at the measurement, one tick before the force acts): a discrete-time energy source in
+#: the tank's low band (docs/robustness.md). With the realised-work booking they pass.
 def _regression_examples(test):
-    for i, case in reversed(list(enumerate(REGRESSION_CASES))):
-        ex = _example(case)
-        if i < KNOWN_LEAK:
-            ex = ex.xfail(raises=AssertionError,
-                          reason="β_r(p_t) pumps energy in the tank's low band with the "
-                                 "sampled-power booking (docs/robustness.md)")
-        test = ex(test)
+    for case in reversed(REGRESSION_CASES):
+        test = _example(case)(test)
     return test
 
 

@@ -7,7 +7,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from pa_drake.control.tank import fall, gates, rise, tank_constants, tank_step
+from pa_drake.control.tank import fall, gates, rise, tank_constants, tank_step_work
 from pa_drake.params import ParameterError, TankParams
 
 DEFAULT = tank_constants(TankParams())
@@ -63,27 +63,46 @@ def test_stiffness_is_cut_only_near_empty(energy, power):
 
 
 @settings(max_examples=400, deadline=None)
-@given(energy=st.floats(min_value=0.0, max_value=CAP), power=powers,
-       damping=st.floats(min_value=0.0, max_value=1e5),
-       dt=st.floats(min_value=1e-5, max_value=0.1), p=params)
-def test_tank_step_stays_in_bounds_and_never_overpays(energy, power, damping, dt, p):
+@given(energy=st.floats(min_value=0.0, max_value=CAP),
+       work=st.floats(min_value=-50.0, max_value=50.0),
+       dissipated=st.floats(min_value=-1.0, max_value=50.0), p=params)
+def test_booking_stays_in_bounds_pays_the_spring_and_never_creates_energy(energy, work,
+                                                                         dissipated, p):
     c = tank_constants(p)
     energy = min(energy, c.capacity)
-    new, mu, beta, beta_r = tank_step(energy, power, damping, dt, c)
-    assert 0.0 <= new <= c.capacity
-    assert 0.0 <= mu <= 1.0 and 0.0 <= beta <= 1.0 and 0.0 <= beta_r <= 1.0
-    assert (beta_r - beta) * power <= 0.0
-    # The tank never ends above what it held plus what flowed in: clamping only dissipates.
-    assert new <= energy + dt * (0.5 * mu * damping - beta * power) + 1e-12 * max(1.0, energy)
-    # What the robot is allowed to draw (beta_r * power * dt) was paid from the tank.
-    if power > 0:
-        assert beta_r * power * dt <= energy + dt * 0.5 * mu * damping + 1e-9 * max(1.0, energy)
+    new, beta_r = tank_step_work(energy, work, dissipated, c)
+    assert 0.0 <= new <= c.capacity and 0.0 <= beta_r <= 1.0
+    inflow = 0.5 * fall(energy, c.capacity - c.band, c.capacity) * max(0.0, dissipated)
+    if work > energy + inflow:
+        # Overdraft: the tank cannot pay; it empties and the spring is released.
+        assert new == 0.0 and beta_r == 0.0
+        return
+    # Never more than it held plus half the dissipation, minus the spring's work (what the
+    # spring absorbed, −work > 0, is stored at most in full).
+    assert new <= energy + inflow - work + 1e-12 * max(1.0, energy)
+    # Spring work on the arm is paid in full (unless the level is clamped at p̄_t).
+    expected = energy + inflow - max(0.0, work)
+    if work > 0 and expected < c.capacity:
+        assert new == pytest.approx(expected, abs=1e-12)
+    # β_r follows the level after the booking: 1 in the band-free range, 0 at the floor.
+    if c.floor + c.band <= new:
+        assert beta_r == 1.0
+    if new <= c.floor:
+        assert beta_r == 0.0
 
 
-def test_tank_step_exhausts_exactly_instead_of_going_negative():
+def test_overdraft_empties_the_tank_and_releases_the_spring():
     c = tank_constants(TankParams(capacity=1.0, initial_energy=0.5, band=0.2, floor=0.0))
-    new, _, beta, beta_r = tank_step(0.05, 1e4, 0.0, 1e-3, c)  # wants 10 J, has 0.05 J
-    assert new == 0.0 and beta == beta_r and beta_r * 1e4 * 1e-3 == pytest.approx(0.05)
+    assert tank_step_work(0.05, 10.0, 0.0, c) == (0.0, 0.0)   # 10 J of work, 0.05 J held
+
+
+def test_stiffness_is_capped_by_what_the_tank_can_pay_next():
+    # Half full, but the unscaled spring would do 1 J over the next period: with two forces in
+    # flight, the force computed now may draw at most half of the 0.5 J left.
+    c = tank_constants(TankParams(capacity=1.0, initial_energy=0.5, band=0.2, floor=0.0))
+    new, beta_r = tank_step_work(0.5, 0.0, 0.0, c, demand=1.0)
+    assert new == 0.5 and beta_r == pytest.approx(0.25)
+    assert tank_step_work(0.5, 0.0, 0.0, c, demand=1e-4) == (0.5, 1.0)
 
 
 def test_parameters_are_validated():
@@ -98,13 +117,12 @@ def _point_mass_run(seed, tank: TankParams, steps=20000, dt=1e-3, mass=2.0, d_p=
     """A 3-D point mass under the tank impedance (eqs 19-21), driven hard: random operator
     force up to 60 N and a stiffness schedule jumping between 0 and 5000 N/m every 0.1-0.5 s.
 
-    Returns the tank trace, the passivity residual V(t) − V(0) − ∫F·ṽ dt + ∫½d_p|ṽ|²dt,
-    where V = ½ m |ṽ|² + p_t (eq 24 without rotation), and the discretisation allowance.
-    Semi-implicit Euler with the force on the sampled state: the spring's work over a step is
-    −β_r K x_k · v_{k+1} dt while the tank books the sampled power −β_r K x_k · v_k dt; the
-    allowance sums the magnitude of that difference (O(dt²) per step). Every other term of the
-    discrete energy balance is dissipative (½ m |Δv|² per step), so gates and clamps that are
-    exactly passive keep the residual below the allowance.
+    As in the controller, the forces computed at a step act over the next one, and the tank
+    books, one step later, the work they did over the displacement. Semi-implicit Euler
+    (v' = v + dt F/m, x' = x + dt v') changes the kinetic energy by exactly F·Δx − ½ m |Δv|²,
+    so with V = ½ m |v|² + p_t (eq 24 without rotation) the discrete balance
+    V(t) − V(0) ≤ Σ F_op·Δx − ½ Σ F_d·Δx holds with no allowance (rounding only).
+    Returns the tank trace and that residual (V(t) − V(0) − supply + ½ dissipation).
     """
     rng = np.random.default_rng(seed)
     c = tank_constants(tank)
@@ -116,30 +134,34 @@ def _point_mass_run(seed, tank: TankParams, steps=20000, dt=1e-3, mass=2.0, d_p=
     trace = np.empty(steps)
     residual = np.empty(steps)
     v0 = 0.5 * mass * v @ v + energy
-    supply = dissipation = allowance = 0.0
-    allowances = np.empty(steps)
+    supply = dissipation = 0.0
     f_op = np.zeros(3)
+    f_spring = np.zeros(3)
+    f_damp = np.zeros(3)
+    dx = np.zeros(3)
     for i in range(steps):
         t = i * dt
+        # Book the last step's forces over the last step's displacement.
+        energy, beta_r = tank_step_work(energy, float(f_spring @ dx), -float(f_damp @ dx), c,
+                                        -float((k * x) @ v) * dt)
+        if not gate:
+            beta_r = 1.0
+        if i > 0:
+            trace[i - 1] = energy
+            residual[i - 1] = 0.5 * mass * v @ v + energy - v0 - supply + 0.5 * dissipation
         if t >= next_switch:
             k = rng.choice([0.0, 500.0, 2500.0, 5000.0], size=3)
             f_op = rng.uniform(-60.0, 60.0, size=3) * rng.choice([0.0, 1.0])
             next_switch = t + rng.uniform(0.1, 0.5)
-        power = -float(np.sum(x * k * v))
-        energy, _, _, beta_r = tank_step(energy, power, d_p * float(v @ v), dt, c)
-        if not gate:
-            beta_r = 1.0
-        force = -d_p * v - beta_r * k * x + f_op
-        v_new = v + dt * force / mass
+        f_spring = -beta_r * k * x
+        f_damp = -d_p * v
+        v_new = v + dt * (f_spring + f_damp + f_op) / mass
         x_new = x + dt * v_new
-        supply += float(f_op @ (x_new - x))
-        dissipation += 0.5 * d_p * float(v @ v) * dt
-        allowance += dt * beta_r * abs(float(np.sum(k * x * (v_new - v))))
+        dx = x_new - x
+        supply += float(f_op @ dx)
+        dissipation += -float(f_damp @ dx)
         x, v = x_new, v_new
-        trace[i] = energy
-        residual[i] = 0.5 * mass * v @ v + energy - v0 - supply + dissipation
-        allowances[i] = allowance
-    return trace, residual, allowances
+    return trace[:-1], residual[:-1]
 
 
 @pytest.mark.parametrize("seed", [0, 1, 2])
@@ -148,11 +170,11 @@ def _point_mass_run(seed, tank: TankParams, steps=20000, dt=1e-3, mass=2.0, d_p=
                                              floor=0.01)],
                          ids=["paper-tank", "small-empty-tank"])
 def test_point_mass_driven_hard_keeps_tank_in_bounds(seed, tank):
-    trace, residual, allowance = _point_mass_run(seed, tank)
+    trace, residual = _point_mass_run(seed, tank)
     assert trace.min() >= 0.0
     assert trace.max() <= tank.capacity
-    # Passive up to the sampling mismatch of the spring's work (1e-6 J for rounding).
-    assert np.all(residual <= allowance + 1e-6)
+    # Passive in discrete time: no allowance, rounding only.
+    assert np.all(residual <= 1e-9)
     # The schedule really drove the tank to its bounds.
     assert trace.max() > tank.capacity - tank.band or trace.min() < tank.floor + tank.band
 
@@ -160,17 +182,6 @@ def test_point_mass_driven_hard_keeps_tank_in_bounds(seed, tank):
 def test_point_mass_check_detects_an_ungated_spring():
     """Without β_r the same run injects energy: the residual check above can fail."""
     tank = TankParams(capacity=0.5, initial_energy=0.0, band=0.1, floor=0.01)
-    _, residual, allowance = _point_mass_run(0, tank, gate=False)
-    assert np.max(residual - allowance) > 0.5
+    _, residual = _point_mass_run(0, tank, gate=False)
+    assert np.max(residual) > 0.5
     assert math.isfinite(residual.max())
-
-
-def test_fast_path_is_the_general_step_bit_for_bit():
-    from pa_drake.control.tank import tank_step_general
-    c = tank_constants(TankParams())
-    rng = np.random.default_rng(7)
-    for _ in range(20000):
-        e = rng.uniform(-0.5, 10.5)
-        p = rng.normal() * rng.choice([1e-3, 1.0, 100.0, 1e4])
-        d = abs(rng.normal()) * rng.choice([1e-3, 1.0, 100.0])
-        assert tank_step(e, p, d, 1e-3, c) == tank_step_general(e, p, d, 1e-3, c)

@@ -1,7 +1,7 @@
 """Controller of paper §2.5: the energy tank and the tank-based Cartesian impedance."""
 
 from pa_drake.control.impedance import TankImpedanceController
-from pa_drake.control.tank import TankConstants, fall, gates, rise, tank_constants, tank_step
+from pa_drake.control.tank import TankConstants, fall, gates, rise, tank_constants, tank_step_work
 
 __all__ = ["TankImpedanceController", "TankConstants", "fall", "gates", "rise",
-           "tank_constants", "tank_step"]
+           "tank_constants", "tank_step_work"]

@@ -44,8 +44,14 @@ Cartesian impedance (19) without inertia reshaping (desired inertia = the arm's 
   The null-space torque −S q̇ is passive for any N (S is positive semi-definite); a slightly old
   N only lets a little of that damping act on the task as well.
 
-Energy tank (eq 21, gates of :mod:`pa_drake.control.tank`): the sampled power
-v = −p̃ᵀ K_v dp̃/dt and the damping power d_p |dp̃/dt|² advance p_t once per tick; β_r scales K_v.
+Energy tank (eq 21, gates of :mod:`pa_drake.control.tank`): once per tick p_t pays the work that
+the variable spring β_r K_v p̃ applied over the last period actually did on the arm, F_s · Δp with
+Δp the measured tool displacement over that period, and receives half the work the damping force
+took out, F_d · Δp (realised-work booking, :func:`~pa_drake.control.tank.tank_step_work`: the
+force computed at tick k − 2 is the one that acted between the measurements k − 1 and k, so the
+two last applied forces are kept in the state); β_r scales K_v.  Booking the sampled power
+v = −p̃ᵀ K_v dp̃/dt instead (eq 21 evaluated at the measurement) left a discrete-time energy
+source in the tank's low band (docs/robustness.md).
 
 Timing. The controller is discrete with period ``time_step`` (1 ms by default, the LWR's 1 kHz
 research interface). At each tick it reads its inputs, computes the torque and stores it, with
@@ -91,7 +97,7 @@ from pydrake.math import inv as _inv
 from pydrake.multibody.tree import JacobianWrtVariable
 from pydrake.systems.framework import BasicVector, EventStatus, LeafSystem
 
-from pa_drake.control.tank import tank_constants, tank_step
+from pa_drake.control.tank import tank_constants, tank_step_work
 from pa_drake.params import ImpedanceParams, TankParams
 from pa_drake.robot.force_estimate import (
     default_joint_damping,
@@ -271,6 +277,11 @@ class TankImpedanceController(LeafSystem):
         self._g_vel = self.DeclareDiscreteState(3)
         self._g_fallback = self.DeclareDiscreteState(1)
         self._g_damping = self.DeclareDiscreteState(BasicVector([self._d_p] * 3))
+        # The variable-spring and damping forces on the arm computed at the last two ticks,
+        # [F_s(k−1), F_s(k−2), F_d(k−1), F_d(k−2)] (4 × 3): F(k−2) is the one that acted over
+        # the last period, and the tank books its work over the displacement of the error
+        # coordinates over that period, Δp − s ṗ_d dt.
+        self._g_applied = self.DeclareDiscreteState(12)
         # Dynamics refreshed every `dynamics_update_ticks`: S = D_n N Nᵀ (49), N (49),
         # Λ[:, 3:], the columns of Λ that multiply [0; p̈_d] (18), the gravity torque g(q)
         # (7; the fallback holds it when the state itself is not finite) and the tick index it
@@ -463,10 +474,19 @@ class TankImpedanceController(LeafSystem):
         # Translational error, tank power and the tank step (eqs 20-21).
         ex, ey, ez = px - pdx, py - pdy, pz - pdz
         ux, uy, uz = vx - sx * vdx, vy - sy * vdy, vz - sz * vdz
-        power = -(ex * kvx * ux + ey * kvy * uy + ez * kvz * uz)
         energy = context.get_discrete_state(self._g_energy).GetAtIndex(0)
-        new_energy, _, _, beta_r = tank_step(
-            energy, power, dpx * ux * ux + dpy * uy * uy + dpz * uz * uz, self._dt, self._tank)
+        applied = context.get_discrete_state(self._g_applied).value()
+        last = context.get_discrete_state(self._g_pos).value()
+        # Displacement of the error coordinates over the last period: the arm's, less the
+        # reference's as the controller is told it moves (s ṗ_d, as in u = v − s ṗ_d).
+        dt = self._dt
+        dx = px - last[0] - sx * vdx * dt
+        dy = py - last[1] - sy * vdy * dt
+        dz = pz - last[2] - sz * vdz * dt
+        new_energy, beta_r = tank_step_work(
+            energy, applied[3] * dx + applied[4] * dy + applied[5] * dz,
+            -(applied[9] * dx + applied[10] * dy + applied[11] * dz), self._tank,
+            -(kvx * ex * ux + kvy * ey * uy + kvz * ez * uz) * self._dt)
         if not integrate:
             new_energy = energy
         fx = -dpx * ux - (beta_r * kvx + kfx) * ex - ffx
@@ -515,6 +535,10 @@ class TankImpedanceController(LeafSystem):
                 M, self._bias(), g, J, qdot, context.get_discrete_state(self._g_tau).value(),
                 self._m_order, self._j_order))
         ds.set_value(self._g_tau, tau)
+        ds.set_value(self._g_applied, np.array((
+            -beta_r * kvx * ex, -beta_r * kvy * ey, -beta_r * kvz * ez,
+            applied[0], applied[1], applied[2],
+            -dpx * ux, -dpy * uy, -dpz * uz, applied[6], applied[7], applied[8])))
         ds.get_mutable_vector(self._g_energy).SetAtIndex(0, new_energy)
         ds.get_mutable_vector(self._g_beta).SetAtIndex(0, beta_r)
         ds.set_value(self._g_pos, p)
@@ -607,3 +631,4 @@ class TankImpedanceController(LeafSystem):
         ds.get_mutable_vector(self._g_tau).SetFromVector(tau)
         ds.get_mutable_vector(self._g_beta).SetAtIndex(0, 0.0)
         ds.get_mutable_vector(self._g_fallback).SetAtIndex(0, 1.0)
+        ds.set_value(self._g_applied, np.zeros(12))   # no impedance force acts

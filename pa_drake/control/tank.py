@@ -37,12 +37,22 @@ the stiffness is scaled the same way in both directions near the floor, and the 
 Consequences: β_r < 1 only while p_t < ε + δ_p (an almost empty tank, a fault condition), and
 there the spring is also softened while it absorbs energy; above that band β_r = 1 exactly.
 
-Discrete time (:func:`tank_step`): the controller integrates the tank with the sampled power,
-explicit Euler over one control period. Two guards make the bounds exact rather than
-approximately true: if a step would take p_t below 0 (possible only when v > 0), β — and with it
-β_r, which equals β for v > 0 — is reduced so that the step ends exactly at 0; if a step would
-take p_t above p̄_t, the excess is discarded (dissipated, which is passive). The gate property
-(β_r − β) v ≤ 0 holds exactly at every sample.
+Discrete time: realised work (:func:`tank_step_work`).  The controller's force acts one
+tick after the measurement it was computed from, held over a period, so the sampled power of the
+measurement is not the power of the force that acts.  Booking the tank with it (eq 21 by
+explicit Euler, the first version of this controller) leaves a
+discrete-time energy source exactly where the tank must hold: inside the low band, β_r depends on
+p_t, which the same spring power drives, and the delay term contains τ·rise'·β·(K_v p̃·u)² ≥ 0, a
+steady pump (measured in the property tests: up to 0.27 J in 0.8 s at 1 ms, shrinking with the
+period: 44 / 11 / 4.6 mJ at 1 / 0.5 / 0.25 ms for one case; docs/robustness.md).  The controller
+therefore books, at each tick, the work that the spring and the damping force it applied actually
+did over the last period, F · Δp with Δp the measured tool displacement: the tank pays exactly the
+spring work that reached the arm (stores it, gated by fall(p_t; p̄_t − δ_p, p̄_t), when the spring
+absorbed energy) and receives half the realised damping dissipation, gated by μ.  Summed over the
+run, the change of p_t plus the spring work on the arm is then ≤ ½ of the dissipation, with no
+sampling term, which is (25) in discrete time.  Bounds: an overdraft (more spring work in one
+period than the tank held, possible only within a tick of the floor) empties the tank and sets
+β_r = 0 for that tick; an excess above p̄_t is discarded (dissipated, which is passive).
 
 These are plain functions of Python floats: on 3-vectors and scalars they are several times
 faster than numpy, and the controller calls them at 1 kHz.
@@ -52,8 +62,7 @@ import math
 
 from pa_drake.params import TankParams
 
-__all__ = ["TankConstants", "fall", "gates", "rise", "tank_constants", "tank_step",
-           "tank_step_general"]
+__all__ = ["TankConstants", "fall", "gates", "rise", "tank_constants", "tank_step_work"]
 
 
 def rise(x: float, lo: float, hi: float) -> float:
@@ -92,7 +101,7 @@ class TankConstants(tuple):
 
 
 def tank_constants(params: TankParams) -> TankConstants:
-    """Validate ``params`` and return its constants for :func:`gates` and :func:`tank_step`."""
+    """Validate ``params`` and return its constants for :func:`gates` and :func:`tank_step_work`."""
     params.validate()
     return TankConstants(params.capacity, params.band, params.floor)
 
@@ -112,40 +121,36 @@ def gates(energy: float, power: float, constants: TankConstants) -> tuple[float,
     return mu, beta_r, beta_r
 
 
-def tank_step(energy: float, power: float, damping_power: float, dt: float,
-              constants: TankConstants) -> tuple[float, float, float, float]:
-    """One explicit step of eq (21); returns (new energy, μ, β, β_r).
+def tank_step_work(energy: float, spring_work: float, dissipated: float,
+                   constants: TankConstants, demand: float = 0.0) -> tuple[float, float]:
+    """Book one period's realised work; returns (new energy, β_r for the force computed now).
 
-    ``damping_power`` is d_p |dp̃/dt|² (≥ 0); half of it, gated by μ, flows into the tank.
-    The new energy is exactly within [0, p̄_t] (see the module docstring for the two guards).
+    ``spring_work`` is the work the applied variable spring did on the arm over the last period
+    (J; > 0: it drove the arm and the tank pays it, < 0: it absorbed energy, which the tank stores
+    gated by fall(p_t; p̄_t − δ_p, p̄_t)); ``dissipated`` is the work the damping force took out of
+    the arm over the same period (J, counted ≥ 0), half of which flows in, gated by μ (eq 21).
+    β_r = rise(p_t; ε, ε + δ_p) (eq 20) at the new level, capped so that the force computed now
+    cannot draw more than half of what is left: ``demand`` is the work the unscaled spring would
+    do over one period at the sampled velocity (J, K_v p̃ · (−u) dt; ≤ 0 asks nothing), and
+    β_r ≤ p_t / (2 demand) — two forces are always in flight (computed, not yet booked).  The new
+    energy is within [0, p̄_t]: an overdraft (more spring work in one period than the tank held)
+    empties the tank and sets β_r = 0 for this tick; an excess above p̄_t is discarded.
     """
     capacity, band, floor = constants
-    if floor + band <= energy <= capacity - band:
-        # Fast path (the usual case): every gate is exactly 1 inside the band-free range, so
-        # this is the general formula below with μ = β = β_r = 1, to the last bit.
-        new = energy + dt * (0.5 * damping_power - power)
-        if new > capacity:
-            new = capacity
-        elif new < 0.0:     # (needs one step to drain more than ε + δ_p)
-            return tank_step_general(energy, power, damping_power, dt, constants)
-        return new, 1.0, 1.0, 1.0
-    return tank_step_general(energy, power, damping_power, dt, constants)
-
-
-def tank_step_general(energy: float, power: float, damping_power: float, dt: float,
-                      constants: TankConstants) -> tuple[float, float, float, float]:
-    """:func:`tank_step` through :func:`gates` for any energy (no fast path)."""
-    mu, beta, beta_r = gates(energy, power, constants)
-    inflow = 0.5 * mu * damping_power
-    new = energy + dt * (inflow - beta * power)
+    upper = capacity - band
+    if floor + band <= energy <= upper:
+        mu = store = 1.0                   # the gates are exactly 1 inside the band-free range
+    else:
+        mu = store = fall(energy, upper, capacity)
+    if dissipated < 0.0:
+        dissipated = 0.0
+    new = energy + 0.5 * mu * dissipated - (spring_work if spring_work > 0.0
+                                            else store * spring_work)
     if new < 0.0:
-        # Only possible with power > 0 (then β_r = β): drain exactly what the tank holds.
-        # (Unreachable with ε > 0 unless one step drains more than ε.)
-        available = energy + dt * inflow
-        beta = max(0.0, min(beta, available / (dt * power)))
-        beta_r = beta
-        new = 0.0
-    capacity = constants[0]
+        return 0.0, 0.0
     if new > capacity:
         new = capacity
-    return new, mu, beta, beta_r
+    beta_r = rise(new, floor, floor + band)
+    if demand > 0.0 and 2.0 * beta_r * demand > new:
+        beta_r = new / (2.0 * demand)
+    return new, beta_r
