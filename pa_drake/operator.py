@@ -147,8 +147,8 @@ def _fast_point(pattern: PatternConfig, center, axes):
 class IntendedPath:
     """The path a person intends: position [m] of the tool tip at time τ since the segment start.
 
-    :meth:`point` and :meth:`point_velocity` give the same numbers as :meth:`position` and
-    :meth:`velocity` as tuples of Python floats (what the operator's 1 kHz update uses).
+    :meth:`point` and :meth:`point_velocity` give them as tuples of Python floats (what the
+    operator's 1 kHz update uses); :meth:`position` and :meth:`velocity` as arrays.
     """
 
     def __init__(self, pattern: PatternConfig):
@@ -194,22 +194,11 @@ class IntendedPath:
         return theta
 
     def position(self, tau: float) -> np.ndarray:
-        p = self.pattern
-        u, v = _shape_uv(p, self.phase(tau))
-        if p.amplitude_jitter > 0:
-            s = 1.0 + p.amplitude_jitter * self.var.value(self.var.ampl, tau)
-            u, v = s * u, s * v
-        if p.tremor > 0:
-            u += p.tremor * self.var.value(self.var.tremor_u, tau)
-            v += p.tremor * self.var.value(self.var.tremor_v, tau)
-        x = self.center.copy()
-        x[self.axes[0]] += u
-        x[self.axes[1]] += v
-        return x
+        return np.array(self.point(tau))
 
     def velocity(self, tau: float, h: float = 1e-5) -> np.ndarray:
         """Central difference of :meth:`position` (exact to O(h²·ω³·size))."""
-        return (self.position(tau + h) - self.position(tau - h)) / (2 * h)
+        return np.array(self.point_velocity(tau, h))
 
     def closed_curve(self, num: int = 720) -> np.ndarray:
         """The nominal shape (no variability) sampled over one period, (num, 3)."""

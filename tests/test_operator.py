@@ -64,15 +64,15 @@ def test_fourier_shape_matches_its_coefficients():
 @pytest.mark.parametrize("shape", ["circle", "ellipse", "figure8", "line", "fourier",
                                    "random_walk"])
 @pytest.mark.parametrize("plane", ["xy", "xz", "yz"])
-@pytest.mark.parametrize("jitter", [0.0, 0.05])
-def test_float_point_is_position_bit_for_bit(shape, plane, jitter):
-    # The operator's 1 kHz update uses point()/point_velocity(): the same floats as
-    # position()/velocity().
+def test_specialised_plain_path_is_the_general_formula_bit_for_bit(shape, plane):
+    # A pattern without variability gets a specialised closure for the 1 kHz update; it must
+    # give the same floats as the general formula (shape, phase, variability, plane).
     extra = ({"fourier_u": [0.02, 0.0, 0.0, 0.01], "fourier_v": [0.0, 0.03]}
              if shape == "fourier" else {})
-    p = IntendedPath(PatternConfig(shape=shape, plane=plane, center=[0.5, 0.1, 0.3],
-                                   size=[0.05, 0.03], frequency=2.4, frequency_jitter=jitter,
-                                   tremor=jitter / 50, **extra))
+    config = PatternConfig(shape=shape, plane=plane, center=[0.5, 0.1, 0.3], size=[0.05, 0.03],
+                           frequency=2.4, **extra)
+    fast, general = IntendedPath(config), IntendedPath(config)
+    general._fast = None
     for t in np.linspace(0.0, 30.0, 301):
-        np.testing.assert_array_equal(p.position(t), p.point(t))
-        np.testing.assert_array_equal(p.velocity(t), p.point_velocity(t))
+        assert fast.point(t) == general.point(t)
+        assert fast.point_velocity(t) == general.point_velocity(t)

@@ -34,6 +34,8 @@ closed-loop check with an empty tank and the target 2 cm away, the arm ratcheted
 the target on ≈ 0.48 J of spring work the tank never paid. With β_r a function of p_t alone,
 the stiffness is scaled the same way in both directions near the floor, and the inequality
 (β_r − β) v ≤ 0 is kept by storing only β v ≤ β_r v when the spring charges the tank.
+In discrete time (below) the same gates appear as functions of p_t alone: μ = fall(p_t; p̄_t − δ_p,
+p̄_t) on the damping inflow, the same fall (β/β_r) on what a charging spring stores, and β_r.
 Consequences: β_r < 1 only while p_t < ε + δ_p (an almost empty tank, a fault condition), and
 there the spring is also softened while it absorbs energy; above that band β_r = 1 exactly.
 
@@ -62,7 +64,7 @@ import math
 
 from pa_drake.params import TankParams
 
-__all__ = ["TankConstants", "fall", "gates", "rise", "tank_constants", "tank_step_work"]
+__all__ = ["TankConstants", "fall", "rise", "tank_constants", "tank_step_work"]
 
 
 def rise(x: float, lo: float, hi: float) -> float:
@@ -101,24 +103,9 @@ class TankConstants(tuple):
 
 
 def tank_constants(params: TankParams) -> TankConstants:
-    """Validate ``params`` and return its constants for :func:`gates` and :func:`tank_step_work`."""
+    """Validate ``params`` and return its constants for :func:`tank_step_work`."""
     params.validate()
     return TankConstants(params.capacity, params.band, params.floor)
-
-
-def gates(energy: float, power: float, constants: TankConstants) -> tuple[float, float, float]:
-    """The gates (μ, β, β_r) at tank energy ``energy`` and spring power ``power``.
-
-    Always 0 ≤ μ, β, β_r ≤ 1 and (β_r − β)·power ≤ 0. μ = 0 at p_t ≥ p̄_t; β = 0 when the tank
-    is full and the spring would charge it (power < 0); β = β_r = 0 at or below the floor ε.
-    """
-    capacity, band, floor = constants
-    upper = capacity - band
-    mu = fall(energy, upper, capacity)
-    beta_r = rise(energy, floor, floor + band)
-    if power < 0.0:
-        return mu, beta_r * fall(energy, upper, capacity), beta_r
-    return mu, beta_r, beta_r
 
 
 def tank_step_work(energy: float, spring_work: float, dissipated: float,
