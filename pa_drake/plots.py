@@ -12,6 +12,14 @@ from pa_drake.operator import IntendedPath  # noqa: E402
 from pa_drake.scenario import AXES, PLANES, Scenario  # noqa: E402
 
 
+
+def _save(fig, path):
+    """Lay out, write as PNG and close ``fig``; return ``path``."""
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return path
+
 def _shade_segments(ax, scenario, t_end):
     for i, seg in enumerate(scenario.segments):
         if seg.start <= t_end:
@@ -61,10 +69,7 @@ def plot_time_series(scenario: Scenario, sig: dict, path: Path) -> Path:
     for ax in axs:
         _shade_segments(ax, scenario, t[-1])
         ax.grid(alpha=0.3)
-    fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
-    return path
+    return _save(fig, path)
 
 
 def _draw_segment_paths(ax, scenario, sig, s, labelled):
@@ -106,10 +111,7 @@ def plot_paths(scenario: Scenario, sig: dict, metrics: dict, path: Path) -> Path
         ax.set_aspect("equal", adjustable="datalim")
         ax.grid(alpha=0.3)
         ax.legend(fontsize=7, loc="upper right")
-    fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
-    return path
+    return _save(fig, path)
 
 
 def plot_wiping(scenario: Scenario, sig: dict, metrics: dict, path: Path) -> Path:
@@ -179,10 +181,7 @@ def plot_wiping(scenario: Scenario, sig: dict, metrics: dict, path: Path) -> Pat
     ax.set_aspect("equal", adjustable="datalim")
     ax.grid(alpha=0.3)
     ax.legend(fontsize=7, loc="upper right")
-    fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
-    return path
+    return _save(fig, path)
 
 
 def write_plots(scenario: Scenario, sig: dict, metrics: dict, out_dir: Path) -> list[Path]:

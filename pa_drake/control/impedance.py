@@ -21,8 +21,8 @@ Cartesian impedance (19) without inertia reshaping (desired inertia = the arm's 
   of a DMP that is still learning (with the full reference, the arm followed the DMP's p̈_d, the
   DMP learned the arm's acceleration back from eq 18, and a 1-2 Hz ripple sustained itself:
   20-50 N against the person for 30 s after an intervention). Positive time-varying damping keeps
-  (25) with d_p/2 replaced by d_i/2, and the tank is charged with the damping power actually
-  dissipated, Σ d_i ṽ_i², as in eq 21. On rotation, d_r about the two axes normal to
+  (25) with d_p/2 replaced by d_i/2, and the tank is charged with half the work the applied
+  damping force actually took out (eq 21; see "Energy tank" below). On rotation, d_r about the two axes normal to
   the tool axis and d_roll about it. The paper's D_d has one d_r; a single value cannot suit
   both the tilt inertia (≈ 0.13–0.21 kg·m² at the tool tip) and the roll inertia of joint 7
   and the tool (5.5e-4 kg·m²) at a 1 ms period. D_d stays positive definite, so (25) holds with

@@ -2,11 +2,11 @@
 
 Notation (scalars, SI units):
 
-* ``energy`` p_t, the tank's virtual energy in [0, p̄_t] (J);
-* ``power`` v = −p̃ᵀ K_v dp̃/dt, the power that the variable spring K_v would deliver to the robot
-  at full stiffness (W). v > 0: the spring drives the robot and must be paid from the tank;
-  v < 0: the spring absorbs energy, which the tank stores;
-* ``damping_power`` d_p |dp̃/dt|², the power dissipated by the translational damping (W).
+* p_t, the tank's virtual energy in [0, p̄_t] (J);
+* v = −p̃ᵀ K_v dp̃/dt, the power that the variable spring K_v would deliver to the robot at full
+  stiffness (W). v > 0: the spring drives the robot and must be paid from the tank; v < 0: the
+  spring absorbs energy, which the tank stores;
+* d_p |dp̃/dt|², the power dissipated by the translational damping (W).
 
 The tank evolves as (eq 21 with the signed power of method notes §1)
 
