@@ -9,7 +9,9 @@ Prints
 * the wall time of 20 s simulated of the arm holding still at HOME_Q under this controller
   (κ = 1: 2500 N/m on all axes) versus the same world under Drake's C++
   ``JointStiffnessController`` (gravity compensation plus joint PD), in the same run, and the
-  ratio.
+  ratio; for reference also under Drake's C++ ``InverseDynamicsController`` (joint PD through
+  the full inverse dynamics, M(q) v̇ + C v − τ_g: a model-based controller like this one, which
+  also evaluates M). The target ratio is read against the lighter ``JointStiffnessController``.
 
 Targets: tick ≤ 80 µs median; ratio ≤ 3.0. Other processes sharing the CPU make the figures
 noisy; each measurement is repeated and the best repeat is reported next to the median.
@@ -24,7 +26,7 @@ import time
 import numpy as np
 from pydrake.multibody.plant import MultibodyPlant
 from pydrake.systems.analysis import Simulator
-from pydrake.systems.controllers import JointStiffnessController
+from pydrake.systems.controllers import InverseDynamicsController, JointStiffnessController
 from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.primitives import ConstantVectorSource
 
@@ -71,7 +73,9 @@ def tick_cost(n_ticks: int, seed: int = 0) -> tuple[float, float, float, float]:
         float(np.median(write) / 1e3)
 
 
-def _holding_diagram(use_python: bool):
+def _holding_diagram(use_python: bool, baseline: str = "joint_stiffness"):
+    """The arm holding HOME_Q under this controller (``use_python``) or under a C++ controller
+    of Drake: ``baseline`` "joint_stiffness" or "inverse_dynamics"."""
     builder = DiagramBuilder()
     world = add_arm_world(builder)
     plant: MultibodyPlant = world.plant
@@ -91,10 +95,18 @@ def _holding_diagram(use_python: bool):
         set_home_pose(world, context)
         m = np.diag(plant.CalcMassMatrix(context))
         kp, kd = 400.0 * m, 40.0 * m
-        controller = builder.AddSystem(JointStiffnessController(plant, kp, kd))
+        if baseline == "joint_stiffness":
+            controller = builder.AddSystem(JointStiffnessController(plant, kp, kd))
+            torque = controller.get_output_port_actuation()
+        elif baseline == "inverse_dynamics":
+            # v̇_d = kp' (q_d − q) + kd' (v_d − v) through M(q): per-unit-inertia gains.
+            controller = builder.AddSystem(InverseDynamicsController(
+                plant, np.full(7, 400.0), np.zeros(7), np.full(7, 40.0), False))
+            torque = controller.get_output_port_control()
+        else:
+            raise ValueError(f"baseline = {baseline!r}: 'joint_stiffness' or 'inverse_dynamics'")
         builder.Connect(world.state_output_port(), controller.get_input_port_estimated_state())
-        builder.Connect(controller.get_output_port_actuation(),
-                        world.actuation_input_port())
+        builder.Connect(torque, world.actuation_input_port())
         desired = builder.AddSystem(ConstantVectorSource(np.concatenate((HOME_Q, np.zeros(7)))))
         builder.Connect(desired.get_output_port(), controller.get_input_port_desired_state())
     diagram = builder.Build()
@@ -103,10 +115,11 @@ def _holding_diagram(use_python: bool):
     return simulator, world
 
 
-def holding_wall_time(use_python: bool, seconds: float) -> tuple[float, float, float]:
+def holding_wall_time(use_python: bool, seconds: float,
+                      baseline: str = "joint_stiffness") -> tuple[float, float, float]:
     """(wall time in s, CPU time in s, max joint deviation from HOME_Q in rad) of ``seconds``
     simulated."""
-    simulator, world = _holding_diagram(use_python)
+    simulator, world = _holding_diagram(use_python, baseline)
     simulator.Initialize()
     t0, c0 = time.perf_counter(), time.process_time()
     simulator.AdvanceTo(seconds)
@@ -131,11 +144,14 @@ def main():
 
     rows = []
     cpu_ratios = []
+    idc_ratios = []
     for _ in range(args.repeats):
         cpp, cpp_cpu, dev_cpp = holding_wall_time(False, args.seconds)
+        idc, _, _ = holding_wall_time(False, args.seconds, "inverse_dynamics")
         py, py_cpu, dev_py = holding_wall_time(True, args.seconds)
         rows.append((cpp, py, py / cpp, dev_cpp, dev_py))
         cpu_ratios.append(py_cpu / cpp_cpu)
+        idc_ratios.append((idc, py / idc))
     ratios = [r[2] for r in rows]
 
     print(f"controller tick ({args.ticks} ticks x {args.repeats} repeats), µs")
@@ -157,6 +173,10 @@ def main():
           "steps than in isolation: caches)")
     print(f"  median ratio {statistics.median(ratios):.2f}, best {min(ratios):.2f} "
           f"(target <= 3.0); process CPU-time ratio median {statistics.median(cpu_ratios):.2f}")
+    print(f"  for reference, Drake's C++ InverseDynamicsController: "
+          f"{statistics.median(r[0] for r in idc_ratios):.2f} s, TankImpedance / it: median "
+          f"{statistics.median(r[1] for r in idc_ratios):.2f} "
+          f"({min(r[1] for r in idc_ratios):.2f}-{max(r[1] for r in idc_ratios):.2f})")
     print("  tick target <= 80 µs median")
 
 

@@ -29,7 +29,7 @@ from pydrake.common.value import AbstractValue, Value
 from pydrake.math import RigidTransform
 from pydrake.multibody.math import SpatialForce, SpatialVelocity
 from pydrake.multibody.plant import ExternallyAppliedSpatialForce
-from pydrake.systems.framework import BasicVector, LeafSystem
+from pydrake.systems.framework import LeafSystem
 
 from pa_drake.scenario import PLANES, OperatorParams, PatternConfig, SegmentConfig
 
@@ -235,15 +235,14 @@ class SimulatedOperator(LeafSystem):
     from ``relax_from`` to the release level (first-order, time constant ``relax_time``), and
     stiffens again when κ falls; the damping scales with the square root of the stiffness.
 
-    State (discrete): [segment, grasped, ramp, hold_timer, force(3), intended(3), grasp point(3),
-    relax].
+    State (discrete groups): internal [grasped, ramp, hold_timer, grasp point(3), relax], and one
+    group per vector output (segment, hand force, intended position, grip), so that those outputs
+    are state output ports (read without a Python call by loggers and the review drawing).
     """
 
-    _SEG, _GRASPED, _RAMP, _HOLD = 0, 1, 2, 3
-    _F = slice(4, 7)
-    _X = slice(7, 10)
-    _G = slice(10, 13)
-    _RELAX = 13
+    _GRASPED, _RAMP, _HOLD = 0, 1, 2
+    _G = slice(3, 6)
+    _RELAX = 6
 
     def __init__(self, segments: list[SegmentConfig], params: OperatorParams,
                  handle_body_index, handle_point, tip_to_handle, time_step: float = 1e-3):
@@ -277,11 +276,12 @@ class SimulatedOperator(LeafSystem):
         self._vels = self.DeclareAbstractInputPort("body_spatial_velocities",
                                                    Value[list[SpatialVelocity]]())
         self._kappa = self.DeclareVectorInputPort("automation_level", 1)
-        x0 = np.zeros(14)
-        x0[self._SEG] = -1
-        if self._paths:
-            x0[self._X] = self._paths[0].position(0.0)
-        self._xd = self.DeclareDiscreteState(x0)
+        self._g_int = self.DeclareDiscreteState(7)
+        self._g_seg = self.DeclareDiscreteState(np.array([-1.0]))
+        self._g_force = self.DeclareDiscreteState(3)
+        self._g_intended = self.DeclareDiscreteState(
+            self._paths[0].position(0.0) if self._paths else np.zeros(3))
+        self._g_grip = self.DeclareDiscreteState(1)
         self.DeclarePeriodicDiscreteUpdateEvent(time_step, 0.0, self._update)
 
         force_template = ExternallyAppliedSpatialForce()
@@ -291,15 +291,12 @@ class SimulatedOperator(LeafSystem):
         self._zero3 = np.zeros(3)
         self.DeclareAbstractOutputPort(
             "spatial_force", lambda: AbstractValue.Make([ExternallyAppliedSpatialForce()]),
-            self._calc_spatial_force, prerequisites_of_calc={self.xd_ticket()})
-        self.DeclareVectorOutputPort("hand_force", 3, self._calc_force,
-                                     prerequisites_of_calc={self.xd_ticket()})
-        self.DeclareVectorOutputPort("intended_position", 3, self._calc_intended,
-                                     prerequisites_of_calc={self.xd_ticket()})
-        self.DeclareVectorOutputPort("grip", 1, self._calc_grip,
-                                     prerequisites_of_calc={self.xd_ticket()})
-        self.DeclareVectorOutputPort("segment", 1, self._calc_segment,
-                                     prerequisites_of_calc={self.xd_ticket()})
+            self._calc_spatial_force,
+            prerequisites_of_calc={self.discrete_state_ticket(self._g_force)})
+        self.DeclareStateOutputPort("hand_force", self._g_force)
+        self.DeclareStateOutputPort("intended_position", self._g_intended)
+        self.DeclareStateOutputPort("grip", self._g_grip)
+        self.DeclareStateOutputPort("segment", self._g_seg)
 
     # -- helpers ------------------------------------------------------------------------------
     def segment_at(self, t: float) -> int:
@@ -334,19 +331,20 @@ class SimulatedOperator(LeafSystem):
         # Hot path (1 kHz): the state as a list of floats, written back once; 3-vectors as
         # floats. The DiscreteValues handed to the handler start as a copy of the current state.
         t = context.get_time()
-        state = discrete_state.get_mutable_value(0)
+        state = discrete_state.get_mutable_value(self._g_int)
         s = state.tolist()
+        segment = discrete_state.get_mutable_vector(self._g_seg)
         k = self.segment_at(t)
-        if k != int(s[self._SEG]):
-            s[self._SEG] = k
+        if k != int(segment.GetAtIndex(0)):
+            segment.SetAtIndex(0, k)
             s[self._GRASPED] = 1.0 if k >= 0 else 0.0
             s[self._HOLD] = 0.0
             if k >= 0:
                 x, _ = self._handle_state(context)
                 th = self._th
-                s[10:13] = [x[0] - th[0], x[1] - th[1], x[2] - th[2]]
+                s[3:6] = [x[0] - th[0], x[1] - th[1], x[2] - th[2]]
         if k < 0:
-            s[4:7] = [0.0, 0.0, 0.0]
+            discrete_state.get_mutable_vector(self._g_force).SetZero()
             state[:] = s
             return
         prm = self._p
@@ -387,7 +385,7 @@ class SimulatedOperator(LeafSystem):
                 tdy = blend * tdy + rest * ody + blend_dot * (ty - oy)
                 tdz = blend * tdz + rest * odz + blend_dot * (tz - oz)
             else:
-                ox, oy, oz = s[10:13]
+                ox, oy, oz = s[3:6]
                 rest = (1.0 - blend) * 0.0
                 tdx = blend * tdx + rest + blend_dot * (tx - ox)
                 tdy = blend * tdy + rest + blend_dot * (ty - oy)
@@ -395,8 +393,13 @@ class SimulatedOperator(LeafSystem):
             tx = ox + blend * (tx - ox)
             ty = oy + blend * (ty - oy)
             tz = oz + blend * (tz - oz)
-        s[7:10] = [tx, ty, tz]
+        intended = discrete_state.get_mutable_vector(self._g_intended)
+        intended.SetAtIndex(0, tx)
+        intended.SetAtIndex(1, ty)
+        intended.SetAtIndex(2, tz)
         grip = _smoothstep(s[self._RAMP])
+        discrete_state.get_mutable_vector(self._g_grip).SetAtIndex(0, grip)
+        force = discrete_state.get_mutable_vector(self._g_force)
         if grip > 0.0:
             (x0, x1, x2), (xd0, xd1, xd2) = self._handle_state(context)
             th = self._th
@@ -414,29 +417,17 @@ class SimulatedOperator(LeafSystem):
                 if n > limit:
                     c = limit / n
                     fx, fy, fz = fx * c, fy * c, fz * c
-            s[4:7] = [grip * fx, grip * fy, grip * fz]
+            force.SetAtIndex(0, grip * fx)
+            force.SetAtIndex(1, grip * fy)
+            force.SetAtIndex(2, grip * fz)
         else:
-            s[4:7] = [0.0, 0.0, 0.0]
+            force.SetZero()
         state[:] = s
 
     # -- outputs ------------------------------------------------------------------------------
-    def _state(self, context):
-        return context.get_discrete_state(0).get_value()
-
     def _calc_spatial_force(self, context, output):
         # The template (body, point) is scratch: its force is overwritten from the state here.
         force = self._template
-        force.F_Bq_W = SpatialForce(tau=self._zero3, f=self._state(context)[self._F])
+        force.F_Bq_W = SpatialForce(tau=self._zero3,
+                                    f=context.get_discrete_state(self._g_force).value())
         output.set_value([force])
-
-    def _calc_force(self, context, output: BasicVector):
-        output.SetFromVector(self._state(context)[self._F])
-
-    def _calc_intended(self, context, output: BasicVector):
-        output.SetFromVector(self._state(context)[self._X])
-
-    def _calc_grip(self, context, output: BasicVector):
-        output.SetAtIndex(0, _smoothstep(self._state(context)[self._RAMP]))
-
-    def _calc_segment(self, context, output: BasicVector):
-        output.SetAtIndex(0, self._state(context)[self._SEG])
