@@ -43,8 +43,9 @@ In one run, on the same model (``pa_drake.robot.plant.add_arm_world``) and time 
 ``--json FILE`` writes ``free_space_ratio``, ``contact_ratio`` (medians over the repetitions),
 ``tick_median_us``, ``tick_p99_us`` (all Python systems per tick, the worse of the two cases),
 ``n_scaling_ratio`` (learning tick at N = 240 over N = 30, the largest over m) and
-``dmp_vs_pydmps_ratio`` (``PeriodicDmp`` update over ``pydmps`` step, m = 2, N = 60; null when
-pydmps is missing). ``--quick`` runs a reduced version (2 s simulations, fewer cases) in under
+``dmp_vs_pydmps_ratio`` (``PeriodicDmp`` update, learning, over ``pydmps`` step, m = 2, N = 60;
+null when pydmps is missing) and ``dmp_reproduction_vs_pydmps_ratio`` (the same with the
+``PeriodicDmp`` reproducing at κ = 1, like for like with pydmps' step, which does not learn). ``--quick`` runs a reduced version (2 s simulations, fewer cases) in under
 a minute; its figures are indicative only.
 
 Usage: ``.venv/bin/python benchmarks/run.py [--quick] [--json FILE] [--repeats 3]``
@@ -322,10 +323,11 @@ def _figure8_derivatives(t):
     return v, acc
 
 
-def project_dmp_stepper(n_basis: int, m: int, steps: int):
-    """A function that runs one ``PeriodicDmp`` update (learning at κ = 0) through Drake with
-    fixed inputs and returns its duration in ns (the phase advances; the measured inputs follow
-    the figure 8, set before the timed call, as the diagram does before a tick)."""
+def project_dmp_stepper(n_basis: int, m: int, steps: int, kappa: float = 0.0):
+    """A function that runs one ``PeriodicDmp`` update through Drake with fixed inputs and returns
+    its duration in ns (the phase advances; the measured inputs follow the figure 8, set before
+    the timed call, as the diagram does before a tick). κ = 0: learning (RLS weight update);
+    κ = 1: reproducing (eq 16 still runs, the weights are not updated), like pydmps' step."""
     w = FIGURE8["frequency"]
     system = PeriodicDmp(m, DmpParams(num_basis=n_basis), DT)
     ctx = system.CreateDefaultContext()
@@ -334,7 +336,7 @@ def project_dmp_stepper(n_basis: int, m: int, steps: int):
     v, a = (d[:, :m] for d in _figure8_derivatives(t))
     system.GetInputPort("common_frequency").FixValue(ctx, [w])
     system.GetInputPort("anchor").FixValue(ctx, p.mean(axis=0))
-    system.GetInputPort("automation_level").FixValue(ctx, [0.0])
+    system.GetInputPort("automation_level").FixValue(ctx, [kappa])
     ports = [system.GetInputPort(n) for n in
              ("measured_position", "measured_velocity", "measured_acceleration")]
     clock = time.perf_counter_ns
@@ -424,7 +426,9 @@ def peer(n_basis: int, m: int, periods: int, steps: int):
     # pydmps: batch fit on one period of the same samples (every period is the same curve).
     peer_dmp = DMPs_rhythmic(n_dmps=m, n_bfs=n_basis, dt=DT)
     # Its canonical system runs one period in 2π time units: tau = ω maps it onto ours.
+    t0 = clock()
     peer_dmp.imitate_path(y_des=p[:n_period].T.copy())
+    fit_ns = clock() - t0
     peer_dmp.reset_state()
     peer_dmp.y = p[0].copy()
     peer_dmp.dy = v[0].copy()   # its dy is the velocity in real time
@@ -435,20 +439,28 @@ def peer(n_basis: int, m: int, periods: int, steps: int):
     peer_rms = float(np.sqrt(np.mean(np.sum((out_peer - truth) ** 2, axis=1))))
     # Step costs, the two DMPs alternately sample by sample (same machine conditions for both);
     # pydmps keeps running its learned figure 8.
+    # The reproducing update (κ = 1) is timed in the same alternation: like for like with
+    # pydmps' step, which does not learn either.
     system_step = project_dmp_stepper(n_basis, m, steps)
+    repro_step = project_dmp_stepper(n_basis, m, steps, kappa=1.0)
     for _ in range(200):
         system_step()
+        repro_step()
         peer_dmp.step(tau=w)
     system_times = np.empty(steps)
+    repro_system_times = np.empty(steps)
     peer_times = np.empty(steps)
     for k in range(steps):
         system_times[k] = system_step()
         t0 = clock()
         peer_dmp.step(tau=w)
         peer_times[k] = clock() - t0
+        repro_system_times[k] = repro_step()
     system_us = float(np.median(system_times) / 1e3)
     return dict(
         system_us=system_us,
+        system_repro_us=float(np.median(repro_system_times) / 1e3),
+        peer_fit_us_per_sample=fit_ns / 1e3 / n_period,
         core_learn_us=float(np.median(learn_times) / 1e3),
         core_repro_us=float(np.median(repro_times) / 1e3),
         peer_us=float(np.median(peer_times) / 1e3),
@@ -564,22 +576,29 @@ def main(argv=None) -> int:
         out.write(f"skipped: {why}\n")
     else:
         dmp_ratio = result["system_us"] / result["peer_us"]
+        repro_ratio = result["system_repro_us"] / result["peer_us"]
         out.write("| DMP | µs per step (median) | RMS error over one period after "
                   f"{result['samples']} samples ({periods} periods) |\n|---|---:|---:|\n")
         out.write(f"| pydmps {result['version']} DMPs_rhythmic.step (batch fit, imitate_path) | "
                   f"{result['peer_us']:.1f} | {result['peer_rms_mm']:.2f} mm |\n")
         out.write(f"| PeriodicDmp update through Drake (online RLS, learning) | "
                   f"{result['system_us']:.1f} | {result['ours_rms_mm']:.2f} mm |\n")
+        out.write(f"| PeriodicDmp update through Drake, reproducing (κ = 1: no weight update, "
+                  f"like pydmps' step) | {result['system_repro_us']:.1f} | (same) |\n")
         out.write(f"| pa_drake.learning.dmp core, learning step / reproduction step | "
                   f"{result['core_learn_us']:.1f} / {result['core_repro_us']:.1f} | (same) |\n")
-        out.write(f"\nPeriodicDmp update / pydmps step = {dmp_ratio:.2f}. pydmps learns in batch "
-                  "from the whole demonstration; this project's DMP learns online, one sample at "
-                  "a time (its error includes the RLS's forgetting and causal lag).\n")
+        out.write(f"\nPeriodicDmp update / pydmps step = {dmp_ratio:.2f} learning, "
+                  f"{repro_ratio:.2f} reproducing. pydmps learns in batch from the whole "
+                  f"demonstration (imitate_path on one period: "
+                  f"{result['peer_fit_us_per_sample']:.1f} µs per sample, not in its step); this "
+                  "project's DMP learns online, one sample at a time (its error includes the "
+                  "RLS's forgetting and causal lag).\n")
 
     figures = dict(free_space_ratio=ratios["free_space_ratio"],
                    contact_ratio=ratios["contact_ratio"],
                    tick_median_us=max(tick_med), tick_p99_us=max(tick_p99),
-                   n_scaling_ratio=max(n_ratio), dmp_vs_pydmps_ratio=dmp_ratio)
+                   n_scaling_ratio=max(n_ratio), dmp_vs_pydmps_ratio=dmp_ratio,
+                   dmp_reproduction_vs_pydmps_ratio=None if result is None else repro_ratio)
     out.write("\n" + ", ".join(f"{k} = {'n/a' if v is None else f'{v:.2f}'}"
                                for k, v in figures.items()) + "\n")
     out.write(f"load average at the end: {' '.join(f'{x:.2f}' for x in os.getloadavg())}\n")

@@ -10,7 +10,7 @@ from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
 KEYS = ("free_space_ratio", "contact_ratio", "tick_median_us", "tick_p99_us", "n_scaling_ratio",
-        "dmp_vs_pydmps_ratio")
+        "dmp_vs_pydmps_ratio", "dmp_reproduction_vs_pydmps_ratio")
 
 
 def test_quick_benchmark_writes_its_figures(tmp_path):
@@ -25,7 +25,7 @@ def test_quick_benchmark_writes_its_figures(tmp_path):
         import pydmps  # noqa: F401
         optional = ()
     except ImportError:      # the peer row is skipped without the 'bench' extra
-        optional = ("dmp_vs_pydmps_ratio",)
+        optional = ("dmp_vs_pydmps_ratio", "dmp_reproduction_vs_pydmps_ratio")
         assert "skipped: pydmps is not installed" in proc.stdout
     for key in KEYS:
         assert key in figures, key
