@@ -159,10 +159,27 @@ class OscillatorParams(Params):
     learning_rate: float = param(1.0, "η", "1/s", "Fourier amplitude learning constant, eqs (9)-(10)",
                                  gt=0)
     offset_learning_rate: float = param(
-        0.3, "η₀", "1/s", "learning constant of the DC terms α_{i,0} (eq 9 with c = 0)",
+        0.3, "η₀", "1/s",
+        "learning constant of the DC terms α_{i,0} (eq 9 with c = 0) if offset_estimator = 'dc_law'",
         source="chosen: eq (9) uses η for every c; a DC rate well below the task frequencies "
         "keeps the offset from absorbing the oscillation (measured: re-locking 2.4→1.8 rad/s "
         "took 14 s with η₀ = η = 1, 6 s with η₀ = 0.3)", gt=0)
+    offset_estimator: str = param(
+        "midrange", "-", "-",
+        "how the DC terms α_{i,0} are found: 'midrange' follows (max + min)/2 of p_i over the last "
+        "k_c periods 2π/ω_i through a filter of time constant τ_c gated by 1 - κ; 'dc_law' "
+        "learns them by eq (9) with c = 0 and rate η₀",
+        source="chosen by measurement (see README): the midrange does not depend on the phase, so "
+        "a task shown elsewhere cannot stall the phase through a lagging DC term",
+        choices=("midrange", "dc_law"))
+    midrange_window: float = param(
+        1.25, "k_c", "periods", "length of the midrange window, in periods 2π/ω_i of each axis",
+        source="chosen: > 1 so that the window holds a full period while ω_i is up to 20 % high",
+        gt=0)
+    midrange_time_constant: float = param(
+        0.3, "τ_c", "s", "time constant of the filter from the midrange to α_{i,0} (gated by 1 - κ)",
+        source="chosen: smooths the DMP anchor (two stages of τ_c/2 each, so its velocity is "
+        "continuous); τ_c = 1 s let a moved centre stall the phase again in open-loop runs", gt=0)
     num_harmonics: int = param(1, "M", "-", "number of Fourier components in eq (8)", ge=1, le=10)
     initial_frequency: float = param(
         2.0, "ω(0)", "rad/s", "initial frequency of every oscillator",

@@ -3,7 +3,9 @@
 Convergence times used below were measured with the paper's a = 50, η = 1, M = 1 and the default
 ω(0) = 2 rad/s (see the module docstring of the oscillators for why slow signals are slower):
 
-* 5 cm signals at 2.4-4 rad/s settle within 2 % in 8-9 s; at 1.6-2 rad/s in 11-17 s; at 1.2 rad/s
+* Figures measured with the DC law (``offset_estimator = "dc_law"``, the earlier default; the
+  midrange default is faster on slow signals, see the module docstring of the oscillators):
+  5 cm signals at 2.4-4 rad/s settle within 2 % in 8-9 s; at 1.6-2 rad/s in 11-17 s; at 1.2 rad/s
   in 33 s.  Below the loop's own bandwidth (the phase loop's natural frequency is √(a A/2) ≈
   1.1 rad/s for A = 5 cm, and the DC term learns at η = 1 /s) the separation between the fast phase
   and the slow adaptation is gone: α₀ follows part of the signal and the frequency estimate wanders.
@@ -248,8 +250,9 @@ def test_second_run_reproduces_the_first():
 
 @pytest.mark.parametrize("gating", ["literal", "coupling"])
 def test_system_matches_the_core_step_function(gating):
-    # The system's M = 1 path and the general per-axis core function implement the same step.
-    params = OscillatorParams(gating=gating)
+    # The system's M = 1 path and the general per-axis core function implement the same step
+    # (the core function implements the DC law of eq (9), c = 0).
+    params = OscillatorParams(gating=gating, offset_estimator="dc_law")
     osc = AdaptiveFrequencyOscillators(1, params, DT, initial_offset=[0.5])
     ctx = osc.CreateDefaultContext()
     osc.GetInputPort("automation_level").FixValue(ctx, [0.3])
@@ -270,3 +273,41 @@ def test_system_matches_the_core_step_function(gating):
     np.testing.assert_allclose(a[0], alpha, rtol=1e-9, atol=1e-12)
     np.testing.assert_array_equal(b, 0.0)
     assert omega != params.initial_frequency
+
+
+def test_midrange_offset_is_the_centre_of_a_figure_8():
+    # x at ω, y at 2ω around (0.52, 0.06): (max + min)/2 over ≥ 1 period is the centre on both.
+    w = 1.1
+    rig = Rig([w, 2 * w], [0.10, 0.05], [0.52, 0.06], phases=[0.3, 1.0]).run(25.0)
+    offset = rig.osc.GetOutputPort("offset").Eval(rig.context())
+    np.testing.assert_allclose(offset, [0.52, 0.06], atol=1e-3)
+
+
+def test_midrange_relocks_on_a_circle_moved_by_6_cm():
+    # Lock on a 5 cm circle at 2.4 rad/s around (0.5, 0); then the same circle, same phase,
+    # around (0.52, 0.06).  The midrange finds the new centre within ≈ 1.25 periods and Ω is
+    # within 3 % after ≈ 5 s; the DC law (a d = 3 > ω: the phase stalls while α₀ lags) took 9 s.
+    b = DiagramBuilder()
+    sine = b.AddSystem(Sine(np.array([0.05, 0.05]), np.array([2.4, 2.4]),
+                            np.array([math.pi / 2, 0.0])))
+    centre = b.AddSystem(ConstantVectorSource([0.5, 0.0]))
+    adder = b.AddSystem(Adder(2, 2))
+    b.Connect(sine.get_output_port(0), adder.get_input_port(0))
+    b.Connect(centre.get_output_port(), adder.get_input_port(1))
+    osc = b.AddSystem(AdaptiveFrequencyOscillators(2, OscillatorParams(), DT,
+                                                   initial_offset=[0.55, 0.0]))
+    k = b.AddSystem(ConstantVectorSource([0.0]))
+    b.Connect(adder.get_output_port(), osc.GetInputPort("measured_position"))
+    b.Connect(k.get_output_port(), osc.GetInputPort("automation_level"))
+    log = LogVectorOutput(osc.GetOutputPort("common_frequency"), b, 0.01)
+    sim = Simulator(b.Build())
+    sim.AdvanceTo(20.0)
+    ctx = centre.GetMyMutableContextFromRoot(sim.get_mutable_context())
+    centre.get_mutable_source_value(ctx).set_value([0.52, 0.06])
+    sim.AdvanceTo(35.0)
+    data = log.FindLog(sim.get_context())
+    t, common = data.sample_times(), data.data()[0]
+    assert np.max(np.abs(common[t >= 27.0] / 2.4 - 1.0)) < 0.03
+    assert np.max(np.abs(common[t >= 32.0] / 2.4 - 1.0)) < 0.01
+    offset = osc.GetOutputPort("offset").Eval(osc.GetMyContextFromRoot(sim.get_context()))
+    np.testing.assert_allclose(offset, [0.52, 0.06], atol=1e-3)

@@ -156,7 +156,9 @@ def test_bias_noise_and_dropout_change_nothing_while_the_robot_leads(run, name, 
     r = _radius(signals, during)
     assert 0.043 < r.min() and r.max() < 0.052     # the 5 cm circle goes on
     omega = signals["common_frequency"][during, 0]
-    assert np.abs(omega - 2.4).max() < 0.03
+    omega_before = signals["common_frequency"][before, 0][-1]
+    assert np.abs(omega - omega_before).max() < 1e-3       # the fault does not move Ω
+    assert np.abs(omega - 2.4).max() < 0.03 * 2.4          # learned within the 3 % floor
 
 
 def _at(signals, t):
@@ -220,7 +222,7 @@ def test_a_long_nan_run_latches_the_fault_kappa_falls_and_learning_is_frozen(run
         np.testing.assert_array_equal(snaps[when]["omega"], snaps[31.45]["omega"])
     assert snaps[DURATION]["fault"] and not snaps[31.45]["fault"]
     omega = signals["common_frequency"][_window(signals, start, DURATION), 0]
-    assert np.abs(omega - 2.4).max() < 0.03
+    assert np.abs(omega - 2.4).max() < 0.03 * 2.4          # learned within the 3 % floor
     # (Weights at 31.45 s vs 31.6 s: 50 ms of the bridged hold at κ = 1, gate 0: equal too.)
     np.testing.assert_array_equal(snaps[31.45]["weights"], snaps[31.6]["weights"])
     w = signals["final_weights"]

@@ -34,12 +34,28 @@ Choices where the paper is silent, and known behaviour:
 * A non-finite measured position on an axis suspends learning on that axis for the tick
   (e_i is taken as 0): ω, α, β hold and the phase runs at its uncoupled rate ((1 − κ) ω_i for
   the literal form, ω_i for the coupling form).
-* Slow, small signals converge slowly: the phase loop's natural frequency is about √(a A / 2)
-  (≈ 1.1 rad/s for a 5 cm amplitude A) and the DC term learns at η = 1/s, so below ≈ 1.5 rad/s
+* Slow, small signals converge slowly (figures for ``offset_estimator = "dc_law"``): the phase
+  loop's natural frequency is about √(a A / 2) (≈ 1.1 rad/s for a 5 cm amplitude A) and the DC
+  term learns at η = 1/s, so below ≈ 1.5 rad/s
   the fast phase and the slow adaptation are no longer separated (α_{i,0} follows part of the
   signal).  With the paper's a, η a 5 cm signal at 2.4-4 rad/s settles within 2 % in ≈ 9 s, at
   1.2 rad/s in ≈ 33 s, and at 0.8 rad/s it kept wandering by ±6 %; 10 cm at 0.8 rad/s settles
   in ≈ 35 s (tests/test_oscillators.py).
+* DC terms (``OscillatorParams.offset_estimator``).  ``"dc_law"`` learns α_{i,0} by eq (9) with
+  c = 0 at its own rate η₀.  That law reads the error through the phase: when a task is shown
+  elsewhere (centre moved by d) the error holds a constant part d; once a d > ω the phase stalls
+  at sin φ* = ω/(a d), eq (6) then drags ω towards its clamp, and the stalled DC law converges
+  to mean(p) − α_{i,1} cos φ*, not to the centre, so the stall sustains itself.  The default
+  ``"midrange"`` does not use the phase: c_i = (max + min)/2 of p_i over the last
+  k_c · 2π/ω_i seconds, which is the centre of any periodic signal (the figure 8's x and y
+  included) once the window holds one period, reached in finite time.  p_i is kept as the
+  max/min of blocks of ``MIDRANGE_BLOCK`` s (a ring buffer in the discrete state, long enough for
+  k_c periods at ω_min); the window is recomputed at the end of each block from ω_i.  α_{i,0}
+  follows c_i through two first-order stages of τ_c/2 each, gated by 1 − κ (frozen at κ = 1, and
+  the DMP anchor g = α_{·,0} keeps a continuous velocity).  The buffer records p at every κ;
+  a non-finite p_i is left out of it (α_{i,0} keeps following the last centre).
+  Measured open-loop (a = 50, η = 1, ω(0) = 2 rad/s): time until Ω stays within 3 % for 10 cm
+  at 1.0 / 0.8 rad/s 8.9 / 9.1 s (DC law: 14.7 / 27.7 s), 5 cm at 2.4 rad/s 6.1 s (5.1 s).
 * The DC terms α_{i,0} should start at p_i(0) (method notes §2); the constructor takes a default
   ``initial_offset`` and :meth:`AdaptiveFrequencyOscillators.set_initial_offset` sets it in a
   context at run time.  φ_i(0) = 0, ω_i(0) = initial_frequency, α_{i,c≥1}(0) = β_{i,c}(0) = 0.
@@ -70,6 +86,8 @@ from pydrake.systems.framework import LeafSystem
 from pa_drake.params import OscillatorParams, check_count, check_time_step, check_vector
 
 TWO_PI = 2.0 * math.pi
+MIDRANGE_BLOCK = 0.02   # s, block length of the midrange buffer (max/min kept per block)
+_BIG = 1e300            # "no sample yet" marker of a block's running max/min
 
 
 
@@ -185,6 +203,14 @@ class AdaptiveFrequencyOscillators(LeafSystem):
         self._literal = params.gating == "literal"
         self._wmin = float(params.min_frequency)
         self._wmax = float(params.max_frequency)
+        self._midrange = params.offset_estimator == "midrange"
+        self._k_c = float(params.midrange_window)
+        self._tau_c = float(params.midrange_time_constant)
+        # Midrange buffer: per axis, max and min of p over blocks of ``_block_steps`` ticks
+        # (≈ MIDRANGE_BLOCK s), enough blocks for k_c periods at ω_min.
+        self._block_steps = max(1, int(round(MIDRANGE_BLOCK / self._dt)))
+        self._block = self._block_steps * self._dt
+        self._nblocks = int(math.ceil(self._k_c * TWO_PI / self._wmin / self._block)) + 1
         offset0 = (np.zeros(m) if initial_offset is None
                    else check_vector("initial_offset", initial_offset, m))
 
@@ -198,16 +224,20 @@ class AdaptiveFrequencyOscillators(LeafSystem):
                             ("common_frequency", np.array([w0])),
                             ("position_estimate", offset0.copy()),
                             ("offset", offset0.copy()),
-                            ("internal", internal0)):
+                            ("internal", internal0),
+                            ("midrange_filter", self._filter0(offset0)),
+                            ("midrange_blocks", np.repeat(offset0, 2 * self._nblocks))):
             index = self.DeclareDiscreteState(value)
             self._groups[name] = int(index)
-            if name != "internal":
+            if name not in ("internal", "midrange_filter", "midrange_blocks"):
                 self.DeclareStateOutputPort(name, index)
         self._g_w = self._groups["frequencies"]
         self._g_W = self._groups["common_frequency"]
         self._g_est = self._groups["position_estimate"]
         self._g_off = self._groups["offset"]
         self._g_int = self._groups["internal"]
+        self._g_mf = self._groups["midrange_filter"]
+        self._g_mb = self._groups["midrange_blocks"]
         self.DeclarePeriodicDiscreteUpdateEvent(self._dt, 0.0, self._update)
 
     # -- inspection -------------------------------------------------------------------------
@@ -243,6 +273,13 @@ class AdaptiveFrequencyOscillators(LeafSystem):
         return alpha, beta
 
     # -- initial conditions -----------------------------------------------------------------
+    def _filter0(self, offset0):
+        """[c_1..c_m, running max_1..m, running min_1..m, tick count, write index,
+        first filter stage s_1..m]."""
+        m = len(offset0)
+        return np.concatenate([offset0, np.full(m, -_BIG), np.full(m, _BIG), [0.0, 0.0],
+                               offset0])
+
     def set_initial_offset(self, context, offset) -> None:
         """Set the DC terms α_{i,0} (and the estimate p̂ consistently) in ``context`` [m].
 
@@ -254,6 +291,46 @@ class AdaptiveFrequencyOscillators(LeafSystem):
         phi = self.phases(context)
         est = [fourier_estimate(phi[i], alpha[i], beta[i]) for i in range(self._m)]
         context.get_mutable_discrete_state(self._g_est).SetFromVector(est)
+        context.get_mutable_discrete_state(self._g_mf).SetFromVector(self._filter0(offset))
+        context.get_mutable_discrete_state(self._g_mb).SetFromVector(
+            np.repeat(offset, 2 * self._nblocks))
+
+    def _midrange_step(self, context, discrete_state, p, w_old):
+        """Advance the midrange buffer by one tick; returns the centres c_i [m]."""
+        m, nb_all = self._m, self._nblocks
+        f = discrete_state.get_mutable_value(self._g_mf)
+        for i in range(m):
+            pi = p[i]
+            if math.isfinite(pi):
+                if pi > f[m + i]:
+                    f[m + i] = pi
+                if pi < f[2 * m + i]:
+                    f[2 * m + i] = pi
+        f[3 * m] += 1.0
+        if f[3 * m] >= self._block_steps:
+            buf = discrete_state.get_mutable_value(self._g_mb).reshape(m, 2, nb_all)
+            j = int(f[3 * m + 1])
+            for i in range(m):
+                buf[i, 0, j] = f[m + i]
+                buf[i, 1, j] = f[2 * m + i]
+                f[m + i] = -_BIG
+                f[2 * m + i] = _BIG
+            j = (j + 1) % nb_all
+            f[3 * m] = 0.0
+            f[3 * m + 1] = j
+            for i in range(m):
+                n = int(math.ceil(self._k_c * TWO_PI / w_old[i] / self._block))
+                n = min(max(n, 1), nb_all)
+                if n <= j:
+                    hi = buf[i, 0, j - n: j].max()
+                    lo = buf[i, 1, j - n: j].min()
+                else:
+                    hi = max(buf[i, 0, :j].max(initial=-_BIG), buf[i, 0, j - n:].max())
+                    lo = min(buf[i, 1, :j].min(initial=_BIG), buf[i, 1, j - n:].min())
+                c = 0.5 * (hi + lo)
+                if hi > -_BIG and lo < _BIG and math.isfinite(c):
+                    f[i] = c
+        return f[:m]
 
     # -- update -----------------------------------------------------------------------------
     def _update(self, context, discrete_state):
@@ -270,6 +347,17 @@ class AdaptiveFrequencyOscillators(LeafSystem):
         a, eta, eta0, literal = self._a, self._eta, self._eta0, self._literal
         wmin, wmax = self._wmin, self._wmax
         common = wmax
+        if self._midrange:
+            centre = self._midrange_step(context, discrete_state, p, w.get_value().copy())
+            # Two equal first-order stages (τ_c / 2 each): the anchor's velocity stays continuous.
+            rate_c = min(1.0, 2.0 * dt * gate / self._tau_c)
+            stage = discrete_state.get_mutable_value(self._g_mf)[3 * m + 2:]
+            for i in range(m):
+                stage[i] += rate_c * (centre[i] - stage[i])
+            centre = stage
+            eta0 = 0.0
+        else:
+            centre = None
         if M == 1:
             # Specialised M = 1 (the paper's choice): same equations, no lists.
             for i in range(m):
@@ -294,7 +382,10 @@ class AdaptiveFrequencyOscillators(LeafSystem):
                     omega = wmax
                 phi %= TWO_PI
                 k = dt * gate * eta * e
-                a0 += dt * gate * eta0 * e
+                if centre is None:
+                    a0 += dt * gate * eta0 * e
+                else:
+                    a0 += rate_c * (centre[i] - a0)
                 a1 += k * c1
                 x[i] = phi
                 x[m + i] = a1
@@ -314,6 +405,8 @@ class AdaptiveFrequencyOscillators(LeafSystem):
                 s[i] = phi
                 s[ia + i * M: ia + (i + 1) * M] = alpha[1:]
                 s[ib + i * M: ib + (i + 1) * M] = beta[1:]
+                if centre is not None:
+                    alpha[0] = off[i] + rate_c * (centre[i] - off[i])
                 off[i] = alpha[0]
                 w[i] = omega
                 est[i] = fourier_estimate(phi, alpha, beta)
