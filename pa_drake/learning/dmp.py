@@ -26,7 +26,8 @@ Choices where the paper is silent:
   the memory length (≈ forgetting_period / (1 − λ) seconds) independent of ``time_step``.
 * Φ is wrapped to [0, 2π] (Ψ is 2π-periodic; the ``phase`` output is the position on the cycle).
 * Anchor g is an input port: the diagram connects the oscillators' DC terms α_{i,0}, which are
-  learned, freeze at κ = 1 and move when a task is demonstrated elsewhere (method notes §3).
+  estimated online (the midrange of p by default), freeze at κ = 1 and move when a task is
+  demonstrated elsewhere (method notes §3).
 * Outputs are stored in the state at the end of each update, so they depend on the discrete
   state only: ``desired_velocity`` = Ω z_{k+1} and ``desired_acceleration`` = Ω ż_{k+1}, with
   ż_{k+1} from eq (12) evaluated at the new state (z, p_d, Φ, w at k + 1) and Ω, g held from t_k.
