@@ -208,9 +208,9 @@ class AdaptiveFrequencyOscillators(LeafSystem):
         self._tau_c = float(params.midrange_time_constant)
         # Midrange buffer: per axis, max and min of p over blocks of ``_block_steps`` ticks
         # (≈ MIDRANGE_BLOCK s), enough blocks for k_c periods at ω_min.
-        self._block_steps = max(1, int(round(MIDRANGE_BLOCK / self._dt)))
+        self._block_steps = max(1, round(MIDRANGE_BLOCK / self._dt))
         self._block = self._block_steps * self._dt
-        self._nblocks = int(math.ceil(self._k_c * TWO_PI / self._wmin / self._block)) + 1
+        self._nblocks = math.ceil(self._k_c * TWO_PI / self._wmin / self._block) + 1
         offset0 = (np.zeros(m) if initial_offset is None
                    else check_vector("initial_offset", initial_offset, m))
 
@@ -319,7 +319,7 @@ class AdaptiveFrequencyOscillators(LeafSystem):
             f[3 * m] = 0.0
             f[3 * m + 1] = j
             for i in range(m):
-                n = int(math.ceil(self._k_c * TWO_PI / w_old[i] / self._block))
+                n = math.ceil(self._k_c * TWO_PI / w_old[i] / self._block)
                 n = min(max(n, 1), nb_all)
                 if n <= j:
                     hi = buf[i, 0, j - n: j].max()
