@@ -295,10 +295,14 @@ class AdaptiveFrequencyOscillators(LeafSystem):
         context.get_mutable_discrete_state(self._g_mb).SetFromVector(
             np.repeat(offset, 2 * self._nblocks))
 
-    def _midrange_step(self, context, discrete_state, p, w_old):
-        """Advance the midrange buffer by one tick; returns the centres c_i [m]."""
+    def _midrange_step(self, discrete_state, p, w, rate_c):
+        """Advance the midrange buffer by one tick (``w``: the ω_i before this tick's update)
+        and the two filter stages (``rate_c`` per stage); returns the second stage, the
+        centres α_{i,0} follow, as a list of m floats.  The filter group is read and written
+        once, as a list (cheaper than entry-wise numpy access at 1 kHz)."""
         m, nb_all = self._m, self._nblocks
-        f = discrete_state.get_mutable_value(self._g_mf)
+        fv = discrete_state.get_mutable_value(self._g_mf)
+        f = fv.tolist()
         for i in range(m):
             pi = p[i]
             if math.isfinite(pi):
@@ -319,7 +323,7 @@ class AdaptiveFrequencyOscillators(LeafSystem):
             f[3 * m] = 0.0
             f[3 * m + 1] = j
             for i in range(m):
-                n = math.ceil(self._k_c * TWO_PI / w_old[i] / self._block)
+                n = math.ceil(self._k_c * TWO_PI / w[i] / self._block)
                 n = min(max(n, 1), nb_all)
                 if n <= j:
                     hi = buf[i, 0, j - n: j].max()
@@ -330,7 +334,14 @@ class AdaptiveFrequencyOscillators(LeafSystem):
                 c = 0.5 * (hi + lo)
                 if hi > -_BIG and lo < _BIG and math.isfinite(c):
                     f[i] = c
-        return f[:m]
+        # Two equal first-order stages (τ_c / 2 each): the anchor's velocity stays continuous.
+        k = 3 * m + 2
+        for i in range(m):
+            st = f[k + i]
+            st += rate_c * (f[i] - st)
+            f[k + i] = st
+        fv[:] = f
+        return f[k:]
 
     # -- update -----------------------------------------------------------------------------
     def _update(self, context, discrete_state):
@@ -348,13 +359,8 @@ class AdaptiveFrequencyOscillators(LeafSystem):
         wmin, wmax = self._wmin, self._wmax
         common = wmax
         if self._midrange:
-            centre = self._midrange_step(context, discrete_state, p, w.get_value().copy())
-            # Two equal first-order stages (τ_c / 2 each): the anchor's velocity stays continuous.
             rate_c = min(1.0, 2.0 * dt * gate / self._tau_c)
-            stage = discrete_state.get_mutable_value(self._g_mf)[3 * m + 2:]
-            for i in range(m):
-                stage[i] += rate_c * (centre[i] - stage[i])
-            centre = stage
+            centre = self._midrange_step(discrete_state, p, w, rate_c)
             eta0 = 0.0
         else:
             centre = None
