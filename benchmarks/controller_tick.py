@@ -90,13 +90,12 @@ def _holding_diagram(use_python: bool, baseline: str = "joint_stiffness"):
             source = builder.AddSystem(ConstantVectorSource(value))
             builder.Connect(source.get_output_port(), controller.GetInputPort(name))
     else:
-        # Joint gains scaled to the joint inertia at HOME_Q (uniform gains chatter the wrist).
-        context = plant.CreateDefaultContext()
-        set_home_pose(world, context)
-        m = np.diag(plant.CalcMassMatrix(context))
-        kp, kd = 400.0 * m, 40.0 * m
         if baseline == "joint_stiffness":
-            controller = builder.AddSystem(JointStiffnessController(plant, kp, kd))
+            # Joint gains scaled to the joint inertia at HOME_Q (uniform gains chatter the wrist).
+            context = plant.CreateDefaultContext()
+            set_home_pose(world, context)
+            m = np.diag(plant.CalcMassMatrix(context))
+            controller = builder.AddSystem(JointStiffnessController(plant, 400.0 * m, 40.0 * m))
             torque = controller.get_output_port_actuation()
         elif baseline == "inverse_dynamics":
             # v̇_d = kp' (q_d − q) + kd' (v_d − v) through M(q): per-unit-inertia gains.

@@ -30,6 +30,11 @@ from pa_drake.scenario import load_scenario, validate_scenario
 ROOT = Path(__file__).resolve().parents[1]
 
 
+def _fmt(value, scale=1.0, digits=1, unit=""):
+    """A figure for the table; "—" for one that does not apply (None)."""
+    return "—" if value is None else f"{value * scale:.{digits}f}{unit}"
+
+
 def sweep(scenario_path: Path, segment: int, starts, after: float, stream=sys.stdout):
     base = load_scenario(scenario_path)
     if not 1 <= segment < len(base.segments):
@@ -52,16 +57,13 @@ def sweep(scenario_path: Path, segment: int, starts, after: float, stream=sys.st
         seg = run_metrics(scenario, signals, wall)["segments"][segment]
         rows.append(seg)
 
-        def fmt(value, scale=1.0, digits=1, unit=""):
-            return "—" if value is None else f"{value * scale:.{digits}f}{unit}"
-
         err = (None if seg["learned_frequency"] is None else
                abs(seg["learned_frequency"] - seg["intended_frequency"])
                / seg["intended_frequency"])
-        stream.write(f"| {start:g} | {fmt(seg['time_to_automation'])} | "
-                     f"{fmt(seg['time_to_yield'], digits=2)} | "
-                     f"{fmt(seg['learned_frequency'], digits=3)} | {fmt(err, 100, 2, ' %')} | "
-                     f"{fmt(seg['autonomous_path_rms'], 1e3, 2)} | "
+        stream.write(f"| {start:g} | {_fmt(seg['time_to_automation'])} | "
+                     f"{_fmt(seg['time_to_yield'], digits=2)} | "
+                     f"{_fmt(seg['learned_frequency'], digits=3)} | {_fmt(err, 100, 2, ' %')} | "
+                     f"{_fmt(seg['autonomous_path_rms'], 1e3, 2)} | "
                      f"{time.perf_counter() - t0:.0f} |\n")
         stream.flush()
     times = [r["time_to_automation"] for r in rows]

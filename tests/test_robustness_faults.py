@@ -25,7 +25,6 @@ suffers in turn a 5 N bias (24-26 s), 2 N RMS white noise (26.5-28.5 s), a dropo
   2.5 s.
 """
 
-import math
 from pathlib import Path
 
 import numpy as np
