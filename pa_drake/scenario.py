@@ -158,8 +158,9 @@ class OperatorParams(Params):
         1000.0, "k_h", "N/m", "stiffness of the human arm holding the handle",
         source="chosen: within the 300-1500 N/m of measured human arm endpoint stiffness", gt=0)
     damping: float = param(
-        40.0, "d_h", "N·s/m", "damping of the human arm holding the handle",
-        source="chosen: damping ratio ≈0.5 with the arm's ≈3 kg Cartesian inertia", ge=0)
+        55.0, "d_h", "N·s/m", "damping of the human arm holding the handle",
+        source="chosen: damping ratio d_h / (2 √(k_h m)) = 0.50 with k_h = 1000 N/m and the "
+        "arm's ≈3 kg Cartesian inertia", ge=0)
     relaxed_stiffness: float = param(
         300.0, "-", "N/m", "arm stiffness of the person once the robot leads (κ ≥ the release "
         "level): people relax their grip on a partner that takes over",
