@@ -31,6 +31,7 @@ from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.primitives import ConstantVectorSource
 
 from pa_drake.control import TankImpedanceController
+from pa_drake.params import ImpedanceParams
 from pa_drake.robot import HOME_Q, add_arm_world, home_tool_pose, set_home_pose
 
 K_MAX = 2500.0
@@ -158,7 +159,8 @@ def main():
     print(f"  {'median of repeats':32s} {statistics.median(medians):8.1f} "
           f"{statistics.median(p99s):8.1f} {statistics.median(means):8.1f}")
     print(f"  {'best repeat':32s} {min(medians):8.1f} {min(p99s):8.1f} {min(means):8.1f}")
-    print("  (every 4th tick also refreshes M, Λ and N: the p99)")
+    print(f"  (every {ImpedanceParams().dynamics_update_ticks}th tick also refreshes M, Λ and N: "
+          "the p99)")
     print(f"  (writing the new state into the input port, not included: {write:.1f} µs)")
     print(f"holding still for {args.seconds:g} s simulated (1 ms plant, SAP), wall s")
     print(f"  {'repeat':>6s} {'C++ JointStiffness':>19s} {'TankImpedance':>14s} {'ratio':>6s}"

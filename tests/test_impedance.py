@@ -371,6 +371,39 @@ def _fallback_torque(world, controller, x):
     return np.clip(tau, -world.torque_limits, world.torque_limits)
 
 
+@pytest.mark.parametrize("angle_deg", [5.0, 90.0, 161.0, 163.0, 179.0])
+def test_orientation_error_torque_is_k_rot_sin_half_angle_about_the_axis(angle_deg):
+    """With the arm at rest at HOME_Q and Q_d = Rot(u, θ) ⊗ Q_home, Q ⊗ Q_d⁻¹ = Rot(u, −θ): the
+    controller applies the tool torque k_rot sin(θ/2) u (eq 20), on both sides of the angle where
+    the error is formed from the quaternions instead of the rotation matrices (162°)."""
+    from pydrake.common.eigen_geometry import AngleAxis
+    from pydrake.math import RotationMatrix
+
+    world = add_arm_world(DiagramBuilder())
+    plant = world.plant
+    context = plant.CreateDefaultContext()
+    set_home_pose(world, context)
+    R_home = home_tool_pose(world).rotation()
+    u = np.array([0.3, -0.5, 0.8]) / np.linalg.norm([0.3, -0.5, 0.8])
+    theta = math.radians(angle_deg)
+    R_d = RotationMatrix(AngleAxis(theta, u)).multiply(R_home)
+    k_rot = 10.0   # small enough that no joint saturates
+    torques = {}
+    for name, orientation in (("rest", R_home), ("turned", R_d)):
+        controller = TankImpedanceController(world, ImpedanceParams(k_rot=k_rot),
+                                             desired_orientation=orientation)
+        ctx = controller.CreateDefaultContext()
+        for port, value in {"robot_state": np.concatenate((HOME_Q, np.zeros(7))),
+                            "desired_position": home_tool_pose(world).translation(),
+                            "desired_velocity": np.zeros(3), "desired_acceleration": np.zeros(3),
+                            "variable_stiffness": np.full(3, K_MAX)}.items():
+            controller.GetInputPort(port).FixValue(ctx, value)
+        torques[name] = _tick(controller, ctx)["joint_torque"]
+    J = _jacobian(world, context)
+    expected = J.T @ np.concatenate((k_rot * math.sin(theta / 2) * u, np.zeros(3)))
+    np.testing.assert_allclose(torques["turned"] - torques["rest"], expected, atol=1e-9)
+
+
 @pytest.mark.parametrize("port,index", [("desired_position", 0), ("desired_velocity", 1),
                                         ("desired_acceleration", 2), ("variable_stiffness", 2),
                                         ("force_feedforward", 0)])

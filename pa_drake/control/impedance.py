@@ -38,9 +38,10 @@ Cartesian impedance (19) without inertia reshaping (desired inertia = the arm's 
   paper's 5 cm circle at 2.4 rad/s (0.12 m/s) at k_max it peaks at 0.23 N, i.e. 0.09 mm of
   tracking error, against 0.26 mm of total tracking error with the Λ ẍ_d term and 0.97 mm
   without it (tests/test_impedance.py checks the 0.3 N bound and the 0.5 mm tracking).
-* Refresh rate of the dynamics. M, Λ and N change slowly with q (≈ 0.1 % in 4 ms at the task's
-  ≈ 0.3 rad/s), so they are recomputed every ``dynamics_update_ticks`` ticks (4: 250 Hz) and kept
+* Refresh rate of the dynamics. M, Λ and N change slowly with q (≈ 0.2 % in 8 ms at the task's
+  ≈ 0.3 rad/s), so they are recomputed every ``dynamics_update_ticks`` ticks (8: 125 Hz) and kept
   in a state group, with S = D_n N Nᵀ; the Jacobian, pose and gravity are evaluated every tick.
+  They enter only the null-space damping and the Λ p̈_d feed-forward.
   The null-space torque −S q̇ is passive for any N (S is positive semi-definite); a slightly old
   N only lets a little of that damping act on the task as well.
 
@@ -78,14 +79,15 @@ the gravity torque, v and the torque commanded over the period in one state grou
 the same signals, bit for bit, without a second LeafSystem repeating the Jacobian, gravity and
 mass-matrix queries.
 
-Cost (benchmarks/controller_tick.py, 2-core machine shared with other work): a tick takes
-≈ 30 µs median in isolation (Drake queries for positions/velocities, Jacobian, gravity and the
-pose; the 3-vector maths in Python floats, 3-vector inputs read entry by entry, a handful of
-small numpy products), ≈ 70 µs on the ticks that also refresh the dynamics (mass matrix and one
-13×13 inverse); the force estimate adds ≈ 15 µs. Between plant steps the same code runs ≈ 2×
-slower than in isolation (the plant's step evicts the interpreter's caches). A private plant
-context, made once in the constructor, is the scratch space for the queries; it holds no
-controller memory (all of that is in the Context).
+Cost (benchmarks/controller_tick.py, 2-core machine): a tick takes ≈ 27 µs median in isolation
+(Drake queries for positions/velocities, Jacobian, gravity and the pose; the 3-vector maths and
+the orientation error in Python floats, 3-vector inputs read entry by entry, the controller's
+memory read once as a list and written once, output groups rewritten only when their value
+changed, a handful of small numpy products), ≈ 25 µs more on the ticks that also refresh the
+dynamics (mass matrix and one 13×13 inverse); the force estimate adds ≈ 30 µs. Between plant
+steps the same code runs ≈ 1.4× slower than in isolation (the plant's step evicts the
+interpreter's caches). A private plant context, made once in the constructor, is the scratch
+space for the queries; it holds no controller memory (all of that is in the Context).
 """
 
 import math
@@ -117,6 +119,9 @@ _LAMBDA_REGULARIZATION = 1e-9
 _CACHE_SIZE = 49 + 49 + 18 + 7 + 1
 _LAMBDA = slice(98, 116)
 _GRAVITY = slice(116, 123)
+# Layout of the memory group (see the constructor).
+_M_POS, _M_ENERGY, _M_FALLBACK, _M_BETA, _M_DAMPING = 12, 15, 16, 17, 18
+_MEMORY_SIZE = 21
 
 
 class TankImpedanceController(LeafSystem):
@@ -239,6 +244,8 @@ class TankImpedanceController(LeafSystem):
         if desired_orientation is None:
             desired_orientation = frame.CalcPoseInWorld(self._plant_context).rotation()
         self._qd = self._quaternion_tuple(desired_orientation)
+        # R_d row by row (9 floats): the tick forms the error rotation R R_dᵀ from them.
+        self._rd = tuple(RotationMatrix(Quaternion(np.array(self._qd))).matrix().ravel().tolist())
         m_home = self._mass_matrix()
         self._fallback_damping = self._params.fallback_damping_rate * np.diag(m_home).copy()
 
@@ -281,7 +288,16 @@ class TankImpedanceController(LeafSystem):
         # [F_s(k−1), F_s(k−2), F_d(k−1), F_d(k−2)] (4 × 3): F(k−2) is the one that acted over
         # the last period, and the tank books its work over the displacement of the error
         # coordinates over that period, Δp − s ṗ_d dt.
-        self._g_applied = self.DeclareDiscreteState(12)
+        # The controller's memory, read once per tick (the output groups above are only
+        # written): [F_s(k−1), F_s(k−2), F_d(k−1), F_d(k−2)] (_M_FORCES), the tool position at
+        # the last tick (_M_POS), p_t (_M_ENERGY, the same as tank_energy), the fallback flag
+        # (_M_FALLBACK), β_r (_M_BETA) and the translational damping (_M_DAMPING): a group is
+        # rewritten only when its value changed.
+        memory = np.zeros(_MEMORY_SIZE)
+        memory[_M_ENERGY] = self._tank_params.initial_energy
+        memory[_M_BETA] = 1.0
+        memory[_M_DAMPING:_M_DAMPING + 3] = self._d_p
+        self._g_mem = self.DeclareDiscreteState(BasicVector(memory))
         # Dynamics refreshed every `dynamics_update_ticks`: S = D_n N Nᵀ (49), N (49),
         # Λ[:, 3:], the columns of Λ that multiply [0; p̈_d] (18), the gravity torque g(q)
         # (7; the fallback holds it when the state itself is not finite) and the tick index it
@@ -428,12 +444,13 @@ class TankImpedanceController(LeafSystem):
         state_sum = sum(x.tolist())
         total = (state_sum + pdx + pdy + pdz + vdx + vdy + vdz + adx + ady + adz
                  + kvx + kvy + kvz + ffx + ffy + ffz)
-        in_fallback = context.get_discrete_state(self._g_fallback).GetAtIndex(0) != 0.0
+        mem = context.get_discrete_state(self._g_mem).value().tolist()
+        in_fallback = mem[_M_FALLBACK] != 0.0
         estimate = self._estimate and integrate
         if estimate:
             self._estimate_force(context, ds, x, math.isfinite(state_sum))
         if not math.isfinite(total) or (self._latch and in_fallback):
-            self._fallback(context, ds, x, estimate)
+            self._fallback(context, ds, x, mem, estimate)
             return
 
         plant = self._plant
@@ -449,10 +466,8 @@ class TankImpedanceController(LeafSystem):
                 pc, JacobianWrtVariable.kV, self._frame, self._zero3, self._world,
                 self._world)[:, self._vsel]
             g = plant.CalcGravityGeneralizedForces(pc)[self._vsel]
-        X = self._frame.CalcPoseInWorld(pc)
-        p = X.translation()
-        qw, qx, qy, qz = X.rotation().ToQuaternion().wxyz().tolist()
-        px, py, pz = p.tolist()
+        X = self._frame.CalcPoseInWorld(pc).GetAsMatrix34()
+        (r00, r01, r02, px), (r10, r11, r12, py), (r20, r21, r22, pz) = X.tolist()
 
         qdot = x[7:]
         V = J.dot(qdot)
@@ -474,15 +489,14 @@ class TankImpedanceController(LeafSystem):
         # Translational error, tank power and the tank step (eqs 20-21).
         ex, ey, ez = px - pdx, py - pdy, pz - pdz
         ux, uy, uz = vx - sx * vdx, vy - sy * vdy, vz - sz * vdz
-        energy = context.get_discrete_state(self._g_energy).GetAtIndex(0)
-        applied = context.get_discrete_state(self._g_applied).value()
-        last = context.get_discrete_state(self._g_pos).value()
+        energy = mem[_M_ENERGY]
+        applied = mem
         # Displacement of the error coordinates over the last period: the arm's, less the
         # reference's as the controller is told it moves (s ṗ_d, as in u = v − s ṗ_d).
         dt = self._dt
-        dx = px - last[0] - sx * vdx * dt
-        dy = py - last[1] - sy * vdy * dt
-        dz = pz - last[2] - sz * vdz * dt
+        dx = px - mem[12] - sx * vdx * dt
+        dy = py - mem[13] - sy * vdy * dt
+        dz = pz - mem[14] - sz * vdz * dt
         new_energy, beta_r = tank_step_work(
             energy, applied[3] * dx + applied[4] * dy + applied[5] * dz,
             -(applied[9] * dx + applied[10] * dy + applied[11] * dz), self._tank,
@@ -493,18 +507,21 @@ class TankImpedanceController(LeafSystem):
         fy = -dpy * uy - (beta_r * kvy + kfy) * ey - ffy
         fz = -dpz * uz - (beta_r * kvz + kfz) * ez - ffz
 
-        # Orientation: Q~ = Q ⊗ Q_d⁻¹ (world-frame error, paired with ω in world).
-        dw, dx, dy, dz = self._qd
-        ew = qw * dw + qx * dx + qy * dy + qz * dz
-        ex_ = dw * qx - qw * dx - (qy * dz - qz * dy)
-        ey_ = dw * qy - qw * dy - (qz * dx - qx * dz)
-        ez_ = dw * qz - qw * dz - (qx * dy - qy * dx)
-        if ew < 0.0:
-            ex_, ey_, ez_ = -ex_, -ey_, -ez_
+        # Orientation: Q~ = Q ⊗ Q_d⁻¹ (world-frame error, paired with ω in world), from the
+        # error rotation R~ = R R_dᵀ: with its scalar part η = ½√(1 + tr R~) ≥ 0, the vector
+        # part is (R~₂₁ − R~₁₂, R~₀₂ − R~₂₀, R~₁₀ − R~₀₁) / (4η).
+        d00, d01, d02, d10, d11, d12, d20, d21, d22 = self._rd
+        trace = (r00 * d00 + r01 * d01 + r02 * d02 + r10 * d10 + r11 * d11 + r12 * d12
+                 + r20 * d20 + r21 * d21 + r22 * d22)
+        if trace > -0.9:   # η > 0.16: |error| < 162°
+            c = 0.5 / math.sqrt(1.0 + trace)   # 1/(4η) = 1/(2√(1 + tr))
+            ex_ = c * (r20 * d10 + r21 * d11 + r22 * d12 - r10 * d20 - r11 * d21 - r12 * d22)
+            ey_ = c * (r00 * d20 + r01 * d21 + r02 * d22 - r20 * d00 - r21 * d01 - r22 * d02)
+            ez_ = c * (r10 * d00 + r11 * d01 + r12 * d02 - r00 * d10 - r01 * d11 - r02 * d12)
+        else:
+            ex_, ey_, ez_ = self._far_orientation_error(X)
         # Tool axis (z of the tool frame) in world, for the roll/tilt split of the damping.
-        ax = 2.0 * (qx * qz + qw * qy)
-        ay = 2.0 * (qy * qz - qw * qx)
-        az = 1.0 - 2.0 * (qx * qx + qy * qy)
+        ax, ay, az = r02, r12, r22
         d_r = self._d_r
         roll = (self._d_roll - d_r) * (ax * wx + ay * wy + az * wz)
         k_rot = self._k_rot
@@ -535,18 +552,22 @@ class TankImpedanceController(LeafSystem):
                 M, self._bias(), g, J, qdot, context.get_discrete_state(self._g_tau).value(),
                 self._m_order, self._j_order))
         ds.set_value(self._g_tau, tau)
-        ds.set_value(self._g_applied, np.array((
+        ds.set_value(self._g_mem, np.array((
             -beta_r * kvx * ex, -beta_r * kvy * ey, -beta_r * kvz * ez,
             applied[0], applied[1], applied[2],
-            -dpx * ux, -dpy * uy, -dpz * uz, applied[6], applied[7], applied[8])))
-        ds.get_mutable_vector(self._g_energy).SetAtIndex(0, new_energy)
-        ds.get_mutable_vector(self._g_beta).SetAtIndex(0, beta_r)
-        ds.set_value(self._g_pos, p)
+            -dpx * ux, -dpy * uy, -dpz * uz, applied[6], applied[7], applied[8],
+            px, py, pz, new_energy, 0.0, beta_r, dpx, dpy, dpz)))
+        if new_energy != energy:
+            ds.get_mutable_vector(self._g_energy).SetAtIndex(0, new_energy)
+        if beta_r != mem[_M_BETA]:
+            ds.get_mutable_vector(self._g_beta).SetAtIndex(0, beta_r)
+        ds.set_value(self._g_pos, X[:, 3])
         ds.set_value(self._g_vel, V[3:])
-        damping = ds.get_mutable_vector(self._g_damping)
-        damping.SetAtIndex(0, dpx)
-        damping.SetAtIndex(1, dpy)
-        damping.SetAtIndex(2, dpz)
+        if dpx != mem[18] or dpy != mem[19] or dpz != mem[20]:
+            damping = ds.get_mutable_vector(self._g_damping)
+            damping.SetAtIndex(0, dpx)
+            damping.SetAtIndex(1, dpy)
+            damping.SetAtIndex(2, dpz)
         if in_fallback:
             ds.get_mutable_vector(self._g_fallback).SetAtIndex(0, 0.0)
 
@@ -583,15 +604,20 @@ class TankImpedanceController(LeafSystem):
         kkt[7:, :7] = J
         inverse = _inv(kkt)
         N = M.dot(inverse[:7, :7])
-        cache = np.empty(_CACHE_SIZE)
-        cache[:49] = (self._d_null * N.dot(N.T)).ravel()
-        cache[49:98] = N.ravel()
-        cache[_LAMBDA] = (-inverse[7:, 10:]).ravel()
-        cache[_GRAVITY] = -g
-        cache[-1] = tick
-        return cache
+        return np.concatenate(((self._d_null * N).dot(N.T).ravel(), N.ravel(),
+                               (-inverse[7:, 10:]).ravel(), -g, (tick,)))
 
-    def _fallback(self, context, ds, x, estimate=False):
+    def _far_orientation_error(self, X):
+        """ε_e of Q ⊗ Q_d⁻¹ (scalar part ≥ 0) through quaternions, for errors near 180°."""
+        qw, qx, qy, qz = RotationMatrix(np.array(X[:, :3])).ToQuaternion().wxyz().tolist()
+        dw, dx, dy, dz = self._qd
+        ew = qw * dw + qx * dx + qy * dy + qz * dz
+        ex = dw * qx - qw * dx - (qy * dz - qz * dy)
+        ey = dw * qy - qw * dy - (qz * dx - qx * dz)
+        ez = dw * qz - qw * dz - (qx * dy - qy * dx)
+        return (-ex, -ey, -ez) if ew < 0.0 else (ex, ey, ez)
+
+    def _fallback(self, context, ds, x, mem, estimate=False):
         """Gravity compensation plus joint damping; never lets a non-finite value through."""
         q = x[:7]
         if math.isfinite(q.sum()):
@@ -614,6 +640,7 @@ class TankImpedanceController(LeafSystem):
             if not self._full:
                 J = J[:, self._vsel]
             ds.get_mutable_vector(self._g_pos).SetFromVector(X.translation())
+            mem[_M_POS:_M_POS + 3] = X.translation().tolist()
             ds.get_mutable_vector(self._g_vel).SetFromVector(J @ v)
         else:
             # No usable configuration: hold the gravity torque of the last finite state.
@@ -631,4 +658,6 @@ class TankImpedanceController(LeafSystem):
         ds.get_mutable_vector(self._g_tau).SetFromVector(tau)
         ds.get_mutable_vector(self._g_beta).SetAtIndex(0, 0.0)
         ds.get_mutable_vector(self._g_fallback).SetAtIndex(0, 1.0)
-        ds.set_value(self._g_applied, np.zeros(12))   # no impedance force acts
+        mem[:12] = [0.0] * 12   # no impedance force acts
+        mem[_M_FALLBACK], mem[_M_BETA] = 1.0, 0.0
+        ds.set_value(self._g_mem, np.array(mem))
