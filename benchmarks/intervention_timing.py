@@ -4,7 +4,8 @@ Runs the first two segments of a scenario (default ``sims/free_space.yaml``: the
 then the intervention with a larger circle elsewhere) with the intervention's start moved over a
 range of times, everything else unchanged, and prints per start time: the time from the
 intervention's start until κ ≥ 0.99 (``time_to_automation``), until κ < 0.1 (``time_to_yield``),
-the learned Ω and its error, and the path RMS after the release. Each run simulates up to
+the learned Ω and its error, the path RMS after the release, and the largest z deviation of
+the tool tip (|z − z(0)|, the run-level metric) from the moved start on. Each run simulates up to
 ``--after`` seconds past the intervention's start.
 
 The person's circle is a function of the time since the segment started, so moving the start
@@ -22,6 +23,8 @@ import statistics
 import sys
 import time
 from pathlib import Path
+
+import numpy as np
 
 from pa_drake.metrics import run_metrics
 from pa_drake.run import simulate
@@ -46,7 +49,8 @@ def sweep(scenario_path: Path, segment: int, starts, after: float, stream=sys.st
                  f"{base.segments[segment].pattern.frequency} rad/s) started at each time below, "
                  f"{after:g} s simulated after it\n\n")
     stream.write("| start (s) | κ ≥ 0.99 after (s) | κ < 0.1 after (s) | learned Ω (rad/s) | "
-                 "Ω error | path RMS alone (mm) | wall (s) |\n|---:|---:|---:|---:|---:|---:|---:|\n")
+                 "Ω error | path RMS alone (mm) | z deviation from the start on (mm) | wall (s) |\n"
+                 "|---:|---:|---:|---:|---:|---:|---:|---:|\n")
     for start in starts:
         segments = list(base.segments[:segment + 1])
         segments[segment] = dataclasses.replace(segments[segment], start=float(start))
@@ -56,6 +60,8 @@ def sweep(scenario_path: Path, segment: int, starts, after: float, stream=sys.st
         _, signals, wall = simulate(scenario, progress=False)
         seg = run_metrics(scenario, signals, wall)["segments"][segment]
         rows.append(seg)
+        z = signals["tool_position"][:, 2]
+        z_dev = float(np.abs(z[signals["time"] >= start] - z[0]).max())
 
         err = (None if seg["learned_frequency"] is None else
                abs(seg["learned_frequency"] - seg["intended_frequency"])
@@ -63,7 +69,7 @@ def sweep(scenario_path: Path, segment: int, starts, after: float, stream=sys.st
         stream.write(f"| {start:g} | {_fmt(seg['time_to_automation'])} | "
                      f"{_fmt(seg['time_to_yield'], digits=2)} | "
                      f"{_fmt(seg['learned_frequency'], digits=3)} | {_fmt(err, 100, 2, ' %')} | "
-                     f"{_fmt(seg['autonomous_path_rms'], 1e3, 2)} | "
+                     f"{_fmt(seg['autonomous_path_rms'], 1e3, 2)} | {z_dev * 1e3:.2f} | "
                      f"{time.perf_counter() - t0:.0f} |\n")
         stream.flush()
     times = [r["time_to_automation"] for r in rows]

@@ -414,7 +414,7 @@ class ImpedanceParams(Params):
         8, "-", "ticks", "period, in control ticks, of refreshing M, Λ and the null-space "
         "projector N (the Jacobian, pose and gravity are evaluated every tick)",
         source="chosen: at the task's joint speeds (≈0.3 rad/s) M changes by ≈0.2 % in 8 ms; "
-        "they enter only the null-space damping and the Λ p̈_d feed-forward", ge=1, le=50)
+        "they enter only the null-space terms and the Λ p̈_d feed-forward", ge=1, le=50)
     fallback_mode: str = param(
         "latch", "-", "-", "after a non-finite input: 'latch' stays in the fallback until the "
         "context is reset, 'resume' returns to impedance control once all inputs are finite",

@@ -41,7 +41,8 @@ Cartesian impedance (19) without inertia reshaping (desired inertia = the arm's 
 * Refresh rate of the dynamics. M, Λ and N change slowly with q (≈ 0.2 % in 8 ms at the task's
   ≈ 0.3 rad/s), so they are recomputed every ``dynamics_update_ticks`` ticks (8: 125 Hz) and kept
   in a state group, with S = D_n N Nᵀ; the Jacobian, pose and gravity are evaluated every tick.
-  They enter only the null-space damping and the Λ p̈_d feed-forward.
+  They enter only the null-space terms (the damping, and the posture spring if configured) and
+  the Λ p̈_d feed-forward.
   The null-space torque −S q̇ is passive for any N (S is positive semi-definite); a slightly old
   N only lets a little of that damping act on the task as well.
 
@@ -82,12 +83,13 @@ mass-matrix queries.
 Cost (benchmarks/controller_tick.py, 2-core machine): a tick takes ≈ 27 µs median in isolation
 (Drake queries for positions/velocities, Jacobian, gravity and the pose; the 3-vector maths and
 the orientation error in Python floats, 3-vector inputs read entry by entry, the controller's
-memory read once as a list and written once, output groups rewritten only when their value
-changed, a handful of small numpy products), ≈ 25 µs more on the ticks that also refresh the
-dynamics (mass matrix and one 13×13 inverse); the force estimate adds ≈ 30 µs. Between plant
-steps the same code runs ≈ 1.4× slower than in isolation (the plant's step evicts the
-interpreter's caches). A private plant context, made once in the constructor, is the scratch
-space for the queries; it holds no controller memory (all of that is in the Context).
+memory read once as a list and written once, the tank energy, β_r and damping outputs
+rewritten only when their value changed, a handful of small numpy products), ≈ 25 µs more on
+the ticks that also refresh the dynamics (mass matrix and one 13×13 inverse); the force
+estimate adds ≈ 30 µs. Between plant steps the same code runs ≈ 1.4× slower than in isolation
+(the plant's step evicts the interpreter's caches). A private plant context, made once in the
+constructor, is the scratch space for the queries; it holds no controller memory (all of that
+is in the Context).
 """
 
 import math
@@ -284,15 +286,16 @@ class TankImpedanceController(LeafSystem):
         self._g_vel = self.DeclareDiscreteState(3)
         self._g_fallback = self.DeclareDiscreteState(1)
         self._g_damping = self.DeclareDiscreteState(BasicVector([self._d_p] * 3))
-        # The variable-spring and damping forces on the arm computed at the last two ticks,
-        # [F_s(k−1), F_s(k−2), F_d(k−1), F_d(k−2)] (4 × 3): F(k−2) is the one that acted over
-        # the last period, and the tank books its work over the displacement of the error
-        # coordinates over that period, Δp − s ṗ_d dt.
-        # The controller's memory, read once per tick (the output groups above are only
-        # written): [F_s(k−1), F_s(k−2), F_d(k−1), F_d(k−2)] (_M_FORCES), the tool position at
-        # the last tick (_M_POS), p_t (_M_ENERGY, the same as tank_energy), the fallback flag
-        # (_M_FALLBACK), β_r (_M_BETA) and the translational damping (_M_DAMPING): a group is
-        # rewritten only when its value changed.
+        # The controller's memory, read once per tick (the tick reads none of the output
+        # groups above but joint_torque, which the force estimate needs): entries 0–11 the
+        # variable-spring and damping forces on the arm computed at the last two ticks,
+        # [F_s(k−1), F_s(k−2), F_d(k−1), F_d(k−2)] (4 × 3; F(k−2) is the one that acted over the
+        # last period, and the tank books its work over the displacement of the error
+        # coordinates over that period, Δp − s ṗ_d dt), then copies of the outputs the tick
+        # needs: the tool position at the last tick (_M_POS), p_t (_M_ENERGY), the fallback flag
+        # (_M_FALLBACK), β_r (_M_BETA) and the translational damping (_M_DAMPING). The tick
+        # rewrites tank_energy, stiffness_scale and translational_damping only when their value
+        # changed (a discrete update starts from a copy of the current state).
         memory = np.zeros(_MEMORY_SIZE)
         memory[_M_ENERGY] = self._tank_params.initial_energy
         memory[_M_BETA] = 1.0
@@ -494,9 +497,9 @@ class TankImpedanceController(LeafSystem):
         # Displacement of the error coordinates over the last period: the arm's, less the
         # reference's as the controller is told it moves (s ṗ_d, as in u = v − s ṗ_d).
         dt = self._dt
-        dx = px - mem[12] - sx * vdx * dt
-        dy = py - mem[13] - sy * vdy * dt
-        dz = pz - mem[14] - sz * vdz * dt
+        dx = px - mem[_M_POS] - sx * vdx * dt
+        dy = py - mem[_M_POS + 1] - sy * vdy * dt
+        dz = pz - mem[_M_POS + 2] - sz * vdz * dt
         new_energy, beta_r = tank_step_work(
             energy, applied[3] * dx + applied[4] * dy + applied[5] * dz,
             -(applied[9] * dx + applied[10] * dy + applied[11] * dz), self._tank,
@@ -563,7 +566,7 @@ class TankImpedanceController(LeafSystem):
             ds.get_mutable_vector(self._g_beta).SetAtIndex(0, beta_r)
         ds.set_value(self._g_pos, X[:, 3])
         ds.set_value(self._g_vel, V[3:])
-        if dpx != mem[18] or dpy != mem[19] or dpz != mem[20]:
+        if dpx != mem[_M_DAMPING] or dpy != mem[_M_DAMPING + 1] or dpz != mem[_M_DAMPING + 2]:
             damping = ds.get_mutable_vector(self._g_damping)
             damping.SetAtIndex(0, dpx)
             damping.SetAtIndex(1, dpy)
