@@ -121,6 +121,8 @@ _LAMBDA_REGULARIZATION = 1e-9
 _CACHE_SIZE = 49 + 49 + 18 + 7 + 1
 _LAMBDA = slice(98, 116)
 _GRAVITY = slice(116, 123)
+# Returned by every event handler (EventStatus is copied into Drake by value).
+_SUCCEEDED = EventStatus.Succeeded()
 # Layout of the memory group (see the constructor).
 _M_POS, _M_ENERGY, _M_FALLBACK, _M_BETA, _M_DAMPING = 12, 15, 16, 17, 18
 _MEMORY_SIZE = 21
@@ -338,7 +340,7 @@ class TankImpedanceController(LeafSystem):
             self.DeclareStateOutputPort("external_force", self._g_force)
             self.DeclareStateOutputPort("external_joint_torque", self._g_tau_ext)
 
-        self.DeclarePeriodicDiscreteUpdateEvent(self._dt, 0.0, self._on_tick)
+        self.DeclarePeriodicDiscreteUpdateEvent(self._dt, 0.0, self._tick)
         self.DeclareInitializationDiscreteUpdateEvent(self._on_initialize)
 
     # ------------------------------------------------------------------------------------------
@@ -419,14 +421,10 @@ class TankImpedanceController(LeafSystem):
     # Events
 
     def _on_initialize(self, context, discrete_state):
-        self._tick(context, discrete_state, False)
-        return EventStatus.Succeeded()
+        return self._tick(context, discrete_state, False)
 
-    def _on_tick(self, context, discrete_state):
-        self._tick(context, discrete_state, True)
-        return EventStatus.Succeeded()
-
-    def _tick(self, context, ds, integrate):
+    def _tick(self, context, ds, integrate=True):
+        """The periodic update (``integrate``: advance the tank; False at initialization)."""
         # Hot path (1 kHz): few calls into Drake and numpy; the 3-vector maths in Python floats.
         # (3-vectors entry by entry: cheaper than exporting a numpy view of each.)
         x = self._in_state.EvalBasicVector(context).value()
@@ -454,7 +452,7 @@ class TankImpedanceController(LeafSystem):
             self._estimate_force(context, ds, x, math.isfinite(state_sum))
         if not math.isfinite(total) or (self._latch and in_fallback):
             self._fallback(context, ds, x, mem, estimate)
-            return
+            return _SUCCEEDED
 
         plant = self._plant
         pc = self._plant_context
@@ -573,6 +571,7 @@ class TankImpedanceController(LeafSystem):
             damping.SetAtIndex(2, dpz)
         if in_fallback:
             ds.get_mutable_vector(self._g_fallback).SetAtIndex(0, 0.0)
+        return _SUCCEEDED
 
     def _estimate_force(self, context, ds, x, finite):
         """F_h over the last period from the sample stored at the previous tick and v now
