@@ -82,7 +82,7 @@ mass-matrix queries.
 
 Cost (benchmarks/controller_tick.py, 2-core machine): a tick takes ≈ 27 µs median in isolation
 (Drake queries for positions/velocities, Jacobian, gravity and the pose; the 3-vector maths and
-the orientation error in Python floats, 3-vector inputs read entry by entry, the controller's
+the quaternion error in Python floats (the quaternion read entry by entry), 3-vector inputs read entry by entry, the controller's
 memory read once as a list and written once, the tank energy, β_r and damping outputs
 rewritten only when their value changed, a handful of small numpy products), ≈ 25 µs more on
 the ticks that also refresh the dynamics (mass matrix and one 13×13 inverse); the force
@@ -248,8 +248,6 @@ class TankImpedanceController(LeafSystem):
         if desired_orientation is None:
             desired_orientation = frame.CalcPoseInWorld(self._plant_context).rotation()
         self._qd = self._quaternion_tuple(desired_orientation)
-        # R_d row by row (9 floats): the tick forms the error rotation R R_dᵀ from them.
-        self._rd = tuple(RotationMatrix(Quaternion(np.array(self._qd))).matrix().ravel().tolist())
         m_home = self._mass_matrix()
         self._fallback_damping = self._params.fallback_damping_rate * np.diag(m_home).copy()
 
@@ -467,8 +465,12 @@ class TankImpedanceController(LeafSystem):
                 pc, JacobianWrtVariable.kV, self._frame, self._zero3, self._world,
                 self._world)[:, self._vsel]
             g = plant.CalcGravityGeneralizedForces(pc)[self._vsel]
-        X = self._frame.CalcPoseInWorld(pc).GetAsMatrix34()
-        (r00, r01, r02, px), (r10, r11, r12, py), (r20, r21, r22, pz) = X.tolist()
+        X = self._frame.CalcPoseInWorld(pc)
+        p = X.translation()
+        px, py, pz = p.tolist()
+        # The quaternion entry by entry (its wxyz() vector would be one more array copy).
+        Q = X.rotation().ToQuaternion()
+        qw, qx, qy, qz = Q.w(), Q.x(), Q.y(), Q.z()
 
         qdot = x[7:]
         V = J.dot(qdot)
@@ -508,21 +510,19 @@ class TankImpedanceController(LeafSystem):
         fy = -dpy * uy - (beta_r * kvy + kfy) * ey - ffy
         fz = -dpz * uz - (beta_r * kvz + kfz) * ez - ffz
 
-        # Orientation: Q~ = Q ⊗ Q_d⁻¹ (world-frame error, paired with ω in world), from the
-        # error rotation R~ = R R_dᵀ: with its scalar part η = ½√(1 + tr R~) ≥ 0, the vector
-        # part is (R~₂₁ − R~₁₂, R~₀₂ − R~₂₀, R~₁₀ − R~₀₁) / (4η).
-        d00, d01, d02, d10, d11, d12, d20, d21, d22 = self._rd
-        trace = (r00 * d00 + r01 * d01 + r02 * d02 + r10 * d10 + r11 * d11 + r12 * d12
-                 + r20 * d20 + r21 * d21 + r22 * d22)
-        if trace > -0.9:   # η > 0.16: |error| < 162°
-            c = 0.5 / math.sqrt(1.0 + trace)   # 1/(4η) = 1/(2√(1 + tr))
-            ex_ = c * (r20 * d10 + r21 * d11 + r22 * d12 - r10 * d20 - r11 * d21 - r12 * d22)
-            ey_ = c * (r00 * d20 + r01 * d21 + r02 * d22 - r20 * d00 - r21 * d01 - r22 * d02)
-            ez_ = c * (r10 * d00 + r11 * d01 + r12 * d02 - r00 * d10 - r01 * d11 - r02 * d12)
-        else:
-            ex_, ey_, ez_ = self._far_orientation_error(X)
+        # Orientation: Q~ = Q ⊗ Q_d⁻¹ (world-frame error, paired with ω in world), its vector
+        # part ε_e with the sign that makes the scalar part ≥ 0.
+        dw, dx, dy, dz = self._qd
+        ew = qw * dw + qx * dx + qy * dy + qz * dz
+        ex_ = dw * qx - qw * dx - (qy * dz - qz * dy)
+        ey_ = dw * qy - qw * dy - (qz * dx - qx * dz)
+        ez_ = dw * qz - qw * dz - (qx * dy - qy * dx)
+        if ew < 0.0:
+            ex_, ey_, ez_ = -ex_, -ey_, -ez_
         # Tool axis (z of the tool frame) in world, for the roll/tilt split of the damping.
-        ax, ay, az = r02, r12, r22
+        ax = 2.0 * (qx * qz + qw * qy)
+        ay = 2.0 * (qy * qz - qw * qx)
+        az = 1.0 - 2.0 * (qx * qx + qy * qy)
         d_r = self._d_r
         roll = (self._d_roll - d_r) * (ax * wx + ay * wy + az * wz)
         k_rot = self._k_rot
@@ -562,7 +562,7 @@ class TankImpedanceController(LeafSystem):
             ds.get_mutable_vector(self._g_energy).SetAtIndex(0, new_energy)
         if beta_r != mem[_M_BETA]:
             ds.get_mutable_vector(self._g_beta).SetAtIndex(0, beta_r)
-        ds.set_value(self._g_pos, X[:, 3])
+        ds.set_value(self._g_pos, p)
         ds.set_value(self._g_vel, V[3:])
         if dpx != mem[_M_DAMPING] or dpy != mem[_M_DAMPING + 1] or dpz != mem[_M_DAMPING + 2]:
             damping = ds.get_mutable_vector(self._g_damping)
@@ -608,16 +608,6 @@ class TankImpedanceController(LeafSystem):
         N = M.dot(inverse[:7, :7])
         return np.concatenate(((self._d_null * N).dot(N.T).ravel(), N.ravel(),
                                (-inverse[7:, 10:]).ravel(), -g, (tick,)))
-
-    def _far_orientation_error(self, X):
-        """ε_e of Q ⊗ Q_d⁻¹ (scalar part ≥ 0) through quaternions, for errors near 180°."""
-        qw, qx, qy, qz = RotationMatrix(np.array(X[:, :3])).ToQuaternion().wxyz().tolist()
-        dw, dx, dy, dz = self._qd
-        ew = qw * dw + qx * dx + qy * dy + qz * dz
-        ex = dw * qx - qw * dx - (qy * dz - qz * dy)
-        ey = dw * qy - qw * dy - (qz * dx - qx * dz)
-        ez = dw * qz - qw * dz - (qx * dy - qy * dx)
-        return (-ex, -ey, -ez) if ew < 0.0 else (ex, ey, ez)
 
     def _fallback(self, context, ds, x, mem, estimate=False):
         """Gravity compensation plus joint damping; never lets a non-finite value through."""
