@@ -371,11 +371,13 @@ def _fallback_torque(world, controller, x):
     return np.clip(tau, -world.torque_limits, world.torque_limits)
 
 
-@pytest.mark.parametrize("angle_deg", [5.0, 90.0, 161.0, 163.0, 179.0])
-def test_orientation_error_torque_is_k_rot_sin_half_angle_about_the_axis(angle_deg):
+@pytest.mark.parametrize("negated", [False, True])
+@pytest.mark.parametrize("angle_deg", [5.0, 90.0, 150.0, 179.0])
+def test_orientation_error_torque_is_k_rot_sin_half_angle_about_the_axis(angle_deg, negated):
     """With the arm at rest at HOME_Q and Q_d = Rot(u, θ) ⊗ Q_home, Q ⊗ Q_d⁻¹ = Rot(u, −θ): the
-    controller applies the tool torque k_rot sin(θ/2) u (eq 20), on both sides of the angle where
-    the error is formed from the quaternions instead of the rotation matrices (162°)."""
+    controller applies the tool torque k_rot sin(θ/2) u (eq 20), up to errors near 180° (where
+    the sign convention of ε_e, scalar part ≥ 0, matters); Q_d given as −Q_d (the same rotation)
+    changes nothing."""
     from pydrake.common.eigen_geometry import AngleAxis
     from pydrake.math import RotationMatrix
 
@@ -389,7 +391,8 @@ def test_orientation_error_torque_is_k_rot_sin_half_angle_about_the_axis(angle_d
     R_d = RotationMatrix(AngleAxis(theta, u)).multiply(R_home)
     k_rot = 10.0   # small enough that no joint saturates
     torques = {}
-    for name, orientation in (("rest", R_home), ("turned", R_d)):
+    turned = -R_d.ToQuaternion().wxyz() if negated else R_d
+    for name, orientation in (("rest", R_home), ("turned", turned)):
         controller = TankImpedanceController(world, ImpedanceParams(k_rot=k_rot),
                                              desired_orientation=orientation)
         ctx = controller.CreateDefaultContext()
