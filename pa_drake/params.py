@@ -341,7 +341,7 @@ class ForceControlParams(Params):
         source="chosen", gt=0)
     guard_stiffness: float = param(
         1000.0, "-", "N/m", "spring that pulls the tool back beyond travel_limit",
-        source="chosen: with the table removed the tool stopped after 32.8 mm of travel "
+        source="chosen: with the table removed the tool stopped after 33.1 mm of travel "
         "(measured) and rested at the limit", ge=0)
 
     def _validate_relations(self, owner):
