@@ -82,14 +82,14 @@ mass-matrix queries.
 
 Cost (benchmarks/controller_tick.py, 2-core machine): a tick takes ≈ 27 µs median in isolation
 (Drake queries for positions/velocities, Jacobian, gravity and the pose; the 3-vector maths and
-the quaternion error in Python floats (the quaternion read entry by entry), 3-vector inputs read entry by entry, the controller's
-memory read once as a list and written once, the tank energy, β_r and damping outputs
-rewritten only when their value changed, a handful of small numpy products), ≈ 25 µs more on
-the ticks that also refresh the dynamics (mass matrix and one 13×13 inverse); the force
-estimate adds ≈ 30 µs. Between plant steps the same code runs ≈ 1.4× slower than in isolation
-(the plant's step evicts the interpreter's caches). A private plant context, made once in the
-constructor, is the scratch space for the queries; it holds no controller memory (all of that
-is in the Context).
+the quaternion error in Python floats, the quaternion and the 3-vector inputs read entry by
+entry, the controller's memory read once as a list and written once, the tank energy, β_r and
+damping outputs rewritten only when their value changed, a handful of small numpy products),
+≈ 25 µs more on the ticks that also refresh the dynamics (mass matrix and one 13×13 inverse);
+the force estimate adds ≈ 30 µs. Between plant steps the same code runs ≈ 1.4× slower than in
+isolation (the plant's step evicts the interpreter's caches). A private plant context, made once
+in the constructor, is the scratch space for the queries; it holds no controller memory (all of
+that is in the Context).
 """
 
 import math
@@ -493,7 +493,6 @@ class TankImpedanceController(LeafSystem):
         ex, ey, ez = px - pdx, py - pdy, pz - pdz
         ux, uy, uz = vx - sx * vdx, vy - sy * vdy, vz - sz * vdz
         energy = mem[_M_ENERGY]
-        applied = mem
         # Displacement of the error coordinates over the last period: the arm's, less the
         # reference's as the controller is told it moves (s ṗ_d, as in u = v − s ṗ_d).
         dt = self._dt
@@ -501,8 +500,8 @@ class TankImpedanceController(LeafSystem):
         dy = py - mem[_M_POS + 1] - sy * vdy * dt
         dz = pz - mem[_M_POS + 2] - sz * vdz * dt
         new_energy, beta_r = tank_step_work(
-            energy, applied[3] * dx + applied[4] * dy + applied[5] * dz,
-            -(applied[9] * dx + applied[10] * dy + applied[11] * dz), self._tank,
+            energy, mem[3] * dx + mem[4] * dy + mem[5] * dz,
+            -(mem[9] * dx + mem[10] * dy + mem[11] * dz), self._tank,
             -(kvx * ex * ux + kvy * ey * uy + kvz * ez * uz) * self._dt)
         if not integrate:
             new_energy = energy
@@ -555,8 +554,8 @@ class TankImpedanceController(LeafSystem):
         ds.set_value(self._g_tau, tau)
         ds.set_value(self._g_mem, np.array((
             -beta_r * kvx * ex, -beta_r * kvy * ey, -beta_r * kvz * ez,
-            applied[0], applied[1], applied[2],
-            -dpx * ux, -dpy * uy, -dpz * uz, applied[6], applied[7], applied[8],
+            mem[0], mem[1], mem[2],
+            -dpx * ux, -dpy * uy, -dpz * uz, mem[6], mem[7], mem[8],
             px, py, pz, new_energy, 0.0, beta_r, dpx, dpy, dpz)))
         if new_energy != energy:
             ds.get_mutable_vector(self._g_energy).SetAtIndex(0, new_energy)
@@ -631,8 +630,9 @@ class TankImpedanceController(LeafSystem):
                 pc, JacobianWrtVariable.kV, self._frame, self._zero3, self._world, self._world)
             if not self._full:
                 J = J[:, self._vsel]
-            ds.get_mutable_vector(self._g_pos).SetFromVector(X.translation())
-            mem[_M_POS:_M_POS + 3] = X.translation().tolist()
+            p = X.translation()
+            ds.get_mutable_vector(self._g_pos).SetFromVector(p)
+            mem[_M_POS:_M_POS + 3] = p.tolist()
             ds.get_mutable_vector(self._g_vel).SetFromVector(J @ v)
         else:
             # No usable configuration: hold the gravity torque of the last finite state.
