@@ -14,9 +14,12 @@ Prints
   also evaluates M). The target ratio is read against the lighter ``JointStiffnessController``.
 
 Targets: tick ≤ 80 µs median; ratio ≤ 3.0. Other processes sharing the CPU make the figures
-noisy; each measurement is repeated and the best repeat is reported next to the median.
+noisy (a burst that falls on one run of a pair moves that pair's ratio by 10-20 %); each
+measurement is repeated, and the ratio is given as the median of the per-repeat ratios, as the
+ratio of the median wall times, and as the best repeat.
 
-Usage: ``.venv/bin/python benchmarks/controller_tick.py [--seconds 20] [--ticks 5000]``
+Usage: ``.venv/bin/python benchmarks/controller_tick.py [--seconds 20] [--ticks 5000]
+[--repeats 5]``
 """
 
 import argparse
@@ -133,7 +136,7 @@ def main():
     parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     parser.add_argument("--seconds", type=float, default=20.0)
     parser.add_argument("--ticks", type=int, default=5000)
-    parser.add_argument("--repeats", type=int, default=3)
+    parser.add_argument("--repeats", type=int, default=5)
     args = parser.parse_args()
 
     ticks = [tick_cost(args.ticks, seed) for seed in range(args.repeats)]
@@ -172,8 +175,10 @@ def main():
     print(f"  per step: C++ {statistics.median(r[0] for r in rows) / steps * 1e6:.1f} µs, "
           f"the Python controller adds {extra:.1f} µs (its tick runs slower between plant "
           "steps than in isolation: caches)")
-    print(f"  median ratio {statistics.median(ratios):.2f}, best {min(ratios):.2f} "
-          f"(target <= 3.0); process CPU-time ratio median {statistics.median(cpu_ratios):.2f}")
+    print(f"  median ratio {statistics.median(ratios):.2f}, ratio of the medians "
+          f"{statistics.median(r[1] for r in rows) / statistics.median(r[0] for r in rows):.2f}, "
+          f"best {min(ratios):.2f}, worst {max(ratios):.2f} (target <= 3.0); process CPU-time "
+          f"ratio median {statistics.median(cpu_ratios):.2f}")
     print(f"  for reference, Drake's C++ InverseDynamicsController: "
           f"{statistics.median(r[0] for r in idc_ratios):.2f} s, TankImpedance / it: median "
           f"{statistics.median(r[1] for r in idc_ratios):.2f} "

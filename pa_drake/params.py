@@ -411,10 +411,11 @@ class ImpedanceParams(Params):
         "d_j = rate·M_jj(HOME_Q)", source="chosen: velocity time constant 20 ms, rate·dt = "
         "0.05", gt=0)
     dynamics_update_ticks: int = param(
-        8, "-", "ticks", "period, in control ticks, of refreshing M, Λ and the null-space "
+        16, "-", "ticks", "period, in control ticks, of refreshing M, Λ and the null-space "
         "projector N (the Jacobian, pose and gravity are evaluated every tick)",
-        source="chosen: at the task's joint speeds (≈0.3 rad/s) M changes by ≈0.2 % in 8 ms; "
-        "they enter only the null-space terms and the Λ p̈_d feed-forward", ge=1, le=50)
+        source="chosen: along sims/free_space.yaml M changes by 0.42 % (median; 1.5 % at most) "
+        "in 16 ms; they enter only the null-space terms and the Λ p̈_d feed-forward, and the "
+        "tool path along the 5 cm circle moves 1.7 µm against refreshing every tick", ge=1, le=50)
     fallback_mode: str = param(
         "latch", "-", "-", "after a non-finite input: 'latch' stays in the fallback until the "
         "context is reset, 'resume' returns to impedance control once all inputs are finite",

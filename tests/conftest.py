@@ -87,8 +87,9 @@ class Loop:
 def build_loop(*, stiffness=(0.0, 0.0, 0.0), force=None, desired_position=None,
                desired_velocity=(0.0, 0.0, 0.0), desired_acceleration=(0.0, 0.0, 0.0),
                force_feedforward=None, table_height=None, log_period=None,
-               time_step=1e-3, **controller_kwargs) -> Loop:
-    """Arm at HOME_Q under a TankImpedanceController; every signal a constant or a f(t)."""
+               time_step=1e-3, q0=None, **controller_kwargs) -> Loop:
+    """Arm at rest at ``q0`` (default HOME_Q) under a TankImpedanceController; every signal a
+    constant or a f(t)."""
     builder = DiagramBuilder()
     world = add_arm_world(builder, time_step=time_step, table_height=table_height)
     controller = builder.AddSystem(
@@ -128,7 +129,8 @@ def build_loop(*, stiffness=(0.0, 0.0, 0.0), force=None, desired_position=None,
         logs["force"] = LogVectorOutput(pusher.GetOutputPort("force"), builder, period)
     diagram = builder.Build()
     simulator = Simulator(diagram)
-    set_home_pose(world, world.plant.GetMyMutableContextFromRoot(simulator.get_mutable_context()))
+    set_home_pose(world, world.plant.GetMyMutableContextFromRoot(simulator.get_mutable_context()),
+                  q0)
     simulator.Initialize()
     return Loop(world, controller, diagram, simulator, logs, home_tip)
 

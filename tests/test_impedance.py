@@ -166,6 +166,39 @@ def test_without_gravity_compensation_the_arm_would_sag():
     assert np.linalg.norm(tool[:, -1] - loop.home_tip) > 0.01
 
 
+def _self_motion(q):
+    """Unit vector spanning the null space of the tool Jacobian (6×7) at ``q``."""
+    world = add_arm_world(DiagramBuilder())
+    context = world.plant.CreateDefaultContext()
+    set_home_pose(world, context, q)
+    return np.linalg.svd(_jacobian(world, context))[2][-1], world, context
+
+
+@pytest.mark.parametrize("k_null", [0.0, 20.0])
+def test_posture_spring_moves_the_elbow_and_not_the_tool(k_null):
+    """Start 0.15 rad along the self-motion of HOME_Q, the tool held where it is. The
+    dynamically consistent posture spring N K_n (q_0 − q) brings the elbow back to HOME_Q's
+    self-motion coordinate without moving the tool; with K_n = 0 the null-space damping alone
+    leaves the elbow where it is."""
+    n, world, context = _self_motion(HOME_Q)
+    q1 = HOME_Q + 0.15 * n
+    set_home_pose(world, context, q1)
+    X1 = world.tool_frame.CalcPoseInWorld(context)
+    loop = build_loop(stiffness=np.full(3, K_MAX), desired_position=X1.translation(),
+                      desired_orientation=X1.rotation(), params=ImpedanceParams(k_null=k_null),
+                      q0=q1).run(2.0)
+    t, X = loop.log("state")
+    c = n @ (X[:7] - HOME_Q[:, None])
+    _, tool = loop.log("tool")
+    moved = np.linalg.norm(tool - X1.translation()[:, None], axis=0)
+    assert moved.max() < 0.5e-3
+    if k_null > 0.0:
+        assert abs(c[-1]) < 0.05 * 0.15
+        assert abs(c[np.searchsorted(t, 1.0)] - c[-1]) < 1e-3   # settled, not still moving
+    else:
+        assert abs(c[-1]) > 0.9 * 0.15
+
+
 @pytest.mark.parametrize("axis", [0, 1])
 def test_orientation_held_under_lateral_force(axis):
     force = np.zeros(3)
@@ -491,15 +524,8 @@ def test_torques_are_saturated_to_the_joint_limits():
 # Tracking and the dropped Coriolis feed-forward
 
 
-def test_circle_tracking_and_negligible_coriolis_feedforward():
-    """A 5 cm circle at 2.4 rad/s (paper §3.1) at κ = 1: the arm tracks within 0.5 mm, and the
-    feed-forward μ_x ẋ_d the controller leaves out (method notes §4) stays below 0.3 N.
-
-    μ_x ẋ_d = Λ (J M⁻¹ C(q, q̇) − J̇) J# ẋ_d is evaluated along the logged run: C(q, q̇)u by
-    polarisation of Drake's C(q, w)w (Christoffel form, symmetric in its two velocities) and
-    J̇u by a central difference of J along q̇.
-    """
-    radius, omega = 0.05, 2.4
+def _track_circle(radius=0.05, omega=2.4, duration=3.0, **controller_kwargs):
+    """The paper's 5 cm circle at 2.4 rad/s (§3.1) at κ = 1: (loop, p_d, v_d)."""
     centre = HOME_TIP - [radius, 0.0, 0.0]
 
     def p_d(t):
@@ -512,7 +538,36 @@ def test_circle_tracking_and_negligible_coriolis_feedforward():
         return -radius * omega ** 2 * np.array([np.cos(omega * t), np.sin(omega * t), 0.0])
 
     loop = build_loop(stiffness=np.full(3, K_MAX), desired_position=p_d,
-                      desired_velocity=v_d, desired_acceleration=a_d).run(3.0)
+                      desired_velocity=v_d, desired_acceleration=a_d, **controller_kwargs)
+    return loop.run(duration), p_d, v_d
+
+
+def test_dynamics_refresh_period_leaves_the_tracked_path_unchanged():
+    """M, Λ and N refreshed every ``dynamics_update_ticks`` (default) or at every tick: the tool
+    paths along the circle agree within 10 µm, 4 % of the 0.26 mm tracking error. Refreshing
+    them only at the start moves the path by more than that (the check can fail)."""
+    every_tick, _, _ = _track_circle(params=ImpedanceParams(dynamics_update_ticks=1))
+    _, reference = every_tick.log("tool")
+    default, _, _ = _track_circle()
+    assert default.controller.params.dynamics_update_ticks > 1
+    _, tool = default.log("tool")
+    assert np.abs(tool - reference).max() < 1e-5
+
+    stale, _, _ = _track_circle(params=ImpedanceParams(dynamics_update_ticks=1), duration=0.0)
+    stale.controller._decimation = 10 ** 9   # after the first tick, never again
+    _, tool = stale.run(3.0).log("tool")
+    assert np.abs(tool - reference).max() > 1e-5
+
+
+def test_circle_tracking_and_negligible_coriolis_feedforward():
+    """A 5 cm circle at 2.4 rad/s (paper §3.1) at κ = 1: the arm tracks within 0.5 mm, and the
+    feed-forward μ_x ẋ_d the controller leaves out (method notes §4) stays below 0.3 N.
+
+    μ_x ẋ_d = Λ (J M⁻¹ C(q, q̇) − J̇) J# ẋ_d is evaluated along the logged run: C(q, q̇)u by
+    polarisation of Drake's C(q, w)w (Christoffel form, symmetric in its two velocities) and
+    J̇u by a central difference of J along q̇.
+    """
+    loop, p_d, v_d = _track_circle()
     t, tool = loop.log("tool")
     # tool_position at t_k was measured at t_{k-1}.
     error = np.linalg.norm(tool - np.array([p_d(s - 1e-3) for s in t]).T, axis=0)

@@ -38,11 +38,13 @@ Cartesian impedance (19) without inertia reshaping (desired inertia = the arm's 
   paper's 5 cm circle at 2.4 rad/s (0.12 m/s) at k_max it peaks at 0.23 N, i.e. 0.09 mm of
   tracking error, against 0.26 mm of total tracking error with the Λ ẍ_d term and 0.97 mm
   without it (tests/test_impedance.py checks the 0.3 N bound and the 0.5 mm tracking).
-* Refresh rate of the dynamics. M, Λ and N change slowly with q (≈ 0.2 % in 8 ms at the task's
-  ≈ 0.3 rad/s), so they are recomputed every ``dynamics_update_ticks`` ticks (8: 125 Hz) and kept
-  in a state group, with S = D_n N Nᵀ; the Jacobian, pose and gravity are evaluated every tick.
-  They enter only the null-space terms (the damping, and the posture spring if configured) and
-  the Λ p̈_d feed-forward.
+* Refresh rate of the dynamics. M, Λ and N change slowly with q (along sims/free_space.yaml,
+  joint speeds up to 1.15 rad/s, M changes by 0.42 % median, 1.5 % at most, in 16 ms), so they
+  are recomputed every ``dynamics_update_ticks`` ticks (16: 62.5 Hz) and kept in a state group,
+  with S = D_n N Nᵀ; the Jacobian, pose and gravity are evaluated every tick. They enter only
+  the null-space terms (the damping, and the posture spring if configured) and the Λ p̈_d
+  feed-forward: along the paper's 5 cm circle at 2.4 rad/s the tool path moves 1.7 µm against
+  refreshing at every tick (0.08 mm if they are never refreshed after the start).
   The null-space torque −S q̇ is passive for any N (S is positive semi-definite); a slightly old
   N only lets a little of that damping act on the task as well.
 
@@ -117,15 +119,17 @@ __all__ = ["TankImpedanceController"]
 # Tiny Tikhonov term: Λ = (J M⁻¹ Jᵀ + εI)⁻¹ (the eigenvalues of J M⁻¹ Jᵀ are ≈ 0.1–2000 at the
 # home pose): invisible in regular poses, keeps Λ finite exactly at a singularity.
 _LAMBDA_REGULARIZATION = 1e-9
-# Layout of the dynamics cache: S (7×7), N (7×7), Λ[:, 3:] (6×3), g(q) (7), tick index.
-_CACHE_SIZE = 49 + 49 + 18 + 7 + 1
-_LAMBDA = slice(98, 116)
-_GRAVITY = slice(116, 123)
+# Layout of the dynamics cache: S (7×7), Λ[:, 3:] (6×3), g(q) (7), and N (7×7) only with the
+# posture spring.
+_CACHE_SIZE = 49 + 18 + 7
+_LAMBDA = slice(49, 67)
+_GRAVITY = slice(67, 74)
+_NULL = slice(74, 123)
 # Returned by every event handler (EventStatus is copied into Drake by value).
 _SUCCEEDED = EventStatus.Succeeded()
 # Layout of the memory group (see the constructor).
-_M_POS, _M_ENERGY, _M_FALLBACK, _M_BETA, _M_DAMPING = 12, 15, 16, 17, 18
-_MEMORY_SIZE = 21
+_M_POS, _M_ENERGY, _M_FALLBACK, _M_BETA, _M_DAMPING, _M_REFRESH = 12, 15, 16, 17, 18, 21
+_MEMORY_SIZE = 22
 
 
 class TankImpedanceController(LeafSystem):
@@ -293,21 +297,19 @@ class TankImpedanceController(LeafSystem):
         # last period, and the tank books its work over the displacement of the error
         # coordinates over that period, Δp − s ṗ_d dt), then copies of the outputs the tick
         # needs: the tool position at the last tick (_M_POS), p_t (_M_ENERGY), the fallback flag
-        # (_M_FALLBACK), β_r (_M_BETA) and the translational damping (_M_DAMPING). The tick
-        # rewrites tank_energy, stiffness_scale and translational_damping only when their value
-        # changed (a discrete update starts from a copy of the current state).
+        # (_M_FALLBACK), β_r (_M_BETA) and the translational damping (_M_DAMPING); last, the
+        # number of ticks left before the dynamics cache is refreshed (_M_REFRESH, 0: at the
+        # next tick). The tick rewrites tank_energy, stiffness_scale and translational_damping
+        # only when their value changed (a discrete update starts from a copy of the state).
         memory = np.zeros(_MEMORY_SIZE)
         memory[_M_ENERGY] = self._tank_params.initial_energy
         memory[_M_BETA] = 1.0
         memory[_M_DAMPING:_M_DAMPING + 3] = self._d_p
         self._g_mem = self.DeclareDiscreteState(BasicVector(memory))
-        # Dynamics refreshed every `dynamics_update_ticks`: S = D_n N Nᵀ (49), N (49),
-        # Λ[:, 3:], the columns of Λ that multiply [0; p̈_d] (18), the gravity torque g(q)
-        # (7; the fallback holds it when the state itself is not finite) and the tick index it
-        # was computed at (1).
-        cache = np.zeros(_CACHE_SIZE)
-        cache[-1] = -1e9
-        self._g_cache = self.DeclareDiscreteState(BasicVector(cache))
+        # Dynamics refreshed every `dynamics_update_ticks`: S = D_n N Nᵀ (49), Λ[:, 3:], the
+        # columns of Λ that multiply [0; p̈_d] (18), the gravity torque g(q) (7; the fallback
+        # holds it when the state itself is not finite), and N (49) if the posture spring is on.
+        self._g_cache = self.DeclareDiscreteState(_CACHE_SIZE + (49 if self._k_null > 0.0 else 0))
 
         self.DeclareStateOutputPort("joint_torque", self._g_tau)
         self.DeclareStateOutputPort("tank_energy", self._g_energy)
@@ -530,20 +532,22 @@ class TankImpedanceController(LeafSystem):
         # `dynamics_update_ticks` ticks and kept in the cache group of the discrete state.
         # The estimate needs M at every tick (and C v): both at this state.
         M = self._mass_matrix() if estimate else None
-        tick = int(round(context.get_time() / self._dt))
-        cache = context.get_discrete_state(self._g_cache).value()
-        if tick - cache[-1] >= self._decimation or not integrate:
-            cache = self._dynamics(tick, J, g, M)
+        refresh_in = mem[_M_REFRESH]
+        if refresh_in <= 0.0 or not integrate:
+            cache = self._dynamics(J, g, M)
             ds.set_value(self._g_cache, cache)
+            refresh_in = self._decimation
+        else:
+            cache = context.get_discrete_state(self._g_cache).value()
         wrench = np.array((-k_rot * ex_ - d_r * wx - roll * ax,
                            -k_rot * ey_ - d_r * wy - roll * ay,
                            -k_rot * ez_ - d_r * wz - roll * az, fx, fy, fz))
         if adx != 0.0 or ady != 0.0 or adz != 0.0:   # + Λ [0; s p̈_d]
             wrench += cache[_LAMBDA].reshape(6, 3).dot(np.array((sx * adx, sy * ady, sz * adz)))
-        tau = J.T.dot(wrench)
+        tau = wrench.dot(J)                           # Jᵀ w
         tau -= cache[:49].reshape(7, 7).dot(qdot)     # τ_null = −N D_n Nᵀ q̇
         if self._k_null > 0.0:                        # + N K_n (q_0 − q)
-            tau += cache[49:98].reshape(7, 7).dot(self._k_null * (self._posture - x[:7]))
+            tau += cache[_NULL].reshape(7, 7).dot(self._k_null * (self._posture - x[:7]))
         tau -= g
         np.minimum(np.maximum(tau, self._tau_min, out=tau), self._tau_max, out=tau)
 
@@ -556,7 +560,7 @@ class TankImpedanceController(LeafSystem):
             -beta_r * kvx * ex, -beta_r * kvy * ey, -beta_r * kvz * ez,
             mem[0], mem[1], mem[2],
             -dpx * ux, -dpy * uy, -dpz * uz, mem[6], mem[7], mem[8],
-            px, py, pz, new_energy, 0.0, beta_r, dpx, dpy, dpz)))
+            px, py, pz, new_energy, 0.0, beta_r, dpx, dpy, dpz, refresh_in - 1.0)))
         if new_energy != energy:
             ds.get_mutable_vector(self._g_energy).SetAtIndex(0, new_energy)
         if beta_r != mem[_M_BETA]:
@@ -589,10 +593,10 @@ class TankImpedanceController(LeafSystem):
             out.SetAtIndex(1, f[1])
             out.SetAtIndex(2, f[2])
 
-    def _dynamics(self, tick, J, g, M=None):
-        """[S = D_n N Nᵀ, N, Λ[:, 3:], g(q), tick] at the configuration in the scratch context
-        (``J`` its Jacobian, ``g`` Drake's gravity generalized force τ_g = −g(q), ``M`` its mass
-        matrix if already evaluated).
+    def _dynamics(self, J, g, M=None):
+        """[S = D_n N Nᵀ, Λ[:, 3:], g(q)] (and N with the posture spring) at the configuration
+        in the scratch context (``J`` its Jacobian, ``g`` Drake's gravity generalized force
+        τ_g = −g(q), ``M`` its mass matrix if already evaluated).
 
         One inverse of the saddle-point matrix [[M, Jᵀ], [J, −εI]]: its top-left block is
         P = M⁻¹ − J# J M⁻¹ = Nᵀ M⁻¹, so N = M P, and its bottom-right block is −Λ.
@@ -605,8 +609,10 @@ class TankImpedanceController(LeafSystem):
         kkt[7:, :7] = J
         inverse = _inv(kkt)
         N = M.dot(inverse[:7, :7])
-        return np.concatenate(((self._d_null * N).dot(N.T).ravel(), N.ravel(),
-                               (-inverse[7:, 10:]).ravel(), -g, (tick,)))
+        parts = [(self._d_null * N).dot(N.T).ravel(), (-inverse[7:, 10:]).ravel(), -g]
+        if self._k_null > 0.0:
+            parts.append(N.ravel())
+        return np.concatenate(parts)
 
     def _fallback(self, context, ds, x, mem, estimate=False):
         """Gravity compensation plus joint damping; never lets a non-finite value through."""
@@ -652,4 +658,5 @@ class TankImpedanceController(LeafSystem):
         ds.get_mutable_vector(self._g_fallback).SetAtIndex(0, 1.0)
         mem[:12] = [0.0] * 12   # no impedance force acts
         mem[_M_FALLBACK], mem[_M_BETA] = 1.0, 0.0
+        mem[_M_REFRESH] = 0.0   # on resuming, the dynamics are refreshed at once
         ds.set_value(self._g_mem, np.array(mem))
