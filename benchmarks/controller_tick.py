@@ -16,7 +16,8 @@ Prints
 Targets: tick ≤ 80 µs median; ratio ≤ 3.0. Other processes sharing the CPU make the figures
 noisy (a burst that falls on one run of a pair moves that pair's ratio by 10-20 %); each
 measurement is repeated, and the ratio is given as the median of the per-repeat ratios, as the
-ratio of the median wall times, and as the best repeat.
+ratio of the median wall times and as the ratio of the fastest runs of each side (load only
+ever adds time).
 
 Usage: ``.venv/bin/python benchmarks/controller_tick.py [--seconds 20] [--ticks 5000]
 [--repeats 5]``
@@ -177,8 +178,9 @@ def main():
           "steps than in isolation: caches)")
     print(f"  median ratio {statistics.median(ratios):.2f}, ratio of the medians "
           f"{statistics.median(r[1] for r in rows) / statistics.median(r[0] for r in rows):.2f}, "
-          f"best {min(ratios):.2f}, worst {max(ratios):.2f} (target <= 3.0); process CPU-time "
-          f"ratio median {statistics.median(cpu_ratios):.2f}")
+          f"of the fastest runs {min(r[1] for r in rows) / min(r[0] for r in rows):.2f} "
+          f"(load only adds time), per repeat {min(ratios):.2f}-{max(ratios):.2f} "
+          f"(target <= 3.0); process CPU-time ratio median {statistics.median(cpu_ratios):.2f}")
     print(f"  for reference, Drake's C++ InverseDynamicsController: "
           f"{statistics.median(r[0] for r in idc_ratios):.2f} s, TankImpedance / it: median "
           f"{statistics.median(r[1] for r in idc_ratios):.2f} "

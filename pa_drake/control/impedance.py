@@ -82,14 +82,15 @@ the gravity torque, v and the torque commanded over the period in one state grou
 the same signals, bit for bit, without a second LeafSystem repeating the Jacobian, gravity and
 mass-matrix queries.
 
-Cost (benchmarks/controller_tick.py, 2-core machine): a tick takes ≈ 27 µs median in isolation
+Cost (benchmarks/controller_tick.py, 2-core machine): a tick takes ≈ 25 µs median in isolation
 (Drake queries for positions/velocities, Jacobian, gravity and the pose; the 3-vector maths and
 the quaternion error in Python floats, the quaternion and the 3-vector inputs read entry by
 entry, the controller's memory read once as a list and written once, the tank energy, β_r and
 damping outputs rewritten only when their value changed, a handful of small numpy products),
 ≈ 25 µs more on the ticks that also refresh the dynamics (mass matrix and one 13×13 inverse);
-the force estimate adds ≈ 30 µs. Between plant steps the same code runs ≈ 1.4× slower than in
-isolation (the plant's step evicts the interpreter's caches). A private plant context, made once
+the force estimate adds ≈ 30 µs. Between plant steps the same code runs ≈ 1.7× slower than in
+isolation (25 → 42 µs median with one plant step between ticks: the plant's step evicts the
+interpreter's caches, and the tick's code and data evict the plant's). A private plant context, made once
 in the constructor, is the scratch space for the queries; it holds no controller memory (all of
 that is in the Context).
 """
