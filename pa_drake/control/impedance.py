@@ -90,9 +90,9 @@ damping outputs rewritten only when their value changed, a handful of small nump
 ≈ 25 µs more on the ticks that also refresh the dynamics (mass matrix and one 13×13 inverse);
 the force estimate adds ≈ 30 µs. Between plant steps the same code runs ≈ 1.7× slower than in
 isolation (25 → 42 µs median with one plant step between ticks: the plant's step evicts the
-interpreter's caches, and the tick's code and data evict the plant's). A private plant context, made once
-in the constructor, is the scratch space for the queries; it holds no controller memory (all of
-that is in the Context).
+interpreter's caches, and the tick's code and data evict the plant's). A private plant context,
+made once in the constructor, is the scratch space for the queries; it holds no controller
+memory (all of that is in the Context).
 """
 
 import math
