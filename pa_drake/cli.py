@@ -23,7 +23,6 @@ def _cmd_params(args) -> int:
 def _cmd_run(args) -> int:
     import dataclasses
 
-    from pa_drake.metrics import check_floors
     from pa_drake.run import print_summary, run_scenario
     from pa_drake.scenario import ScenarioError, load_scenario, validate_scenario
 
@@ -50,12 +49,46 @@ def _cmd_run(args) -> int:
             print(f"Meshcat: {meshcat.web_url()}", flush=True)
     result = run_scenario(scenario, args.out, progress=not args.quiet, meshcat=meshcat)
     print_summary(result)
-    fails = check_floors(result.metrics)
+    fails = result.metrics["floors_missed"]
     if fails:
         print("floors missed:\n  " + "\n  ".join(fails))
     else:
         print("all floors met")
-    return 0
+    return 1 if args.check and fails else 0
+
+
+def _cmd_sweep(args) -> int:
+    import os
+
+    from pa_drake.scenario import ScenarioError
+    from pa_drake.sweep import load_sweep, run_study
+
+    try:
+        study = load_sweep(args.sweep, duration=args.duration)
+    except ScenarioError as e:
+        print(f"error: {e}", file=sys.stderr)
+        return 2
+    out = args.out or os.path.join("out", os.path.splitext(os.path.basename(args.sweep))[0])
+    workers = args.workers or os.cpu_count() or 1
+    invalid = sum(1 for r in study.runs if r.error)
+    where = f"scheduler {args.scheduler}" if args.scheduler else f"{workers} local worker(s)"
+    print(f"{study.path}: {len(study.runs)} runs ({invalid} invalid) on {where}, into {out}",
+          flush=True)
+    try:
+        outcome = run_study(study, out, workers=workers, scheduler=args.scheduler,
+                            keep_signals=args.keep_signals, progress=not args.quiet)
+    except OSError as e:
+        print(f"error: cannot write the results into {out}: {e}", file=sys.stderr)
+        return 2
+    print(f"{outcome.count('ok')} ok ({outcome.skipped - invalid} finished before), "
+          f"{outcome.floors_met} met every floor, {outcome.count('failed')} failed, "
+          f"{outcome.count('invalid')} invalid")
+    for f in outcome.files:
+        print(f"wrote {f}")
+    if outcome.interrupted:
+        print("interrupted: the same command runs the rest", file=sys.stderr)
+        return 130
+    return 1 if outcome.count("failed") or outcome.count("invalid") else 0
 
 
 def _port(text: str) -> int:
@@ -63,6 +96,20 @@ def _port(text: str) -> int:
     if not 1 <= port <= 65535:
         raise argparse.ArgumentTypeError(f"port {port} is out of range: must be in [1, 65535]")
     return port
+
+
+def _positive_int(text: str) -> int:
+    value = int(text)
+    if value < 1:
+        raise argparse.ArgumentTypeError(f"{value} is out of range: must be >= 1")
+    return value
+
+
+def _positive_float(text: str) -> float:
+    value = float(text)
+    if not (value > 0 and value < float("inf")):
+        raise argparse.ArgumentTypeError(f"{text} is out of range: must be a number > 0")
+    return value
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -87,7 +134,25 @@ def build_parser() -> argparse.ArgumentParser:
                     help="interface Meshcat listens on (default: localhost only)")
     rp.add_argument("--port", type=_port, default=None,
                     help="Meshcat's port (default: the first free one from 7000)")
+    rp.add_argument("--check", action="store_true",
+                    help="exit 1 when the run misses a floor (metrics.json: floors_missed)")
     rp.set_defaults(func=_cmd_run)
+    wp = sub.add_parser("sweep", help="run a parameter study (many scenarios) on Dask")
+    wp.add_argument("sweep", help="sweep YAML file (e.g. sims/sweeps/intervention_timing.yaml)")
+    wp.add_argument("--out", default=None,
+                    help="output folder (default: out/<sweep file name>); a finished run in it "
+                         "with the same scenario is not run again")
+    wp.add_argument("--workers", type=_positive_int, default=None,
+                    help="local worker processes (default: one per core)")
+    wp.add_argument("--scheduler", default=None,
+                    help="address of a running Dask scheduler to use instead of local workers "
+                         "(e.g. tcp://10.0.0.5:8786)")
+    wp.add_argument("--duration", type=_positive_float, default=None,
+                    help="simulate only this many seconds in every run")
+    wp.add_argument("--keep-signals", action="store_true",
+                    help="also write each run's signals.npz")
+    wp.add_argument("--quiet", action="store_true", help="no progress display")
+    wp.set_defaults(func=_cmd_sweep)
     return parser
 
 

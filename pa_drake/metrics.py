@@ -13,7 +13,8 @@ Definitions (SI units; a figure that does not apply is ``None``, written as JSON
 * ``autonomous_path_rms`` — RMS over the autonomous window of the tool tip's distance, in the
   pattern's plane, to the intended closed curve (phase-free).
 * ``peak_operator_force`` — largest ‖force the person applied‖ in the segment; ``peak_estimated_force``
-  the largest ‖F_h‖ the robot estimated.
+  the largest ‖F_h‖ the robot estimated; ``max_z_deviation`` the largest |z − z(0)| of the tool
+  tip in the segment when z is neither learned nor force-controlled.
 * run level: ``tank_min``, ``tank_max``, ``max_z_deviation`` (largest |z − z(0)| of the tool tip
   when z is neither learned nor force-controlled), ``sim_time``, ``wall_time``,
   ``real_time_factor``.
@@ -26,6 +27,8 @@ Definitions (SI units; a figure that does not apply is ``None``, written as JSON
   ``in_plane_force_rms``/``_max`` (‖in-plane F_h‖: the friction the robot feels),
   ``in_plane_error_rms``/``_max`` (‖p − p_d‖ on the learned axes), ``contact_time`` (first
   contact) and ``autonomous_path_rms`` (largest over the segments).
+* ``floors_missed`` — the floors of :func:`floors_missed` the run misses, one line each (empty
+  when it meets them all).
 """
 
 import math
@@ -68,6 +71,8 @@ def segment_metrics(scenario: Scenario, signals: dict) -> list[dict]:
     hand = np.linalg.norm(signals["hand_force"], axis=1)
     fh = np.linalg.norm(signals["external_force"], axis=1)
     t_end = float(t[-1])
+    learned = set(int(a) for a in signals["learned_axes"])
+    z_held = 2 not in learned and scenario.task.force_axis_index() != 2
     out = []
     segs = scenario.segments
     for i, seg in enumerate(segs):
@@ -99,7 +104,9 @@ def segment_metrics(scenario: Scenario, signals: dict) -> list[dict]:
                      autonomous_path_rms=None, frequency_drift=None,
                      peak_operator_force=float(hand[in_seg].max()) if in_seg.any() else None,
                      peak_estimated_force=float(fh[in_seg].max()) if in_seg.any() else None,
-                     min_automation_after_release=None)
+                     min_automation_after_release=None,
+                     max_z_deviation=float(np.abs(pos[in_seg, 2] - pos[0, 2]).max())
+                     if z_held and in_seg.any() else None)
         if release is not None and stop - release > 0.5:
             win = (t >= release) & (t <= stop)
             w_omega = omega[win]
@@ -139,6 +146,7 @@ def run_metrics(scenario: Scenario, signals: dict, wall_time: float) -> dict:
     )
     if force_axis is not None and "normal_force" in signals:
         out.update(wiping_metrics(scenario, signals, segments))
+    out["floors_missed"] = floors_missed(scenario, out)
     return out
 
 
@@ -200,15 +208,16 @@ def wiping_metrics(scenario: Scenario, signals: dict, segments: list[dict],
     return out
 
 
-#: Floors of the free-space experiment (paper §3.1, Fig. 3), checked by ``check_floors``.
+#: Floors of the paper's free-space experiment (§3.1, Fig. 3), stricter than ``TASK_FLOORS``
+#: where the paper's figure allows (z held within 2 mm, Ω frozen, 10 s alone).
 FREE_SPACE_FLOORS = dict(frequency_error=0.03, time_to_automation=20.0,
                          autonomous_duration=10.0, circle_path_rms=0.005,
                          figure8_path_rms=0.010, frequency_drift=0.005, time_to_yield=2.0,
                          max_z_deviation=0.002)
 
-#: Floors of the wiping experiment (paper §3.2, Fig. 4) over the autonomous part, checked by
-#: ``check_floors`` when the metrics carry the wiping figures (the free-space floors apply too:
-#: κ ≥ 0.99 within 20 s of the demonstration's start, 5 mm path RMS for a non-figure-8 shape).
+#: Floors of the paper's wiping experiment (§3.2, Fig. 4) over the autonomous part, checked by
+#: ``check_wiping_floors`` (the free-space floors apply too: κ ≥ 0.99 within 20 s of the
+#: demonstration's start, 5 mm path RMS for a non-figure-8 shape).
 WIPING_FLOORS = dict(set_point=10.0, normal_force_mean_error=0.5, normal_force_rms_error=1.5,
                      min_automation_after_release=0.95)
 
@@ -231,42 +240,65 @@ def check_wiping_floors(metrics: dict, floors: dict = WIPING_FLOORS) -> list[str
     return fails
 
 
-def check_floors(metrics: dict, floors: dict = FREE_SPACE_FLOORS,
-                 tank_capacity: float = 10.0) -> list[str]:
-    """The list of floors a run misses (empty when it meets them all)."""
+#: The floors every run is held to (``floors_missed``), scaled with the task where the task sets
+#: the scale: the time to automation with the basic period, the path error with the extent.
+TASK_FLOORS = dict(frequency_error=0.03, time_to_automation=20.0, automation_periods=4.0,
+                   path_rms=0.003, path_rms_per_extent=0.03, time_to_yield=2.0,
+                   normal_force_mean_error=0.5)
+
+
+def pattern_extent(pattern) -> float:
+    """Largest extent of the intended closed curve along either axis of its plane [m]."""
+    curve = IntendedPath(pattern).closed_curve(2048)[:, PLANES[pattern.plane]]
+    return float(np.ptp(curve, axis=0).max())
+
+
+def floors_missed(scenario: Scenario, metrics: dict, floors: dict = TASK_FLOORS) -> list[str]:
+    """The floors a run misses, one line each (empty when it meets them all).
+
+    Per segment: learned Ω within 3 % of the basic frequency; κ ≥ 0.99 within
+    max(20 s, 4 basic periods) of the segment's start; for an intervention, κ < 0.1 within 2 s of
+    its start; while the robot runs alone, path RMS ≤ 3 mm + 3 % of the pattern's largest extent.
+    The run: tank energy within [0, p̄]; wiping, the normal force mean over the autonomous part
+    within 0.5 N of the set-point and no contact lost.
+    """
     fails = []
     for s in metrics["segments"]:
+        seg = scenario.segments[s["index"]]
         tag = f"segment {s['index']} ({s['shape']})"
         fe = s["frequency_error"]
         if fe is None or fe > floors["frequency_error"]:
-            fails.append(f"{tag}: learned frequency error {fe} > {floors['frequency_error']}")
+            fails.append(f"{tag}: learned frequency error {_fmt(fe, 100)} % > "
+                         f"{floors['frequency_error'] * 100:g} %" if fe is not None else
+                         f"{tag}: no learned frequency")
+        limit = max(floors["time_to_automation"],
+                    floors["automation_periods"] * 2 * math.pi / seg.pattern.frequency)
         tta = s["time_to_automation"]
-        if tta is None or tta > floors["time_to_automation"]:
-            fails.append(f"{tag}: time to automation {tta} > {floors['time_to_automation']} s")
+        if tta is None or tta > limit:
+            fails.append(f"{tag}: time to automation {_fmt(tta, 1, 1)} s > {limit:.1f} s"
+                         if tta is not None else f"{tag}: κ never reached {AUTOMATED:g}")
         if s["index"] > 0:
             tty = s["time_to_yield"]
             if tty is None or tty > floors["time_to_yield"]:
-                fails.append(f"{tag}: time to yield {tty} > {floors['time_to_yield']} s")
-        if s["release_time"] is not None:
-            ad = s["autonomous_duration"]
-            if ad is None or ad < floors["autonomous_duration"]:
-                fails.append(f"{tag}: autonomous for {ad} s < {floors['autonomous_duration']} s")
-            limit = floors["figure8_path_rms"] if s["shape"] == "figure8" else floors[
-                "circle_path_rms"]
-            rms = s["autonomous_path_rms"]
-            if rms is None or rms > limit:
-                fails.append(f"{tag}: path RMS {rms} m > {limit} m")
-            fd = s["frequency_drift"]
-            if fd is None or fd > floors["frequency_drift"]:
-                fails.append(f"{tag}: frequency drift {fd} > {floors['frequency_drift']}")
-    z = metrics["max_z_deviation"]
-    if z is not None and z > floors["max_z_deviation"]:
-        fails.append(f"z deviation {z} m > {floors['max_z_deviation']} m")
+                fails.append(f"{tag}: time to yield {_fmt(tty)} s > {floors['time_to_yield']:g} s"
+                             if tty is not None else f"{tag}: κ never fell below {YIELDED:g}")
+        rms = s["autonomous_path_rms"]
+        if rms is not None:
+            limit = floors["path_rms"] + floors["path_rms_per_extent"] * pattern_extent(seg.pattern)
+            if rms > limit:
+                fails.append(f"{tag}: path RMS alone {rms * 1e3:.2f} mm > {limit * 1e3:.2f} mm")
+    capacity = scenario.task.tank.capacity
+    if metrics["tank_min"] < 0 or metrics["tank_max"] > capacity:
+        fails.append(f"tank left [0, {capacity:g}] J: [{metrics['tank_min']:.3f}, "
+                     f"{metrics['tank_max']:.3f}] J")
     if "normal_force_mean" in metrics:
-        fails += check_wiping_floors(metrics)
-    if metrics["tank_min"] < 0 or metrics["tank_max"] > tank_capacity:
-        fails.append(f"tank left [0, {tank_capacity}] J: [{metrics['tank_min']}, "
-                     f"{metrics['tank_max']}]")
+        set_point = scenario.task.force_control.set_point
+        mean = metrics["normal_force_mean"]
+        if mean is None or abs(mean - set_point) > floors["normal_force_mean_error"]:
+            fails.append(f"normal force mean {_fmt(mean, 1, 3)} N not within "
+                         f"{floors['normal_force_mean_error']:g} N of {set_point:g} N")
+        if metrics.get("contact_lost") is not False:
+            fails.append(f"contact lost while the robot wiped alone: {metrics.get('contact_lost')}")
     return fails
 
 

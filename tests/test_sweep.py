@@ -1,0 +1,206 @@
+"""Parameter studies (``pa-drake sweep``): the sweep file, its runs, and running them on Dask.
+
+The engine tests run a tiny study (4 runs of 2 s simulated) on real ``distributed`` clusters:
+one local worker, two, and an existing scheduler; their metrics must agree to the last digit.
+"""
+
+import csv
+import json
+from pathlib import Path
+
+import pytest
+
+from pa_drake.cli import main
+from pa_drake.scenario import ScenarioError
+from pa_drake.sweep import load_sweep, run_study
+from pa_drake.sweep.spec import canonical_path, parse_path, resolve_run, set_path
+
+SIMS = Path(__file__).resolve().parents[1] / "sims"
+
+TINY = f"""
+base: {SIMS / "free_space_short.yaml"}
+duration: 2.0
+grid:
+  task.role_allocation.lambda_1: [0.01, 0.02]
+  segments[0].pattern.frequency: [1.2, 2.4]
+"""
+
+#: Metrics that measure the machine, not the simulation.
+TIMING = {"wall_time", "real_time_factor", "task_time", "peak_rss"}
+
+
+def _write(tmp_path, text, name="sweep.yaml"):
+    f = tmp_path / name
+    f.write_text(text)
+    return f
+
+
+def _physics(outcome) -> dict:
+    return {rid: {k: v for k, v in r["metrics"].items() if k not in TIMING}
+            for rid, r in outcome.results.items() if r["status"] == "ok"}
+
+
+# ------------------------------------------------------------------------------------------
+# The sweep file
+
+def test_paths_parse_in_both_spellings():
+    assert parse_path("segments[0].pattern.size") == ["segments", 0, "pattern", "size"]
+    assert canonical_path("segments.1.pattern.frequency") == "segments[1].pattern.frequency"
+    with pytest.raises(ValueError, match="not a dotted path"):
+        parse_path("task..dmp")
+
+
+def test_set_path_checks_the_schema_and_creates_optional_sections():
+    data = {"segments": [{"pattern": {}}], "task": {}, "table": None}
+    with pytest.raises(ValueError, match="'lambda_9' is not a field of RoleAllocationParams"):
+        set_path(data, "task.role_allocation.lambda_9", 1.0)
+    with pytest.raises(ValueError, match="index 3 is beyond the base scenario's list of 1"):
+        set_path(data, "segments[3].start", 1.0)
+    set_path(data, "table.height", 0.19)
+    assert data["table"]["height"] == 0.19 and data["table"]["normal"] == [0.0, 0.0, 1.0]
+
+
+def test_grid_cases_and_seeds_expand_in_order(tmp_path):
+    f = _write(tmp_path, TINY + """
+cases:
+  - {name: slow big, segments.0.pattern.size: [0.12, 0.12], segments.0.pattern.frequency: 0.8}
+  - name: dc
+    task.oscillators.offset_estimator: dc_law
+    grid: {segments.0.start: [0.0, 0.5]}
+seeds: [0, 3]
+""")
+    study = load_sweep(f)
+    assert len(study.runs) == (4 + 1 + 2) * 2
+    assert [r.run_id for r in study.runs[:2]] == ["0000-s0", "0001-s3"]
+    assert study.runs[8].run_id == "0008-slow-big-s0"
+    assert study.runs[8].overrides == {"segments[0].pattern.size": [0.12, 0.12],
+                                       "segments[0].pattern.frequency": 0.8}
+    assert study.runs[13].overrides == {"task.oscillators.offset_estimator": "dc_law",
+                                        "segments[0].start": 0.5}
+    assert all(not r.error for r in study.runs)
+    assert "seed: 3" in study.runs[1].scenario_yaml
+    assert len({r.scenario_sha256 for r in study.runs}) == len(study.runs)
+
+
+def test_a_duration_keeps_the_segments_that_start_within_it(tmp_path):
+    study = load_sweep(_write(tmp_path, TINY))
+    data = resolve_run({"duration": 45.0, "segments": [{"start": 0.0, "pattern": {}},
+                                                       {"start": 34.0, "pattern": {}}]},
+                       {}, None, None)
+    assert len(data["segments"]) == 2
+    assert all("duration: 2.0" in r.scenario_yaml for r in study.runs)
+    assert all(r.scenario_yaml.count("- start:") == 1 for r in study.runs)
+
+
+@pytest.mark.parametrize("text, message", [
+    (TINY + "  task.role_allocation.lambda_9: [1.0]\n",
+     "grid: 'task.role_allocation.lambda_9': 'lambda_9' is not a field of RoleAllocationParams"),
+    (TINY + "cases:\n  - {segments.5.start: 1.0}\n", "cases[0]: 'segments[5].start': index 5"),
+    (TINY + "seed: [1]\n", "seed is an unknown field of a sweep file"),
+    (TINY + "seeds: [1, 1]\n", "a seed is listed twice"),
+    (TINY.replace("[0.01, 0.02]", "0.01"), "must be a non-empty list of values"),
+    ("base: nowhere.yaml\n", "nowhere.yaml: no such scenario file"),
+    ("grid: {a: [1]}\n", "base = None is invalid"),
+    (TINY + "cases:\n  - {name: x, segments[0].start: 1.0}\n", "must be quoted"),
+])
+def test_a_bad_sweep_file_fails_before_anything_runs(tmp_path, text, message):
+    with pytest.raises(ScenarioError, match=message.replace("[", r"\[").replace(".", r"\.")):
+        load_sweep(_write(tmp_path, text))
+
+
+def test_a_value_out_of_range_makes_that_run_invalid(tmp_path):
+    study = load_sweep(_write(tmp_path, TINY + "cases:\n  - {task.dmp.alpha_y: -1.0}\n"))
+    bad = [r for r in study.runs if r.error]
+    assert len(bad) == 1 and "task.dmp.alpha_y = -1.0 is out of range: must be > 0" in bad[0].error
+
+
+# ------------------------------------------------------------------------------------------
+# Running on Dask
+
+@pytest.fixture(scope="module")
+def serial(tmp_path_factory):
+    tmp = tmp_path_factory.mktemp("sweep")
+    study = load_sweep(_write(tmp, TINY))
+    return study, tmp / "serial", run_study(study, tmp / "serial", workers=1, progress=False)
+
+
+def test_one_and_two_workers_give_the_same_metrics(serial, tmp_path):
+    study, out, one = serial
+    two = run_study(study, tmp_path / "two", workers=2, progress=False)
+    assert one.count("ok") == two.count("ok") == 4
+    assert _physics(one) == _physics(two)
+    rows = list(csv.DictReader((out / "results.csv").open()))
+    assert [r["run_id"] for r in rows] == [r.run_id for r in study.runs]
+    assert {"task.role_allocation.lambda_1", "segments[0].pattern.frequency", "status",
+            "floors_missed", "run_wall_time", "seg0.time_to_automation"} <= set(rows[0])
+    m = json.loads((out / "runs" / "0000" / "metrics.json").read_text())
+    assert m["status"] == "ok" and m["overrides"]["segments[0].pattern.frequency"] == 1.2
+    assert float(rows[0]["seg0.learned_frequency"]) == m["segments"][0]["learned_frequency"]
+    assert (out / "summary.png").stat().st_size > 0
+    assert "| (grid) | 4 | 4 |" in (out / "summary.md").read_text()
+
+
+def test_resume_skips_finished_runs_and_reruns_a_changed_one(serial, tmp_path):
+    study, out, first = serial
+    again = run_study(study, out, workers=1, progress=False)
+    assert again.skipped == 4 and _physics(again) == _physics(first)
+    changed = load_sweep(_write(tmp_path, TINY.replace("[1.2, 2.4]", "[1.2, 2.5]")))
+    redo = run_study(changed, out, workers=1, progress=False)
+    assert redo.skipped == 2 and redo.count("ok") == 4
+
+
+def test_an_existing_scheduler_runs_the_study_and_a_failed_run_is_recorded(serial, tmp_path):
+    """A real LocalCluster started here, used through its address (as --scheduler); one run is
+    made to raise inside its worker, and the study still finishes."""
+    from distributed import Client, LocalCluster
+
+    study, _, one = serial
+    inject = ("import pa_drake.run as r\n_simulate = r.simulate\n"
+              "def simulate(scenario, **kw):\n"
+              "    if scenario.task.role_allocation.lambda_1 == 0.02 and "
+              "scenario.segments[0].pattern.frequency == 2.4:\n"
+              "        raise RuntimeError('injected failure')\n"
+              "    return _simulate(scenario, **kw)\n"
+              "r.simulate = simulate\n")
+    with LocalCluster(n_workers=2, threads_per_worker=1, dashboard_address=None) as cluster, \
+            Client(cluster) as client:
+        client.run(exec, inject, {})
+        out = run_study(study, tmp_path / "remote", scheduler=cluster.scheduler_address,
+                        progress=False)
+    assert out.count("ok") == 3 and out.count("failed") == 1
+    failed = out.results["0003"]
+    assert failed["error"] == "RuntimeError: injected failure"
+    assert json.loads((tmp_path / "remote" / "runs" / "0003" / "failed.json").read_text())[
+        "status"] == "failed"
+    good = _physics(out)
+    assert all(good[k] == _physics(one)[k] for k in ("0000", "0001", "0002"))
+
+
+def test_a_worker_that_dies_is_retried_once(tmp_path):
+    """The first worker process exits in the middle of the run; its nanny restarts it and the run
+    is retried on the fresh process."""
+    import dask
+    from distributed import Client, LocalCluster
+
+    study = load_sweep(_write(tmp_path, TINY.replace("[0.01, 0.02]", "[0.01]").replace(
+        "[1.2, 2.4]", "[2.4]")))
+    kill = "import os, pa_drake.run as r\nr.simulate = lambda *a, **k: os._exit(1)\n"
+    with dask.config.set({"distributed.scheduler.allowed-failures": 1}), \
+            LocalCluster(n_workers=1, threads_per_worker=1, dashboard_address=None) as cluster, \
+            Client(cluster) as client:
+        client.run(exec, kill, {})
+        out = run_study(study, tmp_path / "o", scheduler=cluster.scheduler_address,
+                        progress=False)
+    assert out.count("ok") == 1
+
+
+def test_the_command_line_reports_and_exits_by_outcome(tmp_path, capsys):
+    f = _write(tmp_path, TINY.replace("[0.01, 0.02]", "[0.01]").replace("[1.2, 2.4]", "[2.4]")
+               + "cases:\n  - {name: bad, task.dmp.alpha_y: -1.0}\n")
+    code = main(["sweep", str(f), "--out", str(tmp_path / "o"), "--workers", "1",
+                 "--duration", "1.0", "--quiet"])
+    printed = capsys.readouterr().out
+    assert code == 1, printed
+    assert "2 runs (1 invalid)" in printed and "1 ok" in printed and "1 invalid" in printed
+    assert "duration: 1.0" in (tmp_path / "o" / "runs" / "0000" / "scenario.yaml").read_text()
+    assert main(["sweep", str(tmp_path / "missing.yaml")]) == 2
