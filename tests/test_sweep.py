@@ -204,3 +204,28 @@ def test_the_command_line_reports_and_exits_by_outcome(tmp_path, capsys):
     assert "2 runs (1 invalid)" in printed and "1 ok" in printed and "1 invalid" in printed
     assert "duration: 1.0" in (tmp_path / "o" / "runs" / "0000" / "scenario.yaml").read_text()
     assert main(["sweep", str(tmp_path / "missing.yaml")]) == 2
+
+
+def test_ctrl_c_keeps_the_finished_runs_and_the_same_command_resumes(tmp_path):
+    import signal
+    import subprocess
+    import sys
+    import time
+
+    f = _write(tmp_path, TINY)
+    out = tmp_path / "o"
+    cmd = [sys.executable, "-m", "pa_drake.cli", "sweep", str(f), "--out", str(out),
+           "--workers", "1", "--quiet"]
+    proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    deadline = time.monotonic() + 120
+    while not list(out.glob("runs/*/metrics.json")) and time.monotonic() < deadline:
+        time.sleep(0.2)
+    proc.send_signal(signal.SIGINT)
+    stdout, stderr = proc.communicate(timeout=60)
+    assert proc.returncode == 130, stdout + stderr
+    assert "interrupted: the same command runs the rest" in stderr
+    assert "Traceback" not in stderr
+    done = len(list(csv.DictReader((out / "results.csv").open())))
+    assert 1 <= done < 4
+    again = subprocess.run(cmd, capture_output=True, text=True, timeout=300)
+    assert again.returncode == 0 and f"({done} finished before)" in again.stdout

@@ -26,6 +26,7 @@ import io
 import json
 import os
 import resource
+import signal
 import sys
 import time
 from pathlib import Path
@@ -168,9 +169,16 @@ def dask_client(workers: int, scheduler: str | None, stream=sys.stderr):
         return
     # The dashboard's pages need bokeh; without it only the scheduler's health routes are served.
     dashboard = ":0" if importlib.util.find_spec("bokeh") else None
-    with dask.config.set({"distributed.scheduler.allowed-failures": ALLOWED_FAILURES}):
-        cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
-                               dashboard_address=dashboard, silence_logs=40)
+    # Ctrl-C is the client's to handle: the worker processes start with SIGINT ignored (an
+    # ignored signal stays ignored in a spawned interpreter), so they do not print tracebacks
+    # while the client cancels the study and closes the cluster.
+    previous = signal.signal(signal.SIGINT, signal.SIG_IGN)
+    try:
+        with dask.config.set({"distributed.scheduler.allowed-failures": ALLOWED_FAILURES}):
+            cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
+                                   dashboard_address=dashboard, silence_logs=40)
+    finally:
+        signal.signal(signal.SIGINT, previous)
     with cluster, Client(cluster) as client:
         yield client
 

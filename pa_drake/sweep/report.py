@@ -1,12 +1,13 @@
 """A study's results: ``results.csv`` (one row per run), ``summary.md`` and ``summary.png``.
 
-``results.csv`` columns: ``run_id``, ``case``, ``seed``, every overridden path, ``status``
+``results.csv`` columns: ``run_id``, ``case``, ``group``, ``seed``, every overridden path, ``status``
 (``ok``, ``failed``, ``invalid``), ``floors_missed`` (``; ``-separated, empty when all are met),
 ``error``, ``run_wall_time`` (load, build, simulation and metrics in the worker) [s],
 ``peak_rss_mb`` (the worker's peak memory) and every scalar metric of ``metrics.json``,
 flattened: ``seg1.time_to_automation`` is segment 1's. Floats are written in full precision.
 
-``summary.md`` has one row per case (per study without cases): runs, runs that met every floor,
+``summary.md`` has one row per group of cases (per case where cases have no group; one row for
+a study without cases): runs, runs that met every floor,
 and the median and worst of the main figures, each the worst over a run's segments (or its last
 segment's, with ``summary: last``).
 ``summary.png`` plots each swept parameter against those figures.
@@ -79,7 +80,7 @@ def results_rows(study, results: dict[str, dict]) -> list[dict]:
             continue
         m = r.get("metrics") or {}
         rss = r.get("peak_rss")
-        row = dict(run_id=spec.run_id, case=spec.case, seed=spec.seed)
+        row = dict(run_id=spec.run_id, case=spec.case, group=spec.group, seed=spec.seed)
         row.update({p: spec.overrides.get(p) for p in study.override_paths})
         row.update(status=r["status"], floors_missed="; ".join(m.get("floors_missed", [])),
                    error=r.get("error", ""), run_wall_time=r.get("task_time"),
@@ -112,11 +113,13 @@ def _fmt(value, scale, digits):
 
 
 def summary_markdown(study, results: dict[str, dict]) -> str:
-    """Per case: runs, passes, and the median and worst of each main figure."""
+    """Per group (per case where cases have no group): runs, passes, and the median and worst
+    of each main figure."""
     groups: dict[str, list] = {}
     for spec in study.runs:
         if spec.run_id in results:
-            groups.setdefault(spec.case or "(grid)", []).append(results[spec.run_id])
+            groups.setdefault(spec.group or spec.case or "(grid)", []).append(
+                results[spec.run_id])
     head = ["case", "runs", "ok", "all floors met"] + [
         f"{label} ({unit}) median / worst" for _, label, _, unit, _ in MAIN_FIGURES]
     lines = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
@@ -135,9 +138,12 @@ def summary_markdown(study, results: dict[str, dict]) -> str:
 
 
 def _swept(study) -> list[str]:
-    """Overridden paths with more than one value, and ``case`` if there are several cases."""
+    """Overridden paths with more than one value, and ``group`` or ``case`` if there are
+    several."""
     out = []
-    if len({s.case for s in study.runs}) > 1:
+    if len({s.group for s in study.runs}) > 1:
+        out.append("group")
+    elif len({s.case for s in study.runs}) > 1:
         out.append("case")
     for p in study.override_paths:
         if len({json.dumps(s.overrides.get(p)) for s in study.runs}) > 1:
@@ -199,6 +205,8 @@ def write_summary_plot(study, results: dict[str, dict], path) -> None:
 def _x_values(specs, p):
     if p == "case":
         return [s.case or "(grid)" for s in specs]
+    if p == "group":
+        return [s.group for s in specs]
     if p == "seed":
         return [s.seed for s in specs]
     if p == "run":

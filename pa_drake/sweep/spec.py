@@ -9,7 +9,8 @@ A sweep file names a base scenario and what to vary::
       segments[0].pattern.frequency: [1.2, 2.4]
     cases:                            # optional: explicit override sets, each may have a name
       - {name: slow-big, segments.0.pattern.size: [0.12, 0.12], segments.0.pattern.frequency: 0.8}
-      - name: dc-law                  # a case may carry a grid of its own
+      - name: dc-law                  # a case may carry a grid of its own, and a group
+        group: estimators             # (the summary has a row per group, else per case)
         task.oscillators.offset_estimator: dc_law
         grid: {segments.1.start: [37.0, 37.5, 38.0]}
     seeds: [0, 1, 2]                  # optional: the person's variability seeds
@@ -49,7 +50,7 @@ from pa_drake.scenario import Scenario, ScenarioError, load_scenario, load_scena
 MAX_RUNS = 100_000
 
 _STEP = re.compile(r"([A-Za-z_]\w*)((?:\[\d+\])*)$")
-_RESERVED = ("name", "grid")
+_RESERVED = ("name", "group", "grid")
 
 
 @dataclasses.dataclass
@@ -57,6 +58,7 @@ class SweepCase:
     """One explicit override set; ``grid`` expands it over a product of its own."""
 
     name: str = ""
+    group: str = ""
     overrides: dict[str, Any] = dataclasses.field(default_factory=dict)
     grid: dict[str, list] = dataclasses.field(default_factory=dict)
 
@@ -83,6 +85,7 @@ class RunSpec:
 
     run_id: str
     case: str
+    group: str
     seed: int | None
     overrides: dict[str, Any]
     scenario_yaml: str = ""
@@ -222,14 +225,15 @@ def _grid(raw, where) -> dict[str, list]:
 def _case(raw, where) -> SweepCase:
     if not isinstance(raw, dict):
         _fail(where, f"= {raw!r} is invalid: must be a mapping of dotted paths to values")
-    name = raw.get("name", "")
-    if not isinstance(name, str):
-        _fail(f"{where}.name", f"= {name!r} is invalid: must be a string")
+    name, group = raw.get("name", ""), raw.get("group", "")
+    for key, value in (("name", name), ("group", group)):
+        if not isinstance(value, str):
+            _fail(f"{where}.{key}", f"= {value!r} is invalid: must be a string")
     grid = _grid(raw.get("grid"), f"{where}.grid")
     overrides = _paths({k: v for k, v in raw.items() if k not in _RESERVED}, where)
     for key in overrides.keys() & grid.keys():
         _fail(where, f"{key} is both set and swept in its grid")
-    return SweepCase(name=name, grid=grid, overrides=overrides)
+    return SweepCase(name=name, group=group, grid=grid, overrides=overrides)
 
 
 def _config(raw, where) -> SweepConfig:
@@ -274,13 +278,13 @@ def _slug(text: str) -> str:
     return re.sub(r"[^A-Za-z0-9._-]+", "-", text).strip("-")[:40]
 
 
-def _plan(cfg: SweepConfig) -> list[tuple[str, dict[str, Any]]]:
-    """(case name, overrides) of every run before seeds, in order."""
+def _plan(cfg: SweepConfig) -> list[tuple[str, str, dict[str, Any]]]:
+    """(case name, group, overrides) of every run before seeds, in order."""
     plan = []
     if cfg.grid or not cfg.cases:
-        plan += [("", p) for p in _points(cfg.grid)]
+        plan += [("", "", p) for p in _points(cfg.grid)]
     for case in cfg.cases:
-        plan += [(case.name, {**case.overrides, **p}) for p in _points(case.grid)]
+        plan += [(case.name, case.group, {**case.overrides, **p}) for p in _points(case.grid)]
     return plan
 
 
@@ -308,8 +312,8 @@ def scenario_hash(data: dict) -> str:
     return hashlib.sha256(json.dumps(data, sort_keys=True).encode()).hexdigest()
 
 
-def _spec(run_id, case, seed, overrides, base_data, duration, where) -> RunSpec:
-    spec = RunSpec(run_id=run_id, case=case, seed=seed, overrides=overrides)
+def _spec(run_id, case, group, seed, overrides, base_data, duration, where) -> RunSpec:
+    spec = RunSpec(run_id=run_id, case=case, group=group, seed=seed, overrides=overrides)
     data = resolve_run(base_data, overrides, duration, seed)
     spec.scenario_yaml = yaml.safe_dump(data, sort_keys=False, allow_unicode=True)
     spec.scenario_sha256 = scenario_hash(data)
@@ -355,8 +359,8 @@ def load_sweep(path: str | Path, duration: float | None = None) -> Study:
             except ValueError as e:
                 _fail(path, f"{where}: {e}")
     runs = []
-    for i, ((case, overrides), seed) in enumerate(itertools.product(plan, seeds)):
+    for i, ((case, group, overrides), seed) in enumerate(itertools.product(plan, seeds)):
         run_id = "-".join(p for p in (f"{i:04d}", _slug(case),
                                       "" if seed is None else f"s{seed}") if p)
-        runs.append(_spec(run_id, case, seed, overrides, base_data, duration, path))
+        runs.append(_spec(run_id, case, group, seed, overrides, base_data, duration, path))
     return Study(path=path, config=cfg, base=base, runs=runs)
