@@ -20,6 +20,7 @@ fact sheet, and the controller saturates its command to the same limits.
 """
 
 import dataclasses
+import importlib.resources
 from pathlib import Path
 
 import numpy as np
@@ -51,8 +52,9 @@ from pydrake.multibody.tree import (
     SpatialInertia,
 )
 
-#: Folder of the project's robot models (``models/`` at the repository root).
-MODELS_DIR = Path(__file__).resolve().parents[2] / "models"
+#: Folder of the project's robot models: the package ``pa_drake.models`` (the repository's
+#: ``models/`` folder, installed as package data).
+MODELS_DIR = Path(str(importlib.resources.files("pa_drake.models")))
 #: KUKA LWR4+ authored from the fact sheet.
 ARM_URDF = MODELS_DIR / "lwr4plus.urdf"
 #: Sponge wiping tool with handle, welded to the flange.
