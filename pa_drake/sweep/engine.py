@@ -20,8 +20,8 @@ restarted by its nanny and its run retried once (the scheduler's ``allowed-failu
 """
 
 import contextlib
-import importlib.util
 import dataclasses
+import importlib.util
 import io
 import json
 import os

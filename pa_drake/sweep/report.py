@@ -1,16 +1,15 @@
 """A study's results: ``results.csv`` (one row per run), ``summary.md`` and ``summary.png``.
 
-``results.csv`` columns: ``run_id``, ``case``, ``group``, ``seed``, every overridden path, ``status``
-(``ok``, ``failed``, ``invalid``), ``floors_missed`` (``; ``-separated, empty when all are met),
-``error``, ``run_wall_time`` (load, build, simulation and metrics in the worker) [s],
+``results.csv`` columns: ``run_id``, ``case``, ``group``, ``seed``, every overridden path,
+``status`` (``ok``, ``failed``, ``invalid``), ``floors_missed`` (``; ``-separated, empty when all
+are met), ``error``, ``run_wall_time`` (load, build, simulation and metrics in the worker) [s],
 ``peak_rss_mb`` (the worker's peak memory) and every scalar metric of ``metrics.json``,
 flattened: ``seg1.time_to_automation`` is segment 1's. Floats are written in full precision.
 
-``summary.md`` has one row per group of cases (per case where cases have no group; one row for
-a study without cases): runs, runs that met every floor,
-and the median and worst of the main figures, each the worst over a run's segments (or its last
-segment's, with ``summary: last``).
-``summary.png`` plots each swept parameter against those figures.
+``summary.md`` has one row per group of cases (per case where cases have no group; one row for a
+study without cases): runs, finished runs, runs that met every floor, and the median and worst of
+the main figures, each a run's worst over its segments (or its last segment's, with
+``summary: last``). ``summary.png`` plots each swept parameter against those figures.
 """
 
 import csv
