@@ -18,6 +18,10 @@ import json
 import math
 import statistics
 
+import yaml
+
+from pa_drake.sweep.spec import parse_path
+
 #: Per-run figures of the summary: (key, label, unit scale, unit, digits).
 MAIN_FIGURES = (
     ("time_to_automation", "κ ≥ 0.99 after", 1.0, "s", 1),
@@ -153,27 +157,30 @@ def _swept(study) -> list[str]:
 
 
 def write_summary_plot(study, results: dict[str, dict], path) -> None:
-    """Each swept parameter (columns) against the main figures (rows); ● all floors met,
-    ▲ some floor missed; a run that never reached a figure is drawn at the top, hollow."""
+    """Each swept parameter (columns, its value in each run's scenario) against the main figures
+    (rows, those some run has); ● all floors met, ▲ some floor missed, ○ at the top of the panel:
+    never reached (the figure's segment did not get there)."""
     import matplotlib
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    params = _swept(study)[:6] or ["run"]
-    fig, axes = plt.subplots(len(MAIN_FIGURES), len(params), squeeze=False, sharey="row",
-                             figsize=(3.2 * len(params) + 1.2, 2.3 * len(MAIN_FIGURES)))
     specs = [s for s in study.runs if results.get(s.run_id, {}).get("status") == "ok"]
+    figures = {key: [run_figure(results[s.run_id]["metrics"], key, study.config.summary)
+                     for s in specs] for key, *_ in MAIN_FIGURES}
+    rows = [f for f in MAIN_FIGURES if any(v is not None for v in figures[f[0]])] or [
+        MAIN_FIGURES[0]]
+    params = _swept(study)[:6] or ["run"]
+    fig, axes = plt.subplots(len(rows), len(params), squeeze=False, sharey="row",
+                             figsize=(3.2 * len(params) + 1.2, 2.3 * len(rows) + 0.6))
     for col, p in enumerate(params):
-        labels = _x_values(specs, p)
-        ticks = sorted(set(labels), key=_sort_key)
+        xs = _x_values(specs, p)
+        ticks = sorted(set(xs), key=_sort_key)
         numeric = all(isinstance(x, (int, float)) and not isinstance(x, bool) for x in ticks)
-        for row, (key, label, scale, unit, _) in enumerate(MAIN_FIGURES):
+        for row, (key, label, scale, unit, _) in enumerate(rows):
             ax = axes[row][col]
-            figs = [run_figure(results[s.run_id]["metrics"], key, study.config.summary)
-                    for s in specs]
-            finite = [f * scale for f in figs if f is not None and math.isfinite(f)]
-            top = max(finite) * 1.1 if finite else 1.0
-            for s, x, f in zip(specs, labels, figs):
+            finite = [f * scale for f in figures[key] if f is not None and math.isfinite(f)]
+            top = max(finite) * 1.15 if finite else 1.0
+            for s, x, f in zip(specs, xs, figures[key]):
                 if f is None:
                     continue
                 met = not results[s.run_id]["metrics"].get("floors_missed")
@@ -183,12 +190,14 @@ def write_summary_plot(study, results: dict[str, dict], path) -> None:
                 else:
                     ax.plot(xv, f * scale, "o" if met else "^",
                             color="tab:green" if met else "tab:orange", alpha=0.8)
+            if not finite:
+                ax.set_yticks([top], ["not reached"], fontsize=7)
             if not numeric:
-                ax.set_xticks(range(len(ticks)), [str(t) for t in ticks], rotation=30,
+                ax.set_xticks(range(len(ticks)), [str(t)[:24] for t in ticks], rotation=30,
                               ha="right", fontsize=7)
             if col == 0:
-                ax.set_ylabel(f"{label} ({unit})")
-            if row == len(MAIN_FIGURES) - 1:
+                ax.set_ylabel(f"{label} ({unit})", fontsize=9)
+            if row == len(rows) - 1:
                 ax.set_xlabel(p, fontsize=8)
             ax.grid(alpha=0.3)
     n_bad = sum(1 for s in study.runs if results.get(s.run_id, {}).get("status") not in
@@ -201,7 +210,15 @@ def write_summary_plot(study, results: dict[str, dict], path) -> None:
     plt.close(fig)
 
 
+def _value_at(data, path: str):
+    for step in parse_path(path):
+        data = data[step]
+    return data
+
+
 def _x_values(specs, p):
+    """Each run's value of ``p``: its case, group, seed or id, or the value of that scenario path
+    in the run's resolved scenario (numbers as numbers, anything else as its JSON text)."""
     if p == "case":
         return [s.case or "(grid)" for s in specs]
     if p == "group":
@@ -210,8 +227,9 @@ def _x_values(specs, p):
         return [s.seed for s in specs]
     if p == "run":
         return [s.run_id for s in specs]
-    vals = [s.overrides.get(p) for s in specs]
-    return [v if isinstance(v, (int, float, str)) else json.dumps(v) for v in vals]
+    vals = [_value_at(yaml.safe_load(s.scenario_yaml), p) for s in specs]
+    return [v if isinstance(v, (int, float, str)) and not isinstance(v, bool) else json.dumps(v)
+            for v in vals]
 
 
 def _sort_key(x):
