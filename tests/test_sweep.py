@@ -129,7 +129,8 @@ def test_one_and_two_workers_give_the_same_metrics(serial, tmp_path):
     two = run_study(study, tmp_path / "two", workers=2, progress=False)
     assert one.count("ok") == two.count("ok") == 4
     assert _physics(one) == _physics(two)
-    rows = list(csv.DictReader((out / "results.csv").open()))
+    with (out / "results.csv").open() as f:
+        rows = list(csv.DictReader(f))
     assert [r["run_id"] for r in rows] == [r.run_id for r in study.runs]
     assert {"task.role_allocation.lambda_1", "segments[0].pattern.frequency", "status",
             "floors_missed", "run_wall_time", "seg0.time_to_automation"} <= set(rows[0])
@@ -162,7 +163,8 @@ def test_an_existing_scheduler_runs_the_study_and_a_failed_run_is_recorded(seria
               "        raise RuntimeError('injected failure')\n"
               "    return _simulate(scenario, **kw)\n"
               "r.simulate = simulate\n")
-    with LocalCluster(n_workers=2, threads_per_worker=1, dashboard_address=None) as cluster, \
+    with LocalCluster(n_workers=2, threads_per_worker=1,
+                      dashboard_address="127.0.0.1:0") as cluster, \
             Client(cluster) as client:
         client.run(exec, inject, {})
         out = run_study(study, tmp_path / "remote", scheduler=cluster.scheduler_address,
@@ -186,7 +188,8 @@ def test_a_worker_that_dies_is_retried_once(tmp_path):
         "[1.2, 2.4]", "[2.4]")))
     kill = "import os, pa_drake.run as r\nr.simulate = lambda *a, **k: os._exit(1)\n"
     with dask.config.set({"distributed.scheduler.allowed-failures": 1}), \
-            LocalCluster(n_workers=1, threads_per_worker=1, dashboard_address=None) as cluster, \
+            LocalCluster(n_workers=1, threads_per_worker=1,
+                         dashboard_address="127.0.0.1:0") as cluster, \
             Client(cluster) as client:
         client.run(exec, kill, {})
         out = run_study(study, tmp_path / "o", scheduler=cluster.scheduler_address,
@@ -225,7 +228,8 @@ def test_ctrl_c_keeps_the_finished_runs_and_the_same_command_resumes(tmp_path):
     assert proc.returncode == 130, stdout + stderr
     assert "interrupted: the same command runs the rest" in stderr
     assert "Traceback" not in stderr
-    done = len(list(csv.DictReader((out / "results.csv").open())))
+    with (out / "results.csv").open() as f:
+        done = len(list(csv.DictReader(f)))
     assert 1 <= done < 4
     again = subprocess.run(cmd, capture_output=True, text=True, timeout=300)
     assert again.returncode == 0 and f"({done} finished before)" in again.stdout

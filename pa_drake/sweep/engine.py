@@ -167,8 +167,9 @@ def dask_client(workers: int, scheduler: str | None, stream=sys.stderr):
         with Client(scheduler, timeout="10s") as client:
             yield client
         return
-    # The dashboard's pages need bokeh; without it only the scheduler's health routes are served.
-    dashboard = ":0" if importlib.util.find_spec("bokeh") else None
+    # On this machine only; the dashboard's pages need bokeh (without it the HTTP server serves
+    # only the health routes), on a free port.
+    dashboard = "127.0.0.1:0"
     # Ctrl-C is the client's to handle: the worker processes start with SIGINT ignored (an
     # ignored signal stays ignored in a spawned interpreter), so they do not print tracebacks
     # while the client cancels the study and closes the cluster.
@@ -176,7 +177,8 @@ def dask_client(workers: int, scheduler: str | None, stream=sys.stderr):
     try:
         with dask.config.set({"distributed.scheduler.allowed-failures": ALLOWED_FAILURES}):
             cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
-                                   dashboard_address=dashboard, silence_logs=40)
+                                   host="127.0.0.1", dashboard_address=dashboard,
+                                   silence_logs=40)
     finally:
         signal.signal(signal.SIGINT, previous)
     with cluster, Client(cluster) as client:
