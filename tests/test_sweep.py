@@ -108,6 +108,13 @@ def test_a_bad_sweep_file_fails_before_anything_runs(tmp_path, text, message):
         load_sweep(_write(tmp_path, text))
 
 
+def test_a_sweep_file_that_is_not_text_gets_one_line(tmp_path):
+    f = tmp_path / "sweep.yaml"
+    f.write_bytes(b"base: \xff\xfe\n")
+    with pytest.raises(ScenarioError, match="cannot be read as UTF-8 text"):
+        load_sweep(f)
+
+
 def test_a_value_out_of_range_makes_that_run_invalid(tmp_path):
     study = load_sweep(_write(tmp_path, TINY + "cases:\n  - {task.dmp.alpha_y: -1.0}\n"))
     bad = [r for r in study.runs if r.error]

@@ -335,7 +335,11 @@ def load_sweep(path: str | Path, duration: float | None = None) -> Study:
     if not path.is_file():
         raise ScenarioError(f"{path}: no such sweep file")
     try:
-        raw = yaml_load_data(path.read_text())
+        text = path.read_text(encoding="utf-8")
+    except (OSError, UnicodeDecodeError) as e:
+        raise ScenarioError(f"{path}: cannot be read as UTF-8 text: {e}") from None
+    try:
+        raw = yaml_load_data(text)
     except Exception as e:
         hint = (" (a key like segments[0].x inside {...} must be quoted, or written "
                 "segments.0.x)" if "flow mapping" in str(e) else "")
