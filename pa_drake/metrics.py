@@ -27,6 +27,8 @@ Definitions (SI units; a figure that does not apply is ``None``, written as JSON
   ``in_plane_force_rms``/``_max`` (‖in-plane F_h‖: the friction the robot feels),
   ``in_plane_error_rms``/``_max`` (‖p − p_d‖ on the learned axes), ``contact_time`` (first
   contact) and ``autonomous_path_rms`` (largest over the segments).
+* ``safety``, ``safety_events`` — the safety monitor's figures (torque-saturation time, peak
+  joint speed against its limit, each breach), :func:`pa_drake.safety.safety_metrics`.
 * ``floors_missed`` — the floors of :func:`floors_missed` the run misses, one line each (empty
   when it meets them all).
 """
@@ -36,6 +38,7 @@ import math
 import numpy as np
 
 from pa_drake.operator import IntendedPath
+from pa_drake.safety import safety_metrics, safety_summary
 from pa_drake.scenario import PLANES, Scenario
 
 AUTOMATED = 0.99
@@ -146,6 +149,7 @@ def run_metrics(scenario: Scenario, signals: dict, wall_time: float) -> dict:
     )
     if force_axis is not None and "normal_force" in signals:
         out.update(wiping_metrics(scenario, signals, segments))
+    out.update(safety_metrics(signals))
     out["floors_missed"] = floors_missed(scenario, out)
     return out
 
@@ -333,4 +337,6 @@ def summary_text(metrics: dict) -> str:
             f"{_fmt(m['in_plane_force_max'])}), in-plane error RMS "
             f"{_fmt(m['in_plane_error_rms'], 1e3)} mm (max {_fmt(m['in_plane_error_max'], 1e3)})"
             f", first contact at {_fmt(m['contact_time'], 1, 3)} s")
+    if metrics.get("safety") is not None:
+        lines.append(safety_summary(metrics))
     return "\n".join(lines)

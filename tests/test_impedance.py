@@ -19,7 +19,8 @@ F = 10.0
 HOME_TIP = home_tool_pose(add_arm_world(DiagramBuilder())).translation()
 
 INPUTS = {"robot_state": 14, "desired_position": 3, "desired_velocity": 3,
-          "desired_acceleration": 3, "variable_stiffness": 3, "force_feedforward": 3}
+          "desired_acceleration": 3, "variable_stiffness": 3, "force_feedforward": 3,
+          "safety_stop": 1}
 OUTPUTS = {"joint_torque": 7, "tank_energy": 1, "stiffness_scale": 1, "tool_position": 3,
            "tool_velocity": 3, "fallback_active": 1, "translational_damping": 3}
 

@@ -15,9 +15,11 @@ Each case is a short free-space scenario (learned axes x, y; z held by the fixed
   κ_r ≤ (κ/f_r + f_min)(1 − ‖p̃‖/λ₁), so κ can only settle high where the DMP tracks the person
   within λ₁ with little force, i.e. where the movement is (locally) reproduced.
 * ``joint_limit``: the person pulls the tool towards the robot's base with the full 60 N (a
-  target 5 cm from the base axis): the elbow folds onto its joint limit; the plant's limit
-  stops it (measured margin 0°, a torque change of 13 N·m within 5 ms at the impact, speed
-  ≤ 0.9 m/s); torques finite and within the limits, no fallback.
+  target 5 cm from the base axis): the elbow folds faster than A4's speed limit (2.24 against
+  2.23 rad/s at 0.30 s): the safety monitor (pa_drake.safety) stops the arm in the
+  controller's fallback, and the person pulls a compliant arm onto its joint limit, which the
+  plant's limit stops; torques finite and within the limits. (``pa-drake run`` refuses this
+  scenario before simulating: the target is out of the arm's reach.)
 * ``singularity``: the person pulls the tool out to x = 1.0 m, beyond the reach (stretched arm):
   the arm stops at x ≈ 0.81 m, torques ≤ 37 % of the limits, finite (Λ is regularised).
 * ``let_go``: the person lets go 5 s into the first demonstration, with κ still ≈ 0.04. The
@@ -38,6 +40,7 @@ import pytest
 
 from pa_drake.robot.plant import POSITION_LIMITS, TORQUE_LIMITS
 from pa_drake.run import simulate
+from pa_drake.safety import safety_metrics
 from pa_drake.scenario import load_scenario_text
 
 FULL = os.environ.get("PA_DRAKE_ROBUSTNESS_FULL", "0") != "0"
@@ -70,7 +73,7 @@ def _run(name, duration):
             f"  - start: 0\n    pattern: {PATTERNS[name]}\n"
             f"    release: {RELEASE.get(name, '{rule: never}')}\n")
     scenario = load_scenario_text(text, name)
-    sim, signals, _ = simulate(scenario, progress=False)
+    sim, signals, _ = simulate(scenario, progress=False, stop_after_breach=None)
     dmp = sim.systems["dmp"]
     signals["final_weights"] = dmp.weights(dmp.GetMyContextFromRoot(sim.simulator.get_context()))
     return scenario, signals
@@ -89,12 +92,21 @@ def test_misbehaving_person(name, duration):
     # Stable and bounded, whatever the person does.
     assert np.all(np.isfinite(tau)) and np.all(np.isfinite(s["robot_state"]))
     assert np.all(np.abs(tau) <= TORQUE_LIMITS + 1e-9)
-    assert s["fallback_active"].max() == 0.0
+    events = safety_metrics(s)["safety_events"]
+    if name == "joint_limit":
+        # The elbow folding onto its stop is faster than A4's 128 deg/s: the safety monitor
+        # stops the arm (the controller's fallback) and the person's pull meets a compliant arm.
+        assert events and {e["kind"] for e in events} <= {"joint_velocity", "joint_position"}
+        assert s["fallback_active"].max() == 1.0
+    else:
+        assert events == [] and s["fallback_active"].max() == 0.0
     assert np.all(np.abs(q) <= POSITION_LIMITS + np.radians(0.5))
     e = s["tank_energy"]
     assert e.min() >= 0.0 and e.max() <= scenario.task.tank.capacity
     assert speed.max() < 1.5
-    assert np.abs(tool[:, 2] - tool[0, 2]).max() < 0.02       # z held
+    # z held by the impedance (up to a safety stop: the fallback holds no pose).
+    held = t < events[0]["time"] if events else np.ones_like(t, dtype=bool)
+    assert np.abs(tool[held, 2] - tool[0, 2]).max() < 0.02
     osc = scenario.task.oscillators
     assert osc.min_frequency <= omega.min() and omega.max() <= osc.max_frequency
     assert np.all(np.isfinite(s["final_weights"]))

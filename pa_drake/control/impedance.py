@@ -70,7 +70,8 @@ Safe fallback. If any input (robot state, desired position/velocity/acceleration
 feed-forward) is not finite, no impedance term is computed: the torque is gravity compensation
 plus joint damping d_j = rate·M_jj(HOME_Q) (``ImpedanceParams.fallback_damping_rate``), or, when
 the robot state itself is not finite, the last gravity torque computed from a finite state;
-``fallback_active`` reads 1 and the tank is frozen. With ``fallback_mode = "latch"`` (default)
+``fallback_active`` reads 1 and the tank is frozen. A nonzero ``safety_stop`` input (a breach of
+the arm's limits, :mod:`pa_drake.safety`) selects the same fallback. With ``fallback_mode = "latch"`` (default)
 the controller stays in the fallback until its context is reset.
 
 External force estimate. With ``estimate_external_force=True`` (as in the diagram) the tick
@@ -144,6 +145,8 @@ class TankImpedanceController(LeafSystem):
         variable_stiffness (3): diagonal of K_v, N/m, routed through the tank (β_r, eq 20);
             negative entries are treated as 0, entries above ``max_stiffness`` are clamped.
         force_feedforward (3): F_f of eqs (26)–(27), N; zero if not connected.
+        safety_stop (1): nonzero requests the safe fallback (a safety monitor's latched stop,
+            :mod:`pa_drake.safety`); never stops if not connected.
 
     Output ports (each a discrete-state group, so none depends directly on an input):
         joint_torque (7): the torque command, saturated to the joint torque limits, N·m.
@@ -282,6 +285,8 @@ class TankImpedanceController(LeafSystem):
         self._in_ad = self.DeclareVectorInputPort("desired_acceleration", 3)
         self._in_kv = self.DeclareVectorInputPort("variable_stiffness", 3)
         self._in_ff = self.DeclareVectorInputPort("force_feedforward", 3)
+        # A safety monitor's stop request (pa_drake.safety); unconnected: never stops.
+        self._in_stop = self.DeclareVectorInputPort("safety_stop", 1)
 
         self._g_tau = self.DeclareDiscreteState(n)
         self._g_energy = self.DeclareDiscreteState(
@@ -451,7 +456,9 @@ class TankImpedanceController(LeafSystem):
         estimate = self._estimate and integrate
         if estimate:
             self._estimate_force(context, ds, x, math.isfinite(state_sum))
-        if not math.isfinite(total) or (self._latch and in_fallback):
+        stop = (self._in_stop.HasValue(context)
+                and self._in_stop.EvalBasicVector(context).GetAtIndex(0) != 0.0)
+        if not math.isfinite(total) or (self._latch and in_fallback) or stop:
             self._fallback(context, ds, x, mem, estimate)
             return _SUCCEEDED
 

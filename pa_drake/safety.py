@@ -1,0 +1,276 @@
+"""Safety monitor of the arm: the LWR4+'s joint limits, tool speed and workspace.
+
+:class:`SafetyMonitor` watches, at every control tick, what a real arm's controller watches and
+latches a stop on the first breach; its ``safety_stop`` output goes to the impedance
+controller's ``safety_stop`` input, which then holds the safe fallback (gravity compensation
+plus joint damping, :mod:`pa_drake.control.impedance`). The limits (:class:`SafetyLimits`):
+
+* joint position: |q_j| ≤ q_max,j + ``position_tolerance`` (fact sheet: ±170/120 deg; the
+  plant's joint-limit constraint is the mechanical stop, the tolerance its compliance, so a
+  breach means the stop was overrun);
+* joint speed: |q̇_j| ≤ q̇_max,j (fact sheet: 110–204 deg/s);
+* joint torque: the command is saturated to τ_max,j by the controller (fact sheet: 38–176 N·m);
+  a joint held at its limit for ``saturation_hold`` s without a break is a breach (the arm can
+  no longer follow its command);
+* tool speed: ‖ṗ‖ ≤ ``tool_speed`` m/s;
+* workspace: the tool tip stays on the free side of a floor plane, n·p ≥ ``floor_offset``
+  (the mounting plane z = 0 without a table; with a table, its lowest surface over the run less
+  ``penetration``).
+
+Every tick also accumulates the time any joint's torque is saturated and the peak |q̇_j| of
+each joint and of ‖ṗ‖ (``torque_saturation_time``, ``peak_joint_speed``,
+``peak_tool_speed``), reported by every run's metrics.
+
+State (all in the Context; the update is an unrestricted periodic event at the control period):
+discrete groups ``stop`` (1: 0 or 1, latched), ``saturated_for`` (7: s each joint has been at its
+torque limit without a break), ``saturation_time`` (1: s), ``peak_joint_speed`` (7: rad/s),
+``peak_tool_speed`` (1: m/s); abstract ``events``: a tuple of breaches, each a dict
+``{time, kind, joint, value, limit, unit}`` (the first breach of each kind and joint).
+
+Input ports: ``robot_state`` (14: q rad, q̇ rad/s), ``joint_torque`` (7: the command, N·m),
+``tool_position`` (3: m), ``tool_velocity`` (3: m/s). Output port: ``safety_stop`` (1), a state
+output (no direct feedthrough).
+"""
+
+import dataclasses
+import math
+
+import numpy as np
+from pydrake.common.value import AbstractValue
+from pydrake.systems.framework import EventStatus, LeafSystem
+
+from pa_drake.robot.plant import POSITION_LIMITS, TORQUE_LIMITS, VELOCITY_LIMITS
+
+#: Kinds of breach, as written in ``events`` and metrics.json's ``safety_events``.
+KINDS = ("joint_position", "joint_velocity", "joint_torque", "tool_speed", "workspace")
+
+
+@dataclasses.dataclass(frozen=True)
+class SafetyLimits:
+    """What the monitor checks (SI units).
+
+    Attributes:
+        position_limits: |q_j| limits (7), rad (fact sheet).
+        velocity_limits: |q̇_j| limits (7), rad/s (fact sheet).
+        torque_limits: |τ_j| limits (7), N·m (fact sheet; the controller saturates to them).
+        position_tolerance: overrun of a joint's position limit that counts as a breach, rad.
+        saturation_hold: longest a joint may stay at its torque limit without a break, s.
+        tool_speed: largest tool-tip speed, m/s.
+        floor_normal: unit normal of the workspace floor plane (3).
+        floor_offset: the tool tip must keep floor_normal·p ≥ floor_offset, m.
+    """
+
+    position_limits: tuple = tuple(POSITION_LIMITS)
+    velocity_limits: tuple = tuple(VELOCITY_LIMITS)
+    torque_limits: tuple = tuple(TORQUE_LIMITS)
+    #: 1 deg: the plant's joint-limit constraint lets a joint in by a fraction of a degree when
+    #: the person drives the elbow onto its stop with 60 N.
+    position_tolerance: float = math.radians(1.0)
+    #: 0.1 s: a hundred control periods at the limit; the normal runs never saturate at all.
+    saturation_hold: float = 0.1
+    #: 1.5 m/s: three times the fastest movement the person teaches in the tests (0.5 m/s, an
+    #: 8 Hz shake of 1 cm), above the 0.88 m/s of the elbow folding onto its joint limit
+    #: (docs/robustness.md) and below the 2.7 m/s of a tool thrown out by a misplaced table.
+    tool_speed: float = 1.5
+    floor_normal: tuple = (0.0, 0.0, 1.0)
+    floor_offset: float = 0.0
+    #: How far below the lowest table surface the tool tip may go (m): the sponge compresses
+    #: ≈1 mm at 10 N; 2 cm is what a force law overrunning the table gives.
+    penetration: float = 0.02
+
+    @classmethod
+    def for_scenario(cls, scenario) -> "SafetyLimits":
+        """The limits of a scenario: the floor is its table's lowest surface over the run less
+        ``penetration`` (every drop included), else the mounting plane z = 0."""
+        table = getattr(scenario, "table", None)
+        if table is None:
+            return cls()
+        n = np.asarray(table.unit_normal(), dtype=float)
+        lowest = max((d.depth for d in table.drops), default=0.0)
+        # The table top at rest passes through (0, 0, height) along its normal.
+        offset = float(n[2] * table.height) - lowest - cls.penetration
+        return cls(floor_normal=tuple(float(c) for c in n), floor_offset=offset)
+
+
+class SafetyMonitor(LeafSystem):
+    """Latches a stop on the first breach of :class:`SafetyLimits` and records every first
+    breach (time s, kind, joint index or -1, value, limit, unit); see the module docstring."""
+
+    def __init__(self, limits: SafetyLimits | None = None, time_step: float = 1e-3):
+        super().__init__()
+        if not (time_step > 0 and math.isfinite(time_step)):
+            raise ValueError(f"time_step = {time_step!r} is out of range: must be > 0 s")
+        self._limits = limits or SafetyLimits()
+        lim = self._limits
+        self._dt = float(time_step)
+        self._q_max = np.asarray(lim.position_limits, dtype=float) + lim.position_tolerance
+        self._v_max = np.asarray(lim.velocity_limits, dtype=float)
+        # The controller clips to exactly τ_max; 1e-9 relative absorbs the rounding of the clip.
+        self._tau_sat = np.asarray(lim.torque_limits, dtype=float) * (1.0 - 1e-9)
+        self._n = np.asarray(lim.floor_normal, dtype=float)
+        self.DeclareVectorInputPort("robot_state", 14)
+        self.DeclareVectorInputPort("joint_torque", 7)
+        self.DeclareVectorInputPort("tool_position", 3)
+        self.DeclareVectorInputPort("tool_velocity", 3)
+        self._g_stop = self.DeclareDiscreteState(1)
+        self._g_saturated_for = self.DeclareDiscreteState(7)
+        self._g_saturation_time = self.DeclareDiscreteState(1)
+        self._g_peak_joint_speed = self.DeclareDiscreteState(7)
+        self._g_peak_tool_speed = self.DeclareDiscreteState(1)
+        self._a_events = self.DeclareAbstractState(AbstractValue.Make(()))
+        self.DeclareStateOutputPort("safety_stop", self._g_stop)
+        self.DeclarePeriodicUnrestrictedUpdateEvent(self._dt, 0.0, self._update)
+
+    @property
+    def limits(self) -> SafetyLimits:
+        return self._limits
+
+    def _update(self, context, state):
+        x = self.get_input_port(0).Eval(context)
+        tau = self.get_input_port(1).Eval(context)
+        p = self.get_input_port(2).Eval(context)
+        pdot = self.get_input_port(3).Eval(context)
+        q, v = x[:7], x[7:]
+        speed = np.abs(v)
+        tool_speed = math.sqrt(float(pdot.dot(pdot)))
+        saturated = np.abs(tau) >= self._tau_sat
+        ds = state.get_mutable_discrete_state()
+        sat_for = context.get_discrete_state(self._g_saturated_for).value()
+        sat_for = np.where(saturated, sat_for + self._dt, 0.0)
+        ds.get_mutable_vector(self._g_saturated_for).SetFromVector(sat_for)
+        if saturated.any():
+            total = ds.get_mutable_vector(self._g_saturation_time)
+            total.SetAtIndex(0, total.GetAtIndex(0) + self._dt)
+        peak = context.get_discrete_state(self._g_peak_joint_speed).value()
+        if (speed > peak).any():
+            ds.get_mutable_vector(self._g_peak_joint_speed).SetFromVector(np.maximum(peak, speed))
+        peak_tool = ds.get_mutable_vector(self._g_peak_tool_speed)
+        if tool_speed > peak_tool.GetAtIndex(0):
+            peak_tool.SetAtIndex(0, tool_speed)
+
+        lim = self._limits
+        height = float(self._n.dot(p))
+        finite = math.isfinite(float(x.sum()) + height + tool_speed)
+        breach = (not finite or (np.abs(q) > self._q_max).any() or (speed > self._v_max).any()
+                  or (sat_for > lim.saturation_hold).any() or tool_speed > lim.tool_speed
+                  or height < lim.floor_offset)
+        if not breach:
+            return EventStatus.Succeeded()
+        t = context.get_time()
+        found = []
+        for j in np.flatnonzero(~(np.abs(q) <= self._q_max)):
+            found.append(("joint_position", int(j), float(q[j]), float(self._q_max[j]), "rad"))
+        for j in np.flatnonzero(~(speed <= self._v_max)):
+            found.append(("joint_velocity", int(j), float(v[j]), float(self._v_max[j]),
+                          "rad/s"))
+        for j in np.flatnonzero(sat_for > lim.saturation_hold):
+            found.append(("joint_torque", int(j), float(tau[j]), float(lim.torque_limits[j]),
+                          "N·m"))
+        if not tool_speed <= lim.tool_speed:
+            found.append(("tool_speed", -1, tool_speed, lim.tool_speed, "m/s"))
+        if not height >= lim.floor_offset:
+            found.append(("workspace", -1, height, lim.floor_offset, "m"))
+        events = context.get_abstract_state(self._a_events).get_value()
+        seen = {(e["kind"], e["joint"]) for e in events}
+        new = tuple(dict(time=t, kind=k, joint=j, value=val, limit=limit, unit=unit)
+                    for k, j, val, limit, unit in found if (k, j) not in seen)
+        if new:
+            state.get_mutable_abstract_state(self._a_events).set_value(events + new)
+        ds.get_mutable_vector(self._g_stop).SetAtIndex(0, 1.0)
+        return EventStatus.Succeeded()
+
+    # Reading a context ----------------------------------------------------------------------
+
+    def stopped(self, context) -> bool:
+        """Whether the stop is latched in this (the monitor's) context."""
+        return context.get_discrete_state(self._g_stop).GetAtIndex(0) != 0.0
+
+    def report(self, context) -> dict:
+        """The monitor's figures in this context: ``stopped``, ``events`` (list of dicts),
+        ``torque_saturation_time`` (s), ``peak_joint_speed`` (7, rad/s), ``joint_speed_limit``
+        (7, rad/s), ``peak_joint_speed_ratio`` (largest peak/limit), ``peak_tool_speed`` (m/s)
+        and ``tool_speed_limit`` (m/s)."""
+        peak = context.get_discrete_state(self._g_peak_joint_speed).value().copy()
+        return dict(
+            stopped=self.stopped(context),
+            events=[dict(e) for e in context.get_abstract_state(self._a_events).get_value()],
+            torque_saturation_time=float(
+                context.get_discrete_state(self._g_saturation_time).GetAtIndex(0)),
+            peak_joint_speed=[float(s) for s in peak],
+            joint_speed_limit=[float(s) for s in self._v_max],
+            peak_joint_speed_ratio=float(np.max(peak / self._v_max)),
+            peak_tool_speed=float(context.get_discrete_state(self._g_peak_tool_speed)
+                                  .GetAtIndex(0)),
+            tool_speed_limit=float(self._limits.tool_speed))
+
+
+def describe_event(event: dict) -> str:
+    """One line for a breach, e.g. ``t = 3.214 s: joint_velocity of joint A4 = 2.61 rad/s,
+    limit 2.23 rad/s``."""
+    what = event["kind"] + (f" of joint A{event['joint'] + 1}" if event["joint"] >= 0 else "")
+    return (f"t = {event['time']:.3f} s: {what} = {event['value']:.4g} {event['unit']}, "
+            f"limit {event['limit']:.4g} {event['unit']}")
+
+
+def report_signals(report: dict) -> dict:
+    """A :meth:`SafetyMonitor.report` as arrays for the signals (``signals.npz``):
+    ``safety_events`` (K × 5: time s, kind index into KINDS, joint or -1, value, limit),
+    ``safety_peak_joint_speed`` and ``safety_joint_speed_limit`` (7, rad/s),
+    ``safety_torque_saturation_time`` (1, s), ``safety_peak_tool_speed`` and
+    ``safety_tool_speed_limit`` (1, m/s)."""
+    events = np.array([[e["time"], KINDS.index(e["kind"]), e["joint"], e["value"], e["limit"]]
+                       for e in report["events"]], dtype=float).reshape(-1, 5)
+    return dict(safety_events=events,
+                safety_peak_joint_speed=np.asarray(report["peak_joint_speed"]),
+                safety_joint_speed_limit=np.asarray(report["joint_speed_limit"]),
+                safety_torque_saturation_time=np.array([report["torque_saturation_time"]]),
+                safety_peak_tool_speed=np.array([report["peak_tool_speed"]]),
+                safety_tool_speed_limit=np.array([report["tool_speed_limit"]]))
+
+
+_UNITS = {"joint_position": "rad", "joint_velocity": "rad/s", "joint_torque": "N·m",
+          "tool_speed": "m/s", "workspace": "m"}
+
+
+def safety_metrics(signals: dict) -> dict:
+    """The run's safety figures from its signals (:func:`report_signals`):
+
+    * ``safety``: ``torque_saturation_time`` (s any joint's torque was at its limit),
+      ``peak_joint_speed`` and ``joint_speed_limit`` (7, rad/s), ``peak_joint_speed_ratio``
+      (largest peak/limit, -), ``peak_tool_speed``, ``tool_speed_limit`` (m/s), ``stopped``;
+    * ``safety_events``: each breach ``{time, kind, joint (A1 = 0, -1: none), value, limit,
+      unit}``.
+
+    Both ``None`` when the signals carry no monitor.
+    """
+    if "safety_peak_joint_speed" not in signals:
+        return dict(safety=None, safety_events=None)
+    peak = np.asarray(signals["safety_peak_joint_speed"], dtype=float)
+    limit = np.asarray(signals["safety_joint_speed_limit"], dtype=float)
+    events = [dict(time=float(r[0]), kind=KINDS[int(r[1])], joint=int(r[2]), value=float(r[3]),
+                   limit=float(r[4]), unit=_UNITS[KINDS[int(r[1])]])
+              for r in np.asarray(signals["safety_events"], dtype=float).reshape(-1, 5)]
+    return dict(
+        safety=dict(torque_saturation_time=float(signals["safety_torque_saturation_time"][0]),
+                    peak_joint_speed=peak.tolist(), joint_speed_limit=limit.tolist(),
+                    peak_joint_speed_ratio=float(np.max(peak / limit)),
+                    peak_tool_speed=float(signals["safety_peak_tool_speed"][0]),
+                    tool_speed_limit=float(signals["safety_tool_speed_limit"][0]),
+                    stopped=bool(events)),
+        safety_events=events)
+
+
+def safety_summary(metrics: dict) -> str:
+    """One line: torque-saturation time, peak joint speed against its limit, peak tool speed,
+    and the breaches (none, or the first)."""
+    s = metrics["safety"]
+    peak = np.asarray(s["peak_joint_speed"])
+    limit = np.asarray(s["joint_speed_limit"])
+    j = int(np.argmax(peak / limit))
+    events = metrics.get("safety_events") or []
+    tail = (f"{len(events)} breach(es), first {describe_event(events[0])}" if events
+            else "no breach")
+    return (f"safety: torque saturated {s['torque_saturation_time']:.3f} s, peak joint speed "
+            f"{100 * s['peak_joint_speed_ratio']:.0f} % of its limit (A{j + 1} {peak[j]:.2f} of "
+            f"{limit[j]:.2f} rad/s), peak tool speed {s['peak_tool_speed']:.2f} m/s (limit "
+            f"{s['tool_speed_limit']:g}); {tail}")
