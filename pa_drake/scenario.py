@@ -37,6 +37,7 @@ See the README for every field.
 
 import dataclasses
 import math
+import re
 import types
 import typing
 from pathlib import Path
@@ -156,11 +157,14 @@ class OperatorParams(Params):
 
     stiffness: float = param(
         1000.0, "k_h", "N/m", "stiffness of the human arm holding the handle",
-        source="chosen: within the 300-1500 N/m of measured human arm endpoint stiffness", gt=0)
+        source="chosen: within the 300-1500 N/m of measured human arm endpoint stiffness; "
+        "upper bound: the sampled loop (S1) at the home pose stable (pa_drake.feasibility), "
+        "≤ 2.05e6 with the other defaults", gt=0)
     damping: float = param(
         55.0, "d_h", "N·s/m", "damping of the human arm holding the handle",
         source="chosen: damping ratio d_h / (2 √(k_h m)) = 0.50 with k_h = 1000 N/m and the "
-        "arm's ≈3 kg Cartesian inertia", ge=0)
+        "arm's ≈3 kg Cartesian inertia; upper bound: (S1) stable (pa_drake.feasibility), "
+        "≤ 1080 with the other defaults", ge=0)
     relaxed_stiffness: float = param(
         300.0, "-", "N/m", "arm stiffness of the person once the robot leads (κ ≥ the release "
         "level): people relax their grip on a partner that takes over",
@@ -339,6 +343,21 @@ class Scenario:
     faults: FaultConfig | None = None
 
 
+#: Longest simulated duration [s]: the loggers keep ≈ 82 kB per simulated second (the 600 s soak
+#: held 49.4 MB of samples), and collecting, saving and plotting copy them about three times, so
+#: 1800 s needs ≈ 0.45 GB.
+MAX_DURATION = 1800.0
+#: Most segments in a scenario: the plots draw one panel per segment (a 100-panel figure is
+#: ≈ 30 000 px tall at 100 dpi), and each segment is a demonstration of ≥ 1 s in practice.
+MAX_SEGMENTS = 100
+#: Largest scenario file [bytes]: a hundred segments take ≈ 30 kB; 1 MB is far beyond any.
+MAX_FILE_BYTES = 1_000_000
+#: Bound on the oscillators' Fourier learning step η·dt·(M + 1) (eqs 9-10 by explicit Euler):
+#: the estimate p̂ moves by η dt (Σ_c cos² cφ + Σ_c sin² cφ) e ≤ η dt (M + 1) e per step, so at
+#: 1 the error e shrinks without overshoot and at 2 it diverges (η = 1e4 gave NaN).
+MAX_LEARNING_STEP = 1.0
+
+
 def _fail(where: str, message: str):
     raise ScenarioError(f"{where}: {message}")
 
@@ -355,6 +374,13 @@ def validate_scenario(scenario: Scenario, where: str = "scenario") -> Scenario:
 def _validate(s: Scenario) -> None:
     if not (math.isfinite(s.duration) and s.duration > 0):
         raise ParameterError(f"duration = {s.duration!r} is out of range: must be > 0 s")
+    if s.duration > MAX_DURATION:
+        raise ParameterError(f"duration = {s.duration!r} is out of range: must be <= "
+                             f"{MAX_DURATION:g} s (the logged signals of a longer run do not fit "
+                             "in memory)")
+    if len(s.segments) > MAX_SEGMENTS:
+        raise ParameterError(f"segments is invalid: {len(s.segments)} segments, at most "
+                             f"{MAX_SEGMENTS} (the plots draw one panel each)")
     t = s.task
     if not t.learned_axes or len(set(t.learned_axes)) != len(t.learned_axes) or any(
             a not in AXES for a in t.learned_axes):
@@ -369,6 +395,7 @@ def _validate(s: Scenario) -> None:
                              "[0.0001, 0.005] s")
     for name in ("oscillators", "dmp", "role_allocation", "tank", "impedance", "force_control"):
         getattr(t, name).validate(f"task.{name}")
+    _check_learning_step(t.oscillators, t.time_step)
     s.operator.validate("operator")
     if s.table is not None:
         s.table.validate("table")
@@ -424,6 +451,30 @@ def _validate(s: Scenario) -> None:
                 f"task.force_controlled_axis = {fa!r} (the pattern lies on the surface)")
 
 
+def _check_learning_step(osc, dt: float) -> None:
+    """η·dt·(M + 1) ≤ MAX_LEARNING_STEP, with η the Fourier learning constant the oscillators
+    use: ``learning_rate`` in the paper's form, η_n ω_max in the normalized form."""
+    M = int(osc.num_harmonics)
+    if getattr(osc, "coupling_form", "paper") == "normalized":
+        eta = osc.normalized_learning_rate * osc.max_frequency
+        field, value, what = "normalized_learning_rate", osc.normalized_learning_rate, \
+            "η_n·max_frequency"
+    else:
+        eta, field, value, what = osc.learning_rate, "learning_rate", osc.learning_rate, "η"
+    step = eta * dt * (M + 1)
+    if step > MAX_LEARNING_STEP:
+        raise ParameterError(
+            f"task.oscillators.{field} = {value!r} is out of range: the learning step "
+            f"{what}·time_step·(num_harmonics + 1) = {step:.3g} must be <= "
+            f"{MAX_LEARNING_STEP:g} (eqs 9-10 by explicit Euler diverge above 2)")
+    if osc.learning_rate * dt * (M + 1) > MAX_LEARNING_STEP:
+        raise ParameterError(
+            f"task.oscillators.learning_rate = {osc.learning_rate!r} is out of range: the "
+            f"learning step η·time_step·(num_harmonics + 1) = "
+            f"{osc.learning_rate * dt * (M + 1):.3g} must be <= {MAX_LEARNING_STEP:g} (eqs 9-10 "
+            "by explicit Euler diverge above 2)")
+
+
 def _type_name(tp) -> str:
     if dataclasses.is_dataclass(tp):
         return f"a mapping ({tp.__name__})"
@@ -475,8 +526,92 @@ def _check_raw(value, tp, where: str) -> None:
         raise ParameterError(f"{where} = {value!r} is invalid: must be {_type_name(tp)}")
 
 
+#: YAML 1.2 (core schema) floats; PyYAML resolves YAML 1.1's, which need a dot and a signed
+#: exponent, so ``1e-3`` and ``1.5e3`` would be read as strings.
+_FLOAT_12 = re.compile(r"^[-+]?(\.[0-9]+|[0-9]+(\.[0-9]*)?)([eE][-+]?[0-9]+)?$")
+#: YAML 1.1 forms that YAML 1.2 reads differently, refused: octal (``010`` is 8 in 1.1 and 10
+#: in 1.2; ``0o10``), binary, sexagesimal (``1:30`` is 90 in 1.1) and digit separators.
+_AMBIGUOUS = (
+    (re.compile(r"^[-+]?0[0-9_]+$"), "a leading zero makes it octal in YAML 1.1 (010 = 8) and "
+     "decimal in YAML 1.2: write it without the leading zero"),
+    (re.compile(r"^[-+]?0o[0-7_]+$"), "octal numbers are not accepted: write it in decimal"),
+    (re.compile(r"^[-+]?0b[01_]+$"), "binary numbers are not accepted: write it in decimal"),
+    (re.compile(r"^[-+]?[0-9][0-9_]*(:[0-5]?[0-9])+(\.[0-9_]*)?$"),
+     "a sexagesimal number in YAML 1.1 (1:30 = 90): write the value in decimal"),
+    (re.compile(r"^[-+]?[0-9][0-9]*(_[0-9]+)+(\.[0-9_]*)?$"),
+     "digit separators (_) are not accepted: write the number without them"),
+)
+_FLOAT_TAG = "tag:yaml.org,2002:float"
+
+
+def _float_text(value: float) -> str:
+    """``value`` as a YAML 1.1 float (a dot in the mantissa, a signed exponent)."""
+    if math.isinf(value):
+        return ".inf" if value > 0 else "-.inf"
+    text = repr(float(value))
+    mantissa, _, exponent = text.partition("e")
+    if "." not in mantissa:
+        mantissa += ".0"
+    if exponent and exponent[0] not in "+-":
+        exponent = "+" + exponent
+    return mantissa + ("e" + exponent if exponent else "")
+
+
+def _normalize_yaml(text: str, where: str) -> str:
+    """Compose ``text`` (nothing is constructed: tags execute nothing), refuse duplicate keys
+    and the YAML 1.1 number forms of ``_AMBIGUOUS`` (naming the field), read YAML 1.2 floats
+    as numbers, and return the YAML to load."""
+    try:
+        root = yaml.compose(text, Loader=yaml.SafeLoader)
+    except Exception as e:
+        raise ScenarioError(f"{where}: not valid YAML: {e}") from None
+    if root is None:
+        return text
+
+    def walk(node, path):
+        if isinstance(node, yaml.MappingNode):
+            seen = {}
+            for key, value in node.value:
+                name = key.value if isinstance(key, yaml.ScalarNode) else str(key)
+                sub = f"{path}.{name}" if path else str(name)
+                if isinstance(key, yaml.ScalarNode):
+                    if name in seen:
+                        line = key.start_mark.line + 1
+                        raise ScenarioError(
+                            f"{where}: {sub} is given twice (lines {seen[name]} and {line}): a "
+                            "key may appear only once in a mapping")
+                    seen[name] = key.start_mark.line + 1
+                walk(value, sub)
+        elif isinstance(node, yaml.SequenceNode):
+            for i, item in enumerate(node.value):
+                walk(item, f"{path}[{i}]")
+        elif isinstance(node, yaml.ScalarNode) and node.style is None:
+            for pattern, reason in _AMBIGUOUS:
+                if pattern.match(node.value):
+                    raise ScenarioError(f"{where}: {path or 'the root'} = {node.value} is "
+                                        f"invalid: {reason}")
+            if node.tag != _FLOAT_TAG and node.tag.startswith("tag:yaml.org,2002:str") and \
+                    _FLOAT_12.match(node.value):
+                node.value = _float_text(float(node.value))
+                node.tag = _FLOAT_TAG
+
+    walk(root, "")
+    if isinstance(root, yaml.MappingNode):
+        for key, value in root.value:
+            if getattr(key, "value", None) == "segments" and isinstance(
+                    value, yaml.SequenceNode) and len(value.value) > MAX_SEGMENTS:
+                raise ScenarioError(f"{where}: segments is invalid: {len(value.value)} "
+                                    f"segments, at most {MAX_SEGMENTS} (the plots draw one "
+                                    "panel each)")
+    return yaml.serialize(root)
+
+
 def _load(text, where: str) -> Scenario:
     """Safe YAML (no tag constructs anything), the schema walk, then typed loading."""
+    if len(text) > MAX_FILE_BYTES:
+        _fail(where, f"the file is {len(text)} characters long, at most {MAX_FILE_BYTES} (a "
+                     "scenario is a short YAML text)")
+    text = _normalize_yaml(text, where)
     try:
         raw = yaml_load_data(text)
     except yaml.constructor.ConstructorError as e:
@@ -501,9 +636,32 @@ def _load(text, where: str) -> Scenario:
 def load_scenario(path: str | Path) -> Scenario:
     """Load and validate a scenario file (safe YAML; typed; ranges checked)."""
     path = Path(path)
+    return _load(read_scenario_text(path), str(path))
+
+
+def read_scenario_text(path: str | Path) -> str:
+    """The text of a scenario file: UTF-8, at most ``MAX_FILE_BYTES``; else ScenarioError."""
+    path = Path(path)
     if not path.is_file():
-        raise ScenarioError(f"{path}: no such scenario file")
-    return _load(path.read_text(), str(path))
+        raise ScenarioError(f"{path}: no such scenario file" if not path.exists() else
+                            f"{path}: not a file")
+    try:
+        size = path.stat().st_size
+        if size > MAX_FILE_BYTES:
+            raise ScenarioError(f"{path}: the file is {size} bytes long, at most "
+                                f"{MAX_FILE_BYTES} (a scenario is a short YAML text)")
+        data = path.read_bytes()
+    except OSError as e:
+        raise ScenarioError(f"{path}: cannot be read: {e.strerror or e}") from None
+    try:
+        text = data.decode("utf-8")
+    except UnicodeDecodeError as e:
+        raise ScenarioError(f"{path}: not UTF-8 text (byte 0x{data[e.start]:02x} at offset "
+                            f"{e.start}): a scenario is a YAML text file, save it as UTF-8") \
+            from None
+    if "\x00" in text:
+        raise ScenarioError(f"{path}: not a text file (it contains NUL bytes)")
+    return text.removeprefix("\ufeff")
 
 
 def load_scenario_text(text: str, where: str = "<string>") -> Scenario:

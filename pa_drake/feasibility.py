@@ -1,0 +1,270 @@
+"""What cannot work, found on the plant before simulating: reach, table clearance, stability.
+
+:func:`check_feasible` raises :class:`~pa_drake.scenario.ScenarioError` (file, field, reason) for
+a scenario that validates field by field but cannot run safely on the arm. Every figure is
+measured on the MultibodyPlant at the scenario's home pose:
+
+* **Reach.** The tool's orientation is held (eq 20), so the wrist centre (link_6's origin) is the
+  tool tip plus the constant offset it has at the home pose. Every point of every segment's
+  intended curve (held axes at their home value) must put the wrist centre at a distance d from
+  the shoulder (link_2's origin) with d_min ≤ d ≤ d_max, where, with the upper arm a = |A2A4|
+  and the forearm b = |A4A6| (0.40 and 0.39 m), d² = a² + b² + 2ab cos θ₄ for an elbow bend θ₄:
+  d_max at θ₄ = ``MIN_ELBOW_BEND`` (the stretched arm is singular: Λ, and the joint speeds for a
+  given tool speed, grow without bound), d_min at the A4 limit θ₄ = 120° (the folded elbow);
+  and the tool tip must stay above the mounting plane (z > 0) and within A1's ±170°.
+* **Pattern speed.** The intended curve's peak speed (its arc length per period times ω/2π)
+  must be ≤ ``MAX_PATTERN_SPEED``.
+* **Table clearance.** Without force control, the tool tip at the home pose and along every
+  segment's curve must be ≥ ``TABLE_CLEARANCE`` above the table (a table above the tool would
+  start the arm inside it); with force control (wiping), the approach must reach the table from
+  the home pose: 0 < gap ≤ travel_limit − travel_fade − 2 mm.
+* **Stability of the sampled loop**, eqs (19)–(21) linearised at the home pose at rest, with the
+  springs at their largest (each translational axis at ``max_stiffness`` plus the person's k_h at
+  the handle, the rotation at k_rot/2 per radian) and the damping at its largest (d_p, d_r,
+  d_roll, D_n, and the person's d_h). The plant steps semi-implicitly, with the torque computed
+  from the state at a tick acting over that tick's step, so with z = (q, q̇)::
+
+      (M + dt B) q̇⁺ = M q̇ + dt τ,   q⁺ = q + dt q̇⁺,   τ = −K_q q − D_q q̇,
+      K_q = Jᵀ K J + J_hᵀ k_h J_h,   D_q = Jᵀ D J + N D_n Nᵀ + J_hᵀ d_h J_h      (S1)
+
+  (B: the plant's viscous joint damping, implicit in its step.) Two bounds: the damping rate
+  ρ_d = max eig(M⁻¹ D_q)·dt ≤ ``MAX_DAMPING_RATE`` (a damper alone in (S1) has q̇⁺ = (1 − ρ_d) q̇:
+  stable for ρ_d < 2), and the spectral radius of (S1) over its non-integrating modes (the
+  integrators of zero-stiffness directions, eigenvalue 1) ≤ ``MAX_SPECTRAL_RADIUS`` (a mode of
+  the sampled loop that does not decay grows: the wrist oscillates, the torques saturate). The
+  field named is the first of time_step, k_rot, d_r, d_roll, d_p, max_stiffness, d_null,
+  operator.stiffness, operator.damping whose default alone makes the loop pass.
+"""
+
+import dataclasses
+import math
+
+import numpy as np
+from pydrake.multibody.tree import JacobianWrtVariable
+from pydrake.systems.framework import DiagramBuilder
+
+from pa_drake.operator import IntendedPath
+from pa_drake.params import ImpedanceParams
+from pa_drake.robot.force_estimate import default_joint_damping
+from pa_drake.robot.plant import TABLE_VISUAL_CENTER_XY, add_arm_world
+from pa_drake.scenario import OperatorParams, Scenario, ScenarioError
+
+#: Smallest elbow bend (A4 from straight) at the edge of the reach [deg]. Chosen: at 30° the
+#: shoulder–wrist distance is 96.6 % of the stretched 0.79 m; beyond it the arm nears the
+#: stretched singularity, where a segment centre out of reach drove A4 to 10 rad/s.
+MIN_ELBOW_BEND = 30.0
+#: Largest elbow bend: the A4 joint limit (fact sheet, ±120°) [deg].
+MAX_ELBOW_BEND = 120.0
+#: Largest peak speed of an intended curve [m/s]: below the safety monitor's tool-speed limit
+#: (pa_drake.safety, 1.5 m/s), with the margin the hand spring's lag needs; the 8 Hz shake of the
+#: robustness tests (1 cm at 50.3 rad/s) is 0.50 m/s.
+MAX_PATTERN_SPEED = 1.0
+#: Least height of the tool tip above a table it does not press on [m].
+TABLE_CLEARANCE = 0.005
+#: Bound on the damping rate max eig(M⁻¹ D_q)·dt of (S1): a damper alone is stable for ρ_d < 2
+#: (0.55 at the defaults, the person's d_h included).
+MAX_DAMPING_RATE = 2.0
+#: Bound on the spectral radius of (S1) over its non-integrating modes: every mode decays (0.9961
+#: at the defaults). Against simulation of the full diagram (circle at 2.4 rad/s, y and z held):
+#: d_p = 700 N·s/m ran stable and 2000 tripped the joint-speed limit within 34 ms, where (S1)
+#: puts the bound at 558; k_rot = 1000 ran stable, (S1) puts the bound at 4580.
+MAX_SPECTRAL_RADIUS = 1.0
+
+
+@dataclasses.dataclass
+class ArmGeometry:
+    """The arm at a home pose, measured on the plant (m)."""
+
+    shoulder: np.ndarray       # link_2 origin
+    wrist_from_tip: np.ndarray  # link_6 origin − tool tip
+    tip: np.ndarray            # tool tip
+    upper_arm: float           # |A2 A4|
+    forearm: float             # |A4 A6|
+
+    def reach(self) -> tuple[float, float]:
+        """(d_min, d_max) of the shoulder–wrist distance [m] (module docstring)."""
+        a, b = self.upper_arm, self.forearm
+
+        def dist(bend_deg):
+            return math.sqrt(a * a + b * b + 2 * a * b * math.cos(math.radians(bend_deg)))
+
+        return dist(MAX_ELBOW_BEND), dist(MIN_ELBOW_BEND)
+
+
+def _home_context(world, q_home):
+    ctx = world.plant.CreateDefaultContext()
+    world.plant.SetPositions(ctx, world.arm, q_home)
+    return ctx
+
+
+def arm_geometry(world, q_home) -> ArmGeometry:
+    plant = world.plant
+    ctx = _home_context(world, q_home)
+
+    def origin(name):
+        return plant.GetBodyByName(name, world.arm).EvalPoseInWorld(ctx).translation().copy()
+
+    tip = world.tool_frame.CalcPoseInWorld(ctx).translation().copy()
+    s, e, w = origin("link_2"), origin("link_4"), origin("link_6")
+    return ArmGeometry(shoulder=s, wrist_from_tip=w - tip, tip=tip,
+                       upper_arm=float(np.linalg.norm(e - s)),
+                       forearm=float(np.linalg.norm(w - e)))
+
+
+def loop_figures(world, q_home, dt: float, imp: ImpedanceParams,
+                 operator: OperatorParams, k_rot_scale: float = 0.5) -> dict:
+    """ρ_d and the spectral radius of the sampled loop (S1) at ``q_home`` (module docstring).
+
+    Returns ``damping_rate`` (-), ``spectral_radius`` (-), ``fastest`` (largest ω·dt of the
+    undamped modes of M, K_q).
+    """
+    plant = world.plant
+    ctx = _home_context(world, q_home)
+    M = plant.CalcMassMatrix(ctx)
+    J = plant.CalcJacobianSpatialVelocity(ctx, JacobianWrtVariable.kV, world.tool_frame,
+                                          np.zeros(3), plant.world_frame(), plant.world_frame())
+    J_h = plant.CalcJacobianTranslationalVelocity(
+        ctx, JacobianWrtVariable.kV, world.handle_body.body_frame(), world.handle_point,
+        plant.world_frame(), plant.world_frame())
+    z = world.tool_frame.CalcPoseInWorld(ctx).rotation().matrix()[:, 2]
+    K = np.zeros((6, 6))
+    K[:3, :3] = k_rot_scale * imp.k_rot * np.eye(3)
+    K[3:, 3:] = imp.max_stiffness * np.eye(3)
+    D = np.zeros((6, 6))
+    D[:3, :3] = imp.d_r * (np.eye(3) - np.outer(z, z)) + imp.d_roll * np.outer(z, z)
+    D[3:, 3:] = imp.d_p * np.eye(3)
+    Minv = np.linalg.inv(M)
+    lam = np.linalg.inv(J @ Minv @ J.T)
+    N = np.eye(7) - J.T @ (Minv @ J.T @ lam).T
+    Kq = J.T @ K @ J + operator.stiffness * J_h.T @ J_h
+    Dq = J.T @ D @ J + imp.d_null * N @ N.T + operator.damping * J_h.T @ J_h
+    rate = float(np.max(np.linalg.eigvals(Minv @ Dq).real) * dt)
+    n = 7
+    # The plant's joint damping B, implicit in its step: (M + dt B) q̇⁺ = M q̇ + dt τ.
+    B = np.diag(default_joint_damping(plant, world.arm))
+    S = np.linalg.inv(M + dt * B)
+    A_v = S @ (M - dt * Dq)
+    A_q = -dt * S @ Kq
+    A = np.block([[np.eye(n) + dt * A_q, dt * A_v], [A_q, A_v]])
+    eig = np.linalg.eigvals(A)
+    moving = eig[np.abs(eig - 1.0) > 1e-9]     # the integrators of zero-stiffness directions
+    radius = float(np.max(np.abs(moving)))
+    w2 = np.linalg.eigvals(Minv @ Kq).real
+    return dict(damping_rate=rate, spectral_radius=radius,
+                fastest=float(math.sqrt(max(w2.max(), 0.0)) * dt))
+
+
+def _loop_ok(fig) -> bool:
+    return (fig["damping_rate"] <= MAX_DAMPING_RATE
+            and fig["spectral_radius"] <= MAX_SPECTRAL_RADIUS)
+
+
+def _where(scenario_where, field, value, reason):
+    return ScenarioError(f"{scenario_where}: {field} = {value!r} is out of range: {reason}")
+
+
+def check_feasible(scenario: Scenario, where: str = "scenario", world=None) -> dict:
+    """Raise :class:`ScenarioError` for a scenario the arm cannot run (module docstring);
+    return the measured figures (``reach``, ``damping_rate``, ``spectral_radius``)."""
+    task = scenario.task
+    dt = task.time_step
+    q_home = np.radians(task.home_joint_positions_deg)
+    if world is None:
+        world = add_arm_world(DiagramBuilder(), time_step=dt)
+    geo = arm_geometry(world, q_home)
+    d_min, d_max = geo.reach()
+    learned = task.learned_axis_indices()
+    force_axis = task.force_axis_index()
+
+    # Table clearance / approach at the start.
+    table = scenario.table
+    if table is not None:
+        n = np.asarray(table.unit_normal())
+        surface = np.array([*TABLE_VISUAL_CENTER_XY, table.height])
+        gap = float(n.dot(geo.tip - surface))
+        if force_axis is None:
+            if gap < TABLE_CLEARANCE:
+                raise _where(where, "table.height", table.height,
+                             f"the tool tip at the home pose is {abs(gap) * 1e3:.1f} mm "
+                             f"{'above' if gap >= 0 else 'below'} the table top; without force "
+                             f"control it must start >= {TABLE_CLEARANCE * 1e3:g} mm above it "
+                             "(a table above the tool would throw it out)")
+        else:
+            fc = task.force_control
+            reach = fc.travel_limit - fc.travel_fade - 0.002
+            if not 0.0 < gap <= reach:
+                raise _where(where, "table.height", table.height,
+                             f"the tool tip at the home pose is {abs(gap) * 1e3:.1f} mm "
+                             f"{'above' if gap >= 0 else 'below'} the surface; for force-controlled wiping it must start above it and "
+                             f"within {reach * 1e3:.1f} mm (task.force_control.travel_limit - "
+                             "travel_fade, less 2 mm for the sponge to feel the contact)")
+
+    for i, seg in enumerate(scenario.segments):
+        pat = seg.pattern
+        curve = IntendedPath(pat).closed_curve(720)
+        pts = np.tile(geo.tip, (len(curve), 1))
+        pts[:, learned] = curve[:, learned]
+        step = np.linalg.norm(np.diff(np.vstack([curve, curve[:1]]), axis=0), axis=1)
+        speed = float(step.max() * len(curve) * pat.frequency / (2 * math.pi))
+        field = f"segments[{i}].pattern"
+        if speed > MAX_PATTERN_SPEED:
+            raise _where(where, f"{field}.frequency", pat.frequency,
+                         f"the intended curve's peak speed is {speed:.2f} m/s (size × "
+                         f"frequency); it must be <= {MAX_PATTERN_SPEED:g} m/s")
+        wrist = pts + geo.wrist_from_tip
+        d = np.linalg.norm(wrist - geo.shoulder, axis=1)
+        azimuth = np.degrees(np.abs(np.arctan2(pts[:, 1], pts[:, 0])))
+        worst = int(np.argmax(np.maximum(d - d_max, d_min - d)))
+        if d.max() > d_max or d.min() < d_min:
+            p = pts[worst]
+            raise _where(where, f"{field}.center", pat.center,
+                         f"the curve reaches ({p[0]:.3f}, {p[1]:.3f}, {p[2]:.3f}) m, where the "
+                         f"wrist would be {d[worst]:.3f} m from the shoulder; the arm reaches "
+                         f"{d_min:.3f}-{d_max:.3f} m (elbow bent {MIN_ELBOW_BEND:g}-"
+                         f"{MAX_ELBOW_BEND:g} deg)")
+        if pts[:, 2].min() <= 0.0 or azimuth.max() > 170.0:
+            raise _where(where, f"{field}.center", pat.center,
+                         "the curve leaves the workspace: the tool tip must stay above the "
+                         "mounting plane (z > 0) and within A1's ±170 deg")
+        if table is not None and force_axis is None:
+            n = np.asarray(table.unit_normal())
+            surface = np.array([*TABLE_VISUAL_CENTER_XY, table.height])
+            low = float(((pts - surface) @ n).min())
+            if low < TABLE_CLEARANCE:
+                raise _where(where, f"{field}.center", pat.center,
+                             f"the curve passes {-low * 1e3:.1f} mm into the table (held axes "
+                             f"at the home pose); it must stay >= {TABLE_CLEARANCE * 1e3:g} mm "
+                             "above it")
+
+    imp, op = task.impedance, scenario.operator
+    fig = loop_figures(world, q_home, dt, imp, op)
+    if not _loop_ok(fig):
+        defaults_imp, defaults_op = ImpedanceParams(), OperatorParams()
+        candidates = [("task.time_step", "time_step", dt)]
+        candidates += [(f"task.impedance.{k}", k, getattr(imp, k))
+                       for k in ("k_rot", "d_r", "d_roll", "d_p", "max_stiffness", "d_null")]
+        candidates += [(f"operator.{k}", k, getattr(op, k)) for k in ("stiffness", "damping")]
+        blamed = None
+        for field, name, value in candidates:
+            if field == "task.time_step":
+                trial = loop_figures(world, q_home, 1e-3, imp, op)
+            elif field.startswith("operator."):
+                trial = loop_figures(world, q_home, dt, imp, dataclasses.replace(
+                    op, **{name: getattr(defaults_op, name)}))
+            else:
+                trial = loop_figures(world, q_home, dt, dataclasses.replace(
+                    imp, **{name: getattr(defaults_imp, name)}), op)
+            if _loop_ok(trial):
+                blamed = (field, value)
+                break
+        field, value = blamed or ("task.impedance", "(these gains together)")
+        raise _where(where, field, value,
+                     f"the sampled control loop (S1) at the home pose is unstable: damping "
+                     f"rate max eig(M⁻¹D)·dt = {fig['damping_rate']:.2f} (must be <= "
+                     f"{MAX_DAMPING_RATE:g}), spectral radius {fig['spectral_radius']:.4f} "
+                     f"(must be <= {MAX_SPECTRAL_RADIUS:g}), fastest mode ω·dt = "
+                     f"{fig['fastest']:.2f}")
+    return dict(reach=(d_min, d_max), **fig)
+
+
+__all__ = ["check_feasible", "loop_figures", "arm_geometry"]
