@@ -738,11 +738,69 @@ def add_review_visualization(builder, meshcat: Meshcat, world, *, tool_position,
     return review
 
 
-def start_meshcat(host: str = "localhost", port: int | None = None) -> Meshcat:
+#: Longest wait for the host name to resolve [s].
+HOST_RESOLVE_TIMEOUT = 5.0
+
+
+class MeshcatHostError(ValueError):
+    """The Meshcat host is empty, does not resolve, or does not resolve in time."""
+
+
+def resolve_host(host: str, timeout: float = HOST_RESOLVE_TIMEOUT) -> list[str]:
+    """The addresses ``host`` resolves to, within ``timeout`` s (the lookup runs in a daemon
+    thread, so Ctrl-C interrupts the wait); raise :class:`MeshcatHostError`."""
+    import socket
+    import threading
+
+    if not isinstance(host, str) or not host.strip():
+        raise MeshcatHostError("the host is empty (it would serve on every interface): name "
+                               "one, e.g. localhost, or 0.0.0.0 for every interface")
+    result: dict = {}
+
+    def lookup():
+        try:
+            result["infos"] = socket.getaddrinfo(host, None, type=socket.SOCK_STREAM)
+        except OSError as e:
+            result["error"] = e
+
+    worker = threading.Thread(target=lookup, daemon=True)
+    worker.start()
+    worker.join(timeout)
+    if worker.is_alive():
+        raise MeshcatHostError(f"the host {host!r} did not resolve within {timeout:g} s")
+    if "error" in result:
+        raise MeshcatHostError(f"the host {host!r} does not resolve: {result['error']}")
+    return sorted({info[4][0] for info in result["infos"]})
+
+
+def is_local(addresses) -> bool:
+    """Whether every address is a loopback one (only this machine can connect)."""
+    import ipaddress
+
+    return all(ipaddress.ip_address(a.split("%")[0]).is_loopback for a in addresses)
+
+
+def start_meshcat(host: str = "localhost", port: int | None = None, warn=None) -> Meshcat:
     """A Meshcat server on ``host`` (localhost by default, not every network interface) and
-    ``port`` (None: the first free port from 7000)."""
+    ``port`` (None: the first free port from 7000).
+
+    An empty host is refused; the host must resolve within ``HOST_RESOLVE_TIMEOUT`` s
+    (:class:`MeshcatHostError`); a host that is not loopback (e.g. 0.0.0.0, every interface) is
+    served as named, with a warning through ``warn`` (default: a line on stderr).
+    """
+    addresses = resolve_host(host)
+    if not is_local(addresses):
+        message = (f"warning: Meshcat serves on {host} ({', '.join(addresses)}), which is not "
+                   "this machine only: anyone who can reach it on the network can open the page")
+        if warn is None:
+            import sys
+            print(message, file=sys.stderr, flush=True)
+        else:
+            warn(message)
     params = MeshcatParams()
-    params.host = host
+    # A name other than localhost is served at the address just resolved (Meshcat would look it
+    # up again, without a timeout).
+    params.host = host if host == "localhost" or host in addresses else addresses[0]
     if port is not None:
         params.port = int(port)
     return Meshcat(params)
