@@ -164,14 +164,53 @@ class OscillatorParams(Params):
         source="chosen: eq (9) uses η for every c; a DC rate well below the task frequencies "
         "keeps the offset from absorbing the oscillation (measured: re-locking 2.4→1.8 rad/s "
         "took 14 s with η₀ = η = 1, 6 s with η₀ = 0.3)", gt=0)
+    coupling_form: str = param(
+        "paper", "-", "-",
+        "form of the coupling in eqs (5), (6), (9), (10): 'paper' uses a e_i sin φ_i and η as "
+        "printed; 'normalized' uses ν ω_i r_i sin φ_i in eq (5), ν_ω ω_i² r_i sin φ_i in eq (6) "
+        "and η_n ω_i in eqs (9)-(10), with r_i = e_i/Â_i clipped to [-1, 1] and Â_i the "
+        "half-range (max − min)/2 of p_i over the last k_c periods",
+        source="chosen by measurement: a e is in metres, so a·A ranges 1.5-6 rad/s "
+        "over 3-12 cm tasks against ω of 0.8-3.5 rad/s; open loop (M = 1, midrange, ω(0) = 2) "
+        "the paper's form never locks on a 5 mm circle at 4 rad/s (Ω 42-46 % low) and stays on "
+        "the ω_min clamp after a 6 cm move to a 1.4 rad/s ellipse, where the normalized form "
+        "settles within 3 % in 3.8 s and 13.1 s; but in closed loop on sims/free_space.yaml "
+        "it automated the four segments in 13.4 / 22.0 / 18.0 / 19.1 s against 10.3 / 16.8 / "
+        "16.3 / 17.2 s, so the paper's form stays the default", choices=("paper", "normalized"))
+    normalized_coupling: float = param(
+        1.0, "ν", "-", "coupling of the normalized form, per radian of phase and unit relative "
+        "error e_i/Â_i",
+        source="chosen: ν ≤ 1 keeps the phase from stalling on a constant relative error "
+        "|e/Â| < 1, which is the case whenever the centre estimate lies within the signal's "
+        "range; at 5 cm and 2.4 rad/s it equals the paper's a·A/ω = 1.04", gt=0)
+    normalized_frequency_gain: float = param(
+        0.5, "ν_ω", "-", "frequency adaptation of the normalized form, eq (6): "
+        "ω̇_i = −(1 − κ) ν_ω ω_i² r_i sin φ_i, per radian of phase and unit relative error",
+        source="chosen: averaged over a period the phase error obeys ψ'' + (ν/2) ψ' + (ν_ω/2) ψ "
+        "= 0 per radian of phase; ν_ω = ν/2 gives damping ratio 0.5 (the paper's a = 50 on a 5 "
+        "cm circle at 2.4 rad/s gives ν = 1.04, ν_ω = 0.43, damping 0.56)", gt=0)
+    normalized_learning_rate: float = param(
+        0.5, "η_n", "-", "Fourier learning constant of the normalized form, per radian of phase "
+        "(η = η_n ω_i)",
+        source="chosen: η_n ω(0) = 1/s, Table 1's η at the initial frequency", gt=0)
+    amplitude_floor: float = param(
+        0.001, "Â_min", "m", "smallest Â_i of the normalized form",
+        source="chosen: keeps e/Â finite on an axis that barely moves; below the 5 mm amplitude "
+        "of the smallest task (1 cm extent)", gt=0)
     offset_estimator: str = param(
         "midrange", "-", "-",
         "how the DC terms α_{i,0} are found: 'midrange' follows (max + min)/2 of p_i over the last "
-        "k_c periods 2π/ω_i through a filter of time constant τ_c gated by 1 - κ; 'dc_law' "
-        "learns them by eq (9) with c = 0 and rate η₀",
-        source="chosen by measurement (see README): the midrange does not depend on the phase, so "
-        "a task shown elsewhere cannot stall the phase through a lagging DC term",
-        choices=("midrange", "dc_law"))
+        "k_c periods 2π/ω_i, 'mean' the mean of p_i with triangular weights over the last two "
+        "periods, both through a filter "
+        "of time constant τ_c gated by 1 - κ; 'dc_law' learns them by eq (9) with c = 0 and rate "
+        "η₀",
+        source="chosen by measurement (see README): neither 'midrange' nor 'mean' depends on the "
+        "phase, so a task shown elsewhere cannot stall the phase through a lagging DC term; the "
+        "mean (triangular weights over two periods) is α_{i,0} of eq (8) also for an asymmetric "
+        "curve (24 %/20 % 2nd/3rd harmonics: midrange 9.2 mm off the mean), but it needs two "
+        "periods where the midrange needs k_c, and open loop (normalized form) a 5 cm circle at "
+        "2.4 rad/s took 23 s instead of 8.7 s to stay within 3 %",
+        choices=("mean", "midrange", "dc_law"))
     midrange_window: float = param(
         1.25, "k_c", "periods", "length of the midrange window, in periods 2π/ω_i of each axis",
         source="chosen: > 1 so that the window holds a full period while ω_i is up to 20 % high",
@@ -180,6 +219,16 @@ class OscillatorParams(Params):
         0.3, "τ_c", "s", "time constant of the filter from the midrange to α_{i,0} (gated by 1 - κ)",
         source="chosen: smooths the DMP anchor (two stages of τ_c/2 each, so its velocity is "
         "continuous); τ_c = 1 s let a moved centre stall the phase again in open-loop runs", gt=0)
+    frequency_average: str = param(
+        "none", "-", "-",
+        "what eq (1) takes the minimum of: 'none' Ω = min ω_i as printed; 'period' Ω = min ω̄_i, "
+        "ω̄_i the mean of ω_i over its last period 2π/ω_i",
+        source="eq (1) as printed by default; 'period' (with coupling_form = 'normalized'): with "
+        "M = 1 the harmonics of a shape stay in e_i and swing ω_i within each period about its "
+        "mean, which a moving mean over one period removes (open loop, a closed curve with "
+        "24 %/20 % 2nd/3rd harmonics: Ω within -3.0..0 % against -13..+4 % without), but Ω then "
+        "keeps moving for a period after κ reaches 1 (Ω drift 0.15 % after the figure 8 of "
+        "sims/free_space.yaml)", choices=("none", "period"))
     num_harmonics: int = param(1, "M", "-", "number of Fourier components in eq (8)", ge=1, le=10)
     initial_frequency: float = param(
         2.0, "ω(0)", "rad/s", "initial frequency of every oscillator",
@@ -227,7 +276,8 @@ class DmpParams(Params):
     alpha_y: float = param(20.0, "a_y", "-", "transformation-system gain, eqs (12), (18)", gt=0)
     beta_y: float = param(5.0, "β_y", "-", "transformation-system gain, eqs (12), (18)", gt=0)
     forgetting: float = param(
-        0.9995, "λ", "-", "RLS forgetting factor per reference period, eq (16)",
+        0.9995, "λ", "-", "RLS forgetting factor per reference period, eq (16), if "
+        "forgetting_basis = 'sample'",
         source="chosen (Table 1: 0.999): at 1 kHz, 0.999 forgets 97 % of a kernel's data between "
         "two passes of a 1.8 rad/s task, so each weight is re-learned from the leading half of "
         "its kernel and the DMP lags the demonstration (measured 45 ms, 6.4 mm RMS on an 8 cm "
@@ -236,6 +286,26 @@ class DmpParams(Params):
     forgetting_period: float = param(
         0.001, "-", "s", "sample period at which λ applies; λ is rescaled to the control period",
         source="chosen: the paper ran at 1 kHz (method notes §3)", gt=0)
+    forgetting_basis: str = param(
+        "sample", "-", "-",
+        "what λ refers to in eq (16): 'sample' applies forgetting per sample of forgetting_period "
+        "s (the paper's per-sample λ); 'phase' applies forgetting_per_period per period 2π of "
+        "the phase Φ, λ_dt = λ_Φ^(Ω dt / 2π)",
+        source="chosen by measurement: 'sample' by default; a per-sample λ is a memory in "
+        "seconds, so a slow task forgets most of a kernel's data between two passes and each "
+        "weight is re-learned from the leading half of its kernel: open loop (exact Ω, κ = 0) "
+        "the DMP lags a 12 cm circle at 0.8 rad/s by 7.2 mm, a 3 cm one at 3.5 rad/s by 0.5 mm "
+        "(6.0 % and 1.7 % of the radius), and per period of phase (λ_Φ = 0.5) by 1.3-1.6 % at "
+        "every size and speed; but a longer memory also holds the previous task longer after an "
+        "intervention: on sims/free_space.yaml 'phase' automated the larger circle in 20.2 s "
+        "(λ_Φ = 0.27) and 19.0 s (0.5) against 16.8 s", choices=("sample", "phase"))
+    forgetting_per_period: float = param(
+        0.27, "λ_Φ", "-", "RLS forgetting factor per period of the phase Φ, eq (16), if "
+        "forgetting_basis = 'phase'",
+        source="chosen: the factor per period that λ = 0.9995 per ms gives at the paper's first "
+        "task (2.4 rad/s), so that task keeps its memory (0.76 periods); open loop the DMP lags "
+        "a demonstration by 1.3-1.6 % of its size with 0.5, 3.3-3.5 % with 0.2 and 4.3-5.2 % "
+        "with 0.05 per period", gt=0, le=1)
     initial_covariance: float = param(
         1.0, "P(0)", "-", "initial RLS inverse covariance of every kernel, eq (16)",
         source="chosen (method notes §3)", gt=0)

@@ -172,8 +172,8 @@ def test_forgetting_is_rescaled_to_the_time_step():
     # whatever the time step, because λ_dt = λ^(dt / 1 ms).
     lam = 0.999
     for dt in (1e-3, 2e-3, 5e-4):
-        dmp = PeriodicDmp(1, DmpParams(forgetting=lam), dt)
-        assert dmp.forgetting_per_step == pytest.approx(lam ** (dt / 1e-3), rel=1e-12)
+        dmp = PeriodicDmp(1, DmpParams(forgetting=lam, forgetting_basis="sample"), dt)
+        assert dmp.forgetting_per_step(1.0) == pytest.approx(lam ** (dt / 1e-3), rel=1e-12)
         sim = Simulator(dmp)
         ctx = sim.get_mutable_context()
         dmp.GetInputPort("common_frequency").FixValue(ctx, [1.0])
@@ -184,6 +184,29 @@ def test_forgetting_is_rescaled_to_the_time_step():
         sim.AdvanceTo(0.2 - 0.5 * dt)                       # updates at t = 0, dt, …, 0.2 − dt
         opposite = dmp.num_basis // 2                        # centre at π, the phase stays < 0.2
         assert dmp.covariance(ctx)[opposite] == pytest.approx(lam ** -200, rel=1e-9)
+
+
+def test_forgetting_per_period_of_phase_is_independent_of_the_frequency():
+    # forgetting_basis = "phase": far from the phase (Ψ_j ≈ 0) eq (16) gives P_j ← P_j / λ_dt
+    # with λ_dt = λ_Φ^(Ω dt / 2π), so once the phase has advanced by Δ, P_j = λ_Φ^(−Δ / 2π)
+    # whatever Ω (a memory in periods, not in seconds).
+    lam_phi, delta = 0.5, 0.6
+    for omega in (0.8, 2.4, 3.5):
+        params = DmpParams(forgetting_basis="phase", forgetting_per_period=lam_phi)
+        dmp = PeriodicDmp(1, params, DT)
+        assert dmp.forgetting_per_step(omega) == pytest.approx(
+            lam_phi ** (omega * DT / (2 * math.pi)), rel=1e-12)
+        sim = Simulator(dmp)
+        ctx = sim.get_mutable_context()
+        for name, v in {"common_frequency": [omega], "anchor": [0.0], "automation_level": [1.0],
+                        "measured_position": [0.0], "measured_velocity": [0.0],
+                        "measured_acceleration": [0.0]}.items():
+            dmp.GetInputPort(name).FixValue(ctx, v)
+        ticks = round(delta / (omega * DT))
+        sim.AdvanceTo((ticks - 0.5) * DT)
+        opposite = dmp.num_basis // 2                        # centre at π, the phase stays < 0.6
+        assert dmp.covariance(ctx)[opposite] == pytest.approx(
+            lam_phi ** (-ticks * omega * DT / (2 * math.pi)), rel=1e-9)
 
 
 def test_partial_automation_slows_learning():
@@ -204,7 +227,7 @@ def test_partial_automation_slows_learning():
     p = DmpParams()
     fd = -0.4 / 4.0 - p.alpha_y * (p.beta_y * (0.1 - 0.15) - 0.3 / 2.0)
     psi = basis_functions(0.0, basis_centres(p.num_basis), p.basis_width)
-    cov = 1.0 / (p.forgetting + psi)
+    cov = 1.0 / (dmp.forgetting_per_step(2.0) + psi)
     np.testing.assert_allclose(results[0.0], psi * cov * fd, rtol=1e-12)
     np.testing.assert_allclose(results[0.6], 0.4 * psi * cov * fd, rtol=1e-12)
     np.testing.assert_array_equal(results[1.0], 0.0)
@@ -241,7 +264,7 @@ def test_first_tick_matches_the_core_functions():
     assert dmp.GetOutputPort("phase").Eval(ctx)[0] == pytest.approx(phase0 + DT * om, rel=1e-14)
     w1, cov1 = w0.copy(), np.ones(12)
     rls_update(w1, cov1, psi0, shape_target(p, v, a, g, om, params.alpha_y, params.beta_y),
-               0.75, params.forgetting)
+               0.75, dmp.forgetting_per_step(om))
     np.testing.assert_allclose(dmp.weights(ctx), w1, rtol=1e-12)
     np.testing.assert_allclose(dmp.covariance(ctx), cov1, rtol=1e-12)
     # p̈_d = Ω ż at the new state (eq 12 with Ψ at the new phase and the new weights).

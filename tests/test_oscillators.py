@@ -1,7 +1,8 @@
 """AdaptiveFrequencyOscillators: eqs (1), (5)-(10), fed from Drake source systems.
 
-Convergence times used below were measured with the paper's a = 50, η = 1, M = 1 and the default
-ω(0) = 2 rad/s (see the module docstring of the oscillators for why slow signals are slower):
+Convergence times used below were measured with the paper's form (``PAPER``: a = 50, η = 1,
+M = 1, Ω = min ω_i) and the default ω(0) = 2 rad/s (see the module docstring of the oscillators
+for why slow signals are slower); the normalized form is tested at the end of the file:
 
 * Figures measured with the DC law (``offset_estimator = "dc_law"``, the earlier default; the
   midrange default is faster on slow signals, see the module docstring of the oscillators):
@@ -28,13 +29,15 @@ from pa_drake.learning.oscillators import (AdaptiveFrequencyOscillators, fourier
 from pa_drake.params import OscillatorParams
 
 DT = 1e-3
+PAPER = OscillatorParams(coupling_form="paper", frequency_average="none")
+NORMALIZED = OscillatorParams(coupling_form="normalized", frequency_average="period")
 
 
 class Rig:
     """p = offset + A sin(ω t + φ₀) per axis (Drake Sine + constant) → oscillators; κ constant."""
 
     def __init__(self, freqs, amps, offsets, phases=None, kappa=0.0,
-                 params=OscillatorParams(), log_period=0.01):
+                 params=PAPER, log_period=0.01):
         m = len(freqs)
         phases = np.zeros(m) if phases is None else np.asarray(phases, float)
         b = DiagramBuilder()
@@ -118,7 +121,8 @@ def test_figure_8_common_frequency_is_the_minimum():
 @pytest.mark.parametrize("gating", ["literal", "coupling"])
 def test_full_automation_freezes_the_learned_state_exactly(gating):
     rig = Rig([2.4, 2.4], [0.05, 0.04], [0.5, 0.1], phases=[math.pi / 2, 0.0],
-              params=OscillatorParams(gating=gating)).run(3.0)
+              params=OscillatorParams(gating=gating, coupling_form="paper",
+                                                      frequency_average="none")).run(3.0)
     rig.set_kappa(1.0)
     rig.run(3.0 + DT)          # the tick at t = 3 s still saw κ = 0 (inputs sampled at t_k)
     osc = rig.osc
@@ -150,13 +154,15 @@ def test_full_automation_freezes_the_learned_state_exactly(gating):
 def test_gating_forms_at_constant_partial_automation(gating, expected):
     # Held 0 < κ < 1: the literal form stays locked only with (1 − κ) ω = ω_true, so ω inflates to
     # ω_true / (1 − κ) = 3.2 rad/s; the coupling form locks at ω_true.
-    rig = Rig([2.4], [0.05], [0.5], kappa=0.25, params=OscillatorParams(gating=gating)).run(35.0)
+    params = OscillatorParams(gating=gating, coupling_form="paper", frequency_average="none")
+    rig = Rig([2.4], [0.05], [0.5], kappa=0.25, params=params).run(35.0)
     assert worst_relative_error(rig, "frequencies", expected, 30.0, 35.0) < 0.01
 
 
 def test_frequency_clamp():
     # Signals outside [min_frequency, max_frequency] push ω onto a bound, never past it.
-    params = OscillatorParams(min_frequency=1.0, max_frequency=3.0, initial_frequency=2.0)
+    params = OscillatorParams(min_frequency=1.0, max_frequency=3.0, initial_frequency=2.0,
+                              coupling_form="paper", frequency_average="none")
     fast = Rig([9.0], [0.5], [0.0], params=params).run(5.0)
     _, omega = fast.log("frequencies")
     assert omega.min() >= 1.0 and omega.max() <= 3.0
@@ -252,7 +258,8 @@ def test_second_run_reproduces_the_first():
 def test_system_matches_the_core_step_function(gating):
     # The system's M = 1 path and the general per-axis core function implement the same step
     # (the core function implements the DC law of eq (9), c = 0).
-    params = OscillatorParams(gating=gating, offset_estimator="dc_law")
+    params = OscillatorParams(gating=gating, offset_estimator="dc_law", coupling_form="paper",
+                              frequency_average="none")
     osc = AdaptiveFrequencyOscillators(1, params, DT, initial_offset=[0.5])
     ctx = osc.CreateDefaultContext()
     osc.GetInputPort("automation_level").FixValue(ctx, [0.3])
@@ -294,8 +301,7 @@ def test_midrange_relocks_on_a_circle_moved_by_6_cm():
     adder = b.AddSystem(Adder(2, 2))
     b.Connect(sine.get_output_port(0), adder.get_input_port(0))
     b.Connect(centre.get_output_port(), adder.get_input_port(1))
-    osc = b.AddSystem(AdaptiveFrequencyOscillators(2, OscillatorParams(), DT,
-                                                   initial_offset=[0.55, 0.0]))
+    osc = b.AddSystem(AdaptiveFrequencyOscillators(2, PAPER, DT, initial_offset=[0.55, 0.0]))
     k = b.AddSystem(ConstantVectorSource([0.0]))
     b.Connect(adder.get_output_port(), osc.GetInputPort("measured_position"))
     b.Connect(k.get_output_port(), osc.GetInputPort("automation_level"))
@@ -311,3 +317,69 @@ def test_midrange_relocks_on_a_circle_moved_by_6_cm():
     assert np.max(np.abs(common[t >= 32.0] / 2.4 - 1.0)) < 0.01
     offset = osc.GetOutputPort("offset").Eval(osc.GetMyContextFromRoot(sim.get_context()))
     np.testing.assert_allclose(offset, [0.52, 0.06], atol=1e-3)
+
+
+# ------------------------------------------------------------------------------------------
+# Normalized coupling (coupling_form = "normalized") and the period mean of ω in eq (1)
+# ------------------------------------------------------------------------------------------
+
+def test_normalized_form_is_invariant_to_the_task_size():
+    # Every law of the normalized form is homogeneous of degree 0 in (p, p̂, α, β, Â): scaling
+    # the signal (centre at 0) scales the whole Fourier state and leaves φ and ω unchanged (the
+    # amplitude floor, a length, is set below both signals' half-ranges).
+    params = OscillatorParams(coupling_form="normalized", frequency_average="period",
+                              amplitude_floor=1e-9)
+    runs = [Rig([1.8, 1.8], [a, 0.6 * a], [0.0, 0.0], phases=[math.pi / 2, 0.0],
+                params=params).run(12.0) for a in (0.02, 0.12)]
+    (_, w_small), (_, w_large) = (r.log("frequencies") for r in runs)
+    np.testing.assert_allclose(w_small, w_large, rtol=1e-6)
+    assert np.max(np.abs(w_small[:, -100:] / 1.8 - 1.0)) < 0.03
+
+
+@pytest.mark.parametrize("nu", [0.5, 1.0])
+def test_normalized_phase_never_stalls(nu):
+    # φ̇ = ω (1 − gate ν r sin φ) with |r| = |clip(e/Â, −1, 1)| ≤ 1: the phase advances by at
+    # least (1 − ν) ω dt per step, whatever the error (a moved centre cannot stop it).
+    rng = np.random.default_rng(3)
+    amp, omega = 0.03, 2.0
+    for _ in range(2000):
+        phi = rng.uniform(0.0, 2 * math.pi)
+        p = rng.normal(scale=0.5)                      # errors up to ~50 Â
+        nxt, *_ = oscillator_axis_step(phi, omega, [0.0, 0.03], [0.0, 0.0], p, 1.0, DT,
+                                       nu * omega / amp, 1.0, False, 0.5, 20.0, None,
+                                       0.5 * omega, amp)
+        assert (nxt - phi) % (2 * math.pi) >= (1.0 - nu) * omega * DT - 1e-15
+
+
+@pytest.mark.parametrize("freq, amplitude, settle", [(4.0, 0.005, 8.0), (0.8, 0.12, 25.0)])
+def test_normalized_form_locks_small_fast_and_large_slow_signals(freq, amplitude, settle):
+    # The paper's a e sin φ is in metres: a·A = 0.25 rad/s for 5 mm, 6 rad/s for 12 cm against
+    # ω = 4 and 0.8.  Per radian of phase and unit relative error, both lock within 3 %.
+    rig = Rig([freq, freq], [amplitude, amplitude], [0.5, 0.0], phases=[math.pi / 2, 0.0],
+              params=NORMALIZED).run(settle + 5.0)
+    assert worst_relative_error(rig, "common_frequency", freq, settle, settle + 5.0) < 0.03
+
+
+def test_period_mean_removes_the_harmonic_ripple_from_the_common_frequency():
+    # M = 1 on p = 0.04 sin(1.5 t) + 0.012 cos(4.5 t) (a 30 % 3rd harmonic): the harmonic stays in
+    # e and swings ω_i within each period; the mean over one period 2π/ω_i has zero gain at ω_i
+    # and its harmonics, so Ω = min ω̄_i is steady.
+    b = DiagramBuilder()
+    sine = b.AddSystem(Sine(np.array([0.04, 0.012]), np.array([1.5, 4.5]),
+                            np.array([0.0, math.pi / 2])))
+    mix = b.AddSystem(MatrixGain(np.array([[1.0, 1.0]])))
+    osc = b.AddSystem(AdaptiveFrequencyOscillators(1, NORMALIZED, DT))
+    k = b.AddSystem(ConstantVectorSource([0.0]))
+    b.Connect(sine.get_output_port(0), mix.get_input_port())
+    b.Connect(mix.get_output_port(), osc.GetInputPort("measured_position"))
+    b.Connect(k.get_output_port(), osc.GetInputPort("automation_level"))
+    log_w = LogVectorOutput(osc.GetOutputPort("frequencies"), b, 0.01)
+    log_c = LogVectorOutput(osc.GetOutputPort("common_frequency"), b, 0.01)
+    sim = Simulator(b.Build())
+    sim.AdvanceTo(40.0)
+    t = log_w.FindLog(sim.get_context()).sample_times()
+    tail = t > 30.0
+    w = log_w.FindLog(sim.get_context()).data()[0, tail]
+    common = log_c.FindLog(sim.get_context()).data()[0, tail]
+    assert np.max(np.abs(w / 1.5 - 1.0)) > 0.03              # the ripple is there
+    assert np.max(np.abs(common / 1.5 - 1.0)) < 0.01         # and gone from Ω

@@ -44,7 +44,7 @@ def test_covariance_bounded_and_periodic_at_the_slowest_phase():
         samples.append(dmp.covariance(context))
     P = np.array(samples)
     assert np.all(np.isfinite(P)) and P.min() > 0
-    lam = dmp.forgetting_per_step
+    lam = dmp.forgetting_per_step(omega)
     growth = lam ** (-period / 1e-3)            # the most a kernel can grow in one cycle
     assert P.max() <= params.initial_covariance * growth
     # Periodic after the first cycle: the last cycle repeats the one before it (to the

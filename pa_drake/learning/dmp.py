@@ -21,9 +21,16 @@ Choices where the paper is silent:
   the transformation system (12)–(13) uses semi-implicit Euler (z first, then p_d with the new
   z); the phase uses explicit Euler; the RLS pairs the sample f_d(t_k) with Ψ(Φ_k), i.e. the
   phase at the same instant.
-* Forgetting is specified per reference period (``forgetting_period``, 1 ms for the paper's
-  1 kHz robot) and rescaled to the control period: λ_dt = λ^(dt / forgetting_period), which keeps
-  the memory length (≈ forgetting_period / (1 − λ) seconds) independent of ``time_step``.
+* Forgetting in eq (16) (``DmpParams.forgetting_basis``):
+
+  - ``"phase"``: λ_Φ (``forgetting_per_period``) is the factor per period 2π of the
+    phase, λ_dt = λ_Φ^(Ω dt / 2π) = exp(Ω dt ln λ_Φ / 2π) at each tick.  The memory is then
+    1 / ln(1/λ_Φ) periods of the task at any frequency, so every kernel keeps the same share of
+    its previous passes whether the task is slow or fast.
+  - ``"sample"`` (default; the paper's per-sample λ): λ is the factor per reference period
+    (``forgetting_period``, 1 ms for the paper's 1 kHz robot), rescaled to the control period,
+    λ_dt = λ^(dt / forgetting_period): a memory of ≈ forgetting_period / (1 − λ) seconds,
+    independent of ``time_step`` but not of the task's frequency.
 * Φ is wrapped to [0, 2π] (Ψ is 2π-periodic; the ``phase`` output is the position on the cycle).
 * Anchor g is an input port: the diagram connects the oscillators' DC terms α_{i,0}, which are
   estimated online (the midrange of p by default), freeze at κ = 1 and move when a task is
@@ -179,6 +186,9 @@ class PeriodicDmp(LeafSystem):
         self._by = float(params.beta_y)
         self._r = float(params.amplitude)
         self._lam = float(params.forgetting) ** (self._dt / float(params.forgetting_period))
+        # Per-period forgetting: λ_dt = exp(Ω · _lam_rate), _lam_rate = dt ln(λ_Φ) / 2π.
+        self._per_phase = params.forgetting_basis == "phase"
+        self._lam_rate = self._dt * math.log(float(params.forgetting_per_period)) / TWO_PI
         self._centres = basis_centres(N)
         self._width = float(params.basis_width)
         self._coef = basis_coefficients(self._centres, self._width)
@@ -248,9 +258,11 @@ class PeriodicDmp(LeafSystem):
     def params(self) -> DmpParams:
         return self._params
 
-    @property
-    def forgetting_per_step(self) -> float:
-        """λ_dt = λ^(time_step / forgetting_period), the factor used at every update."""
+    def forgetting_per_step(self, frequency: float) -> float:
+        """λ_dt, the factor of eq (16) used at an update with Ω = ``frequency`` [rad/s]:
+        λ_Φ^(Ω dt / 2π) (``forgetting_basis = "phase"``) or λ^(dt / forgetting_period)."""
+        if self._per_phase:
+            return math.exp(frequency * self._lam_rate)
         return self._lam
 
     @property
@@ -323,6 +335,8 @@ class PeriodicDmp(LeafSystem):
         phase = (phase_vec.GetAtIndex(0) + wdt) % TWO_PI
 
         # RLS, eqs (15)-(17): the sample at t_k paired with Ψ(Φ_k).
+        if self._per_phase:
+            lam0[()] = math.exp(freq * self._lam_rate)
         _mul(psi, cov, tmp)
         _add(tmp, lam0, tmp)
         _div(cov, tmp, cov)                                             # eq (16)

@@ -19,7 +19,28 @@ Equations (1), (5)–(10) of the paper, one oscillator per learned task coordina
 * (10) β̇_{i,c} = (1 − κ) η sin(c φ_i) e_i,  for c ≥ 2.  β_{i,1} is pinned to 0 (method notes §2):
   it fixes the phase reference of the fundamental, so the phase locks with α_{i,1} > 0, and makes
   convergence robust over a wide range of initial ω.  (β_{i,0} multiplies sin 0 and is absent.)
-* (1)  Ω = min_i ω_i.
+* (1)  Ω = min_i ω_i (``frequency_average = "none"``, default), or Ω = min_i ω̄_i
+  (``"period"``), ω̄_i the mean of ω_i over its last period 2π/ω_i (block sums of the buffer
+  below).  With M = 1 the harmonics of a shape stay in e_i and swing ω_i within every period
+  about its mean; a moving mean over one period has zero gain at ω_i and all its harmonics.
+
+Coupling form (``OscillatorParams.coupling_form``).  ``"paper"`` (default) uses a e_i sin φ_i
+and η as written above.  In it the pull a e is in metres, so the phase loop's gain a·A/2 (A the
+amplitude) and the ripple it leaves in ω scale with the task's size, and its speed in periods
+with 1/ω.  ``"normalized"`` writes every law per radian of phase and per unit relative error
+r_i = clip(e_i / Â_i, −1, 1), Â_i = max((max − min)/2 of p_i over the last k_c periods,
+amplitude_floor):
+
+* (5)  φ̇_i = ω_i (1 − (1 − κ) ν r_i sin φ_i)                  (coupling gating)
+* (6)  ω̇_i = −(1 − κ) ν_ω ω_i² r_i sin φ_i,  i.e. d ln ω_i / dφ ≈ −(1 − κ) ν_ω r_i sin φ_i
+* (9), (10) with η = η_n ω_i.
+
+Averaged over a period for p = A cos θ (p̂ locked, ψ = φ − θ), the phase error obeys
+ψ'' + (ν/2) ψ' + (ν_ω/2) ψ = 0 in the phase variable: the same dynamics in periods for every
+size and frequency (damping ratio ν / (4 √(ν_ω/2)), 0.5 with the defaults).  With ν ≤ 1 and
+|r_i| ≤ 1, φ̇_i ≥ (1 − ν) ω_i ≥ 0: a constant error (a centre estimate still off after the task
+moved) cannot stall or reverse the phase.  The clip acts only
+in the transients (|e_i| < Â_i once p̂ follows p); α and β learn from the unclipped e_i.
 
 Choices where the paper is silent, and known behaviour:
 
@@ -49,13 +70,18 @@ Choices where the paper is silent, and known behaviour:
   ``"midrange"`` does not use the phase: c_i = (max + min)/2 of p_i over the last
   k_c · 2π/ω_i seconds, which is the centre of any periodic signal (the figure 8's x and y
   included) once the window holds one period, reached in finite time.  p_i is kept as the
-  max/min of blocks of ``MIDRANGE_BLOCK`` s (a ring buffer in the discrete state, long enough for
-  k_c periods at ω_min); the window is recomputed at the end of each block from ω_i.  α_{i,0}
+  max, min, sum and sample count of blocks of ``MIDRANGE_BLOCK`` s, with the sum of ω_i over each
+  block (a ring buffer in the discrete state, long enough for max(k_c, 2) periods at ω_min); the
+  windows, c_i, Â_i and ω̄_i are recomputed at the end of each block from ω_i.  α_{i,0}
   follows c_i through two first-order stages of τ_c/2 each, gated by 1 − κ (frozen at κ = 1, and
   the DMP anchor g = α_{·,0} keeps a continuous velocity).  The buffer records p at every κ;
-  a non-finite p_i is left out of it (α_{i,0} keeps following the last centre).
-  Measured open-loop (a = 50, η = 1, ω(0) = 2 rad/s): time until Ω stays within 3 % for 10 cm
-  at 1.0 / 0.8 rad/s 8.9 / 9.1 s (DC law: 14.7 / 27.7 s), 5 cm at 2.4 rad/s 6.1 s (5.1 s).
+  a non-finite p_i is left out of it (α_{i,0} keeps following the last centre).  ``"mean"``
+  replaces the midrange by the mean of p_i with triangular weights over the last two periods
+  2π/ω_i (a one-period moving mean applied twice): α_{i,0} of eq (8) for any periodic signal,
+  asymmetric ones included, where the midrange differs from it.
+  Measured open-loop (paper form, a = 50, η = 1, ω(0) = 2 rad/s): time until Ω stays within
+  3 % for 10 cm at 1.0 / 0.8 rad/s 8.9 / 9.1 s (DC law: 14.7 / 27.7 s), 5 cm at 2.4 rad/s
+  6.1 s (5.1 s).
 * The DC terms α_{i,0} should start at p_i(0) (method notes §2); the constructor takes a default
   ``initial_offset`` and :meth:`AdaptiveFrequencyOscillators.set_initial_offset` sets it in a
   context at run time.  φ_i(0) = 0, ω_i(0) = initial_frequency, α_{i,c≥1}(0) = β_{i,c}(0) = 0.
@@ -116,13 +142,18 @@ def oscillator_axis_step(phi: float, omega: float, alpha: Sequence[float],
                          beta: Sequence[float], p: float, gate: float, dt: float,
                          coupling: float, learning_rate: float, literal: bool,
                          min_frequency: float, max_frequency: float,
-                         offset_learning_rate: float | None = None):
+                         offset_learning_rate: float | None = None,
+                         frequency_gain: float = 1.0, error_limit: float = math.inf):
     """One explicit-Euler step of eqs (5)–(10) for one axis.
 
-    ``gate`` is 1 − κ (already clipped to [0, 1]).  ``alpha``/``beta`` hold α_{0..M}, β_{0..M}
-    (β_0 unused, β_1 pinned to 0).  Returns ``(phi, omega, alpha, beta, error)`` after the step:
-    φ wrapped to [0, 2π], ω clamped to [min_frequency, max_frequency], new lists for α and β,
-    and the error e = p − p̂ evaluated before the step (eq 7).
+    ``gate`` is 1 − κ (already clipped to [0, 1]).  ``coupling`` is the gain k of the pull
+    k e sin φ in eq (5), and eq (6) is ω̇ = −gate · frequency_gain · k e sin φ: the paper's form
+    has k = a, frequency_gain = 1; the normalized form k = ν ω / Â, frequency_gain = (ν_ω / ν) ω,
+    ``learning_rate`` η_n ω, and the error in the pull clipped to ±``error_limit`` = ±Â.
+    ``alpha``/``beta`` hold α_{0..M}, β_{0..M} (β_0 unused, β_1 pinned to 0).  Returns
+    ``(phi, omega, alpha, beta, error)`` after the step: φ wrapped to [0, 2π], ω clamped to
+    [min_frequency, max_frequency], new lists for α and β, and the error e = p − p̂ evaluated
+    before the step (eq 7).
     """
     num_harmonics = len(alpha) - 1
     c1 = math.cos(phi)
@@ -140,12 +171,13 @@ def oscillator_axis_step(phi: float, omega: float, alpha: Sequence[float],
     e = p - est
     if not math.isfinite(e):
         e = 0.0
-    pull = coupling * e * s1                      # a e sin φ
+    e_c = e if -error_limit < e < error_limit else math.copysign(error_limit, e)
+    pull = coupling * e_c * s1                    # a e sin φ
     if literal:
         phi_rate = gate * (omega - pull)          # eq (5) as printed
     else:
         phi_rate = omega - gate * pull            # coupling-only gating
-    omega_next = omega - dt * gate * pull         # eq (6)
+    omega_next = omega - dt * gate * frequency_gain * pull   # eq (6)
     if omega_next < min_frequency:
         omega_next = min_frequency
     elif omega_next > max_frequency:
@@ -203,14 +235,23 @@ class AdaptiveFrequencyOscillators(LeafSystem):
         self._literal = params.gating == "literal"
         self._wmin = float(params.min_frequency)
         self._wmax = float(params.max_frequency)
-        self._midrange = params.offset_estimator == "midrange"
+        self._centre_mode = params.offset_estimator          # "mean", "midrange" or "dc_law"
+        self._midrange = self._centre_mode != "dc_law"       # centre from the buffer
+        self._normalized = params.coupling_form == "normalized"
+        self._averaged = params.frequency_average == "period"
+        self._buffered = self._midrange or self._normalized or self._averaged  # buffer runs
+        self._nu = float(params.normalized_coupling)
+        self._eta_n = float(params.normalized_learning_rate)
+        self._nu_w = float(params.normalized_frequency_gain)
+        self._amp_min = float(params.amplitude_floor)
         self._k_c = float(params.midrange_window)
         self._tau_c = float(params.midrange_time_constant)
-        # Midrange buffer: per axis, max and min of p over blocks of ``_block_steps`` ticks
-        # (≈ MIDRANGE_BLOCK s), enough blocks for k_c periods at ω_min.
+        # Buffer: per axis, max, min, sum and count of p over blocks of ``_block_steps`` ticks
+        # (≈ MIDRANGE_BLOCK s), enough blocks for max(k_c, 1) periods at ω_min.
         self._block_steps = max(1, round(MIDRANGE_BLOCK / self._dt))
         self._block = self._block_steps * self._dt
-        self._nblocks = math.ceil(self._k_c * TWO_PI / self._wmin / self._block) + 1
+        self._nblocks = math.ceil(max(self._k_c, 2.0) * TWO_PI / self._wmin / self._block) + 2
+        self._triangles = {}
         offset0 = (np.zeros(m) if initial_offset is None
                    else check_vector("initial_offset", initial_offset, m))
 
@@ -226,7 +267,7 @@ class AdaptiveFrequencyOscillators(LeafSystem):
                             ("offset", offset0.copy()),
                             ("internal", internal0),
                             ("midrange_filter", self._filter0(offset0)),
-                            ("midrange_blocks", np.repeat(offset0, 2 * self._nblocks))):
+                            ("midrange_blocks", self._blocks0(offset0))):
             index = self.DeclareDiscreteState(value)
             self._groups[name] = int(index)
             if name not in ("internal", "midrange_filter", "midrange_blocks"):
@@ -275,10 +316,32 @@ class AdaptiveFrequencyOscillators(LeafSystem):
     # -- initial conditions -----------------------------------------------------------------
     def _filter0(self, offset0):
         """[c_1..c_m, running max_1..m, running min_1..m, tick count, write index,
-        first filter stage s_1..m]."""
+        first filter stage s_1..m, running sum_1..m, running count_1..m, Â_1..m, running sum of
+        ω_1..m, ω̄_1..m]."""
         m = len(offset0)
+        w0 = float(self._params.initial_frequency)
         return np.concatenate([offset0, np.full(m, -_BIG), np.full(m, _BIG), [0.0, 0.0],
-                               offset0])
+                               offset0, np.zeros(2 * m), np.full(m, self._amp_min),
+                               np.zeros(m), np.full(m, w0)])
+
+    def _triangle(self, n):
+        """Weights min(k + 1, 2n − 1 − k) of the blocks k = 0..2n − 2 back: a moving mean of n
+        blocks applied twice (a constant, cached)."""
+        tri = self._triangles.get(n)
+        if tri is None:
+            k = np.arange(2 * n - 1)
+            tri = self._triangles[n] = np.minimum(k + 1, 2 * n - 1 - k).astype(float)
+        return tri
+
+    def _blocks0(self, offset0):
+        """Per axis i (axis-major), five rows of ``_nblocks`` block values: max, min, sum and
+        count of p_i, sum of ω_i; every block starts as one sample at p_i(0) and a block at
+        ω(0)."""
+        nb = self._nblocks
+        ws = float(self._params.initial_frequency) * self._block_steps
+        return np.concatenate([np.concatenate([np.full(nb, c), np.full(nb, c), np.full(nb, c),
+                                               np.ones(nb), np.full(nb, ws)])
+                               for c in offset0])
 
     def set_initial_offset(self, context, offset) -> None:
         """Set the DC terms α_{i,0} (and the estimate p̂ consistently) in ``context`` [m].
@@ -292,48 +355,76 @@ class AdaptiveFrequencyOscillators(LeafSystem):
         est = [fourier_estimate(phi[i], alpha[i], beta[i]) for i in range(self._m)]
         context.get_mutable_discrete_state(self._g_est).SetFromVector(est)
         context.get_mutable_discrete_state(self._g_mf).SetFromVector(self._filter0(offset))
-        context.get_mutable_discrete_state(self._g_mb).SetFromVector(
-            np.repeat(offset, 2 * self._nblocks))
+        context.get_mutable_discrete_state(self._g_mb).SetFromVector(self._blocks0(offset))
 
     def _midrange_step(self, discrete_state, p, w, rate_c):
-        """Advance the midrange buffer by one tick (``w``: the ω_i before this tick's update)
-        and the two filter stages (``rate_c`` per stage); returns the second stage, the
-        centres α_{i,0} follow, as a list of m floats.  The filter group is read and written
-        once, as a list (cheaper than entry-wise numpy access at 1 kHz)."""
+        """Advance the buffer by one tick (``w``: the ω_i before this tick's update) and the two
+        filter stages (``rate_c`` per stage).  At the end of each block, c_i (the mean of p_i
+        over the last period 2π/ω_i, or the midrange over the last k_c periods) and
+        Â_i = max((max − min)/2 over the last k_c periods, Â_min) are recomputed.  Returns
+        (second filter stage, which the centres α_{i,0} follow; Â), as lists of m floats.  The
+        filter group is read and written once, as a list (cheaper than entry-wise numpy access
+        at 1 kHz)."""
         m, nb_all = self._m, self._nblocks
         fv = discrete_state.get_mutable_value(self._g_mf)
         f = fv.tolist()
+        ks, kn, ka = 4 * m + 2, 5 * m + 2, 6 * m + 2          # running sum, count, Â
+        kw, kb = 7 * m + 2, 8 * m + 2                          # running Σω, ω̄
         for i in range(m):
+            f[kw + i] += w[i]
             pi = p[i]
             if math.isfinite(pi):
                 if pi > f[m + i]:
                     f[m + i] = pi
                 if pi < f[2 * m + i]:
                     f[2 * m + i] = pi
+                f[ks + i] += pi
+                f[kn + i] += 1.0
         f[3 * m] += 1.0
         if f[3 * m] >= self._block_steps:
-            buf = discrete_state.get_mutable_value(self._g_mb).reshape(m, 2, nb_all)
+            buf = discrete_state.get_mutable_value(self._g_mb).reshape(m, 5, nb_all)
             j = int(f[3 * m + 1])
             for i in range(m):
                 buf[i, 0, j] = f[m + i]
                 buf[i, 1, j] = f[2 * m + i]
+                buf[i, 2, j] = f[ks + i]
+                buf[i, 3, j] = f[kn + i]
+                buf[i, 4, j] = f[kw + i]
+                f[kw + i] = 0.0
                 f[m + i] = -_BIG
                 f[2 * m + i] = _BIG
+                f[ks + i] = 0.0
+                f[kn + i] = 0.0
             j = (j + 1) % nb_all
             f[3 * m] = 0.0
             f[3 * m + 1] = j
             for i in range(m):
-                n = math.ceil(self._k_c * TWO_PI / w[i] / self._block)
-                n = min(max(n, 1), nb_all)
-                if n <= j:
-                    hi = buf[i, 0, j - n: j].max()
-                    lo = buf[i, 1, j - n: j].min()
+                periods = TWO_PI / w[i] / self._block
+                n1 = min(max(round(periods), 1), (nb_all - 1) // 2)
+                idx1 = (j - 1 - np.arange(n1)) % nb_all
+                f[kb + i] = buf[i, 4, idx1].sum() / (n1 * self._block_steps)
+                n = min(max(math.ceil(self._k_c * periods), 1), nb_all)
+                lo_j = j - n
+                hi = max(buf[i, 0, max(lo_j, 0): j].max(initial=-_BIG),
+                         buf[i, 0, lo_j:].max(initial=-_BIG) if lo_j < 0 else -_BIG)
+                lo = min(buf[i, 1, max(lo_j, 0): j].min(initial=_BIG),
+                         buf[i, 1, lo_j:].min(initial=_BIG) if lo_j < 0 else _BIG)
+                if not (hi > -_BIG and lo < _BIG):
+                    continue
+                if self._centre_mode == "mean":
+                    # Triangular weights over the last two periods (a period-long moving mean
+                    # applied twice): zero weight on every harmonic of ω_i, and a mismatch ε
+                    # between ω_i and the signal leaks only O(ε²) of the fundamental.
+                    idx = (j - 1 - np.arange(2 * n1 - 1)) % nb_all
+                    tri = self._triangle(n1)
+                    count = tri.dot(buf[i, 3, idx])
+                    c = tri.dot(buf[i, 2, idx]) / count if count > 0 else f[i]
                 else:
-                    hi = max(buf[i, 0, :j].max(initial=-_BIG), buf[i, 0, j - n:].max())
-                    lo = min(buf[i, 1, :j].min(initial=_BIG), buf[i, 1, j - n:].min())
-                c = 0.5 * (hi + lo)
-                if hi > -_BIG and lo < _BIG and math.isfinite(c):
+                    c = 0.5 * (hi + lo)
+                if math.isfinite(c):
                     f[i] = c
+                half = 0.5 * (hi - lo)
+                f[ka + i] = half if half > self._amp_min else self._amp_min
         # Two equal first-order stages (τ_c / 2 each): the anchor's velocity stays continuous.
         k = 3 * m + 2
         for i in range(m):
@@ -341,7 +432,7 @@ class AdaptiveFrequencyOscillators(LeafSystem):
             st += rate_c * (f[i] - st)
             f[k + i] = st
         fv[:] = f
-        return f[k:]
+        return f[k: k + m], f[ka: ka + m], f[kb: kb + m]
 
     # -- update -----------------------------------------------------------------------------
     def _update(self, context, discrete_state):
@@ -358,12 +449,27 @@ class AdaptiveFrequencyOscillators(LeafSystem):
         a, eta, eta0, literal = self._a, self._eta, self._eta0, self._literal
         wmin, wmax = self._wmin, self._wmax
         common = wmax
-        if self._midrange:
+        centre = amp = wbar = None
+        if self._buffered:
             rate_c = min(1.0, 2.0 * dt * gate / self._tau_c)
-            centre = self._midrange_step(discrete_state, p, w, rate_c)
+            centre, amp, wbar = self._midrange_step(discrete_state, p, w, rate_c)
+        if self._midrange:
             eta0 = 0.0
         else:
             centre = None
+        # Gains per axis: the pull k_i e sin φ of eq (5), ω̇ = −gate g_i k_i e sin φ (eq 6) and
+        # the learning constant η_i of eqs (9)-(10).
+        if self._normalized:
+            nu, eta_n = self._nu, self._eta_n
+            k_phi = [nu * w[i] / amp[i] for i in range(m)]
+            g_om = [self._nu_w / nu * w[i] for i in range(m)]
+            etas = [eta_n * w[i] for i in range(m)]
+            e_lim = amp
+        else:
+            k_phi = [a] * m
+            g_om = [1.0] * m
+            etas = [eta] * m
+            e_lim = [math.inf] * m
         if M == 1:
             # Specialised M = 1 (the paper's choice): same equations, no lists.
             for i in range(m):
@@ -376,18 +482,20 @@ class AdaptiveFrequencyOscillators(LeafSystem):
                 e = p[i] - a0 - a1 * c1
                 if not math.isfinite(e):
                     e = 0.0
-                pull = a * e * s1
+                lim = e_lim[i]
+                e_c = e if -lim < e < lim else math.copysign(lim, e)
+                pull = k_phi[i] * e_c * s1
                 if literal:
                     phi = phi + dt * (gate * (omega - pull))
                 else:
                     phi = phi + dt * (omega - gate * pull)
-                omega -= dt * gate * pull
+                omega -= dt * gate * g_om[i] * pull
                 if omega < wmin:
                     omega = wmin
                 elif omega > wmax:
                     omega = wmax
                 phi %= TWO_PI
-                k = dt * gate * eta * e
+                k = dt * gate * etas[i] * e
                 if centre is None:
                     a0 += dt * gate * eta0 * e
                 else:
@@ -407,7 +515,8 @@ class AdaptiveFrequencyOscillators(LeafSystem):
                 alpha = [off[i]] + s[ia + i * M: ia + (i + 1) * M]
                 beta = [0.0] + s[ib + i * M: ib + (i + 1) * M]
                 phi, omega, alpha, beta, _ = oscillator_axis_step(
-                    s[i], w[i], alpha, beta, p[i], gate, dt, a, eta, literal, wmin, wmax, eta0)
+                    s[i], w[i], alpha, beta, p[i], gate, dt, k_phi[i], etas[i], literal, wmin,
+                    wmax, eta0, g_om[i], e_lim[i])
                 s[i] = phi
                 s[ia + i * M: ia + (i + 1) * M] = alpha[1:]
                 s[ib + i * M: ib + (i + 1) * M] = beta[1:]
@@ -419,4 +528,6 @@ class AdaptiveFrequencyOscillators(LeafSystem):
                 if omega < common:
                     common = omega
             x[:] = s
+        if self._averaged:
+            common = min(wbar)                                  # Ω = min ω̄_i
         discrete_state.get_mutable_vector(self._g_W)[0] = common
