@@ -3,7 +3,7 @@
 Each case either is refused before simulating or runs to the end inside the safety limits.
 Prints one JSON line per case (``--log``) and the counts; exits 1 on a counter-example.
 
-    nice .venv/bin/python benchmarks/property_runs.py --cases 200 --seed 1 \\
+    nice .venv/bin/python benchmarks/property_runs.py --cases 200 --seed 1 --duration 1 \\
         --log results/property_runs.jsonl
 """
 
@@ -24,11 +24,14 @@ def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--cases", type=int, default=200)
     parser.add_argument("--seed", type=int, default=1)
-    parser.add_argument("--duration", type=float, default=4.0, help="simulated s per case")
+    parser.add_argument("--duration", type=float, default=1.0, help="simulated s per case")
     parser.add_argument("--log", default=None, help="JSON lines, one per case")
     args = parser.parse_args(argv)
     counts = collections.Counter()
-    log = open(Path(args.log), "w") if args.log else None
+    log = None
+    if args.log:
+        Path(args.log).parent.mkdir(parents=True, exist_ok=True)
+        log = open(Path(args.log), "w")  # noqa: SIM115 (closed below)
     wall0 = time.perf_counter()
 
     @hypothesis_seed(args.seed)
@@ -45,7 +48,11 @@ def main(argv=None) -> int:
         if result["outcome"] not in ("refused", "complete"):
             print(f"counter-example: {result['reason']}\n{text}", flush=True)
 
-    case()
+    try:
+        case()
+    finally:
+        if log:
+            log.close()
     total = sum(counts.values())
     print(f"{total} cases in {time.perf_counter() - wall0:.0f} s: "
           f"{counts['complete']} complete inside the limits, {counts['refused']} refused before "

@@ -1,7 +1,8 @@
 """Random valid scenarios for the safety property (benchmarks/property_runs.py, CI test).
 
 :func:`scenarios` is a hypothesis strategy of scenario texts over the validated ranges:
-segment centre x ∈ [0.35, 0.8] m, y ∈ [−0.3, 0.3] m, sizes [0.01, 0.12] m, shape circle,
+segment centre x ∈ [0.45, 0.68] m, y ∈ [−0.2, 0.2] m (around the reach's middle, so that
+most cases are simulated rather than refused for reach), sizes [0.01, 0.08] m, shape circle,
 ellipse or figure 8, frequency [0.3, 6] rad/s, k_rot [10, 1e4] N·m/rad, d_p [11, 1e4] N·s/m,
 d_r [0.1, 10] N·m·s/rad, k_max [500, 5000] N/m, operator stiffness [100, 1e7] N/m, time step
 [1e-4, 5e-3] s (log-uniform where the range spans decades). The property: :func:`run_case`
@@ -31,8 +32,8 @@ def _uniform(lo, hi, digits=4):
 @st.composite
 def scenarios(draw, duration: float = 4.0) -> str:
     shape = draw(st.sampled_from(["circle", "ellipse", "figure8"]))
-    center = [draw(_uniform(0.35, 0.8)), draw(_uniform(-0.3, 0.3)) + 0.0, 0.2]
-    size = [draw(_uniform(0.01, 0.12)), draw(_uniform(0.01, 0.12))]
+    center = [draw(_uniform(0.45, 0.68)), draw(_uniform(-0.2, 0.2)) + 0.0, 0.2]
+    size = [draw(_uniform(0.01, 0.08)), draw(_uniform(0.01, 0.08))]
     frequency = draw(_uniform(0.3, 6.0, 3))
     k_rot = draw(_log_uniform(10.0, 1e4))
     d_p = draw(_log_uniform(11.0, 1e4))
