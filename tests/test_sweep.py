@@ -115,6 +115,25 @@ def test_a_sweep_file_that_is_not_text_gets_one_line(tmp_path):
         load_sweep(f)
 
 
+def test_the_summary_plot_takes_a_path_that_some_runs_lack(tmp_path):
+    """A case whose duration drops the segment another case sweeps: the plot still draws."""
+    from pa_drake.sweep.report import write_summary_plot
+
+    study = load_sweep(_write(tmp_path, f"""
+base: {SIMS / "free_space_short.yaml"}
+cases:
+  - {{duration: 30.0, grid: {{segments.0.start: [0.0, 1.0]}}}}
+  - {{grid: {{segments.1.start: [33.0, 34.0]}}}}
+"""))
+    segments = [dict(index=0, shape="circle", time_to_automation=10.0, time_to_yield=None,
+                     frequency_error=0.01, autonomous_path_rms=0.002, release_time=12.0,
+                     max_z_deviation=0.001)]
+    results = {r.run_id: dict(status="ok", metrics=dict(segments=segments, floors_missed=[]))
+               for r in study.runs}
+    write_summary_plot(study, results, tmp_path / "summary.png")
+    assert (tmp_path / "summary.png").stat().st_size > 0
+
+
 def test_a_value_out_of_range_makes_that_run_invalid(tmp_path):
     study = load_sweep(_write(tmp_path, TINY + "cases:\n  - {task.dmp.alpha_y: -1.0}\n"))
     bad = [r for r in study.runs if r.error]

@@ -211,8 +211,13 @@ def write_summary_plot(study, results: dict[str, dict], path) -> None:
 
 
 def _value_at(data, path: str):
-    for step in parse_path(path):
-        data = data[step]
+    """The value of ``path`` in a run's plain-data scenario, None where the run has no such
+    entry (e.g. a segment its duration dropped)."""
+    try:
+        for step in parse_path(path):
+            data = data[step]
+    except (KeyError, IndexError, TypeError):
+        return None
     return data
 
 
