@@ -381,7 +381,8 @@ class ForceControlParams(Params):
     (:mod:`pa_drake.control.force`)."""
 
     set_point: float = param(10.0, "f_sp", "N", "desired normal contact force, eq (27)",
-                             source="paper §3.2", ge=0)
+                             source="paper §3.2; upper bound: < max_force, the feed-forward's "
+                             "saturation", ge=0)
     k_p: float = param(1.0, "k_P", "-", "proportional gain of eq (27)", source="paper §3.2", ge=0)
     k_i: float = param(1.0, "k_I", "1/s", "integral gain of eq (27)", source="paper §3.2", ge=0)
     integral_limit: float = param(
@@ -419,6 +420,11 @@ class ForceControlParams(Params):
             raise ParameterError(
                 f"{owner}.travel_fade = {self.travel_fade!r} is out of range: must be <= "
                 f"travel_limit = {self.travel_limit!r}")
+        if self.set_point >= self.max_force:
+            raise ParameterError(
+                f"{owner}.set_point = {self.set_point!r} is out of range: must be < max_force = "
+                f"{self.max_force!r} (the feed-forward saturates at max_force: the law could "
+                "never press harder than the set-point to correct a deficit)")
         if self.set_point > 0 and self.contact_threshold >= self.set_point:
             raise ParameterError(
                 f"{owner}.contact_threshold = {self.contact_threshold!r} is out of range: must "
@@ -442,11 +448,14 @@ class ImpedanceParams(Params):
 
     k_rot: float = param(
         100.0, "k_rot", "N·m/rad", "rotational stiffness on the quaternion error ε_e, eq (20) "
-        "(torque −k_rot ε_e; k_rot/2 per radian for small angles)", source="paper §3", gt=0)
+        "(torque −k_rot ε_e; k_rot/2 per radian for small angles)", source="paper §3; upper "
+        "bound: the sampled loop (S1) at the home pose stable (pa_drake.feasibility), k_rot ≤ "
+        "4580 with the other defaults", gt=0)
     d_p: float = param(
         100.0, "d_p", "N·s/m", "translational damping on the error velocity, eqs (19), (21)",
         source="chosen: ζ = 0.53/0.53/0.34 at k_max with Λ at HOME_Q; the coupled damping "
-        "rate stays ≤ 0.5/dt", gt=0)
+        "rate stays ≤ 0.5/dt; upper bound: the sampled loop (S1) at the home pose stable "
+        "(pa_drake.feasibility), d_p ≤ 558 with the other defaults", gt=0)
     d_p_min: float = param(
         10.0, "d_p,min", "N·s/m", "translational damping at zero stiffness: each axis is damped "
         "with d = d_p,min + (d_p − d_p,min)·√(K/k_d), K its total stiffness",
@@ -459,11 +468,13 @@ class ImpedanceParams(Params):
     d_r: float = param(
         1.5, "d_r", "N·m·s/rad", "rotational damping about the axes normal to the tool axis",
         source="chosen: largest with the coupled damping rate ≤ 0.5/dt (the wrist joints' "
-        "small inertia sets the limit); ζ ≈ 0.2-0.4 in the tilt modes at k_rot", gt=0)
+        "small inertia sets the limit); ζ ≈ 0.2-0.4 in the tilt modes at k_rot; upper bound: "
+        "(S1) stable (pa_drake.feasibility), d_r ≤ 15.5 with the other defaults", gt=0)
     d_roll: float = param(
         0.1, "d_roll", "N·m·s/rad", "rotational damping about the tool axis",
         source="chosen: roll inertia 5.5e-4 kg·m² gives rate 0.18/dt; ζ = 0.30 at k_rot/2, "
-        "0.76 with joint 7's viscous damping", gt=0)
+        "0.76 with joint 7's viscous damping; upper bound: (S1) stable (pa_drake.feasibility), "
+        "d_roll ≤ 1.10 with the other defaults", gt=0)
     d_null: float = param(
         2.0, "D_n", "N·m·s/rad", "passive null-space damping −N D_n Nᵀ q̇ (dynamically "
         "consistent N)", source="chosen: self-motion inertia ≈ 0.056 kg·m² at HOME_Q, "
@@ -475,7 +486,8 @@ class ImpedanceParams(Params):
     max_stiffness: float = param(
         5000.0, "-", "N/m", "upper clamp of each variable and fixed translational stiffness",
         source="chosen: 2·k_max; at HOME_Q the fastest translational mode then has "
-        "√(K/Λ)·dt = 0.13 (the roll mode at k_rot: 0.30)", gt=0)
+        "√(K/Λ)·dt = 0.13 (the roll mode at k_rot: 0.30); upper bound: (S1) stable "
+        "(pa_drake.feasibility), ≤ 9.2e5 with the other defaults", gt=0)
     fallback_damping_rate: float = param(
         50.0, "-", "1/s", "joint damping of the safe fallback per unit joint inertia, "
         "d_j = rate·M_jj(HOME_Q)", source="chosen: velocity time constant 20 ms, rate·dt = "
