@@ -21,34 +21,75 @@ def _cmd_params(args) -> int:
 
 
 def _cmd_run(args) -> int:
+    """Exit 0: the run completed within the safety limits (and, with --check, met every floor);
+    1: the run failed (safety stop, results not writable, a floor missed with --check);
+    2: bad input (scenario, options, output folder), nothing simulated; 130: interrupted."""
     import dataclasses
 
-    from pa_drake.run import print_summary, run_scenario
-    from pa_drake.scenario import ScenarioError, load_scenario, validate_scenario
+    from pa_drake.feasibility import check_feasible
+    from pa_drake.run import OutputError, prepare_output, print_summary, run_scenario
+    from pa_drake.safety import describe_event
+    from pa_drake.scenario import (
+        ScenarioError,
+        load_scenario_text,
+        read_scenario_text,
+        validate_scenario,
+    )
 
     try:
-        scenario = load_scenario(args.scenario)
+        text = read_scenario_text(args.scenario)
+        scenario = load_scenario_text(text, args.scenario)
         if args.duration is not None:
             # A shorter run keeps the segments that start within it.
             kept = [g for g in scenario.segments if g.start < args.duration] or scenario.segments
             scenario = dataclasses.replace(scenario, duration=args.duration, segments=kept)
             validate_scenario(scenario, f"{args.scenario} (--duration)")
+        check_feasible(scenario, args.scenario)
     except ScenarioError as e:
+        print(f"error: {e}", file=sys.stderr)
+        return 2
+    if args.meshcat or args.replay:
+        from pa_drake.viz import MeshcatHostError, resolve_host
+        try:
+            resolve_host(args.host)
+        except MeshcatHostError as e:
+            print(f"error: --host {args.host!r}: {e}", file=sys.stderr)
+            return 2
+    try:
+        prepare_output(args.out, force=args.force)
+    except OutputError as e:
         print(f"error: {e}", file=sys.stderr)
         return 2
     meshcat = None
     if args.meshcat or args.replay:
-        from pa_drake.viz import start_meshcat
+        from pa_drake.viz import MeshcatHostError, start_meshcat
         try:
             meshcat = start_meshcat(host=args.host, port=args.port)
-        except RuntimeError as e:
-            print(f"error: cannot start Meshcat on {args.host}:{args.port or 'auto'}: {e}",
+        except (RuntimeError, MeshcatHostError) as e:
+            print(f"error: cannot start Meshcat on {args.host!r}:{args.port or 'auto'}: {e}",
                   file=sys.stderr)
             return 2
         if args.meshcat:
             print(f"Meshcat: {meshcat.web_url()}", flush=True)
-    result = run_scenario(scenario, args.out, progress=not args.quiet, meshcat=meshcat)
+    try:
+        result = run_scenario(scenario, args.out, progress=not args.quiet, meshcat=meshcat,
+                              force=args.force, scenario_text=text,
+                              source=str(args.scenario), command=["pa-drake", *sys.argv[1:]])
+    except OutputError as e:
+        print(f"error: {e}; the run's results are lost", file=sys.stderr)
+        return 1
     print_summary(result)
+    run = result.metrics["run"]
+    if run["status"] == "failed":
+        events = result.metrics.get("safety_events") or []
+        what = describe_event(events[0]) if events else "a safety limit was breached"
+        print(f"error: {args.scenario}: the safety monitor stopped the arm ({what}); results "
+              f"up to t = {run['simulated_time']:.3f} s in {args.out}", file=sys.stderr)
+        return 1
+    if run["status"] == "interrupted":
+        print(f"interrupted at t = {run['simulated_time']:.3f} s: what was simulated is in "
+              f"{args.out} (status interrupted)", file=sys.stderr)
+        return 130
     fails = result.metrics["floors_missed"]
     if fails:
         print("floors missed:\n  " + "\n  ".join(fails))
@@ -91,6 +132,60 @@ def _cmd_sweep(args) -> int:
     return 1 if outcome.count("failed") or outcome.count("invalid") else 0
 
 
+def _cmd_teach(args) -> int:
+    """Exit 0 after Quit; 2: bad input (scenario, options, Meshcat's host or port), nothing
+    simulated; 130: interrupted (Ctrl-C; a recording not yet stopped is not written)."""
+    import time
+
+    from pa_drake.scenario import ScenarioError, load_scenario
+    from pa_drake.teach import teach
+    from pa_drake.viz import start_meshcat
+
+    if not args.realtime_rate >= 0:
+        print(f"error: --realtime-rate {args.realtime_rate} is out of range: must be >= 0 "
+              "(0: as fast as possible)", file=sys.stderr)
+        return 2
+    scenario = None
+    if args.scenario is not None:
+        try:
+            scenario = load_scenario(args.scenario)
+        except ScenarioError as e:
+            print(f"error: {e}", file=sys.stderr)
+            return 2
+    try:
+        meshcat = start_meshcat(host=args.host, port=args.port)
+    except (RuntimeError, ValueError) as e:
+        print(f"error: cannot start Meshcat on {args.host!r}:{args.port or 'auto'}: {e}",
+              file=sys.stderr)
+        return 2
+    print(f"Meshcat: {meshcat.web_url()}\n  Ctrl + left-drag the handle (or use a gamepad); "
+          "buttons and keys under Open Controls: Reset (R), Start/stop recording (Space), "
+          f"Free space / wiping (M), Quit (Q). Recordings go to {args.out}.", flush=True)
+    shown = [0.0]
+
+    def show(status):
+        now = time.perf_counter()
+        if args.quiet or now - shown[0] < 0.5:
+            return
+        shown[0] = now
+        sys.stderr.write(
+            f"\r{status.mode:<10} t={status.time:7.1f} s  κ={status.kappa:.2f}  "
+            f"Ω={status.omega:.3f} rad/s  |F|={float((status.hand_force ** 2).sum()) ** 0.5:5.1f} N"
+            f"  {status.realtime_rate:4.2f}× real time{'  REC' if status.recording else ''}   ")
+        sys.stderr.flush()
+
+    try:
+        written = teach(scenario, meshcat, out_dir=args.out, realtime_rate=args.realtime_rate,
+                        on_step=show)
+    except KeyboardInterrupt:
+        print("\ninterrupted (a recording not stopped is not written)", file=sys.stderr)
+        return 130
+    print()
+    for folder in written:
+        print(f"wrote {folder}")
+    return 0
+
+
 def _port(text: str) -> int:
     port = int(text)
     if not 1 <= port <= 65535:
@@ -116,14 +211,19 @@ def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog="pa-drake",
         description="Progressive automation of periodic movements, simulated with Drake.")
+    parser.add_argument("--debug", action="store_true",
+                        help="show the traceback of an unexpected error")
     sub = parser.add_subparsers(dest="command")
     sp = sub.add_parser("params", help="print every parameter with its symbol, default and range")
     sp.set_defaults(func=_cmd_params)
     rp = sub.add_parser("run", help="simulate a scenario and write metrics, signals and plots")
     rp.add_argument("scenario", help="scenario YAML file (e.g. sims/free_space.yaml)")
     rp.add_argument("--out", default="out", help="output folder (default: out)")
-    rp.add_argument("--duration", type=float, default=None,
+    rp.add_argument("--duration", type=_positive_float, default=None,
                     help="simulate only this many seconds")
+    rp.add_argument("--force", action="store_true",
+                    help="write into an output folder that holds another run's files "
+                         "(they are replaced)")
     rp.add_argument("--quiet", action="store_true", help="no progress display")
     rp.add_argument("--meshcat", action="store_true",
                     help="show the run live in Meshcat (prints the URL) and write replay.html")
@@ -131,11 +231,15 @@ def build_parser() -> argparse.ArgumentParser:
                     help="record the run and write replay.html, a page that replays it offline "
                          "(no need to open the live page)")
     rp.add_argument("--host", default="localhost",
-                    help="interface Meshcat listens on (default: localhost only)")
+                    help="interface Meshcat listens on (default: localhost only; another "
+                         "interface, e.g. 0.0.0.0, serves the page to the network, with a "
+                         "warning)")
     rp.add_argument("--port", type=_port, default=None,
                     help="Meshcat's port (default: the first free one from 7000)")
     rp.add_argument("--check", action="store_true",
                     help="exit 1 when the run misses a floor (metrics.json: floors_missed)")
+    rp.add_argument("--debug", action="store_true", default=argparse.SUPPRESS,
+                    help="show the traceback of an unexpected error")
     rp.set_defaults(func=_cmd_run)
     wp = sub.add_parser("sweep", help="run a parameter study (many scenarios) on Dask")
     wp.add_argument("sweep", help="sweep YAML file (e.g. sims/sweeps/intervention_timing.yaml)")
@@ -153,16 +257,43 @@ def build_parser() -> argparse.ArgumentParser:
                     help="also write each run's signals.npz")
     wp.add_argument("--quiet", action="store_true", help="no progress display")
     wp.set_defaults(func=_cmd_sweep)
+    tp = sub.add_parser("teach", help="teach the simulated arm yourself, live in the browser "
+                                      "(docs/teach.md)")
+    tp.add_argument("scenario", nargs="?", default=None,
+                    help="scenario YAML whose task to teach (default: free space; its "
+                         "segments are not used)")
+    tp.add_argument("--out", default="out/teach",
+                    help="folder of the recordings (default: out/teach)")
+    tp.add_argument("--host", default="localhost",
+                    help="interface Meshcat listens on (default: localhost only)")
+    tp.add_argument("--port", type=_port, default=None,
+                    help="Meshcat's port (default: the first free one from 7000)")
+    tp.add_argument("--realtime-rate", type=float, default=1.0,
+                    help="target real-time rate (default: 1; 0: as fast as possible)")
+    tp.add_argument("--quiet", action="store_true", help="no status line")
+    tp.set_defaults(func=_cmd_teach)
     return parser
 
 
 def main(argv: list[str] | None = None) -> int:
+    """Run the command; an unexpected error prints one line (its traceback with --debug) and
+    exits 1, Ctrl-C outside a simulation exits 130."""
     parser = build_parser()
     args = parser.parse_args(argv)
     if not getattr(args, "func", None):
         parser.print_help()
         return 0
-    return args.func(args)
+    try:
+        return args.func(args)
+    except KeyboardInterrupt:
+        print("interrupted", file=sys.stderr)
+        return 130
+    except Exception as e:
+        if getattr(args, "debug", False):
+            raise
+        print(f"error: {type(e).__name__}: {e} (run with --debug for the traceback)",
+              file=sys.stderr)
+        return 1
 
 
 if __name__ == "__main__":

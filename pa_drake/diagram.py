@@ -26,6 +26,10 @@ brings the sponge onto the table. With ``table.drops`` the table is a PD-held bo
 height follows the drops (a surface fault). With a ``faults`` block, a ForceSensorFault between
 the estimate and its readers injects bias, noise, dropout or NaN samples into F_h.
 
+A SafetyMonitor (pa_drake.safety) reads the arm's state, the torque command and the tool's
+position and velocity; on a breach of the arm's limits its latched ``safety_stop`` puts the
+controller into its safe fallback.
+
 Every feedback signal is a discrete state output, so the diagram has no algebraic loop.
 """
 
@@ -52,6 +56,7 @@ from pa_drake.learning.role_allocation import RoleAllocation
 from pa_drake.operator import SimulatedOperator
 from pa_drake.robot.plant import TABLE_VISUAL_CENTER_XY, add_arm_world
 from pa_drake.robot.sensor_faults import ForceSensorFault
+from pa_drake.safety import SafetyLimits, SafetyMonitor, report_signals
 from pa_drake.scenario import Scenario
 
 #: Cut-off of the low-pass filter on the differentiated tool velocity (the p̈ of eq 18) [Hz].
@@ -106,8 +111,17 @@ def tool_pose_at(world, q):
     return world.tool_frame.CalcPoseInWorld(ctx)
 
 
-def build_simulation(scenario: Scenario, meshcat=None) -> Simulation:
-    """Build the full progressive-automation diagram of a (validated) scenario."""
+def build_simulation(scenario: Scenario, meshcat=None, person=None,
+                     review_params=None) -> Simulation:
+    """Build the full progressive-automation diagram of a (validated) scenario.
+
+    ``person``: None for the scenario's SimulatedOperator, or a callable
+    ``person(builder, world, automation_level)`` that adds another person (e.g. pa_drake.teach's
+    mouse and gamepad) while the plant's applied-force input is still free, connects it, and
+    returns its output ports by name: ``hand_force``, ``intended_position``, ``grip``,
+    ``segment`` (as SimulatedOperator's). ``review_params``: the review drawing's
+    ``pa_drake.viz.ReviewParams`` with a ``meshcat`` (None: its defaults).
+    """
     task = scenario.task
     dt = task.time_step
     axes = task.learned_axis_indices()
@@ -147,6 +161,13 @@ def build_simulation(scenario: Scenario, meshcat=None) -> Simulation:
                     controller.GetInputPort("robot_state"))
     builder.Connect(controller.GetOutputPort("joint_torque"),
                     plant.get_actuation_input_port(world.arm))
+    # The arm's limits (pa_drake.safety): a breach latches the controller's safe fallback.
+    safety = builder.AddNamedSystem("safety_monitor", SafetyMonitor(
+        SafetyLimits.for_scenario(scenario), time_step=dt))
+    builder.Connect(plant.get_state_output_port(world.arm), safety.GetInputPort("robot_state"))
+    for name in ("joint_torque", "tool_position", "tool_velocity"):
+        builder.Connect(controller.GetOutputPort(name), safety.GetInputPort(name))
+    builder.Connect(safety.GetOutputPort("safety_stop"), controller.GetInputPort("safety_stop"))
     estimate = controller.GetOutputPort("external_force")
     # F_h as the role allocation and the force law see it: with injected faults if the
     # scenario asks for them (pa_drake.robot.sensor_faults), else the estimate itself.
@@ -221,15 +242,21 @@ def build_simulation(scenario: Scenario, meshcat=None) -> Simulation:
     builder.Connect(embed_k.get_output_port(), controller.GetInputPort("variable_stiffness"))
 
     # The person.
-    operator = builder.AddNamedSystem("operator", SimulatedOperator(
-        scenario.segments, scenario.operator, world.handle_body.index(), world.handle_point,
-        tip_to_handle=_tip_to_handle_in_world(world, q_home), time_step=dt))
-    builder.Connect(plant.get_body_poses_output_port(), operator.GetInputPort("body_poses"))
-    builder.Connect(plant.get_body_spatial_velocities_output_port(),
-                    operator.GetInputPort("body_spatial_velocities"))
-    builder.Connect(kappa, operator.GetInputPort("automation_level"))
-    builder.Connect(operator.GetOutputPort("spatial_force"),
-                    plant.get_applied_spatial_force_input_port())
+    operator = None
+    if person is None:
+        operator = builder.AddNamedSystem("operator", SimulatedOperator(
+            scenario.segments, scenario.operator, world.handle_body.index(), world.handle_point,
+            tip_to_handle=_tip_to_handle_in_world(world, q_home), time_step=dt))
+        builder.Connect(plant.get_body_poses_output_port(), operator.GetInputPort("body_poses"))
+        builder.Connect(plant.get_body_spatial_velocities_output_port(),
+                        operator.GetInputPort("body_spatial_velocities"))
+        builder.Connect(kappa, operator.GetInputPort("automation_level"))
+        builder.Connect(operator.GetOutputPort("spatial_force"),
+                        plant.get_applied_spatial_force_input_port())
+        person_ports = {name: operator.GetOutputPort(name) for name in
+                        ("hand_force", "intended_position", "grip", "segment")}
+    else:
+        person_ports = person(builder, world, kappa)
 
     # Loggers.
     def log(name, port):
@@ -252,12 +279,12 @@ def build_simulation(scenario: Scenario, meshcat=None) -> Simulation:
     log("offset", oscillators.GetOutputPort("offset"))
     log("phase", dmp.GetOutputPort("phase"))
     log("external_force", estimate)
-    log("hand_force", operator.GetOutputPort("hand_force"))
+    log("hand_force", person_ports["hand_force"])
     if scenario.faults is not None:
         log("sensed_force", sensed_force)
-    log("intended_position", operator.GetOutputPort("intended_position"))
-    log("grip", operator.GetOutputPort("grip"))
-    log("segment", operator.GetOutputPort("segment"))
+    log("intended_position", person_ports["intended_position"])
+    log("grip", person_ports["grip"])
+    log("segment", person_ports["segment"])
 
     systems = {}
     if force_axis is not None:
@@ -271,18 +298,19 @@ def build_simulation(scenario: Scenario, meshcat=None) -> Simulation:
             builder, meshcat, world,
             tool_position=controller.GetOutputPort("tool_position"),
             desired_position=embed_p.get_output_port(),
-            intended_position=operator.GetOutputPort("intended_position"),
-            hand_force=operator.GetOutputPort("hand_force"),
-            grip=operator.GetOutputPort("grip"),
+            intended_position=person_ports["intended_position"],
+            hand_force=person_ports["hand_force"],
+            grip=person_ports["grip"],
             automation_level=kappa,
             common_frequency=oscillators.GetOutputPort("common_frequency"),
             tank_energy=controller.GetOutputPort("tank_energy"),
             tip_to_handle=_tip_to_handle_in_world(world, q_home),
-            tank_capacity=task.tank.capacity, handle_axis=X_home.rotation().matrix()[:, 1])
+            tank_capacity=task.tank.capacity, handle_axis=X_home.rotation().matrix()[:, 1],
+            **({} if review_params is None else {"params": review_params}))
 
     diagram = builder.Build()
     diagram.set_name("progressive_automation")
-    systems.update(controller=controller, oscillators=oscillators,
+    systems.update(controller=controller, safety_monitor=safety, oscillators=oscillators,
                    dmp=dmp, role_allocation=role, operator=operator)
     return Simulation(scenario=scenario, diagram=diagram, world=world, systems=systems,
                       loggers=loggers, learned_axes=axes, home_tool_position=p_home)
@@ -362,7 +390,8 @@ def _tip_to_handle_in_world(world, q) -> np.ndarray:
 
 
 def collect_signals(sim: Simulation) -> dict:
-    """All logged signals as arrays: ``time`` (K,), and each signal (K, dim)."""
+    """All logged signals as arrays: ``time`` (K,), and each signal (K, dim); and the safety
+    monitor's figures (pa_drake.safety.report_signals)."""
     ctx = sim.simulator.get_context()
     out = {}
     for name, logger in sim.loggers.items():
@@ -371,4 +400,7 @@ def collect_signals(sim: Simulation) -> dict:
             out["time"] = log.sample_times().copy()
         out[name] = log.data().T.copy()
     out["learned_axes"] = np.asarray(sim.learned_axes)
+    monitor = sim.systems.get("safety_monitor")
+    if monitor is not None:
+        out.update(report_signals(monitor.report(monitor.GetMyContextFromRoot(ctx))))
     return out
