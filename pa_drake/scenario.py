@@ -557,7 +557,7 @@ def _float_text(value: float) -> str:
     return mantissa + ("e" + exponent if exponent else "")
 
 
-def _normalize_yaml(text: str, where: str) -> str:
+def strict_yaml_text(text: str, where: str) -> str:
     """Compose ``text`` (nothing is constructed: tags execute nothing), refuse duplicate keys
     and the YAML 1.1 number forms of ``_AMBIGUOUS`` (naming the field), read YAML 1.2 floats
     as numbers, and return the YAML to load."""
@@ -611,7 +611,7 @@ def _load(text, where: str) -> Scenario:
     if len(text) > MAX_FILE_BYTES:
         _fail(where, f"the file is {len(text)} characters long, at most {MAX_FILE_BYTES} (a "
                      "scenario is a short YAML text)")
-    text = _normalize_yaml(text, where)
+    text = strict_yaml_text(text, where)
     try:
         raw = yaml_load_data(text)
     except yaml.constructor.ConstructorError as e:

@@ -111,8 +111,13 @@ def test_a_bad_sweep_file_fails_before_anything_runs(tmp_path, text, message):
 def test_a_sweep_file_that_is_not_text_gets_one_line(tmp_path):
     f = tmp_path / "sweep.yaml"
     f.write_bytes(b"base: \xff\xfe\n")
-    with pytest.raises(ScenarioError, match="cannot be read as UTF-8 text"):
+    with pytest.raises(ScenarioError, match="not UTF-8 text"):
         load_sweep(f)
+
+
+def test_a_key_given_twice_in_a_sweep_file_is_refused(tmp_path):
+    with pytest.raises(ScenarioError, match="is given twice"):
+        load_sweep(_write(tmp_path, TINY + "grid:\n  task.dmp.alpha_y: [20.0]\n"))
 
 
 def test_the_summary_plot_takes_a_path_that_some_runs_lack(tmp_path):

@@ -44,7 +44,14 @@ from typing import Any
 import yaml
 from pydrake.common.yaml import yaml_load_data
 
-from pa_drake.scenario import Scenario, ScenarioError, load_scenario, load_scenario_text
+from pa_drake.scenario import (
+    Scenario,
+    ScenarioError,
+    load_scenario,
+    load_scenario_text,
+    read_scenario_text,
+    strict_yaml_text,
+)
 
 #: Largest number of runs in one study (a guard against a grid typed by mistake).
 MAX_RUNS = 100_000
@@ -334,10 +341,15 @@ def load_sweep(path: str | Path, duration: float | None = None) -> Study:
     path = Path(path)
     if not path.is_file():
         raise ScenarioError(f"{path}: no such sweep file")
+    # Read and checked as a scenario file is: UTF-8, size, duplicate keys, number forms.
     try:
-        text = path.read_text(encoding="utf-8")
-    except (OSError, UnicodeDecodeError) as e:
-        raise ScenarioError(f"{path}: cannot be read as UTF-8 text: {e}") from None
+        text = strict_yaml_text(read_scenario_text(path), str(path))
+    except ScenarioError as e:
+        if "flow mapping" not in str(e):
+            raise
+        raise ScenarioError(f"{path}: not valid YAML (a key like segments[0].x inside {{...}} "
+                            f"must be quoted, or written segments.0.x): "
+                            f"{' '.join(str(e).split())}") from None
     try:
         raw = yaml_load_data(text)
     except Exception as e:
