@@ -150,7 +150,8 @@ def simulate(scenario: Scenario, progress=True, meshcat=None, chunk: float = 1.0
     return sim, collect_signals(sim), wall_time
 
 
-def _json_default(x):
+def json_default(x):
+    """numpy scalars and arrays as JSON values (``json.dumps(..., default=json_default)``)."""
     if isinstance(x, (np.floating, np.integer)):
         return x.item()
     if isinstance(x, np.ndarray):
@@ -247,7 +248,7 @@ def write_outputs(out: Path, scenario: Scenario, signals: dict, metrics: dict, m
         if meshcat is not None:
             from pa_drake.viz import write_replay
             names.append(Path(write_replay(meshcat, stage / "replay.html")).name)
-        text = json.dumps(metrics, indent=2, default=_json_default)
+        text = json.dumps(metrics, indent=2, default=json_default)
         with open(stage / "metrics.json", "w", encoding="utf-8") as f:
             f.write(text)
             f.flush()

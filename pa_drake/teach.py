@@ -532,6 +532,7 @@ def write_recording(sim, signals: dict, out_dir, meshcat=None, wall_time: float 
     grasp, the metrics have no segments."""
     from pa_drake.metrics import run_metrics
     from pa_drake.plots import write_plots
+    from pa_drake.run import json_default
     from pa_drake.viz import write_replay
 
     out = Path(out_dir)
@@ -558,20 +559,11 @@ def write_recording(sim, signals: dict, out_dir, meshcat=None, wall_time: float 
         files += [Path(p) for p in write_plots(scenario, signals, metrics, out)]
     if meshcat is not None:
         files.append(Path(write_replay(meshcat, out / "replay.html")))
-    (out / "metrics.json").write_text(json.dumps(metrics, indent=2, default=_json_default),
+    (out / "metrics.json").write_text(json.dumps(metrics, indent=2, default=json_default),
                                       encoding="utf-8")
     files.append(out / "metrics.json")
     metrics["files"] = [str(f) for f in files]
     return metrics
-
-
-def _json_default(x):
-    if isinstance(x, (np.floating, np.integer)):
-        return x.item()
-    if isinstance(x, np.ndarray):
-        return x.tolist()
-    raise TypeError(type(x))
-
 
 # --------------------------------------------------------------------------------------------
 # The session

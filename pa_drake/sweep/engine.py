@@ -48,7 +48,7 @@ def execute_run(spec: dict, keep_signals: bool = False) -> dict:
     ``signals`` (``.npz`` bytes) with ``keep_signals``.
     """
     from pa_drake.metrics import run_metrics
-    from pa_drake.run import simulate
+    from pa_drake.run import json_default, simulate
     from pa_drake.scenario import load_scenario_text
 
     t0 = time.perf_counter()
@@ -57,7 +57,7 @@ def execute_run(spec: dict, keep_signals: bool = False) -> dict:
         scenario = load_scenario_text(spec["scenario_yaml"], f"run {spec['run_id']}")
         _, signals, wall = simulate(scenario, progress=False)
         out["metrics"] = json.loads(json.dumps(run_metrics(scenario, signals, wall),
-                                               default=_json_default))
+                                               default=json_default))
         if keep_signals:
             buf = io.BytesIO()
             np.savez_compressed(buf, **signals)
@@ -67,12 +67,6 @@ def execute_run(spec: dict, keep_signals: bool = False) -> dict:
     out["task_time"] = time.perf_counter() - t0
     out["peak_rss"] = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss * 1024
     return out
-
-
-def _json_default(x):
-    if isinstance(x, (np.floating, np.integer, np.bool_)):
-        return x.item()
-    raise TypeError(type(x))
 
 
 def write_atomic(path: Path, data: bytes | str) -> None:
