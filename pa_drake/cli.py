@@ -62,12 +62,8 @@ def _cmd_run(args) -> int:
         return 2
     meshcat = None
     if args.meshcat or args.replay:
-        from pa_drake.viz import MeshcatHostError, start_meshcat
-        try:
-            meshcat = start_meshcat(host=args.host, port=args.port)
-        except (RuntimeError, MeshcatHostError) as e:
-            print(f"error: cannot start Meshcat on {args.host!r}:{args.port or 'auto'}: {e}",
-                  file=sys.stderr)
+        meshcat = _start_meshcat(args)
+        if meshcat is None:
             return 2
         if args.meshcat:
             print(f"Meshcat: {meshcat.web_url()}", flush=True)
@@ -132,6 +128,18 @@ def _cmd_sweep(args) -> int:
     return 1 if outcome.count("failed") or outcome.count("invalid") else 0
 
 
+def _start_meshcat(args):
+    """Meshcat on ``args.host``/``args.port``, or None after one line on stderr."""
+    from pa_drake.viz import MeshcatHostError, start_meshcat
+
+    try:
+        return start_meshcat(host=args.host, port=args.port)
+    except (RuntimeError, MeshcatHostError) as e:
+        print(f"error: cannot start Meshcat on {args.host!r}:{args.port or 'auto'}: {e}",
+              file=sys.stderr)
+        return None
+
+
 def _cmd_teach(args) -> int:
     """Exit 0 after Quit; 2: bad input (scenario, options, Meshcat's host or port), nothing
     simulated; 130: interrupted (Ctrl-C; a recording not yet stopped is not written)."""
@@ -139,7 +147,6 @@ def _cmd_teach(args) -> int:
 
     from pa_drake.scenario import ScenarioError, load_scenario
     from pa_drake.teach import teach
-    from pa_drake.viz import start_meshcat
 
     if not args.realtime_rate >= 0:
         print(f"error: --realtime-rate {args.realtime_rate} is out of range: must be >= 0 "
@@ -152,11 +159,8 @@ def _cmd_teach(args) -> int:
         except ScenarioError as e:
             print(f"error: {e}", file=sys.stderr)
             return 2
-    try:
-        meshcat = start_meshcat(host=args.host, port=args.port)
-    except (RuntimeError, ValueError) as e:
-        print(f"error: cannot start Meshcat on {args.host!r}:{args.port or 'auto'}: {e}",
-              file=sys.stderr)
+    meshcat = _start_meshcat(args)
+    if meshcat is None:
         return 2
     print(f"Meshcat: {meshcat.web_url()}\n  Ctrl + left-drag the handle (or use a gamepad); "
           "buttons and keys under Open Controls: Reset (R), Start/stop recording (Space), "

@@ -6,7 +6,7 @@ source of truth for
 
 * validation: :meth:`Params.validate` raises :class:`ParameterError` naming the field, the value and
   the valid range;
-* documentation: ``pa-drake params`` prints the table that the README carries.
+* documentation: ``pa-drake params`` prints the table of docs/parameters.md.
 
 The dataclasses load from YAML with ``pydrake.common.yaml.yaml_load_typed`` (unknown keys and wrong
 types are rejected there); call :meth:`Params.validate` afterwards for the ranges.
@@ -235,14 +235,14 @@ class OscillatorParams(Params):
         source="chosen: mid-range of the 0.8-4 rad/s hand movements the method targets", gt=0)
     min_frequency: float = param(
         0.5, "ω_min", "rad/s", "lower clamp of each ω before Ω = min ω_i (eq 1)",
-        source="chosen (method notes §2): keeps p̈/Ω² in eq (18) bounded after a shove", gt=0)
+        source="chosen (docs/design.md §2): keeps p̈/Ω² in eq (18) bounded after a shove", gt=0)
     max_frequency: float = param(
         20.0, "ω_max", "rad/s", "upper clamp of each ω",
         source="chosen: above any hand-demonstrated rhythm (≈3 Hz)", gt=0)
     gating: str = param(
         "coupling", "-", "-",
         "where (1 - κ) gates the phase: 'literal' eq (5) gates the whole phase rate, "
-        "'coupling' gates only the coupling term (method notes §2)",
+        "'coupling' gates only the coupling term (docs/design.md §2)",
         source="chosen by measurement (see README)", choices=("coupling", "literal"))
 
     def _validate_relations(self, owner):
@@ -272,7 +272,7 @@ class DmpParams(Params):
         "2.9 mm with 60); the tick costs the same (benchmarks/learning_tick.py)", ge=1, le=1000)
     basis_width_per_basis: float = param(
         2.5, "h/N", "-", "basis width h = (h/N)·N of eq (14)",
-        source="chosen: h = 2.5 N, the usual choice for periodic DMPs (method notes §3)", gt=0)
+        source="chosen: h = 2.5 N, the usual choice for periodic DMPs (docs/design.md §3)", gt=0)
     alpha_y: float = param(20.0, "a_y", "-", "transformation-system gain, eqs (12), (18)", gt=0)
     beta_y: float = param(5.0, "β_y", "-", "transformation-system gain, eqs (12), (18)", gt=0)
     forgetting: float = param(
@@ -285,7 +285,7 @@ class DmpParams(Params):
         "absorbed within a few seconds", gt=0, le=1)
     forgetting_period: float = param(
         0.001, "-", "s", "sample period at which λ applies; λ is rescaled to the control period",
-        source="chosen: the paper ran at 1 kHz (method notes §3)", gt=0)
+        source="chosen: the paper ran at 1 kHz (docs/design.md §3)", gt=0)
     forgetting_basis: str = param(
         "sample", "-", "-",
         "what λ refers to in eq (16): 'sample' applies forgetting per sample of forgetting_period "
@@ -308,7 +308,7 @@ class DmpParams(Params):
         "with 0.05 per period", gt=0, le=1)
     initial_covariance: float = param(
         1.0, "P(0)", "-", "initial RLS inverse covariance of every kernel, eq (16)",
-        source="chosen (method notes §3)", gt=0)
+        source="chosen (docs/design.md §3)", gt=0)
     amplitude: float = param(1.0, "r", "-", "amplitude control parameter of eq (12)", gt=0)
 
     @property
@@ -351,18 +351,18 @@ class RoleAllocationParams(Params):
 
 @dataclasses.dataclass
 class TankParams(Params):
-    """Energy tank of eqs (20)–(21) with the gates of method notes §1."""
+    """Energy tank of eqs (20)–(21) with the gates of docs/design.md §1."""
 
     capacity: float = param(10.0, "p̄_t", "J", "upper limit of the tank energy", gt=0)
     initial_energy: float = param(
         5.0, "p_t(0)", "J", "initial tank energy",
-        source="chosen: half full, so the tank can both give and take (method notes §1)", ge=0)
+        source="chosen: half full, so the tank can both give and take (docs/design.md §1)", ge=0)
     band: float = param(
         0.5, "δ_p", "J", "width of the smooth gates near the bounds",
-        source="chosen (method notes §1)", gt=0)
+        source="chosen (docs/design.md §1)", gt=0)
     floor: float = param(
         0.1, "ε", "J", "energy below which draining is cut",
-        source="chosen (method notes §1)", ge=0)
+        source="chosen (docs/design.md §1)", ge=0)
 
     def _validate_relations(self, owner):
         if self.initial_energy > self.capacity:
@@ -433,17 +433,10 @@ class ForceControlParams(Params):
 
 @dataclasses.dataclass
 class ImpedanceParams(Params):
-    """Cartesian impedance of eq (19) on the 7-DoF arm: gains the paper leaves open.
+    """Cartesian impedance of eq. (19) on the 7-DoF arm: the gains the paper leaves open.
 
-    Damping was chosen from the arm's Cartesian inertia Λ = (J M⁻¹ Jᵀ)⁻¹ at the tool tip at
-    HOME_Q (translational block eigenvalues 3.52, 3.61, 8.89 kg; tilt 0.127, 0.208 kg·m²; roll
-    about the tool axis 5.5e-4 kg·m², joint 7 plus the tool), with a 1 ms period: the largest
-    damping rate of the coupled joint-space system, max eig(M⁻¹ (Jᵀ D_d J + N D_n Nᵀ))·dt, is
-    0.47 ≤ 0.5 (performance notes). At k_max = 2500 N/m the translational damping ratio
-    d_p / (2 √(k_max Λ)) is 0.53, 0.53, 0.34 along the eigen-directions of Λ's translational
-    block. In the coupled 6-D modes at k_max (rotation at k_rot/2 per radian) the translational
-    modes are overdamped, the tilt modes have ζ = 0.20–0.48 (0.23–0.50 with the joints' viscous
-    damping) and the roll mode 0.30 (0.76).
+    Each default's reason is its ``source`` (docs/parameters.md); the damping ratios and rates
+    they give on the arm's Cartesian inertia at HOME_Q are in docs/design.md §4.
     """
 
     k_rot: float = param(
@@ -478,10 +471,10 @@ class ImpedanceParams(Params):
     d_null: float = param(
         2.0, "D_n", "N·m·s/rad", "passive null-space damping −N D_n Nᵀ q̇ (dynamically "
         "consistent N)", source="chosen: self-motion inertia ≈ 0.056 kg·m² at HOME_Q, "
-        "decay time ≈ 28 ms, rate 0.04/dt (method notes §4)", ge=0)
+        "decay time ≈ 28 ms, rate 0.04/dt (docs/design.md §4)", ge=0)
     k_null: float = param(
         0.0, "K_n", "N·m/rad", "null-space posture spring N K_n (q_0 − q); off by default",
-        source="chosen: a posture spring is not passive without a tank (method notes §4)",
+        source="chosen: a posture spring is not passive without a tank (docs/design.md §4)",
         ge=0)
     max_stiffness: float = param(
         5000.0, "-", "N/m", "upper clamp of each variable and fixed translational stiffness",

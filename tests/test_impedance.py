@@ -75,7 +75,7 @@ def test_tool_position_feeds_back_without_algebraic_loop():
 
 
 def test_damping_keeps_every_mode_within_the_sampling_rule():
-    """max eig(M⁻¹ (Jᵀ D_d J + N D_n Nᵀ))·dt ≤ 0.5 at HOME_Q (performance notes), and the
+    """max eig(M⁻¹ (Jᵀ D_d J + N D_n Nᵀ))·dt ≤ 0.5 at HOME_Q (docs/design.md §4), and the
     translational damping ratio at k_max along Λ's eigen-directions (documented 0.53/0.53/0.34)."""
     world = add_arm_world(DiagramBuilder())
     params = ImpedanceParams()
@@ -562,7 +562,7 @@ def test_dynamics_refresh_period_leaves_the_tracked_path_unchanged():
 
 def test_circle_tracking_and_negligible_coriolis_feedforward():
     """A 5 cm circle at 2.4 rad/s (paper §3.1) at κ = 1: the arm tracks within 0.5 mm, and the
-    feed-forward μ_x ẋ_d the controller leaves out (method notes §4) stays below 0.3 N.
+    feed-forward μ_x ẋ_d the controller leaves out (docs/design.md §4) stays below 0.3 N.
 
     μ_x ẋ_d = Λ (J M⁻¹ C(q, q̇) − J̇) J# ẋ_d is evaluated along the logged run: C(q, q̇)u by
     polarisation of Drake's C(q, w)w (Christoffel form, symmetric in its two velocities) and

@@ -1,4 +1,5 @@
-"""The README keeps its promises: the CI test command and the parameter table are current."""
+"""The README keeps its promises: the two commands, the CI test command, and the parameter table
+of docs/parameters.md is current."""
 
 import io
 import re
@@ -9,6 +10,7 @@ from pa_drake.cli import main
 
 ROOT = Path(__file__).resolve().parents[1]
 README = (ROOT / "README.md").read_text()
+PARAMETERS = (ROOT / "docs" / "parameters.md").read_text()
 
 
 def test_ci_runs_the_readme_test_command():
@@ -23,9 +25,9 @@ def test_parameter_table_matches_the_code():
         assert main(["params"]) == 0
     rows = [line for line in out.getvalue().splitlines() if line.startswith("| `")]
     assert len(rows) > 40
-    missing = [r for r in rows if r not in README]
-    assert not missing, "README parameter table is stale; paste `pa-drake params`:\n" + "\n".join(
-        missing[:5])
+    missing = [r for r in rows if r not in PARAMETERS]
+    assert not missing, ("docs/parameters.md is stale; paste `pa-drake params`:\n"
+                         + "\n".join(missing[:5]))
 
 
 def test_readme_starts_with_the_two_commands():
@@ -34,3 +36,10 @@ def test_readme_starts_with_the_two_commands():
     assert len(commands) == 2
     assert "pa-drake run sims/free_space.yaml" in commands[0]
     assert "pytest" in commands[1]
+
+
+def test_readme_is_short_and_its_links_resolve():
+    assert len(README.splitlines()) <= 200
+    for target in re.findall(r"\]\(([^)#]+)(?:#[^)]*)?\)", README):
+        if not target.startswith("http"):
+            assert (ROOT / target).exists(), target

@@ -1,4 +1,4 @@
-"""Energy-tank gates (method notes §1, pa_drake.control.tank): bounds, passivity, a point mass."""
+"""Energy-tank gates (docs/design.md §1, pa_drake.control.tank): bounds, passivity, a point mass."""
 
 import math
 

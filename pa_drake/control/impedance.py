@@ -32,19 +32,14 @@ Cartesian impedance (19) without inertia reshaping (desired inertia = the arm's 
 * τ_null = −N D_n Nᵀ q̇ (+ N K_n (q_0 − q) if a posture spring is configured, off by default: it
   is not passive without a tank), N = I − Jᵀ J#ᵀ, J# = M⁻¹ Jᵀ Λ: dynamically consistent, so it
   produces no task acceleration, and q̇ᵀ τ_null = −|Nᵀ q̇|²_{D_n} ≤ 0 (passive null space).
-* The Coriolis feed-forward μ_x ẋ_d of method notes §4 is not applied: Drake gives C(q, q̇) q̇ and
-  J̇ q̇, not C and J̇ themselves, and evaluating them along ẋ_d (two more bias-term evaluations and
-  a Jacobian derivative) would cost about as much as the rest of the tick. Measured along the
-  paper's 5 cm circle at 2.4 rad/s (0.12 m/s) at k_max it peaks at 0.23 N, i.e. 0.09 mm of
-  tracking error, against 0.26 mm of total tracking error with the Λ ẍ_d term and 0.97 mm
-  without it (tests/test_impedance.py checks the 0.3 N bound and the 0.5 mm tracking).
-* Refresh rate of the dynamics. M, Λ and N change slowly with q (along sims/free_space.yaml,
-  joint speeds up to 1.15 rad/s, M changes by 0.42 % median, 1.5 % at most, in 16 ms), so they
-  are recomputed every ``dynamics_update_ticks`` ticks (16: 62.5 Hz) and kept in a state group,
-  with S = D_n N Nᵀ; the Jacobian, pose and gravity are evaluated every tick. They enter only
-  the null-space terms (the damping, and the posture spring if configured) and the Λ p̈_d
-  feed-forward: along the paper's 5 cm circle at 2.4 rad/s the tool path moves 1.7 µm against
-  refreshing at every tick (0.08 mm if they are never refreshed after the start).
+* The Coriolis feed-forward μ_x ẋ_d of docs/design.md §4 is not applied: Drake gives C(q, q̇) q̇ and
+  J̇ q̇, not C and J̇ themselves, and evaluating them along ẋ_d would take two more bias-term
+  evaluations and a Jacobian derivative per tick; the term is a fraction of a newton at these
+  speeds (bounded in tests/test_impedance.py; docs/design.md §4).
+* Refresh rate of the dynamics. M, Λ and N change slowly with q, so they are recomputed every
+  ``dynamics_update_ticks`` ticks and kept in a state group, with S = D_n N Nᵀ; the Jacobian,
+  pose and gravity are evaluated every tick. They enter only the null-space terms (the damping,
+  and the posture spring if configured) and the Λ p̈_d feed-forward (docs/design.md §4).
   The null-space torque −S q̇ is passive for any N (S is positive semi-definite); a slightly old
   N only lets a little of that damping act on the task as well.
 
@@ -83,15 +78,7 @@ the gravity torque, v and the torque commanded over the period in one state grou
 the same signals, bit for bit, without a second LeafSystem repeating the Jacobian, gravity and
 mass-matrix queries.
 
-Cost (benchmarks/controller_tick.py, 2-core machine): a tick takes ≈ 25 µs median in isolation
-(Drake queries for positions/velocities, Jacobian, gravity and the pose; the 3-vector maths and
-the quaternion error in Python floats, the quaternion and the 3-vector inputs read entry by
-entry, the controller's memory read once as a list and written once, the tank energy, β_r and
-damping outputs rewritten only when their value changed, a handful of small numpy products),
-≈ 25 µs more on the ticks that also refresh the dynamics (mass matrix and one 13×13 inverse);
-the force estimate adds ≈ 30 µs. Between plant steps the same code runs ≈ 1.7× slower than in
-isolation (25 → 42 µs median with one plant step between ticks: the plant's step evicts the
-interpreter's caches, and the tick's code and data evict the plant's). A private plant context,
+A private plant context,
 made once in the constructor, is the scratch space for the queries; it holds no controller
 memory (all of that is in the Context).
 """

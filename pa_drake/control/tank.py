@@ -1,4 +1,4 @@
-"""Energy tank of the variable-stiffness controller, paper eqs (20)–(21), gates of method notes §1.
+"""Energy tank of the variable-stiffness controller, paper eqs (20)–(21), gates of docs/design.md §1.
 
 Notation (scalars, SI units):
 
@@ -8,7 +8,7 @@ Notation (scalars, SI units):
   spring absorbs energy, which the tank stores;
 * d_p |dp̃/dt|², the power dissipated by the translational damping (W).
 
-The tank evolves as (eq 21 with the signed power of method notes §1)
+The tank evolves as (eq 21 with the signed power of docs/design.md §1)
 
     dp_t/dt = ½ μ(p_t) d_p |dp̃/dt|² − β(p_t, v) v
 
@@ -25,7 +25,7 @@ inequality (25), holds whenever 0 ≤ μ ≤ 1 and (β_r − β) v ≤ 0. The ga
 
 They are smooth in p_t and have no smoothing band in v (which would leak power through the
 bounds). β_r does not depend on v at all, and this is where they depart from the gates of
-method notes §1 (β_r = 1 − [v > 0] fall(p_t; ε, ε + δ_p), i.e. cut only while the spring drains
+docs/design.md §1 (β_r = 1 − [v > 0] fall(p_t; ε, ε + δ_p), i.e. cut only while the spring drains
 the tank): the controller applies its torque one tick after the measurement it was computed from
 (a zero-order hold with a one-tick delay), so the sign of v over the interval the force acts on is
 not known when the gate is chosen. With a sign-dependent β_r an empty tank leaks: each time the

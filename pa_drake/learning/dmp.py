@@ -11,7 +11,7 @@ Equations (11)–(18) of the paper, for m task coordinates sharing one phase Φ:
 * (18) f_d = p̈ / Ω² − a_y ( β_y (g − p) − ṗ / Ω )     from the measured p, ṗ, p̈
 
 Since eq (16) does not depend on the coordinate i, one scalar P_j per kernel serves all m
-coordinates (method notes §3).  Eq (16) is not gated by κ (as in the paper): P_j evolves with the
+coordinates (docs/design.md §3).  Eq (16) is not gated by κ (as in the paper): P_j evolves with the
 phase alone, never with the data or κ, also at κ = 1, so learning restarts with the same gains
 whenever κ falls again.
 
@@ -34,7 +34,7 @@ Choices where the paper is silent:
 * Φ is wrapped to [0, 2π] (Ψ is 2π-periodic; the ``phase`` output is the position on the cycle).
 * Anchor g is an input port: the diagram connects the oscillators' DC terms α_{i,0}, which are
   estimated online (the midrange of p by default), freeze at κ = 1 and move when a task is
-  demonstrated elsewhere (method notes §3).
+  demonstrated elsewhere (docs/design.md §3).
 * Outputs are stored in the state at the end of each update, so they depend on the discrete
   state only: ``desired_velocity`` = Ω z_{k+1} and ``desired_acceleration`` = Ω ż_{k+1}, with
   ż_{k+1} from eq (12) evaluated at the new state (z, p_d, Φ, w at k + 1) and Ω, g held from t_k.

@@ -10,13 +10,13 @@ Equations (1), (5)–(10) of the paper, one oscillator per learned task coordina
   With 0 < κ < 1 held, the literal form can only stay locked to a signal of frequency ω_true if
   (1 − κ) ω_i = ω_true, so its ω_i settles at ω_true / (1 − κ); the coupling form settles at
   ω_true.  Since Ω = min ω_i drives the DMP, the inflated frequency makes the DMP outrun the
-  operator while κ rises (method notes §2); the coupling form is therefore the default.  At
+  operator while κ rises (docs/design.md §2); the coupling form is therefore the default.  At
   κ = 1 the literal form stops the phase, the coupling form lets it run at ω_i.
 * (6)  frequency  ω̇_i = −(1 − κ) a e_i sin φ_i  (both forms).
 * (7)  error      e_i = p_i − p̂_i.
 * (8)  estimate   p̂_i = Σ_{c=0..M} α_{i,c} cos(c φ_i) + β_{i,c} sin(c φ_i).
 * (9)  α̇_{i,c} = (1 − κ) η cos(c φ_i) e_i
-* (10) β̇_{i,c} = (1 − κ) η sin(c φ_i) e_i,  for c ≥ 2.  β_{i,1} is pinned to 0 (method notes §2):
+* (10) β̇_{i,c} = (1 − κ) η sin(c φ_i) e_i,  for c ≥ 2.  β_{i,1} is pinned to 0 (docs/design.md §2):
   it fixes the phase reference of the fundamental, so the phase locks with α_{i,1} > 0, and makes
   convergence robust over a wide range of initial ω.  (β_{i,0} multiplies sin 0 and is absent.)
 * (1)  Ω = min_i ω_i (``frequency_average = "none"``, default), or Ω = min_i ω̄_i
@@ -82,7 +82,7 @@ Choices where the paper is silent, and known behaviour:
   Measured open-loop (paper form, a = 50, η = 1, ω(0) = 2 rad/s): time until Ω stays within
   3 % for 10 cm at 1.0 / 0.8 rad/s 8.9 / 9.1 s (DC law: 14.7 / 27.7 s), 5 cm at 2.4 rad/s
   6.1 s (5.1 s).
-* The DC terms α_{i,0} should start at p_i(0) (method notes §2); the constructor takes a default
+* The DC terms α_{i,0} should start at p_i(0) (docs/design.md §2); the constructor takes a default
   ``initial_offset`` and :meth:`AdaptiveFrequencyOscillators.set_initial_offset` sets it in a
   context at run time.  φ_i(0) = 0, ω_i(0) = initial_frequency, α_{i,c≥1}(0) = β_{i,c}(0) = 0.
 
@@ -346,7 +346,7 @@ class AdaptiveFrequencyOscillators(LeafSystem):
     def set_initial_offset(self, context, offset) -> None:
         """Set the DC terms α_{i,0} (and the estimate p̂ consistently) in ``context`` [m].
 
-        Call it with p(0) before a run (method notes §2); the diagram knows p(0) only then.
+        Call it with p(0) before a run (docs/design.md §2); the diagram knows p(0) only then.
         """
         offset = check_vector("offset", offset, self._m)
         context.get_mutable_discrete_state(self._g_off).SetFromVector(offset)

@@ -25,9 +25,8 @@ period — [M, C v, τ_g, J at q[k−1], v[k−1], τ_cmd[k−1]], packed into o
   F_h out), which evaluates M, C v, τ_g and J itself in a private plant context;
 * :class:`pa_drake.control.impedance.TankImpedanceController` with
   ``estimate_external_force=True``, which evaluates them anyway (J and τ_g every tick) at the same
-  state, and so gives the same ``external_force`` output, bit for bit, at about a quarter of
-  the cost (the diagram uses this one: inside the running diagram the separate estimator took
-  ≈ 61 µs a tick, the estimate inside the controller ≈ 15–20 µs).
+  state, and so gives the same ``external_force`` output, bit for bit, without repeating those
+  queries (the diagram uses this one).
 """
 
 import functools

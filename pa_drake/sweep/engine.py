@@ -151,7 +151,7 @@ def _clock(seconds: float) -> str:
 
 
 @contextlib.contextmanager
-def dask_client(workers: int, scheduler: str | None, stream=sys.stderr):
+def dask_client(workers: int, scheduler: str | None):
     """A ``distributed.Client``: on ``scheduler`` if given, else on a new LocalCluster of
     ``workers`` single-threaded processes (closed on exit)."""
     import dask
@@ -193,7 +193,7 @@ def run_tasks(results: dict[str, dict], out: Path, specs: list[RunSpec], workers
     if not specs:
         return results
     by_key = {}
-    with dask_client(workers, scheduler, stream) as client:
+    with dask_client(workers, scheduler) as client:
         if "dashboard" in client.scheduler_info().get("services", {}) and (
                 scheduler or importlib.util.find_spec("bokeh")):
             stream.write(f"Dask dashboard: {client.dashboard_link}\n")
