@@ -54,8 +54,13 @@ def tick_cost(n_ticks: int, seed: int = 0) -> tuple[float, float, float, float]:
     controller.GetInputPort("variable_stiffness").FixValue(context, np.full(3, K_MAX))
     state_port = controller.GetInputPort("robot_state")
     rng = np.random.default_rng(seed)
-    states = np.concatenate((HOME_Q + 0.01 * rng.standard_normal((n_ticks, 7)),
-                             0.1 * rng.standard_normal((n_ticks, 7))), axis=1)
+    states = np.concatenate(
+        (
+            HOME_Q + 0.01 * rng.standard_normal((n_ticks, 7)),
+            0.1 * rng.standard_normal((n_ticks, 7)),
+        ),
+        axis=1,
+    )
     clock = time.perf_counter_ns
     write, total = [], []
     dt = controller.time_step
@@ -74,8 +79,12 @@ def tick_cost(n_ticks: int, seed: int = 0) -> tuple[float, float, float, float]:
         write.append(t1 - t0)
         total.append(t2 - t1)
     total = np.array(total) / 1e3
-    return float(np.median(total)), float(np.percentile(total, 99)), float(np.mean(total)), \
-        float(np.median(write) / 1e3)
+    return (
+        float(np.median(total)),
+        float(np.percentile(total, 99)),
+        float(np.mean(total)),
+        float(np.median(write) / 1e3),
+    )
 
 
 def _holding_diagram(use_python: bool, baseline: str = "joint_stiffness"):
@@ -89,9 +98,12 @@ def _holding_diagram(use_python: bool, baseline: str = "joint_stiffness"):
         builder.Connect(world.state_output_port(), controller.GetInputPort("robot_state"))
         builder.Connect(controller.GetOutputPort("joint_torque"), world.actuation_input_port())
         p_home = home_tool_pose(world).translation()
-        for name, value in [("desired_position", p_home), ("desired_velocity", np.zeros(3)),
-                            ("desired_acceleration", np.zeros(3)),
-                            ("variable_stiffness", np.full(3, K_MAX))]:
+        for name, value in [
+            ("desired_position", p_home),
+            ("desired_velocity", np.zeros(3)),
+            ("desired_acceleration", np.zeros(3)),
+            ("variable_stiffness", np.full(3, K_MAX)),
+        ]:
             source = builder.AddSystem(ConstantVectorSource(value))
             builder.Connect(source.get_output_port(), controller.GetInputPort(name))
     else:
@@ -104,8 +116,11 @@ def _holding_diagram(use_python: bool, baseline: str = "joint_stiffness"):
             torque = controller.get_output_port_actuation()
         elif baseline == "inverse_dynamics":
             # v̇_d = kp' (q_d − q) + kd' (v_d − v) through M(q): per-unit-inertia gains.
-            controller = builder.AddSystem(InverseDynamicsController(
-                plant, np.full(7, 400.0), np.zeros(7), np.full(7, 40.0), False))
+            controller = builder.AddSystem(
+                InverseDynamicsController(
+                    plant, np.full(7, 400.0), np.zeros(7), np.full(7, 40.0), False
+                )
+            )
             torque = controller.get_output_port_control()
         else:
             raise ValueError(f"baseline = {baseline!r}: 'joint_stiffness' or 'inverse_dynamics'")
@@ -119,8 +134,9 @@ def _holding_diagram(use_python: bool, baseline: str = "joint_stiffness"):
     return simulator, world
 
 
-def holding_wall_time(use_python: bool, seconds: float,
-                      baseline: str = "joint_stiffness") -> tuple[float, float, float]:
+def holding_wall_time(
+    use_python: bool, seconds: float, baseline: str = "joint_stiffness"
+) -> tuple[float, float, float]:
     """(wall time in s, CPU time in s, max joint deviation from HOME_Q in rad) of ``seconds``
     simulated."""
     simulator, world = _holding_diagram(use_python, baseline)
@@ -160,31 +176,43 @@ def main():
 
     print(f"controller tick ({args.ticks} ticks x {args.repeats} repeats), µs")
     print(f"  {'':32s} {'median':>8s} {'p99':>8s} {'mean':>8s}")
-    print(f"  {'median of repeats':32s} {statistics.median(medians):8.1f} "
-          f"{statistics.median(p99s):8.1f} {statistics.median(means):8.1f}")
+    print(
+        f"  {'median of repeats':32s} {statistics.median(medians):8.1f} "
+        f"{statistics.median(p99s):8.1f} {statistics.median(means):8.1f}"
+    )
     print(f"  {'best repeat':32s} {min(medians):8.1f} {min(p99s):8.1f} {min(means):8.1f}")
-    print(f"  (every {ImpedanceParams().dynamics_update_ticks}th tick also refreshes M, Λ and N: "
-          "the p99)")
+    print(
+        f"  (every {ImpedanceParams().dynamics_update_ticks}th tick also refreshes M, Λ and N: "
+        "the p99)"
+    )
     print(f"  (writing the new state into the input port, not included: {write:.1f} µs)")
     print(f"holding still for {args.seconds:g} s simulated (1 ms plant, SAP), wall s")
-    print(f"  {'repeat':>6s} {'C++ JointStiffness':>19s} {'TankImpedance':>14s} {'ratio':>6s}"
-          f" {'max |q-q_home| C++/Py, rad':>28s}")
+    print(
+        f"  {'repeat':>6s} {'C++ JointStiffness':>19s} {'TankImpedance':>14s} {'ratio':>6s}"
+        f" {'max |q-q_home| C++/Py, rad':>28s}"
+    )
     for i, (cpp, py, ratio, dev_cpp, dev_py) in enumerate(rows):
         print(f"  {i:6d} {cpp:19.2f} {py:14.2f} {ratio:6.2f} {dev_cpp:14.1e} {dev_py:13.1e}")
     steps = args.seconds / 1e-3
     extra = statistics.median((r[1] - r[0]) / steps * 1e6 for r in rows)
-    print(f"  per step: C++ {statistics.median(r[0] for r in rows) / steps * 1e6:.1f} µs, "
-          f"the Python controller adds {extra:.1f} µs (its tick runs slower between plant "
-          "steps than in isolation: caches)")
-    print(f"  median ratio {statistics.median(ratios):.2f}, ratio of the medians "
-          f"{statistics.median(r[1] for r in rows) / statistics.median(r[0] for r in rows):.2f}, "
-          f"of the fastest runs {min(r[1] for r in rows) / min(r[0] for r in rows):.2f} "
-          f"(load only adds time), per repeat {min(ratios):.2f}-{max(ratios):.2f} "
-          f"(target <= 3.0); process CPU-time ratio median {statistics.median(cpu_ratios):.2f}")
-    print(f"  for reference, Drake's C++ InverseDynamicsController: "
-          f"{statistics.median(r[0] for r in idc_ratios):.2f} s, TankImpedance / it: median "
-          f"{statistics.median(r[1] for r in idc_ratios):.2f} "
-          f"({min(r[1] for r in idc_ratios):.2f}-{max(r[1] for r in idc_ratios):.2f})")
+    print(
+        f"  per step: C++ {statistics.median(r[0] for r in rows) / steps * 1e6:.1f} µs, "
+        f"the Python controller adds {extra:.1f} µs (its tick runs slower between plant "
+        "steps than in isolation: caches)"
+    )
+    print(
+        f"  median ratio {statistics.median(ratios):.2f}, ratio of the medians "
+        f"{statistics.median(r[1] for r in rows) / statistics.median(r[0] for r in rows):.2f}, "
+        f"of the fastest runs {min(r[1] for r in rows) / min(r[0] for r in rows):.2f} "
+        f"(load only adds time), per repeat {min(ratios):.2f}-{max(ratios):.2f} "
+        f"(target <= 3.0); process CPU-time ratio median {statistics.median(cpu_ratios):.2f}"
+    )
+    print(
+        f"  for reference, Drake's C++ InverseDynamicsController: "
+        f"{statistics.median(r[0] for r in idc_ratios):.2f} s, TankImpedance / it: median "
+        f"{statistics.median(r[1] for r in idc_ratios):.2f} "
+        f"({min(r[1] for r in idc_ratios):.2f}-{max(r[1] for r in idc_ratios):.2f})"
+    )
     print("  tick target <= 80 µs median")
 
 

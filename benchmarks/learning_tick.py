@@ -28,11 +28,11 @@ Python's garbage collector stays enabled.  Run: ``.venv/bin/python benchmarks/le
 from __future__ import annotations
 
 import argparse
-from importlib.metadata import version
 import math
 import os
 import platform
 import time
+from importlib.metadata import version
 
 import numpy as np
 from pydrake.systems.analysis import Simulator
@@ -146,8 +146,12 @@ class _Bench:
     def stats(self):
         step = np.concatenate(self.step_us)
         chunked = np.concatenate(self.chunk_us)
-        return (float(np.median(step)), float(np.percentile(step, 99)),
-                float(np.median(chunked)), float(np.percentile(chunked, 99)))
+        return (
+            float(np.median(step)),
+            float(np.percentile(step, 99)),
+            float(np.median(chunked)),
+            float(np.percentile(chunked, 99)),
+        )
 
 
 def main(argv=None) -> int:
@@ -156,20 +160,30 @@ def main(argv=None) -> int:
     ap.add_argument("--axes", type=int, nargs="+", default=[1, 2, 3])
     ap.add_argument("--steps", type=int, default=6000, help="ticks timed one by one per case")
     ap.add_argument("--chunk", type=int, default=100, help="ticks per chunk")
-    ap.add_argument("--rounds", type=int, default=10,
-                    help="cases are measured interleaved in this many rounds, so that a slow "
-                         "spell of the machine spreads over all cases instead of hitting one")
+    ap.add_argument(
+        "--rounds",
+        type=int,
+        default=10,
+        help="cases are measured interleaved in this many rounds, so that a slow "
+        "spell of the machine spreads over all cases instead of hitting one",
+    )
     ap.add_argument("--warmup", type=int, default=500)
     args = ap.parse_args(argv)
     per_round = max(1, args.steps // args.rounds)
 
-    print(f"python {platform.python_version()}, drake {version('drake')}, "
-          f"numpy {np.__version__}, {platform.machine()}, {os.cpu_count()} CPUs")
-    print(f"time_step = {DT * 1e3:g} ms; per case {per_round * args.rounds} ticks timed one by "
-          f"one and {args.rounds * max(1, per_round // args.chunk)} chunks of {args.chunk} ticks, "
-          f"in {args.rounds} interleaved rounds; warm-up {args.warmup} ticks")
-    print("µs per tick of the whole diagram (3 learning systems + C++ sources + Simulator "
-          "stepping), nothing subtracted")
+    print(
+        f"python {platform.python_version()}, drake {version('drake')}, "
+        f"numpy {np.__version__}, {platform.machine()}, {os.cpu_count()} CPUs"
+    )
+    print(
+        f"time_step = {DT * 1e3:g} ms; per case {per_round * args.rounds} ticks timed one by "
+        f"one and {args.rounds * max(1, per_round // args.chunk)} chunks of {args.chunk} ticks, "
+        f"in {args.rounds} interleaved rounds; warm-up {args.warmup} ticks"
+    )
+    print(
+        "µs per tick of the whole diagram (3 learning systems + C++ sources + Simulator "
+        "stepping), nothing subtracted"
+    )
     print()
     cases = {}
     for m in args.axes:
@@ -182,8 +196,10 @@ def main(argv=None) -> int:
         for bench, _ in cases.values():
             bench.round(per_round, args.chunk)
 
-    print("|  N | m | step median | step p99 | chunk median | chunk p99 | "
-          "step median / 1 ms | κ at end |")
+    print(
+        "|  N | m | step median | step p99 | chunk median | chunk p99 | "
+        "step median / 1 ms | κ at end |"
+    )
     print("|---:|--:|---:|---:|---:|---:|---:|---:|")
     medians = {}
     for m in args.axes:
@@ -197,13 +213,14 @@ def main(argv=None) -> int:
                 ctx = role.GetMyContextFromRoot(bench.sim.get_context())
                 kappa = f"{role.GetOutputPort('automation_level').Eval(ctx)[0]:.2f}"
             label = f"{key[0]:>3}" if key[0] != "floor" else "floor"
-            print(f"| {label} | {m} | {med:6.1f} | {p99:6.1f} | {cmed:6.1f} | {cp99:6.1f} | "
-                  f"{med / (DT * 1e6) * 100:4.1f} % | {kappa} |")
+            print(
+                f"| {label} | {m} | {med:6.1f} | {p99:6.1f} | {cmed:6.1f} | {cp99:6.1f} | "
+                f"{med / (DT * 1e6) * 100:4.1f} % | {kappa} |"
+            )
     print()
     for m in args.axes:
         if (30, m) in medians and (240, m) in medians:
-            print(f"m = {m}: step median N=240 / N=30 = "
-                  f"{medians[(240, m)] / medians[(30, m)]:.2f}")
+            print(f"m = {m}: step median N=240 / N=30 = {medians[(240, m)] / medians[(30, m)]:.2f}")
     return 0
 
 

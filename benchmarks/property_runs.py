@@ -31,12 +31,17 @@ def main(argv=None) -> int:
     log = None
     if args.log:
         Path(args.log).parent.mkdir(parents=True, exist_ok=True)
-        log = open(Path(args.log), "w")  # noqa: SIM115 (closed below)
+        log = open(Path(args.log), "w")
     wall0 = time.perf_counter()
 
     @hypothesis_seed(args.seed)
-    @settings(max_examples=args.cases, deadline=None, database=None, phases=["generate"],
-              suppress_health_check=list(HealthCheck))
+    @settings(
+        max_examples=args.cases,
+        deadline=None,
+        database=None,
+        phases=["generate"],
+        suppress_health_check=list(HealthCheck),
+    )
     @given(scenarios(duration=args.duration))
     def case(text):
         result = run_case(text)
@@ -54,9 +59,11 @@ def main(argv=None) -> int:
         if log:
             log.close()
     total = sum(counts.values())
-    print(f"{total} cases in {time.perf_counter() - wall0:.0f} s: "
-          f"{counts['complete']} complete inside the limits, {counts['refused']} refused before "
-          f"simulating, {counts['breach']} breached a limit, {counts['failed']} failed")
+    print(
+        f"{total} cases in {time.perf_counter() - wall0:.0f} s: "
+        f"{counts['complete']} complete inside the limits, {counts['refused']} refused before "
+        f"simulating, {counts['breach']} breached a limit, {counts['failed']} failed"
+    )
     return 0 if counts["breach"] == counts["failed"] == 0 else 1
 
 

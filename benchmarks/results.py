@@ -37,10 +37,12 @@ def _f(x, scale=1.0, digits=2, unit=""):
 
 def segment_table(metrics: dict) -> str:
     """Per segment of one run: Ω, times to automation and yield, time alone, path error."""
-    rows = ["| segment | intended ω (rad/s) | learned Ω (rad/s) | Ω error | κ ≥ 0.99 after (s) | "
-            "κ < 0.1 after (s) | alone for (s) | path RMS alone (mm) | Ω drift | peak force (N) "
-            "| z deviation (mm) |",
-            "|---|---|---|---|---|---|---|---|---|---|---|"]
+    rows = [
+        "| segment | intended ω (rad/s) | learned Ω (rad/s) | Ω error | κ ≥ 0.99 after (s) | "
+        "κ < 0.1 after (s) | alone for (s) | path RMS alone (mm) | Ω drift | peak force (N) "
+        "| z deviation (mm) |",
+        "|---|---|---|---|---|---|---|---|---|---|---|",
+    ]
     for s in metrics["segments"]:
         rows.append(
             f"| {s['index']} {s['shape']} | {s['intended_frequency']:.2f} | "
@@ -49,12 +51,15 @@ def segment_table(metrics: dict) -> str:
             f"{_f(s['autonomous_duration'], digits=1)} | {_f(s['autonomous_path_rms'], 1e3)} | "
             f"{_f(s['frequency_drift'], 100, 3, ' %')} | "
             f"{_f(s['peak_operator_force'], digits=1)} | "
-            f"{_f(s.get('max_z_deviation'), 1e3)} |")
+            f"{_f(s.get('max_z_deviation'), 1e3)} |"
+        )
     floors = metrics["floors_missed"]
     rows.append("")
-    rows.append(f"Tank {metrics['tank_min']:.2f}–{metrics['tank_max']:.2f} J; "
-                f"{metrics['sim_time']:.0f} s simulated; floors: "
-                + ("all met." if not floors else "missed: " + "; ".join(floors) + "."))
+    rows.append(
+        f"Tank {metrics['tank_min']:.2f}–{metrics['tank_max']:.2f} J; "
+        f"{metrics['sim_time']:.0f} s simulated; floors: "
+        + ("all met." if not floors else "missed: " + "; ".join(floors) + ".")
+    )
     return "\n".join(rows)
 
 
@@ -98,11 +103,14 @@ def results_markdown(done: dict, out: Path) -> tuple[str, dict]:
     """docs/results.md, and the README's blocks by name."""
     blocks = {}
     fs_study, _ = done["paper_free_space"]
-    parts = ["# Results", "",
-             "Every table below is written by `benchmarks/results.py` from the runs' metrics "
-             "(`metrics.json`, the studies' `summary.md`); the runs are the studies in "
-             "`sims/sweeps/`. Definitions of the figures: [scenarios.md](scenarios.md#metrics).",
-             ""]
+    parts = [
+        "# Results",
+        "",
+        "Every table below is written by `benchmarks/results.py` from the runs' metrics "
+        "(`metrics.json`, the studies' `summary.md`); the runs are the studies in "
+        "`sims/sweeps/`. Definitions of the figures: [scenarios.md](scenarios.md#metrics).",
+        "",
+    ]
     parts += ["## Free space (paper §3.1, Fig. 3): `sims/free_space.yaml`", ""]
     for spec in fs_study.runs:
         table = segment_table(_metrics(out / "paper_free_space", spec.run_id))
@@ -115,19 +123,31 @@ def results_markdown(done: dict, out: Path) -> tuple[str, dict]:
     parts += ["## Wiping (paper §3.2, Fig. 4): `sims/wiping.yaml`", "", table, ""]
     if "intervention_timing" in done:
         study, outcome = done["intervention_timing"]
-        parts += ["## When the person intervenes: `sims/sweeps/intervention_timing.yaml`", "",
-                  "Each intervention of `sims/free_space.yaml` started at six times over 2.5 s; "
-                  "the figures are the moved intervention's (median / worst over the six "
-                  "starts).", "", summary_markdown(study, outcome.results)]
+        parts += [
+            "## When the person intervenes: `sims/sweeps/intervention_timing.yaml`",
+            "",
+            "Each intervention of `sims/free_space.yaml` started at six times over 2.5 s; "
+            "the figures are the moved intervention's (median / worst over the six "
+            "starts).",
+            "",
+            summary_markdown(study, outcome.results),
+        ]
         blocks["intervention_timing"] = summary_markdown(study, outcome.results).strip()
     if "generalization" in done:
         study, outcome = done["generalization"]
         md = summary_markdown(study, outcome.results)
         blocks["generalization"] = md.strip()
-        parts += ["## Generalisation: `sims/sweeps/generalization.yaml`", "",
-                  "One row per family; each figure is a run's worst over its segments (median / "
-                  "worst over the family's runs).", "", md, "",
-                  "Runs that miss a floor:", ""]
+        parts += [
+            "## Generalisation: `sims/sweeps/generalization.yaml`",
+            "",
+            "One row per family; each figure is a run's worst over its segments (median / "
+            "worst over the family's runs).",
+            "",
+            md,
+            "",
+            "Runs that miss a floor:",
+            "",
+        ]
         for spec in study.runs:
             r = outcome.results.get(spec.run_id)
             if r is None or (r["status"] == "ok" and not r["metrics"]["floors_missed"]):
@@ -162,9 +182,12 @@ def main(argv=None) -> int:
     ap.add_argument("--skip-generalization", action="store_true")
     ap.add_argument("--skip-intervention-timing", action="store_true")
     args = ap.parse_args(argv)
-    names = [n for n in STUDIES
-             if not (n == "generalization" and args.skip_generalization)
-             and not (n == "intervention_timing" and args.skip_intervention_timing)]
+    names = [
+        n
+        for n in STUDIES
+        if not (n == "generalization" and args.skip_generalization)
+        and not (n == "intervention_timing" and args.skip_intervention_timing)
+    ]
     done = run_all(args.out, args.workers, names)
     text, blocks = results_markdown(done, args.out)
     (ROOT / "docs" / "results.md").write_text(text)

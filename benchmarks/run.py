@@ -45,8 +45,9 @@ In one run, on the same model (``pa_drake.robot.plant.add_arm_world``) and time 
 ``n_scaling_ratio`` (learning tick at N = 240 over N = 30, the largest over m) and
 ``dmp_vs_pydmps_ratio`` (``PeriodicDmp`` update, learning, over ``pydmps`` step, m = 2, N = 60;
 null when pydmps is missing) and ``dmp_reproduction_vs_pydmps_ratio`` (the same with the
-``PeriodicDmp`` reproducing at κ = 1, like for like with pydmps' step, which does not learn). ``--quick`` runs a reduced version (2 s simulations, fewer cases) in under
-a minute; its figures are indicative only.
+``PeriodicDmp`` reproducing at κ = 1, like for like with pydmps' step, which does not learn).
+``--quick`` runs a reduced version (2 s simulations, fewer cases) in under a
+minute; its figures are indicative only.
 
 Usage: ``.venv/bin/python benchmarks/run.py [--quick] [--json FILE] [--repeats 3]``
 """
@@ -74,14 +75,14 @@ from pydrake.systems.primitives import ConstantVectorSource, TrajectorySource
 from pydrake.trajectories import PiecewisePolynomial
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-import learning_tick  # noqa: E402  (the N × m diagram and its tick timer)
+import learning_tick
 
-from pa_drake.diagram import build_simulation  # noqa: E402
-from pa_drake.learning import dmp as dmp_core  # noqa: E402
-from pa_drake.learning.dmp import PeriodicDmp  # noqa: E402
-from pa_drake.params import DmpParams  # noqa: E402
-from pa_drake.robot.plant import add_arm_world  # noqa: E402
-from pa_drake.scenario import load_scenario  # noqa: E402
+from pa_drake.diagram import build_simulation
+from pa_drake.learning import dmp as dmp_core
+from pa_drake.learning.dmp import PeriodicDmp
+from pa_drake.params import DmpParams
+from pa_drake.robot.plant import add_arm_world
+from pa_drake.scenario import load_scenario
 
 ROOT = Path(__file__).resolve().parents[1]
 FREE_SPACE = ROOT / "sims" / "free_space.yaml"
@@ -96,6 +97,7 @@ FIGURE8 = dict(size=(0.10, 0.05), frequency=1.1, center=(0.52, 0.06))
 # Machine
 # ------------------------------------------------------------------------------------------
 
+
 def machine() -> str:
     cpu = "?"
     with contextlib.suppress(OSError):
@@ -104,13 +106,16 @@ def machine() -> str:
                 cpu = line.split(":", 1)[1].strip()
                 break
     load = " ".join(f"{x:.2f}" for x in os.getloadavg())
-    return (f"{os.cpu_count()} CPUs ({cpu}), load average {load}; python "
-            f"{platform.python_version()}, drake {version('drake')}, numpy {np.__version__}")
+    return (
+        f"{os.cpu_count()} CPUs ({cpu}), load average {load}; python "
+        f"{platform.python_version()}, drake {version('drake')}, numpy {np.__version__}"
+    )
 
 
 # ------------------------------------------------------------------------------------------
 # 1-2: bare plant and full diagram
 # ------------------------------------------------------------------------------------------
+
 
 def _scenario(path: Path, seconds: float):
     return dataclasses.replace(load_scenario(path), duration=seconds)
@@ -133,12 +138,18 @@ def _pressing_pose(world, q_home, depth):
     target[2] = world.table_height - depth
     q = q_home.copy()
     from pydrake.multibody.tree import JacobianWrtVariable
+
     for _ in range(20):
         plant.SetPositions(ctx, world.arm, q)
         p = world.tool_frame.CalcPoseInWorld(ctx).translation()
-        J = plant.CalcJacobianSpatialVelocity(ctx, JacobianWrtVariable.kQDot, world.tool_frame,
-                                              np.zeros(3), plant.world_frame(),
-                                              plant.world_frame())
+        J = plant.CalcJacobianSpatialVelocity(
+            ctx,
+            JacobianWrtVariable.kQDot,
+            world.tool_frame,
+            np.zeros(3),
+            plant.world_frame(),
+            plant.world_frame(),
+        )
         err = np.concatenate([np.zeros(3), target - p])
         q = q + np.linalg.lstsq(J, err, rcond=None)[0]
     return q
@@ -155,11 +166,16 @@ def bare_simulator(contact: bool, q_home):
     builder.Connect(ctrl.get_output_port_actuation(), world.actuation_input_port())
     if contact:
         q_press = _pressing_pose(world, q_home, PRESS_DEPTH)
-        samples = np.vstack([np.concatenate([q_home, np.zeros(7)]),
-                             np.concatenate([q_press, np.zeros(7)]),
-                             np.concatenate([q_press, np.zeros(7)])]).T
-        source = builder.AddSystem(TrajectorySource(
-            PiecewisePolynomial.FirstOrderHold([0.0, 2.0, 1e6], samples)))
+        samples = np.vstack(
+            [
+                np.concatenate([q_home, np.zeros(7)]),
+                np.concatenate([q_press, np.zeros(7)]),
+                np.concatenate([q_press, np.zeros(7)]),
+            ]
+        ).T
+        source = builder.AddSystem(
+            TrajectorySource(PiecewisePolynomial.FirstOrderHold([0.0, 2.0, 1e6], samples))
+        )
     else:
         source = builder.AddSystem(ConstantVectorSource(np.concatenate([q_home, np.zeros(7)])))
     builder.Connect(source.get_output_port(), ctrl.get_input_port_desired_state())
@@ -197,12 +213,17 @@ def time_full(path: Path, seconds: float) -> tuple[float, float]:
 # 4: per-LeafSystem tick, measured inside the running diagram
 # ------------------------------------------------------------------------------------------
 
+
 class _CallbackTimer:
     """While active, every callback a Python LeafSystem registers (discrete updates, output
     calcs) is wrapped so that its wall time is added to ``per_tick[system][tick]``."""
 
-    _DECLARES = ("DeclarePeriodicDiscreteUpdateEvent", "DeclareInitializationDiscreteUpdateEvent",
-                 "DeclareVectorOutputPort", "DeclareAbstractOutputPort")
+    _DECLARES = (
+        "DeclarePeriodicDiscreteUpdateEvent",
+        "DeclareInitializationDiscreteUpdateEvent",
+        "DeclareVectorOutputPort",
+        "DeclareAbstractOutputPort",
+    )
 
     def __init__(self, dt: float):
         self.dt = dt
@@ -228,7 +249,7 @@ class _CallbackTimer:
             if not name_cache:
                 name_cache.append(system.get_name())
             ticks = timer.per_tick.setdefault(name_cache[0], {})
-            k = int(round(context.get_time() / timer.dt))
+            k = round(context.get_time() / timer.dt)
             ticks[k] = ticks.get(k, 0) + elapsed
             return result
 
@@ -241,8 +262,12 @@ class _CallbackTimer:
             skip = {1} if declare == "DeclareAbstractOutputPort" else set()
 
             def patched(system, *args, _original=original, _skip=skip, **kwargs):
-                args = [self._wrap(system, a) if callable(a) and i not in _skip
-                        and not isinstance(a, type) else a for i, a in enumerate(args)]
+                args = [
+                    self._wrap(system, a)
+                    if callable(a) and i not in _skip and not isinstance(a, type)
+                    else a
+                    for i, a in enumerate(args)
+                ]
                 for key in ("calc", "update"):
                     if key in kwargs:
                         kwargs[key] = self._wrap(system, kwargs[key])
@@ -266,8 +291,8 @@ def tick_breakdown(path: Path, seconds: float, warmup: float = 0.5):
     timer.enabled = True
     simulator.AdvanceTo(seconds)
     timer.enabled = False
-    first = int(round(warmup / DT)) + 1
-    last = int(round(seconds / DT))
+    first = round(warmup / DT) + 1
+    last = round(seconds / DT)
     per_system = {}
     total = np.zeros(last - first + 1)
     for name, ticks in timer.per_tick.items():
@@ -283,6 +308,7 @@ def tick_breakdown(path: Path, seconds: float, warmup: float = 0.5):
 # ------------------------------------------------------------------------------------------
 # 5: tick growth with N and m
 # ------------------------------------------------------------------------------------------
+
 
 def scaling(basis, axes, steps: int, rounds: int):
     """{(N, m): median µs per tick} of the learning systems, measured interleaved."""
@@ -302,6 +328,7 @@ def scaling(basis, axes, steps: int, rounds: int):
 # 6: the peer, pydmps
 # ------------------------------------------------------------------------------------------
 
+
 def figure8(t):
     """Demonstrated figure 8 in the x-y plane (m, axes), at times t (s): (len(t), m) for m ≤ 3."""
     a, b = FIGURE8["size"]
@@ -316,10 +343,18 @@ def figure8(t):
 def _figure8_derivatives(t):
     a, b = FIGURE8["size"]
     w = FIGURE8["frequency"]
-    v = np.stack([a * w * np.cos(w * t), 2 * b * w * np.cos(2 * w * t),
-                  0.02 * w * np.cos(w * t + 0.5)], axis=1)
-    acc = np.stack([-a * w * w * np.sin(w * t), -4 * b * w * w * np.sin(2 * w * t),
-                    -0.02 * w * w * np.sin(w * t + 0.5)], axis=1)
+    v = np.stack(
+        [a * w * np.cos(w * t), 2 * b * w * np.cos(2 * w * t), 0.02 * w * np.cos(w * t + 0.5)],
+        axis=1,
+    )
+    acc = np.stack(
+        [
+            -a * w * w * np.sin(w * t),
+            -4 * b * w * w * np.sin(2 * w * t),
+            -0.02 * w * w * np.sin(w * t + 0.5),
+        ],
+        axis=1,
+    )
     return v, acc
 
 
@@ -337,15 +372,17 @@ def project_dmp_stepper(n_basis: int, m: int, steps: int, kappa: float = 0.0):
     system.GetInputPort("common_frequency").FixValue(ctx, [w])
     system.GetInputPort("anchor").FixValue(ctx, p.mean(axis=0))
     system.GetInputPort("automation_level").FixValue(ctx, [kappa])
-    ports = [system.GetInputPort(n) for n in
-             ("measured_position", "measured_velocity", "measured_acceleration")]
+    ports = [
+        system.GetInputPort(n)
+        for n in ("measured_position", "measured_velocity", "measured_acceleration")
+    ]
     clock = time.perf_counter_ns
     counter = [0]
 
     def step() -> int:
         k = counter[0] % steps
         counter[0] += 1
-        for port, value in zip(ports, (p[k], v[k], a[k])):
+        for port, value in zip(ports, (p[k], v[k], a[k]), strict=False):
             port.FixValue(ctx, value)
         t0 = clock()
         update = system.EvalUniquePeriodicDiscreteUpdate(ctx)
@@ -380,8 +417,8 @@ class _CoreDmp:
             dmp_core.rls_update(self.w, self.cov, psi, f_d, gate, self.lam)
         forcing = dmp_core.forcing_term(self.w, psi)
         self.pd, self.z = dmp_core.transformation_step(
-            self.pd, self.z, self.anchor, forcing, omega, DT, prm.alpha_y, prm.beta_y,
-            prm.amplitude)
+            self.pd, self.z, self.anchor, forcing, omega, DT, prm.alpha_y, prm.beta_y, prm.amplitude
+        )
         self.phase = (self.phase + omega * DT) % dmp_core.TWO_PI
         return self.pd
 
@@ -394,12 +431,12 @@ def peer(n_basis: int, m: int, periods: int, steps: int):
         return None, f"pydmps is not installed ({err}); pip install -e .[bench]"
     w = FIGURE8["frequency"]
     period = 2 * math.pi / w
-    n_demo = int(round(periods * period / DT))
+    n_demo = round(periods * period / DT)
     t = np.arange(n_demo) * DT
     p = figure8(t)[:, :m]
     v, a = (d[:, :m] for d in _figure8_derivatives(t))
     anchor = p.mean(axis=0)
-    n_period = int(round(period / DT))
+    n_period = round(period / DT)
     t_check = np.arange(n_period) * DT
     truth = figure8(t_check)[:, :m]
 
@@ -431,7 +468,7 @@ def peer(n_basis: int, m: int, periods: int, steps: int):
     fit_ns = clock() - t0
     peer_dmp.reset_state()
     peer_dmp.y = p[0].copy()
-    peer_dmp.dy = v[0].copy()   # its dy is the velocity in real time
+    peer_dmp.dy = v[0].copy()  # its dy is the velocity in real time
     out_peer = np.empty((n_period, m))
     for k in range(n_period):
         out_peer[k] = peer_dmp.y
@@ -464,13 +501,17 @@ def peer(n_basis: int, m: int, periods: int, steps: int):
         core_learn_us=float(np.median(learn_times) / 1e3),
         core_repro_us=float(np.median(repro_times) / 1e3),
         peer_us=float(np.median(peer_times) / 1e3),
-        ours_rms_mm=ours_rms * 1e3, peer_rms_mm=peer_rms * 1e3,
-        samples=n_demo, version=version("pydmps")), None
+        ours_rms_mm=ours_rms * 1e3,
+        peer_rms_mm=peer_rms * 1e3,
+        samples=n_demo,
+        version=version("pydmps"),
+    ), None
 
 
 # ------------------------------------------------------------------------------------------
 # Table
 # ------------------------------------------------------------------------------------------
+
 
 def _stats(xs):
     return statistics.median(xs), min(xs), max(xs)
@@ -495,8 +536,10 @@ def main(argv=None) -> int:
     out = sys.stdout
 
     out.write(f"machine: {machine()}\n")
-    out.write(f"{'quick run: indicative only; ' if quick else ''}time step {DT * 1e3:g} ms, "
-              f"{seconds:g} s simulated per run, {repeats} repetition(s)\n\n")
+    out.write(
+        f"{'quick run: indicative only; ' if quick else ''}time step {DT * 1e3:g} ms, "
+        f"{seconds:g} s simulated per run, {repeats} repetition(s)\n\n"
+    )
 
     q_home = np.radians(load_scenario(FREE_SPACE).task.home_joint_positions_deg)
     free, contact, press, cpu = [], [], [], {"free": [], "contact": []}
@@ -511,34 +554,47 @@ def main(argv=None) -> int:
         cpu["contact"].append(fc_cpu / bc_cpu)
         press.append(gap)
     out.write("## Full diagram vs bare plant (wall s; ratio pair by pair)\n\n")
-    out.write("| case | bare plant (C++ control) | full diagram | ratio median | min | max |"
-              " real time, full | CPU-time ratio median |\n"
-              "|---|---:|---:|---:|---:|---:|---:|---:|\n")
+    out.write(
+        "| case | bare plant (C++ control) | full diagram | ratio median | min | max |"
+        " real time, full | CPU-time ratio median |\n"
+        "|---|---:|---:|---:|---:|---:|---:|---:|\n"
+    )
     ratios = {}
     for label, key, pairs, cpus in (
-            ("free space", "free_space_ratio", free, cpu["free"]),
-            ("contact (sponge on table)", "contact_ratio", contact, cpu["contact"])):
+        ("free space", "free_space_ratio", free, cpu["free"]),
+        ("contact (sponge on table)", "contact_ratio", contact, cpu["contact"]),
+    ):
         rs = [f / b for b, f in pairs]
         med, lo, hi = _stats(rs)
         ratios[key] = med
         bare_med = statistics.median(b for b, _ in pairs)
         full_med = statistics.median(f for _, f in pairs)
-        out.write(f"| {label} | {bare_med:.2f} | {full_med:.2f} | {med:.2f} | {lo:.2f} | "
-                  f"{hi:.2f} | {seconds / full_med:.1f}× | {statistics.median(cpus):.2f} |\n")
-    out.write(f"\nbare contact run: tool tip {-1e3 * statistics.median(press):.1f} mm below the "
-              "table top at the end (sponge pressed)\n\n")
+        out.write(
+            f"| {label} | {bare_med:.2f} | {full_med:.2f} | {med:.2f} | {lo:.2f} | "
+            f"{hi:.2f} | {seconds / full_med:.1f}× | {statistics.median(cpus):.2f} |\n"
+        )
+    out.write(
+        f"\nbare contact run: tool tip {-1e3 * statistics.median(press):.1f} mm below the "
+        "table top at the end (sponge pressed)\n\n"
+    )
 
-    out.write(f"## Controller tick per LeafSystem (µs, callbacks timed inside the running "
-              f"diagram, {tick_seconds:g} s after 0.5 s warm-up)\n\n")
+    out.write(
+        f"## Controller tick per LeafSystem (µs, callbacks timed inside the running "
+        f"diagram, {tick_seconds:g} s after 0.5 s warm-up)\n\n"
+    )
     breakdown = {}
     for label, path in (("free space", FREE_SPACE), ("contact", WIPING)):
         breakdown[label] = tick_breakdown(path, tick_seconds)
-    names = sorted({n for per, _ in breakdown.values() for n in per},
-                   key=lambda n: -np.median(breakdown["free space"][0].get(n, np.zeros(1))))
-    out.write("| system | free median | free p99 | free share of 1 ms | contact median | "
-              "contact p99 | contact share |\n|---|---:|---:|---:|---:|---:|---:|\n")
+    names = sorted(
+        {n for per, _ in breakdown.values() for n in per},
+        key=lambda n: -np.median(breakdown["free space"][0].get(n, np.zeros(1))),
+    )
+    out.write(
+        "| system | free median | free p99 | free share of 1 ms | contact median | "
+        "contact p99 | contact share |\n|---|---:|---:|---:|---:|---:|---:|\n"
+    )
     tick_med, tick_p99 = [], []
-    for name in names + ["all Python systems"]:
+    for name in [*names, "all Python systems"]:
         cells = []
         for label in ("free space", "contact"):
             per, total = breakdown[label]
@@ -554,12 +610,16 @@ def main(argv=None) -> int:
         out.write(f"| {name} | {' | '.join(cells)} |\n")
     per_step_full = statistics.median(f for _, f in free) / (seconds / DT) * 1e6
     per_step_bare = statistics.median(b for b, _ in free) / (seconds / DT) * 1e6
-    out.write(f"\nwhole step, free space: full diagram {per_step_full:.0f} µs, bare plant "
-              f"{per_step_bare:.0f} µs (Simulator, plant, C++ systems, loggers and the Python "
-              "systems' dispatch included)\n\n")
+    out.write(
+        f"\nwhole step, free space: full diagram {per_step_full:.0f} µs, bare plant "
+        f"{per_step_bare:.0f} µs (Simulator, plant, C++ systems, loggers and the Python "
+        "systems' dispatch included)\n\n"
+    )
 
-    out.write("## Tick growth with N and m (three learning systems in a Simulator, median µs "
-              "per tick, benchmarks/learning_tick.py)\n\n")
+    out.write(
+        "## Tick growth with N and m (three learning systems in a Simulator, median µs "
+        "per tick, benchmarks/learning_tick.py)\n\n"
+    )
     sc = scaling(basis, axes, scale_steps, scale_rounds)
     out.write("| m | " + " | ".join(f"N={n}" for n in basis) + " | N=240 / N=30 |\n")
     out.write("|---:|" + "---:|" * (len(basis) + 1) + "\n")
@@ -577,30 +637,49 @@ def main(argv=None) -> int:
     else:
         dmp_ratio = result["system_us"] / result["peer_us"]
         repro_ratio = result["system_repro_us"] / result["peer_us"]
-        out.write("| DMP | µs per step (median) | RMS error over one period after "
-                  f"{result['samples']} samples ({periods} periods) |\n|---|---:|---:|\n")
-        out.write(f"| pydmps {result['version']} DMPs_rhythmic.step (batch fit, imitate_path) | "
-                  f"{result['peer_us']:.1f} | {result['peer_rms_mm']:.2f} mm |\n")
-        out.write(f"| PeriodicDmp update through Drake (online RLS, learning) | "
-                  f"{result['system_us']:.1f} | {result['ours_rms_mm']:.2f} mm |\n")
-        out.write(f"| PeriodicDmp update through Drake, reproducing (κ = 1: no weight update, "
-                  f"like pydmps' step) | {result['system_repro_us']:.1f} | (same) |\n")
-        out.write(f"| pa_drake.learning.dmp core, learning step / reproduction step | "
-                  f"{result['core_learn_us']:.1f} / {result['core_repro_us']:.1f} | (same) |\n")
-        out.write(f"\nPeriodicDmp update / pydmps step = {dmp_ratio:.2f} learning, "
-                  f"{repro_ratio:.2f} reproducing. pydmps learns in batch from the whole "
-                  f"demonstration (imitate_path on one period: "
-                  f"{result['peer_fit_us_per_sample']:.1f} µs per sample, not in its step); this "
-                  "project's DMP learns online, one sample at a time (its error includes the "
-                  "RLS's forgetting and causal lag).\n")
+        out.write(
+            "| DMP | µs per step (median) | RMS error over one period after "
+            f"{result['samples']} samples ({periods} periods) |\n|---|---:|---:|\n"
+        )
+        out.write(
+            f"| pydmps {result['version']} DMPs_rhythmic.step (batch fit, imitate_path) | "
+            f"{result['peer_us']:.1f} | {result['peer_rms_mm']:.2f} mm |\n"
+        )
+        out.write(
+            f"| PeriodicDmp update through Drake (online RLS, learning) | "
+            f"{result['system_us']:.1f} | {result['ours_rms_mm']:.2f} mm |\n"
+        )
+        out.write(
+            f"| PeriodicDmp update through Drake, reproducing (κ = 1: no weight update, "
+            f"like pydmps' step) | {result['system_repro_us']:.1f} | (same) |\n"
+        )
+        out.write(
+            f"| pa_drake.learning.dmp core, learning step / reproduction step | "
+            f"{result['core_learn_us']:.1f} / {result['core_repro_us']:.1f} | (same) |\n"
+        )
+        out.write(
+            f"\nPeriodicDmp update / pydmps step = {dmp_ratio:.2f} learning, "
+            f"{repro_ratio:.2f} reproducing. pydmps learns in batch from the whole "
+            f"demonstration (imitate_path on one period: "
+            f"{result['peer_fit_us_per_sample']:.1f} µs per sample, not in its step); this "
+            "project's DMP learns online, one sample at a time (its error includes the "
+            "RLS's forgetting and causal lag).\n"
+        )
 
-    figures = dict(free_space_ratio=ratios["free_space_ratio"],
-                   contact_ratio=ratios["contact_ratio"],
-                   tick_median_us=max(tick_med), tick_p99_us=max(tick_p99),
-                   n_scaling_ratio=max(n_ratio), dmp_vs_pydmps_ratio=dmp_ratio,
-                   dmp_reproduction_vs_pydmps_ratio=None if result is None else repro_ratio)
-    out.write("\n" + ", ".join(f"{k} = {'n/a' if v is None else f'{v:.2f}'}"
-                               for k, v in figures.items()) + "\n")
+    figures = dict(
+        free_space_ratio=ratios["free_space_ratio"],
+        contact_ratio=ratios["contact_ratio"],
+        tick_median_us=max(tick_med),
+        tick_p99_us=max(tick_p99),
+        n_scaling_ratio=max(n_ratio),
+        dmp_vs_pydmps_ratio=dmp_ratio,
+        dmp_reproduction_vs_pydmps_ratio=None if result is None else repro_ratio,
+    )
+    out.write(
+        "\n"
+        + ", ".join(f"{k} = {'n/a' if v is None else f'{v:.2f}'}" for k, v in figures.items())
+        + "\n"
+    )
     out.write(f"load average at the end: {' '.join(f'{x:.2f}' for x in os.getloadavg())}\n")
     if args.json:
         args.json.write_text(json.dumps(figures, indent=2) + "\n")

@@ -42,9 +42,13 @@ def soak_scenario(duration: float, period: float):
         f"  - start: {s:.1f}\n"
         f"    pattern: {{shape: circle, center: [{CENTER[0]}, {CENTER[1]}, 0.202], "
         f"size: [{RADIUS}, {RADIUS}], frequency: 2.4}}\n"
-        "    release: {rule: automation, level: 0.99, hold: 2.0}" for s in starts)
-    text = (f"duration: {duration}\ntask:\n  learned_axes: [x, y]\n"
-            f"operator: {{intervention: stop}}\nsegments:\n{segments}\n")
+        "    release: {rule: automation, level: 0.99, hold: 2.0}"
+        for s in starts
+    )
+    text = (
+        f"duration: {duration}\ntask:\n  learned_axes: [x, y]\n"
+        f"operator: {{intervention: stop}}\nsegments:\n{segments}\n"
+    )
     return load_scenario_text(text, "soak")
 
 
@@ -82,15 +86,24 @@ def main(argv=None):
         simulator.AdvanceTo(t)
         P = dmp.covariance(dmp_context)
         w = dmp.weights(dmp_context)
-        trace.append(dict(
-            t=t, P_min=float(P.min()), P_max=float(P.max()),
-            w_max=float(np.abs(w).max()), w_finite=bool(np.isfinite(w).all()),
-            tank=float(controller.GetOutputPort("tank_energy").Eval(ctrl_context)[0]),
-            kappa=float(kappa_port.Eval(role_context)[0]),
-            rss_mb=rss_mb(), gc_objects=len(gc.get_objects()),
-            wall=time.perf_counter() - wall0))
-        sys.stderr.write(f"\r{t:7.1f}/{args.duration:.0f} s  P_max={P.max():.3g}  "
-                         f"RSS={trace[-1]['rss_mb']:.0f} MB  {trace[-1]['wall']:.0f} s wall")
+        trace.append(
+            dict(
+                t=t,
+                P_min=float(P.min()),
+                P_max=float(P.max()),
+                w_max=float(np.abs(w).max()),
+                w_finite=bool(np.isfinite(w).all()),
+                tank=float(controller.GetOutputPort("tank_energy").Eval(ctrl_context)[0]),
+                kappa=float(kappa_port.Eval(role_context)[0]),
+                rss_mb=rss_mb(),
+                gc_objects=len(gc.get_objects()),
+                wall=time.perf_counter() - wall0,
+            )
+        )
+        sys.stderr.write(
+            f"\r{t:7.1f}/{args.duration:.0f} s  P_max={P.max():.3g}  "
+            f"RSS={trace[-1]['rss_mb']:.0f} MB  {trace[-1]['wall']:.0f} s wall"
+        )
         sys.stderr.flush()
     sys.stderr.write("\n")
     wall = time.perf_counter() - wall0
@@ -111,23 +124,39 @@ def main(argv=None):
         end = scenario.segments[nxt].start if nxt < len(scenario.segments) else args.duration
         m = (time_s >= rel + 2.0) & (time_s < end)
         r = np.linalg.norm(pos[m] - CENTER, axis=1)
-        cycles.append(dict(index=seg["index"], released=True, release_time=rel,
-                           omega_mean=float(omega[m].mean()), omega_std=float(omega[m].std()),
-                           radius_mean=float(r.mean()),
-                           radius_rms_error=float(np.sqrt(np.mean((r - RADIUS) ** 2))),
-                           time_to_automation=seg.get("time_to_automation")))
+        cycles.append(
+            dict(
+                index=seg["index"],
+                released=True,
+                release_time=rel,
+                omega_mean=float(omega[m].mean()),
+                omega_std=float(omega[m].std()),
+                radius_mean=float(r.mean()),
+                radius_rms_error=float(np.sqrt(np.mean((r - RADIUS) ** 2))),
+                time_to_automation=seg.get("time_to_automation"),
+            )
+        )
     logged = sum(v.nbytes for k, v in signals.items() if isinstance(v, np.ndarray))
     report = dict(
-        duration=args.duration, period=args.period, wall_time=wall,
-        tank_min=metrics["tank_min"], tank_max=metrics["tank_max"],
-        capacity=scenario.task.tank.capacity, fallback_steps=metrics["fallback_steps"],
-        P_max=max(r["P_max"] for r in trace), P_min=min(r["P_min"] for r in trace),
+        duration=args.duration,
+        period=args.period,
+        wall_time=wall,
+        tank_min=metrics["tank_min"],
+        tank_max=metrics["tank_max"],
+        capacity=scenario.task.tank.capacity,
+        fallback_steps=metrics["fallback_steps"],
+        P_max=max(r["P_max"] for r in trace),
+        P_min=min(r["P_min"] for r in trace),
         P0=scenario.task.dmp.initial_covariance,
-        rss_first_mb=trace[0]["rss_mb"], rss_last_mb=trace[-1]["rss_mb"],
-        logged_mb=logged / 2 ** 20,
-        gc_objects_first=trace[0]["gc_objects"], gc_objects_last=trace[-1]["gc_objects"],
+        rss_first_mb=trace[0]["rss_mb"],
+        rss_last_mb=trace[-1]["rss_mb"],
+        logged_mb=logged / 2**20,
+        gc_objects_first=trace[0]["gc_objects"],
+        gc_objects_last=trace[-1]["gc_objects"],
         torque_finite=bool(np.isfinite(signals["joint_torque"]).all()),
-        cycles=cycles, trace=trace)
+        cycles=cycles,
+        trace=trace,
+    )
     args.out.parent.mkdir(parents=True, exist_ok=True)
     args.out.write_text(json.dumps(report, indent=1))
     summary = {k: v for k, v in report.items() if k not in ("trace", "cycles")}

@@ -27,9 +27,23 @@ STUDY = ROOT / "sims" / "sweeps" / "scaling.yaml"
 def run_once(workers: int, out: Path) -> tuple[float, list[dict]]:
     shutil.rmtree(out, ignore_errors=True)
     t0 = time.perf_counter()
-    subprocess.run([sys.executable, "-m", "pa_drake.cli", "sweep", str(STUDY), "--out", str(out),
-                    "--workers", str(workers), "--quiet"], check=True, cwd=ROOT,
-                   stdout=subprocess.DEVNULL)
+    subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "pa_drake.cli",
+            "sweep",
+            str(STUDY),
+            "--out",
+            str(out),
+            "--workers",
+            str(workers),
+            "--quiet",
+        ],
+        check=True,
+        cwd=ROOT,
+        stdout=subprocess.DEVNULL,
+    )
     wall = time.perf_counter() - t0
     return wall, list(csv.DictReader((out / "results.csv").open()))
 
@@ -49,18 +63,21 @@ def main(argv=None) -> int:
                 rows[w] += result
                 print(f"repeat {r + 1}, {w} worker(s): {wall:.1f} s", flush=True)
     print(f"\n{STUDY.relative_to(ROOT)}: {len(rows[args.workers[0]]) // args.repeats} runs\n")
-    print("| workers | study wall (s) median (min–max) | speedup | peak RSS per worker (MB) | "
-          "overhead per run (s) | outside the runs (s) |")
+    print(
+        "| workers | study wall (s) median (min–max) | speedup | peak RSS per worker (MB) | "
+        "overhead per run (s) | outside the runs (s) |"
+    )
     print("|---:|---:|---:|---:|---:|---:|")
     base = statistics.median(walls[args.workers[0]])
     for w in args.workers:
         med = statistics.median(walls[w])
         rss = max(float(x["peak_rss_mb"]) for x in rows[w])
-        over = statistics.median(float(x["run_wall_time"]) - float(x["wall_time"])
-                                 for x in rows[w])
+        over = statistics.median(float(x["run_wall_time"]) - float(x["wall_time"]) for x in rows[w])
         busy = sum(float(x["run_wall_time"]) for x in rows[w]) / args.repeats
-        print(f"| {w} | {med:.1f} ({min(walls[w]):.1f}–{max(walls[w]):.1f}) | "
-              f"{base / med:.2f} | {rss:.0f} | {over:.2f} | {med - busy / w:.1f} |")
+        print(
+            f"| {w} | {med:.1f} ({min(walls[w]):.1f}–{max(walls[w]):.1f}) | "
+            f"{base / med:.2f} | {rss:.0f} | {over:.2f} | {med - busy / w:.1f} |"
+        )
     return 0
 
 

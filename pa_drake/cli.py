@@ -9,14 +9,23 @@ def _cmd_params(args) -> int:
     from pa_drake import scenario as s
 
     rows = []
-    for cls in (p.RoleAllocationParams, p.OscillatorParams, p.DmpParams, p.TankParams,
-                p.ImpedanceParams, p.ForceControlParams, s.OperatorParams):
+    for cls in (
+        p.RoleAllocationParams,
+        p.OscillatorParams,
+        p.DmpParams,
+        p.TankParams,
+        p.ImpedanceParams,
+        p.ForceControlParams,
+        s.OperatorParams,
+    ):
         rows.extend(cls.doc_rows())
     print("| parameter | symbol | default | unit | valid range | what it does | source |")
     print("|---|---|---|---|---|---|---|")
     for r in rows:
-        print(f"| `{r['name']}` | {r['symbol']} | {r['default']} | {r['unit']} | {r['range']} "
-              f"| {r['doc']} | {r['source']} |")
+        print(
+            f"| `{r['name']}` | {r['symbol']} | {r['default']} | {r['unit']} | {r['range']} "
+            f"| {r['doc']} | {r['source']} |"
+        )
     return 0
 
 
@@ -50,6 +59,7 @@ def _cmd_run(args) -> int:
         return 2
     if args.meshcat or args.replay:
         from pa_drake.viz import MeshcatHostError, resolve_host
+
         try:
             resolve_host(args.host)
         except MeshcatHostError as e:
@@ -68,9 +78,16 @@ def _cmd_run(args) -> int:
         if args.meshcat:
             print(f"Meshcat: {meshcat.web_url()}", flush=True)
     try:
-        result = run_scenario(scenario, args.out, progress=not args.quiet, meshcat=meshcat,
-                              force=args.force, scenario_text=text,
-                              source=str(args.scenario), command=["pa-drake", *sys.argv[1:]])
+        result = run_scenario(
+            scenario,
+            args.out,
+            progress=not args.quiet,
+            meshcat=meshcat,
+            force=args.force,
+            scenario_text=text,
+            source=str(args.scenario),
+            command=["pa-drake", *sys.argv[1:]],
+        )
     except OutputError as e:
         print(f"error: {e}; the run's results are lost", file=sys.stderr)
         return 1
@@ -79,12 +96,18 @@ def _cmd_run(args) -> int:
     if run["status"] == "failed":
         events = result.metrics.get("safety_events") or []
         what = describe_event(events[0]) if events else "a safety limit was breached"
-        print(f"error: {args.scenario}: the safety monitor stopped the arm ({what}); results "
-              f"up to t = {run['simulated_time']:.3f} s in {args.out}", file=sys.stderr)
+        print(
+            f"error: {args.scenario}: the safety monitor stopped the arm ({what}); results "
+            f"up to t = {run['simulated_time']:.3f} s in {args.out}",
+            file=sys.stderr,
+        )
         return 1
     if run["status"] == "interrupted":
-        print(f"interrupted at t = {run['simulated_time']:.3f} s: what was simulated is in "
-              f"{args.out} (status interrupted)", file=sys.stderr)
+        print(
+            f"interrupted at t = {run['simulated_time']:.3f} s: what was simulated is in "
+            f"{args.out} (status interrupted)",
+            file=sys.stderr,
+        )
         return 130
     fails = result.metrics["floors_missed"]
     if fails:
@@ -109,17 +132,27 @@ def _cmd_sweep(args) -> int:
     workers = args.workers or os.cpu_count() or 1
     invalid = sum(1 for r in study.runs if r.error)
     where = f"scheduler {args.scheduler}" if args.scheduler else f"{workers} local worker(s)"
-    print(f"{study.path}: {len(study.runs)} runs ({invalid} invalid) on {where}, into {out}",
-          flush=True)
+    print(
+        f"{study.path}: {len(study.runs)} runs ({invalid} invalid) on {where}, into {out}",
+        flush=True,
+    )
     try:
-        outcome = run_study(study, out, workers=workers, scheduler=args.scheduler,
-                            keep_signals=args.keep_signals, progress=not args.quiet)
+        outcome = run_study(
+            study,
+            out,
+            workers=workers,
+            scheduler=args.scheduler,
+            keep_signals=args.keep_signals,
+            progress=not args.quiet,
+        )
     except OSError as e:
         print(f"error: cannot write the results into {out}: {e}", file=sys.stderr)
         return 2
-    print(f"{outcome.count('ok')} ok ({outcome.skipped - invalid} finished before), "
-          f"{outcome.floors_met} met every floor, {outcome.count('failed')} failed, "
-          f"{outcome.count('invalid')} invalid")
+    print(
+        f"{outcome.count('ok')} ok ({outcome.skipped - invalid} finished before), "
+        f"{outcome.floors_met} met every floor, {outcome.count('failed')} failed, "
+        f"{outcome.count('invalid')} invalid"
+    )
     for f in outcome.files:
         print(f"wrote {f}")
     if outcome.interrupted:
@@ -135,8 +168,10 @@ def _start_meshcat(args):
     try:
         return start_meshcat(host=args.host, port=args.port)
     except (RuntimeError, MeshcatHostError) as e:
-        print(f"error: cannot start Meshcat on {args.host!r}:{args.port or 'auto'}: {e}",
-              file=sys.stderr)
+        print(
+            f"error: cannot start Meshcat on {args.host!r}:{args.port or 'auto'}: {e}",
+            file=sys.stderr,
+        )
         return None
 
 
@@ -149,8 +184,11 @@ def _cmd_teach(args) -> int:
     from pa_drake.teach import teach
 
     if not args.realtime_rate >= 0:
-        print(f"error: --realtime-rate {args.realtime_rate} is out of range: must be >= 0 "
-              "(0: as fast as possible)", file=sys.stderr)
+        print(
+            f"error: --realtime-rate {args.realtime_rate} is out of range: must be >= 0 "
+            "(0: as fast as possible)",
+            file=sys.stderr,
+        )
         return 2
     scenario = None
     if args.scenario is not None:
@@ -162,9 +200,12 @@ def _cmd_teach(args) -> int:
     meshcat = _start_meshcat(args)
     if meshcat is None:
         return 2
-    print(f"Meshcat: {meshcat.web_url()}\n  Ctrl + left-drag the handle (or use a gamepad); "
-          "buttons and keys under Open Controls: Reset (R), Start/stop recording (Space), "
-          f"Free space / wiping (M), Quit (Q). Recordings go to {args.out}.", flush=True)
+    print(
+        f"Meshcat: {meshcat.web_url()}\n  Ctrl + left-drag the handle (or use a gamepad); "
+        "buttons and keys under Open Controls: Reset (R), Start/stop recording (Space), "
+        f"Free space / wiping (M), Quit (Q). Recordings go to {args.out}.",
+        flush=True,
+    )
     shown = [0.0]
 
     def show(status):
@@ -174,13 +215,15 @@ def _cmd_teach(args) -> int:
         shown[0] = now
         sys.stderr.write(
             f"\r{status.mode:<10} t={status.time:7.1f} s  κ={status.kappa:.2f}  "
-            f"Ω={status.omega:.3f} rad/s  |F|={float((status.hand_force ** 2).sum()) ** 0.5:5.1f} N"
-            f"  {status.realtime_rate:4.2f}× real time{'  REC' if status.recording else ''}   ")
+            f"Ω={status.omega:.3f} rad/s  |F|={float((status.hand_force**2).sum()) ** 0.5:5.1f} N"
+            f"  {status.realtime_rate:4.2f}× real time{'  REC' if status.recording else ''}   "
+        )
         sys.stderr.flush()
 
     try:
-        written = teach(scenario, meshcat, out_dir=args.out, realtime_rate=args.realtime_rate,
-                        on_step=show)
+        written = teach(
+            scenario, meshcat, out_dir=args.out, realtime_rate=args.realtime_rate, on_step=show
+        )
     except KeyboardInterrupt:
         print("\ninterrupted (a recording not stopped is not written)", file=sys.stderr)
         return 130
@@ -214,66 +257,118 @@ def _positive_float(text: str) -> float:
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog="pa-drake",
-        description="Progressive automation of periodic movements, simulated with Drake.")
-    parser.add_argument("--debug", action="store_true",
-                        help="show the traceback of an unexpected error")
+        description="Progressive automation of periodic movements, simulated with Drake.",
+    )
+    parser.add_argument(
+        "--debug", action="store_true", help="show the traceback of an unexpected error"
+    )
     sub = parser.add_subparsers(dest="command")
     sp = sub.add_parser("params", help="print every parameter with its symbol, default and range")
     sp.set_defaults(func=_cmd_params)
     rp = sub.add_parser("run", help="simulate a scenario and write metrics, signals and plots")
     rp.add_argument("scenario", help="scenario YAML file (e.g. sims/free_space.yaml)")
     rp.add_argument("--out", default="out", help="output folder (default: out)")
-    rp.add_argument("--duration", type=_positive_float, default=None,
-                    help="simulate only this many seconds")
-    rp.add_argument("--force", action="store_true",
-                    help="write into an output folder that holds another run's files "
-                         "(they are replaced)")
+    rp.add_argument(
+        "--duration", type=_positive_float, default=None, help="simulate only this many seconds"
+    )
+    rp.add_argument(
+        "--force",
+        action="store_true",
+        help="write into an output folder that holds another run's files (they are replaced)",
+    )
     rp.add_argument("--quiet", action="store_true", help="no progress display")
-    rp.add_argument("--meshcat", action="store_true",
-                    help="show the run live in Meshcat (prints the URL) and write replay.html")
-    rp.add_argument("--replay", action="store_true",
-                    help="record the run and write replay.html, a page that replays it offline "
-                         "(no need to open the live page)")
-    rp.add_argument("--host", default="localhost",
-                    help="interface Meshcat listens on (default: localhost only; another "
-                         "interface, e.g. 0.0.0.0, serves the page to the network, with a "
-                         "warning)")
-    rp.add_argument("--port", type=_port, default=None,
-                    help="Meshcat's port (default: the first free one from 7000)")
-    rp.add_argument("--check", action="store_true",
-                    help="exit 1 when the run misses a floor (metrics.json: floors_missed)")
-    rp.add_argument("--debug", action="store_true", default=argparse.SUPPRESS,
-                    help="show the traceback of an unexpected error")
+    rp.add_argument(
+        "--meshcat",
+        action="store_true",
+        help="show the run live in Meshcat (prints the URL) and write replay.html",
+    )
+    rp.add_argument(
+        "--replay",
+        action="store_true",
+        help="record the run and write replay.html, a page that replays it offline "
+        "(no need to open the live page)",
+    )
+    rp.add_argument(
+        "--host",
+        default="localhost",
+        help="interface Meshcat listens on (default: localhost only; another "
+        "interface, e.g. 0.0.0.0, serves the page to the network, with a "
+        "warning)",
+    )
+    rp.add_argument(
+        "--port",
+        type=_port,
+        default=None,
+        help="Meshcat's port (default: the first free one from 7000)",
+    )
+    rp.add_argument(
+        "--check",
+        action="store_true",
+        help="exit 1 when the run misses a floor (metrics.json: floors_missed)",
+    )
+    rp.add_argument(
+        "--debug",
+        action="store_true",
+        default=argparse.SUPPRESS,
+        help="show the traceback of an unexpected error",
+    )
     rp.set_defaults(func=_cmd_run)
     wp = sub.add_parser("sweep", help="run a parameter study (many scenarios) on Dask")
     wp.add_argument("sweep", help="sweep YAML file (e.g. sims/sweeps/intervention_timing.yaml)")
-    wp.add_argument("--out", default=None,
-                    help="output folder (default: out/<sweep file name>); a finished run in it "
-                         "with the same scenario is not run again")
-    wp.add_argument("--workers", type=_positive_int, default=None,
-                    help="local worker processes (default: one per core)")
-    wp.add_argument("--scheduler", default=None,
-                    help="address of a running Dask scheduler to use instead of local workers "
-                         "(e.g. tcp://10.0.0.5:8786)")
-    wp.add_argument("--duration", type=_positive_float, default=None,
-                    help="simulate only this many seconds in every run")
-    wp.add_argument("--keep-signals", action="store_true",
-                    help="also write each run's signals.npz")
+    wp.add_argument(
+        "--out",
+        default=None,
+        help="output folder (default: out/<sweep file name>); a finished run in it "
+        "with the same scenario is not run again",
+    )
+    wp.add_argument(
+        "--workers",
+        type=_positive_int,
+        default=None,
+        help="local worker processes (default: one per core)",
+    )
+    wp.add_argument(
+        "--scheduler",
+        default=None,
+        help="address of a running Dask scheduler to use instead of local workers "
+        "(e.g. tcp://10.0.0.5:8786)",
+    )
+    wp.add_argument(
+        "--duration",
+        type=_positive_float,
+        default=None,
+        help="simulate only this many seconds in every run",
+    )
+    wp.add_argument("--keep-signals", action="store_true", help="also write each run's signals.npz")
     wp.add_argument("--quiet", action="store_true", help="no progress display")
     wp.set_defaults(func=_cmd_sweep)
-    tp = sub.add_parser("teach", help="teach the simulated arm yourself, live in the browser "
-                                      "(docs/teach.md)")
-    tp.add_argument("scenario", nargs="?", default=None,
-                    help="scenario YAML whose task to teach (default: free space; its "
-                         "segments are not used)")
-    tp.add_argument("--out", default="out/teach",
-                    help="folder of the recordings (default: out/teach)")
-    tp.add_argument("--host", default="localhost",
-                    help="interface Meshcat listens on (default: localhost only)")
-    tp.add_argument("--port", type=_port, default=None,
-                    help="Meshcat's port (default: the first free one from 7000)")
-    tp.add_argument("--realtime-rate", type=float, default=1.0,
-                    help="target real-time rate (default: 1; 0: as fast as possible)")
+    tp = sub.add_parser(
+        "teach", help="teach the simulated arm yourself, live in the browser (docs/teach.md)"
+    )
+    tp.add_argument(
+        "scenario",
+        nargs="?",
+        default=None,
+        help="scenario YAML whose task to teach (default: free space; its segments are not used)",
+    )
+    tp.add_argument(
+        "--out", default="out/teach", help="folder of the recordings (default: out/teach)"
+    )
+    tp.add_argument(
+        "--host", default="localhost", help="interface Meshcat listens on (default: localhost only)"
+    )
+    tp.add_argument(
+        "--port",
+        type=_port,
+        default=None,
+        help="Meshcat's port (default: the first free one from 7000)",
+    )
+    tp.add_argument(
+        "--realtime-rate",
+        type=float,
+        default=1.0,
+        help="target real-time rate (default: 1; 0: as fast as possible)",
+    )
     tp.add_argument("--quiet", action="store_true", help="no status line")
     tp.set_defaults(func=_cmd_teach)
     return parser
@@ -295,8 +390,9 @@ def main(argv: list[str] | None = None) -> int:
     except Exception as e:
         if getattr(args, "debug", False):
             raise
-        print(f"error: {type(e).__name__}: {e} (run with --debug for the traceback)",
-              file=sys.stderr)
+        print(
+            f"error: {type(e).__name__}: {e} (run with --debug for the traceback)", file=sys.stderr
+        )
         return 1
 
 

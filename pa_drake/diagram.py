@@ -73,7 +73,7 @@ class Simulation:
     diagram: object
     world: object
     systems: dict
-    loggers: dict          # name → VectorLogSink
+    loggers: dict  # name → VectorLogSink
     learned_axes: list[int]
     home_tool_position: np.ndarray
     simulator: Simulator | None = None
@@ -100,8 +100,7 @@ class Simulation:
         dmp.set_initial_position(dmp.GetMyMutableContextFromRoot(root_context), p0)
         ctrl = self.systems["controller"]
         if hasattr(ctrl, "set_initial_state"):
-            ctrl.set_initial_state(ctrl.GetMyMutableContextFromRoot(root_context),
-                                   plant_ctx)
+            ctrl.set_initial_state(ctrl.GetMyMutableContextFromRoot(root_context), plant_ctx)
 
 
 def tool_pose_at(world, q):
@@ -111,8 +110,9 @@ def tool_pose_at(world, q):
     return world.tool_frame.CalcPoseInWorld(ctx)
 
 
-def build_simulation(scenario: Scenario, meshcat=None, person=None,
-                     review_params=None) -> Simulation:
+def build_simulation(
+    scenario: Scenario, meshcat=None, person=None, review_params=None
+) -> Simulation:
     """Build the full progressive-automation diagram of a (validated) scenario.
 
     ``person``: None for the scenario's SimulatedOperator, or a callable
@@ -135,8 +135,13 @@ def build_simulation(scenario: Scenario, meshcat=None, person=None,
     table_height = table.height if table is not None else None
     force_axis = task.force_axis_index() if table is not None else None
     if table is not None:
-        world = add_arm_world(builder, time_step=dt, table_height=table_height,
-                              table_normal=table.unit_normal(), movable_table=bool(table.drops))
+        world = add_arm_world(
+            builder,
+            time_step=dt,
+            table_height=table_height,
+            table_normal=table.unit_normal(),
+            movable_table=bool(table.drops),
+        )
     else:
         world = add_arm_world(builder, time_step=dt, table_height=table_height)
     plant = world.plant
@@ -149,21 +154,31 @@ def build_simulation(scenario: Scenario, meshcat=None, person=None,
     k_max = task.role_allocation.k_max
     fixed_stiffness = k_max * np.diag(held)
     if force_axis is not None:
-        fixed_stiffness[force_axis] = 0.0      # K^Z = 0 along the surface normal (§3.2)
+        fixed_stiffness[force_axis] = 0.0  # K^Z = 0 along the surface normal (§3.2)
     # The controller also estimates F_h from the joint torques (pa_drake.robot.force_estimate,
     # the same estimate as an ExternalForceEstimator on its robot_state and joint_torque): it
     # evaluates the Jacobian, gravity and mass matrix of that state anyway.
-    controller = builder.AddNamedSystem("controller", TankImpedanceController(
-        world, params=task.impedance, tank=task.tank, time_step=dt,
-        fixed_stiffness=fixed_stiffness, desired_orientation=X_home.rotation(), posture=q_home,
-        estimate_external_force=True))
-    builder.Connect(plant.get_state_output_port(world.arm),
-                    controller.GetInputPort("robot_state"))
-    builder.Connect(controller.GetOutputPort("joint_torque"),
-                    plant.get_actuation_input_port(world.arm))
+    controller = builder.AddNamedSystem(
+        "controller",
+        TankImpedanceController(
+            world,
+            params=task.impedance,
+            tank=task.tank,
+            time_step=dt,
+            fixed_stiffness=fixed_stiffness,
+            desired_orientation=X_home.rotation(),
+            posture=q_home,
+            estimate_external_force=True,
+        ),
+    )
+    builder.Connect(plant.get_state_output_port(world.arm), controller.GetInputPort("robot_state"))
+    builder.Connect(
+        controller.GetOutputPort("joint_torque"), plant.get_actuation_input_port(world.arm)
+    )
     # The arm's limits (pa_drake.safety): a breach latches the controller's safe fallback.
-    safety = builder.AddNamedSystem("safety_monitor", SafetyMonitor(
-        SafetyLimits.for_scenario(scenario), time_step=dt))
+    safety = builder.AddNamedSystem(
+        "safety_monitor", SafetyMonitor(SafetyLimits.for_scenario(scenario), time_step=dt)
+    )
     builder.Connect(plant.get_state_output_port(world.arm), safety.GetInputPort("robot_state"))
     for name in ("joint_torque", "tool_position", "tool_velocity"):
         builder.Connect(controller.GetOutputPort(name), safety.GetInputPort(name))
@@ -173,8 +188,9 @@ def build_simulation(scenario: Scenario, meshcat=None, person=None,
     # scenario asks for them (pa_drake.robot.sensor_faults), else the estimate itself.
     sensed_force = estimate
     if scenario.faults is not None:
-        fault = builder.AddNamedSystem("force_sensor_fault", ForceSensorFault(
-            scenario.faults, time_step=dt))
+        fault = builder.AddNamedSystem(
+            "force_sensor_fault", ForceSensorFault(scenario.faults, time_step=dt)
+        )
         builder.Connect(sensed_force, fault.get_input_port())
         sensed_force = fault.get_output_port()
 
@@ -186,24 +202,37 @@ def build_simulation(scenario: Scenario, meshcat=None, person=None,
     deriv = builder.AddNamedSystem("differentiate_velocity", DiscreteDerivative(m, dt))
     builder.Connect(select_v.get_output_port(), deriv.get_input_port())
     a = dt / (dt + 1.0 / (2 * np.pi * ACCELERATION_FILTER_HZ))
-    lowpass = builder.AddNamedSystem("filter_acceleration", LinearSystem(
-        A=(1 - a) * np.eye(m), B=a * np.eye(m), C=np.eye(m), D=np.zeros((m, m)),
-        time_period=dt))
+    lowpass = builder.AddNamedSystem(
+        "filter_acceleration",
+        LinearSystem(
+            A=(1 - a) * np.eye(m), B=a * np.eye(m), C=np.eye(m), D=np.zeros((m, m)), time_period=dt
+        ),
+    )
     builder.Connect(deriv.get_output_port(), lowpass.get_input_port())
 
-    oscillators = builder.AddNamedSystem("oscillators", AdaptiveFrequencyOscillators(
-        m, task.oscillators, time_step=dt))
+    oscillators = builder.AddNamedSystem(
+        "oscillators", AdaptiveFrequencyOscillators(m, task.oscillators, time_step=dt)
+    )
     dmp = builder.AddNamedSystem("dmp", PeriodicDmp(m, task.dmp, time_step=dt))
     if force_axis is None:
-        role = builder.AddNamedSystem("role_allocation", RoleAllocation(
-            m, force_dim=3, params=task.role_allocation, time_step=dt))
+        role = builder.AddNamedSystem(
+            "role_allocation",
+            RoleAllocation(m, force_dim=3, params=task.role_allocation, time_step=dt),
+        )
         role_force = sensed_force
     else:
         # Only the in-plane components of F_h count for eq (4) (§3.2); κ starts with the
         # person's first demonstration, after the approach.
-        role = builder.AddNamedSystem("role_allocation", RoleAllocation(
-            m, force_dim=2, params=task.role_allocation, time_step=dt,
-            start_time=scenario.segments[0].start))
+        role = builder.AddNamedSystem(
+            "role_allocation",
+            RoleAllocation(
+                m,
+                force_dim=2,
+                params=task.role_allocation,
+                time_step=dt,
+                start_time=scenario.segments[0].start,
+            ),
+        )
         in_plane = np.delete(np.eye(3), force_axis, axis=0)
         select_f = builder.AddNamedSystem("select_in_plane_force", MatrixGain(in_plane))
         builder.Connect(sensed_force, select_f.get_input_port())
@@ -215,8 +244,9 @@ def build_simulation(scenario: Scenario, meshcat=None, person=None,
 
     builder.Connect(select_p.get_output_port(), oscillators.GetInputPort("measured_position"))
     builder.Connect(learning_kappa, oscillators.GetInputPort("automation_level"))
-    builder.Connect(oscillators.GetOutputPort("common_frequency"),
-                    dmp.GetInputPort("common_frequency"))
+    builder.Connect(
+        oscillators.GetOutputPort("common_frequency"), dmp.GetInputPort("common_frequency")
+    )
     builder.Connect(oscillators.GetOutputPort("offset"), dmp.GetInputPort("anchor"))
     builder.Connect(learning_kappa, dmp.GetInputPort("automation_level"))
     builder.Connect(select_p.get_output_port(), dmp.GetInputPort("measured_position"))
@@ -227,8 +257,9 @@ def build_simulation(scenario: Scenario, meshcat=None, person=None,
     builder.Connect(dmp.GetOutputPort("desired_position"), role.GetInputPort("desired_position"))
 
     # Embed the learned axes into 3-D controller references; held axes keep their home value.
-    embed_p = builder.AddNamedSystem("embed_position", AffineSystem(
-        D=S.T, y0=held @ p_home, time_period=0.0))
+    embed_p = builder.AddNamedSystem(
+        "embed_position", AffineSystem(D=S.T, y0=held @ p_home, time_period=0.0)
+    )
     embed_v = builder.AddNamedSystem("embed_velocity", MatrixGain(S.T))
     embed_a = builder.AddNamedSystem("embed_acceleration", MatrixGain(S.T))
     embed_k = builder.AddNamedSystem("embed_stiffness", MatrixGain(S.T))
@@ -244,17 +275,30 @@ def build_simulation(scenario: Scenario, meshcat=None, person=None,
     # The person.
     operator = None
     if person is None:
-        operator = builder.AddNamedSystem("operator", SimulatedOperator(
-            scenario.segments, scenario.operator, world.handle_body.index(), world.handle_point,
-            tip_to_handle=_tip_to_handle_in_world(world, q_home), time_step=dt))
+        operator = builder.AddNamedSystem(
+            "operator",
+            SimulatedOperator(
+                scenario.segments,
+                scenario.operator,
+                world.handle_body.index(),
+                world.handle_point,
+                tip_to_handle=_tip_to_handle_in_world(world, q_home),
+                time_step=dt,
+            ),
+        )
         builder.Connect(plant.get_body_poses_output_port(), operator.GetInputPort("body_poses"))
-        builder.Connect(plant.get_body_spatial_velocities_output_port(),
-                        operator.GetInputPort("body_spatial_velocities"))
+        builder.Connect(
+            plant.get_body_spatial_velocities_output_port(),
+            operator.GetInputPort("body_spatial_velocities"),
+        )
         builder.Connect(kappa, operator.GetInputPort("automation_level"))
-        builder.Connect(operator.GetOutputPort("spatial_force"),
-                        plant.get_applied_spatial_force_input_port())
-        person_ports = {name: operator.GetOutputPort(name) for name in
-                        ("hand_force", "intended_position", "grip", "segment")}
+        builder.Connect(
+            operator.GetOutputPort("spatial_force"), plant.get_applied_spatial_force_input_port()
+        )
+        person_ports = {
+            name: operator.GetOutputPort(name)
+            for name in ("hand_force", "intended_position", "grip", "segment")
+        }
     else:
         person_ports = person(builder, world, kappa)
 
@@ -288,14 +332,16 @@ def build_simulation(scenario: Scenario, meshcat=None, person=None,
 
     systems = {}
     if force_axis is not None:
-        systems.update(_add_force_control(builder, scenario, world, controller, sensed_force,
-                                          log))
+        systems.update(_add_force_control(builder, scenario, world, controller, sensed_force, log))
 
     if meshcat is not None:
         # The arm, tool and table, and the review drawing (pa_drake.viz); both only read ports.
         from pa_drake.viz import add_review_visualization
+
         add_review_visualization(
-            builder, meshcat, world,
+            builder,
+            meshcat,
+            world,
             tool_position=controller.GetOutputPort("tool_position"),
             desired_position=embed_p.get_output_port(),
             intended_position=person_ports["intended_position"],
@@ -305,15 +351,30 @@ def build_simulation(scenario: Scenario, meshcat=None, person=None,
             common_frequency=oscillators.GetOutputPort("common_frequency"),
             tank_energy=controller.GetOutputPort("tank_energy"),
             tip_to_handle=_tip_to_handle_in_world(world, q_home),
-            tank_capacity=task.tank.capacity, handle_axis=X_home.rotation().matrix()[:, 1],
-            **({} if review_params is None else {"params": review_params}))
+            tank_capacity=task.tank.capacity,
+            handle_axis=X_home.rotation().matrix()[:, 1],
+            **({} if review_params is None else {"params": review_params}),
+        )
 
     diagram = builder.Build()
     diagram.set_name("progressive_automation")
-    systems.update(controller=controller, safety_monitor=safety, oscillators=oscillators,
-                   dmp=dmp, role_allocation=role, operator=operator)
-    return Simulation(scenario=scenario, diagram=diagram, world=world, systems=systems,
-                      loggers=loggers, learned_axes=axes, home_tool_position=p_home)
+    systems.update(
+        controller=controller,
+        safety_monitor=safety,
+        oscillators=oscillators,
+        dmp=dmp,
+        role_allocation=role,
+        operator=operator,
+    )
+    return Simulation(
+        scenario=scenario,
+        diagram=diagram,
+        world=world,
+        systems=systems,
+        loggers=loggers,
+        learned_axes=axes,
+        home_tool_position=p_home,
+    )
 
 
 def _check_approach(scenario: Scenario, normal, p_home) -> None:
@@ -329,11 +390,11 @@ def _check_approach(scenario: Scenario, normal, p_home) -> None:
             f"table.height = {scenario.table.height!r} is out of range for force-controlled "
             f"wiping: the tool tip at the home pose is {gap * 1e3:.1f} mm above the surface; it "
             f"must start above it and within {reach * 1e3:.1f} mm (task.force_control."
-            "travel_limit - travel_fade, less 2 mm for the sponge to feel the contact)")
+            "travel_limit - travel_fade, less 2 mm for the sponge to feel the contact)"
+        )
 
 
-def _add_force_control(builder, scenario: Scenario, world, controller, sensed_force,
-                       log) -> dict:
+def _add_force_control(builder, scenario: Scenario, world, controller, sensed_force, log) -> dict:
     """The normal-force law (eqs 26–27), its logs, the contact ground truth and the table's
     motion (surface faults)."""
     task = scenario.task
@@ -343,38 +404,55 @@ def _add_force_control(builder, scenario: Scenario, world, controller, sensed_fo
     # force law tops it up to the paper's constant d_p (D_d = d_p I in eq 19).
     imp = task.impedance
     normal_damping = max(0.0, imp.d_p - getattr(imp, "d_p_min", imp.d_p))
-    force = builder.AddNamedSystem("force_controller", NormalForceController(
-        world.table_normal, params=task.force_control, time_step=dt,
-        normal_damping=normal_damping))
+    force = builder.AddNamedSystem(
+        "force_controller",
+        NormalForceController(
+            world.table_normal,
+            params=task.force_control,
+            time_step=dt,
+            normal_damping=normal_damping,
+        ),
+    )
     builder.Connect(sensed_force, force.GetInputPort("external_force"))
     builder.Connect(controller.GetOutputPort("tool_position"), force.GetInputPort("tool_position"))
     builder.Connect(controller.GetOutputPort("tool_velocity"), force.GetInputPort("tool_velocity"))
-    builder.Connect(force.GetOutputPort("force_feedforward"),
-                    controller.GetInputPort("force_feedforward"))
-    for name in ("normal_force", "set_point", "force_feedforward", "integral", "contact",
-                 "travel"):
+    builder.Connect(
+        force.GetOutputPort("force_feedforward"), controller.GetInputPort("force_feedforward")
+    )
+    for name in ("normal_force", "set_point", "force_feedforward", "integral", "contact", "travel"):
         log("force_integral" if name == "integral" else name, force.GetOutputPort(name))
-    contact = builder.AddNamedSystem("surface_contact_force", SurfaceContactForce(
-        plant.GetCollisionGeometriesForBody(world.handle_body), world.table_geometry))
-    builder.Connect(plant.get_contact_results_output_port(),
-                    contact.GetInputPort("contact_results"))
+    contact = builder.AddNamedSystem(
+        "surface_contact_force",
+        SurfaceContactForce(
+            plant.GetCollisionGeometriesForBody(world.handle_body), world.table_geometry
+        ),
+    )
+    builder.Connect(
+        plant.get_contact_results_output_port(), contact.GetInputPort("contact_results")
+    )
     log("surface_contact_force", contact.GetOutputPort("force"))
     systems = dict(force_controller=force, surface_contact_force=contact)
     if world.table_instance is not None:
         times, heights = [0.0], [0.0]
         for d in scenario.table.drops:
-            for t, q in ((d.start, 0.0), (d.start + d.drop_time, -d.depth),
-                         (d.start + d.drop_time + d.duration, -d.depth), (d.end, 0.0)):
+            for t, q in (
+                (d.start, 0.0),
+                (d.start + d.drop_time, -d.depth),
+                (d.start + d.drop_time + d.duration, -d.depth),
+                (d.end, 0.0),
+            ):
                 if t > times[-1]:
                     times.append(t)
                     heights.append(q)
         times.append(max(times[-1], scenario.duration) + 1.0)
         heights.append(0.0)
         samples = np.vstack([heights, np.zeros(len(heights))])
-        source = builder.AddNamedSystem("table_motion", TrajectorySource(
-            PiecewisePolynomial.FirstOrderHold(times, samples)))
-        builder.Connect(source.get_output_port(),
-                        plant.get_desired_state_input_port(world.table_instance))
+        source = builder.AddNamedSystem(
+            "table_motion", TrajectorySource(PiecewisePolynomial.FirstOrderHold(times, samples))
+        )
+        builder.Connect(
+            source.get_output_port(), plant.get_desired_state_input_port(world.table_instance)
+        )
         log("table_position", plant.get_state_output_port(world.table_instance))
         systems["table_motion"] = source
     return systems

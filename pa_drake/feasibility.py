@@ -75,11 +75,11 @@ MAX_SPECTRAL_RADIUS = 1.0
 class ArmGeometry:
     """The arm at a home pose, measured on the plant (m)."""
 
-    shoulder: np.ndarray       # link_2 origin
+    shoulder: np.ndarray  # link_2 origin
     wrist_from_tip: np.ndarray  # link_6 origin − tool tip
-    tip: np.ndarray            # tool tip
-    upper_arm: float           # |A2 A4|
-    forearm: float             # |A4 A6|
+    tip: np.ndarray  # tool tip
+    upper_arm: float  # |A2 A4|
+    forearm: float  # |A4 A6|
 
     def reach(self) -> tuple[float, float]:
         """(d_min, d_max) of the shoulder–wrist distance [m] (module docstring)."""
@@ -106,13 +106,23 @@ def arm_geometry(world, q_home) -> ArmGeometry:
 
     tip = world.tool_frame.CalcPoseInWorld(ctx).translation().copy()
     s, e, w = origin("link_2"), origin("link_4"), origin("link_6")
-    return ArmGeometry(shoulder=s, wrist_from_tip=w - tip, tip=tip,
-                       upper_arm=float(np.linalg.norm(e - s)),
-                       forearm=float(np.linalg.norm(w - e)))
+    return ArmGeometry(
+        shoulder=s,
+        wrist_from_tip=w - tip,
+        tip=tip,
+        upper_arm=float(np.linalg.norm(e - s)),
+        forearm=float(np.linalg.norm(w - e)),
+    )
 
 
-def loop_figures(world, q_home, dt: float, imp: ImpedanceParams,
-                 operator: OperatorParams, k_rot_scale: float = 0.5) -> dict:
+def loop_figures(
+    world,
+    q_home,
+    dt: float,
+    imp: ImpedanceParams,
+    operator: OperatorParams,
+    k_rot_scale: float = 0.5,
+) -> dict:
     """ρ_d and the spectral radius of the sampled loop (S1) at ``q_home`` (module docstring).
 
     Returns ``damping_rate`` (-), ``spectral_radius`` (-), ``fastest`` (largest ω·dt of the
@@ -121,11 +131,22 @@ def loop_figures(world, q_home, dt: float, imp: ImpedanceParams,
     plant = world.plant
     ctx = _home_context(world, q_home)
     M = plant.CalcMassMatrix(ctx)
-    J = plant.CalcJacobianSpatialVelocity(ctx, JacobianWrtVariable.kV, world.tool_frame,
-                                          np.zeros(3), plant.world_frame(), plant.world_frame())
+    J = plant.CalcJacobianSpatialVelocity(
+        ctx,
+        JacobianWrtVariable.kV,
+        world.tool_frame,
+        np.zeros(3),
+        plant.world_frame(),
+        plant.world_frame(),
+    )
     J_h = plant.CalcJacobianTranslationalVelocity(
-        ctx, JacobianWrtVariable.kV, world.handle_body.body_frame(), world.handle_point,
-        plant.world_frame(), plant.world_frame())
+        ctx,
+        JacobianWrtVariable.kV,
+        world.handle_body.body_frame(),
+        world.handle_point,
+        plant.world_frame(),
+        plant.world_frame(),
+    )
     z = world.tool_frame.CalcPoseInWorld(ctx).rotation().matrix()[:, 2]
     K = np.zeros((6, 6))
     K[:3, :3] = k_rot_scale * imp.k_rot * np.eye(3)
@@ -147,16 +168,16 @@ def loop_figures(world, q_home, dt: float, imp: ImpedanceParams,
     A_q = -dt * S @ Kq
     A = np.block([[np.eye(n) + dt * A_q, dt * A_v], [A_q, A_v]])
     eig = np.linalg.eigvals(A)
-    moving = eig[np.abs(eig - 1.0) > 1e-9]     # the integrators of zero-stiffness directions
+    moving = eig[np.abs(eig - 1.0) > 1e-9]  # the integrators of zero-stiffness directions
     radius = float(np.max(np.abs(moving)))
     w2 = np.linalg.eigvals(Minv @ Kq).real
-    return dict(damping_rate=rate, spectral_radius=radius,
-                fastest=float(math.sqrt(max(w2.max(), 0.0)) * dt))
+    return dict(
+        damping_rate=rate, spectral_radius=radius, fastest=float(math.sqrt(max(w2.max(), 0.0)) * dt)
+    )
 
 
 def _loop_ok(fig) -> bool:
-    return (fig["damping_rate"] <= MAX_DAMPING_RATE
-            and fig["spectral_radius"] <= MAX_SPECTRAL_RADIUS)
+    return fig["damping_rate"] <= MAX_DAMPING_RATE and fig["spectral_radius"] <= MAX_SPECTRAL_RADIUS
 
 
 def _where(scenario_where, field, value, reason):
@@ -184,20 +205,30 @@ def check_feasible(scenario: Scenario, where: str = "scenario", world=None) -> d
         gap = float(n.dot(geo.tip - surface))
         if force_axis is None:
             if gap < TABLE_CLEARANCE:
-                raise _where(where, "table.height", table.height,
-                             f"the tool tip at the home pose is {abs(gap) * 1e3:.1f} mm "
-                             f"{'above' if gap >= 0 else 'below'} the table top; without force "
-                             f"control it must start >= {TABLE_CLEARANCE * 1e3:g} mm above it "
-                             "(a table above the tool would throw it out)")
+                raise _where(
+                    where,
+                    "table.height",
+                    table.height,
+                    f"the tool tip at the home pose is {abs(gap) * 1e3:.1f} mm "
+                    f"{'above' if gap >= 0 else 'below'} the table top; without force "
+                    f"control it must start >= {TABLE_CLEARANCE * 1e3:g} mm above it "
+                    "(a table above the tool would throw it out)",
+                )
         else:
             fc = task.force_control
             reach = fc.travel_limit - fc.travel_fade - 0.002
             if not 0.0 < gap <= reach:
-                raise _where(where, "table.height", table.height,
-                             f"the tool tip at the home pose is {abs(gap) * 1e3:.1f} mm "
-                             f"{'above' if gap >= 0 else 'below'} the surface; for force-controlled wiping it must start above it and "
-                             f"within {reach * 1e3:.1f} mm (task.force_control.travel_limit - "
-                             "travel_fade, less 2 mm for the sponge to feel the contact)")
+                raise _where(
+                    where,
+                    "table.height",
+                    table.height,
+                    f"the tool tip at the home pose is {abs(gap) * 1e3:.1f} mm "
+                    f"{'above' if gap >= 0 else 'below'} the surface; for force-controlled wiping "
+                    "it "
+                    "must start above it and "
+                    f"within {reach * 1e3:.1f} mm (task.force_control.travel_limit - "
+                    "travel_fade, less 2 mm for the sponge to feel the contact)",
+                )
 
     for i, seg in enumerate(scenario.segments):
         pat = seg.pattern
@@ -208,63 +239,95 @@ def check_feasible(scenario: Scenario, where: str = "scenario", world=None) -> d
         speed = float(step.max() * len(curve) * pat.frequency / (2 * math.pi))
         field = f"segments[{i}].pattern"
         if speed > MAX_PATTERN_SPEED:
-            raise _where(where, f"{field}.frequency", pat.frequency,
-                         f"the intended curve's peak speed is {speed:.2f} m/s (size × "
-                         f"frequency); it must be <= {MAX_PATTERN_SPEED:g} m/s")
+            raise _where(
+                where,
+                f"{field}.frequency",
+                pat.frequency,
+                f"the intended curve's peak speed is {speed:.2f} m/s (size × "
+                f"frequency); it must be <= {MAX_PATTERN_SPEED:g} m/s",
+            )
         wrist = pts + geo.wrist_from_tip
         d = np.linalg.norm(wrist - geo.shoulder, axis=1)
         azimuth = np.degrees(np.abs(np.arctan2(pts[:, 1], pts[:, 0])))
         worst = int(np.argmax(np.maximum(d - d_max, d_min - d)))
         if d.max() > d_max or d.min() < d_min:
             p = pts[worst]
-            raise _where(where, f"{field}.center", pat.center,
-                         f"the curve reaches ({p[0]:.3f}, {p[1]:.3f}, {p[2]:.3f}) m, where the "
-                         f"wrist would be {d[worst]:.3f} m from the shoulder; the arm reaches "
-                         f"{d_min:.3f}-{d_max:.3f} m (elbow bent {MIN_ELBOW_BEND:g}-"
-                         f"{MAX_ELBOW_BEND:g} deg)")
+            raise _where(
+                where,
+                f"{field}.center",
+                pat.center,
+                f"the curve reaches ({p[0]:.3f}, {p[1]:.3f}, {p[2]:.3f}) m, where the "
+                f"wrist would be {d[worst]:.3f} m from the shoulder; the arm reaches "
+                f"{d_min:.3f}-{d_max:.3f} m (elbow bent {MIN_ELBOW_BEND:g}-"
+                f"{MAX_ELBOW_BEND:g} deg)",
+            )
         if pts[:, 2].min() <= 0.0 or azimuth.max() > 170.0:
-            raise _where(where, f"{field}.center", pat.center,
-                         "the curve leaves the workspace: the tool tip must stay above the "
-                         "mounting plane (z > 0) and within A1's ±170 deg")
+            raise _where(
+                where,
+                f"{field}.center",
+                pat.center,
+                "the curve leaves the workspace: the tool tip must stay above the "
+                "mounting plane (z > 0) and within A1's ±170 deg",
+            )
         if table is not None and force_axis is None:
             n = np.asarray(table.unit_normal())
             surface = np.array([*TABLE_VISUAL_CENTER_XY, table.height])
             low = float(((pts - surface) @ n).min())
             if low < TABLE_CLEARANCE:
-                raise _where(where, f"{field}.center", pat.center,
-                             f"the curve passes {-low * 1e3:.1f} mm into the table (held axes "
-                             f"at the home pose); it must stay >= {TABLE_CLEARANCE * 1e3:g} mm "
-                             "above it")
+                raise _where(
+                    where,
+                    f"{field}.center",
+                    pat.center,
+                    f"the curve passes {-low * 1e3:.1f} mm into the table (held axes "
+                    f"at the home pose); it must stay >= {TABLE_CLEARANCE * 1e3:g} mm "
+                    "above it",
+                )
 
     imp, op = task.impedance, scenario.operator
     fig = loop_figures(world, q_home, dt, imp, op)
     if not _loop_ok(fig):
         defaults_imp, defaults_op = ImpedanceParams(), OperatorParams()
         candidates = [("task.time_step", "time_step", dt)]
-        candidates += [(f"task.impedance.{k}", k, getattr(imp, k))
-                       for k in ("k_rot", "d_r", "d_roll", "d_p", "max_stiffness", "d_null")]
+        candidates += [
+            (f"task.impedance.{k}", k, getattr(imp, k))
+            for k in ("k_rot", "d_r", "d_roll", "d_p", "max_stiffness", "d_null")
+        ]
         candidates += [(f"operator.{k}", k, getattr(op, k)) for k in ("stiffness", "damping")]
         blamed = None
         for field, name, value in candidates:
             if field == "task.time_step":
                 trial = loop_figures(world, q_home, 1e-3, imp, op)
             elif field.startswith("operator."):
-                trial = loop_figures(world, q_home, dt, imp, dataclasses.replace(
-                    op, **{name: getattr(defaults_op, name)}))
+                trial = loop_figures(
+                    world,
+                    q_home,
+                    dt,
+                    imp,
+                    dataclasses.replace(op, **{name: getattr(defaults_op, name)}),
+                )
             else:
-                trial = loop_figures(world, q_home, dt, dataclasses.replace(
-                    imp, **{name: getattr(defaults_imp, name)}), op)
+                trial = loop_figures(
+                    world,
+                    q_home,
+                    dt,
+                    dataclasses.replace(imp, **{name: getattr(defaults_imp, name)}),
+                    op,
+                )
             if _loop_ok(trial):
                 blamed = (field, value)
                 break
         field, value = blamed or ("task.impedance", "(these gains together)")
-        raise _where(where, field, value,
-                     f"the sampled control loop (S1) at the home pose is unstable: damping "
-                     f"rate max eig(M⁻¹D)·dt = {fig['damping_rate']:.2f} (must be <= "
-                     f"{MAX_DAMPING_RATE:g}), spectral radius {fig['spectral_radius']:.4f} "
-                     f"(must be <= {MAX_SPECTRAL_RADIUS:g}), fastest mode ω·dt = "
-                     f"{fig['fastest']:.2f}")
+        raise _where(
+            where,
+            field,
+            value,
+            f"the sampled control loop (S1) at the home pose is unstable: damping "
+            f"rate max eig(M⁻¹D)·dt = {fig['damping_rate']:.2f} (must be <= "
+            f"{MAX_DAMPING_RATE:g}), spectral radius {fig['spectral_radius']:.4f} "
+            f"(must be <= {MAX_SPECTRAL_RADIUS:g}), fastest mode ω·dt = "
+            f"{fig['fastest']:.2f}",
+        )
     return dict(reach=(d_min, d_max), **fig)
 
 
-__all__ = ["check_feasible", "loop_figures", "arm_geometry"]
+__all__ = ["arm_geometry", "check_feasible", "loop_figures"]

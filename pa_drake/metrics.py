@@ -12,9 +12,9 @@ Definitions (SI units; a figure that does not apply is ``None``, written as JSON
 * ``frequency_drift`` — |Ω(end) − Ω(start)| / Ω(start) over the autonomous window.
 * ``autonomous_path_rms`` — RMS over the autonomous window of the tool tip's distance, in the
   pattern's plane, to the intended closed curve (phase-free).
-* ``peak_operator_force`` — largest ‖force the person applied‖ in the segment; ``peak_estimated_force``
-  the largest ‖F_h‖ the robot estimated; ``max_z_deviation`` the largest |z − z(0)| of the tool
-  tip in the segment when z is neither learned nor force-controlled.
+* ``peak_operator_force`` — largest ‖force the person applied‖ in the segment;
+  ``peak_estimated_force`` the largest ‖F_h‖ the robot estimated; ``max_z_deviation`` the
+  largest |z − z(0)| of the tool tip in the segment when z is neither learned nor force-controlled.
 * run level: ``tank_min``, ``tank_max``, ``max_z_deviation`` (largest |z − z(0)| of the tool tip
   when z is neither learned nor force-controlled), ``sim_time``, ``wall_time``,
   ``real_time_factor``.
@@ -58,10 +58,10 @@ def curve_distance(points_uv: np.ndarray, curve_uv: np.ndarray) -> np.ndarray:
     denom = np.maximum((ab * ab).sum(1), 1e-30)
     d = np.empty(len(points_uv))
     for start in range(0, len(points_uv), 512):
-        p = points_uv[start:start + 512, None, :]
+        p = points_uv[start : start + 512, None, :]
         s = np.clip(((p - a) * ab).sum(-1) / denom, 0.0, 1.0)
         proj = a + s[..., None] * ab
-        d[start:start + 512] = np.sqrt(((p - proj) ** 2).sum(-1)).min(1)
+        d[start : start + 512] = np.sqrt(((p - proj) ** 2).sum(-1)).min(1)
     return d
 
 
@@ -90,7 +90,11 @@ def segment_metrics(scenario: Scenario, signals: dict) -> list[dict]:
             y = _first(t, (kappa < YIELDED) & in_seg, start)
             yield_t = None if y is None else y - start
             auto_from = y if y is not None else math.inf
-        a = _first(t, (kappa >= AUTOMATED) & in_seg, auto_from) if math.isfinite(auto_from) else None
+        a = (
+            _first(t, (kappa >= AUTOMATED) & in_seg, auto_from)
+            if math.isfinite(auto_from)
+            else None
+        )
         # Release: grip was up during the segment and came back to zero.
         gripped = np.flatnonzero(in_seg & (grip > 0.5))
         release = None
@@ -100,16 +104,26 @@ def segment_metrics(scenario: Scenario, signals: dict) -> list[dict]:
                 release = float(t[after[0]])
         path = IntendedPath(seg.pattern)
         ax = PLANES[seg.pattern.plane]
-        entry = dict(index=i, start=start, shape=seg.pattern.shape,
-                     intended_frequency=seg.pattern.frequency, learned_frequency=None,
-                     frequency_error=None, time_to_automation=None if a is None else a - start,
-                     time_to_yield=yield_t, release_time=release, autonomous_duration=None,
-                     autonomous_path_rms=None, frequency_drift=None,
-                     peak_operator_force=float(hand[in_seg].max()) if in_seg.any() else None,
-                     peak_estimated_force=float(fh[in_seg].max()) if in_seg.any() else None,
-                     min_automation_after_release=None,
-                     max_z_deviation=float(np.abs(pos[in_seg, 2] - pos[0, 2]).max())
-                     if z_held and in_seg.any() else None)
+        entry = dict(
+            index=i,
+            start=start,
+            shape=seg.pattern.shape,
+            intended_frequency=seg.pattern.frequency,
+            learned_frequency=None,
+            frequency_error=None,
+            time_to_automation=None if a is None else a - start,
+            time_to_yield=yield_t,
+            release_time=release,
+            autonomous_duration=None,
+            autonomous_path_rms=None,
+            frequency_drift=None,
+            peak_operator_force=float(hand[in_seg].max()) if in_seg.any() else None,
+            peak_estimated_force=float(fh[in_seg].max()) if in_seg.any() else None,
+            min_automation_after_release=None,
+            max_z_deviation=float(np.abs(pos[in_seg, 2] - pos[0, 2]).max())
+            if z_held and in_seg.any()
+            else None,
+        )
         if release is not None and stop - release > 0.5:
             win = (t >= release) & (t <= stop)
             w_omega = omega[win]
@@ -123,8 +137,9 @@ def segment_metrics(scenario: Scenario, signals: dict) -> list[dict]:
         else:
             entry["learned_frequency"] = float(omega[in_seg][-1]) if in_seg.any() else None
         if entry["learned_frequency"] is not None:
-            entry["frequency_error"] = (abs(entry["learned_frequency"] - seg.pattern.frequency)
-                                        / seg.pattern.frequency)
+            entry["frequency_error"] = (
+                abs(entry["learned_frequency"] - seg.pattern.frequency) / seg.pattern.frequency
+            )
         out.append(entry)
     return out
 
@@ -135,16 +150,19 @@ def run_metrics(scenario: Scenario, signals: dict, wall_time: float) -> dict:
     pos = signals["tool_position"]
     learned = set(int(a) for a in signals["learned_axes"])
     force_axis = scenario.task.force_axis_index()
-    z_dev = (float(np.abs(pos[:, 2] - pos[0, 2]).max())
-             if 2 not in learned and force_axis != 2 else None)
+    z_dev = (
+        float(np.abs(pos[:, 2] - pos[0, 2]).max()) if 2 not in learned and force_axis != 2 else None
+    )
     sim_time = float(t[-1])
     segments = segment_metrics(scenario, signals)
     out = dict(
         segments=segments,
-        tank_min=float(tank.min()), tank_max=float(tank.max()),
+        tank_min=float(tank.min()),
+        tank_max=float(tank.max()),
         max_z_deviation=z_dev,
         fallback_steps=int((signals["fallback_active"][:, 0] > 0).sum()),
-        sim_time=sim_time, wall_time=float(wall_time),
+        sim_time=sim_time,
+        wall_time=float(wall_time),
         real_time_factor=sim_time / wall_time if wall_time > 0 else None,
     )
     if force_axis is not None and "normal_force" in signals:
@@ -167,8 +185,9 @@ def autonomous_mask(scenario: Scenario, signals: dict, segments: list[dict]) -> 
     return mask
 
 
-def wiping_metrics(scenario: Scenario, signals: dict, segments: list[dict],
-                   mask: np.ndarray | None = None) -> dict:
+def wiping_metrics(
+    scenario: Scenario, signals: dict, segments: list[dict], mask: np.ndarray | None = None
+) -> dict:
     """The normal-force and friction figures of the wiping task over the autonomous part
     (or over ``mask``); see the module docstring."""
     t = signals["time"]
@@ -181,13 +200,22 @@ def wiping_metrics(scenario: Scenario, signals: dict, segments: list[dict],
     fn = signals["normal_force"][:, 0]
     contact = signals["contact"][:, 0]
     hit = np.flatnonzero(contact > 0.5)
-    out = dict(normal_force_mean=None, normal_force_rms_error=None, normal_force_min=None,
-               normal_force_max=None, contact_lost=None, min_automation_after_release=None,
-               surface_force_mean=None, in_plane_force_rms=None, in_plane_force_max=None,
-               in_plane_error_rms=None, in_plane_error_max=None,
-               contact_time=float(t[hit[0]]) if hit.size else None,
-               autonomous_path_rms=None, autonomous_time=float(mask.sum()) * (
-                   float(t[1] - t[0]) if len(t) > 1 else 0.0))
+    out = dict(
+        normal_force_mean=None,
+        normal_force_rms_error=None,
+        normal_force_min=None,
+        normal_force_max=None,
+        contact_lost=None,
+        min_automation_after_release=None,
+        surface_force_mean=None,
+        in_plane_force_rms=None,
+        in_plane_force_max=None,
+        in_plane_error_rms=None,
+        in_plane_error_max=None,
+        contact_time=float(t[hit[0]]) if hit.size else None,
+        autonomous_path_rms=None,
+        autonomous_time=float(mask.sum()) * (float(t[1] - t[0]) if len(t) > 1 else 0.0),
+    )
     rms = [s["autonomous_path_rms"] for s in segments if s["autonomous_path_rms"] is not None]
     if rms:
         out["autonomous_path_rms"] = float(max(rms))
@@ -196,34 +224,47 @@ def wiping_metrics(scenario: Scenario, signals: dict, segments: list[dict],
     f = fn[mask]
     true_fn = signals["surface_contact_force"][mask] @ n
     f_xy = np.linalg.norm(signals["external_force"][mask][:, plane], axis=1)
-    err = np.linalg.norm(signals["tool_position"][mask][:, axes]
-                         - signals["desired_position"][mask][:, axes], axis=1)
+    err = np.linalg.norm(
+        signals["tool_position"][mask][:, axes] - signals["desired_position"][mask][:, axes], axis=1
+    )
     out.update(
         normal_force_mean=float(f.mean()),
         normal_force_rms_error=float(np.sqrt(np.mean((f - fc.set_point) ** 2))),
-        normal_force_min=float(f.min()), normal_force_max=float(f.max()),
-        contact_lost=bool(f.min() < fc.contact_threshold
-                          or true_fn.min() < fc.contact_threshold),
+        normal_force_min=float(f.min()),
+        normal_force_max=float(f.max()),
+        contact_lost=bool(f.min() < fc.contact_threshold or true_fn.min() < fc.contact_threshold),
         min_automation_after_release=float(signals["automation_level"][mask, 0].min()),
         surface_force_mean=float(true_fn.mean()),
-        in_plane_force_rms=float(np.sqrt(np.mean(f_xy ** 2))),
+        in_plane_force_rms=float(np.sqrt(np.mean(f_xy**2))),
         in_plane_force_max=float(f_xy.max()),
-        in_plane_error_rms=float(np.sqrt(np.mean(err ** 2))), in_plane_error_max=float(err.max()))
+        in_plane_error_rms=float(np.sqrt(np.mean(err**2))),
+        in_plane_error_max=float(err.max()),
+    )
     return out
 
 
 #: Floors of the paper's free-space experiment (§3.1, Fig. 3), stricter than ``TASK_FLOORS``
 #: where the paper's figure allows (z held within 2 mm, Ω frozen, 10 s alone).
-FREE_SPACE_FLOORS = dict(frequency_error=0.03, time_to_automation=20.0,
-                         autonomous_duration=10.0, circle_path_rms=0.005,
-                         figure8_path_rms=0.010, frequency_drift=0.005, time_to_yield=2.0,
-                         max_z_deviation=0.002)
+FREE_SPACE_FLOORS = dict(
+    frequency_error=0.03,
+    time_to_automation=20.0,
+    autonomous_duration=10.0,
+    circle_path_rms=0.005,
+    figure8_path_rms=0.010,
+    frequency_drift=0.005,
+    time_to_yield=2.0,
+    max_z_deviation=0.002,
+)
 
 #: Floors of the paper's wiping experiment (§3.2, Fig. 4) over the autonomous part, checked by
 #: ``check_wiping_floors`` (the free-space floors apply too: κ ≥ 0.99 within 20 s of the
 #: demonstration's start, 5 mm path RMS for a non-figure-8 shape).
-WIPING_FLOORS = dict(set_point=10.0, normal_force_mean_error=0.5, normal_force_rms_error=1.5,
-                     min_automation_after_release=0.95)
+WIPING_FLOORS = dict(
+    set_point=10.0,
+    normal_force_mean_error=0.5,
+    normal_force_rms_error=1.5,
+    min_automation_after_release=0.95,
+)
 
 
 def check_wiping_floors(metrics: dict, floors: dict = WIPING_FLOORS) -> list[str]:
@@ -231,8 +272,10 @@ def check_wiping_floors(metrics: dict, floors: dict = WIPING_FLOORS) -> list[str
     fails = []
     mean = metrics.get("normal_force_mean")
     if mean is None or abs(mean - floors["set_point"]) > floors["normal_force_mean_error"]:
-        fails.append(f"normal force mean {mean} N not within {floors['normal_force_mean_error']}"
-                     f" N of {floors['set_point']} N")
+        fails.append(
+            f"normal force mean {mean} N not within {floors['normal_force_mean_error']}"
+            f" N of {floors['set_point']} N"
+        )
     rms = metrics.get("normal_force_rms_error")
     if rms is None or rms >= floors["normal_force_rms_error"]:
         fails.append(f"normal force RMS error {rms} N >= {floors['normal_force_rms_error']} N")
@@ -246,9 +289,15 @@ def check_wiping_floors(metrics: dict, floors: dict = WIPING_FLOORS) -> list[str
 
 #: The floors every run is held to (``floors_missed``), scaled with the task where the task sets
 #: the scale: the time to automation with the basic period, the path error with the extent.
-TASK_FLOORS = dict(frequency_error=0.03, time_to_automation=20.0, automation_periods=4.0,
-                   path_rms=0.003, path_rms_per_extent=0.03, time_to_yield=2.0,
-                   normal_force_mean_error=0.5)
+TASK_FLOORS = dict(
+    frequency_error=0.03,
+    time_to_automation=20.0,
+    automation_periods=4.0,
+    path_rms=0.003,
+    path_rms_per_extent=0.03,
+    time_to_yield=2.0,
+    normal_force_mean_error=0.5,
+)
 
 
 def pattern_extent(pattern) -> float:
@@ -272,20 +321,31 @@ def floors_missed(scenario: Scenario, metrics: dict, floors: dict = TASK_FLOORS)
         tag = f"segment {s['index']} ({s['shape']})"
         fe = s["frequency_error"]
         if fe is None or fe > floors["frequency_error"]:
-            fails.append(f"{tag}: learned frequency error {_fmt(fe, 100)} % > "
-                         f"{floors['frequency_error'] * 100:g} %" if fe is not None else
-                         f"{tag}: no learned frequency")
-        limit = max(floors["time_to_automation"],
-                    floors["automation_periods"] * 2 * math.pi / seg.pattern.frequency)
+            fails.append(
+                f"{tag}: learned frequency error {_fmt(fe, 100)} % > "
+                f"{floors['frequency_error'] * 100:g} %"
+                if fe is not None
+                else f"{tag}: no learned frequency"
+            )
+        limit = max(
+            floors["time_to_automation"],
+            floors["automation_periods"] * 2 * math.pi / seg.pattern.frequency,
+        )
         tta = s["time_to_automation"]
         if tta is None or tta > limit:
-            fails.append(f"{tag}: time to automation {_fmt(tta, 1, 1)} s > {limit:.1f} s"
-                         if tta is not None else f"{tag}: κ never reached {AUTOMATED:g}")
+            fails.append(
+                f"{tag}: time to automation {_fmt(tta, 1, 1)} s > {limit:.1f} s"
+                if tta is not None
+                else f"{tag}: κ never reached {AUTOMATED:g}"
+            )
         if s["index"] > 0:
             tty = s["time_to_yield"]
             if tty is None or tty > floors["time_to_yield"]:
-                fails.append(f"{tag}: time to yield {_fmt(tty)} s > {floors['time_to_yield']:g} s"
-                             if tty is not None else f"{tag}: κ never fell below {YIELDED:g}")
+                fails.append(
+                    f"{tag}: time to yield {_fmt(tty)} s > {floors['time_to_yield']:g} s"
+                    if tty is not None
+                    else f"{tag}: κ never fell below {YIELDED:g}"
+                )
         rms = s["autonomous_path_rms"]
         if rms is not None:
             limit = floors["path_rms"] + floors["path_rms_per_extent"] * pattern_extent(seg.pattern)
@@ -293,14 +353,18 @@ def floors_missed(scenario: Scenario, metrics: dict, floors: dict = TASK_FLOORS)
                 fails.append(f"{tag}: path RMS alone {rms * 1e3:.2f} mm > {limit * 1e3:.2f} mm")
     capacity = scenario.task.tank.capacity
     if metrics["tank_min"] < 0 or metrics["tank_max"] > capacity:
-        fails.append(f"tank left [0, {capacity:g}] J: [{metrics['tank_min']:.3f}, "
-                     f"{metrics['tank_max']:.3f}] J")
+        fails.append(
+            f"tank left [0, {capacity:g}] J: [{metrics['tank_min']:.3f}, "
+            f"{metrics['tank_max']:.3f}] J"
+        )
     if "normal_force_mean" in metrics:
         set_point = scenario.task.force_control.set_point
         mean = metrics["normal_force_mean"]
         if mean is None or abs(mean - set_point) > floors["normal_force_mean_error"]:
-            fails.append(f"normal force mean {_fmt(mean, 1, 3)} N not within "
-                         f"{floors['normal_force_mean_error']:g} N of {set_point:g} N")
+            fails.append(
+                f"normal force mean {_fmt(mean, 1, 3)} N not within "
+                f"{floors['normal_force_mean_error']:g} N of {set_point:g} N"
+            )
         if metrics.get("contact_lost") is not False:
             fails.append(f"contact lost while the robot wiped alone: {metrics.get('contact_lost')}")
     return fails
@@ -312,19 +376,24 @@ def _fmt(x, scale=1.0, digits=2):
 
 def summary_text(metrics: dict) -> str:
     """A short human-readable table of the metrics."""
-    lines = ["seg shape    ω_int   Ω_learned  err%   t_auto  t_yield  auto_s  path_rms_mm  "
-             "drift%  F_peak"]
+    lines = [
+        "seg shape    ω_int   Ω_learned  err%   t_auto  t_yield  auto_s  path_rms_mm  "
+        "drift%  F_peak"
+    ]
     for s in metrics["segments"]:
         lines.append(
             f"{s['index']:>3} {s['shape']:<8} {s['intended_frequency']:>5.2f}  "
             f"{_fmt(s['learned_frequency'], 1, 3):>9}  {_fmt(s['frequency_error'], 100):>5}  "
             f"{_fmt(s['time_to_automation'], 1, 1):>6}  {_fmt(s['time_to_yield'], 1, 2):>7}  "
-            f"{_fmt(s['autonomous_duration'], 1, 1):>6}  {_fmt(s['autonomous_path_rms'], 1e3):>11}  "
-            f"{_fmt(s['frequency_drift'], 100, 3):>6}  {_fmt(s['peak_operator_force'], 1, 1):>6}")
+            f"{_fmt(s['autonomous_duration'], 1, 1):>6}  "
+            f"{_fmt(s['autonomous_path_rms'], 1e3):>11}  "
+            f"{_fmt(s['frequency_drift'], 100, 3):>6}  {_fmt(s['peak_operator_force'], 1, 1):>6}"
+        )
     lines.append(
         f"tank [{metrics['tank_min']:.3f}, {metrics['tank_max']:.3f}] J, max z deviation "
         f"{_fmt(metrics['max_z_deviation'], 1e3)} mm, {metrics['sim_time']:.1f} s simulated in "
-        f"{metrics['wall_time']:.1f} s (real-time factor {_fmt(metrics['real_time_factor'])})")
+        f"{metrics['wall_time']:.1f} s (real-time factor {_fmt(metrics['real_time_factor'])})"
+    )
     if "normal_force_mean" in metrics:
         m = metrics
         lines.append(
@@ -336,7 +405,8 @@ def summary_text(metrics: dict) -> str:
             f"in-plane F_h RMS {_fmt(m['in_plane_force_rms'])} N (max "
             f"{_fmt(m['in_plane_force_max'])}), in-plane error RMS "
             f"{_fmt(m['in_plane_error_rms'], 1e3)} mm (max {_fmt(m['in_plane_error_max'], 1e3)})"
-            f", first contact at {_fmt(m['contact_time'], 1, 3)} s")
+            f", first contact at {_fmt(m['contact_time'], 1, 3)} s"
+        )
     if metrics.get("safety") is not None:
         lines.append(safety_summary(metrics))
     return "\n".join(lines)

@@ -112,15 +112,19 @@ def _fast_point(pattern: PatternConfig, center, axes):
     w = float(pattern.frequency)
     cos, sin = math.cos, math.sin
     if pattern.shape == "circle":
+
         def uv(th):
             return a * cos(th), a * sin(th)
     elif pattern.shape == "ellipse":
+
         def uv(th):
             return a * cos(th), b * sin(th)
     elif pattern.shape == "figure8":
+
         def uv(th):
             return a * sin(th), b * sin(2.0 * th)
     elif pattern.shape == "line":
+
         def uv(th):
             return a * sin(th), 0.0
     else:
@@ -130,17 +134,21 @@ def _fast_point(pattern: PatternConfig, center, axes):
     rest = 3 - a0 - a1
     cr = center[rest]
     if (a0, a1) == (0, 1):
+
         def point(tau):
             u, v = uv(w * tau)
             return c0 + u, c1 + v, cr
     elif (a0, a1) == (0, 2):
+
         def point(tau):
             u, v = uv(w * tau)
             return c0 + u, cr, c1 + v
     else:
+
         def point(tau):
             u, v = uv(w * tau)
             return cr, c0 + u, c1 + v
+
     return point
 
 
@@ -157,8 +165,9 @@ class IntendedPath:
         self.axes = PLANES[pattern.plane]
         self.var = _Variability(pattern)
         self._center = tuple(float(c) for c in self.center)
-        plain = (pattern.frequency_jitter <= 0 and pattern.amplitude_jitter <= 0
-                 and pattern.tremor <= 0)
+        plain = (
+            pattern.frequency_jitter <= 0 and pattern.amplitude_jitter <= 0 and pattern.tremor <= 0
+        )
         self._fast = _fast_point(pattern, self._center, self.axes) if plain else None
 
     def point(self, tau: float) -> tuple[float, float, float]:
@@ -244,8 +253,15 @@ class SimulatedOperator(LeafSystem):
     _G = slice(3, 6)
     _RELAX = 6
 
-    def __init__(self, segments: list[SegmentConfig], params: OperatorParams,
-                 handle_body_index, handle_point, tip_to_handle, time_step: float = 1e-3):
+    def __init__(
+        self,
+        segments: list[SegmentConfig],
+        params: OperatorParams,
+        handle_body_index,
+        handle_point,
+        tip_to_handle,
+        time_step: float = 1e-3,
+    ):
         super().__init__()
         if time_step <= 0:
             raise ValueError(f"time_step = {time_step!r} is out of range: must be > 0 s")
@@ -255,7 +271,9 @@ class SimulatedOperator(LeafSystem):
         # t ≥ start − 1e-12 selects a segment; with increasing starts (as scenarios have them)
         # the last such segment is found by bisection.
         self._thresholds = [st - 1e-12 for st in self._starts]
-        self._sorted = all(a < b for a, b in zip(self._thresholds, self._thresholds[1:]))
+        self._sorted = all(
+            a < b for a, b in zip(self._thresholds, self._thresholds[1:], strict=False)
+        )
         self._paths = [IntendedPath(s.pattern) for s in self._segments]
         self._p = params
         self._dt = time_step
@@ -264,23 +282,24 @@ class SimulatedOperator(LeafSystem):
         self._tip_to_handle = np.asarray(tip_to_handle, dtype=float).reshape(3)
         self._hp = tuple(self._handle_point.tolist())
         # |f|² above which the force limit is checked exactly (below it, |f| < the limit).
-        self._limit_guard = params.force_limit ** 2 * (1.0 - 1e-9)
+        self._limit_guard = params.force_limit**2 * (1.0 - 1e-9)
         self._th = tuple(self._tip_to_handle.tolist())
 
         # The plant's own pose and velocity outputs: read only on the ticks that need the
         # handle (held or grasped), they reuse the kinematics the plant computes for its step
         # (measured 2.9 µs against 4.6 µs for the same from the plant state in a private
         # plant context).
-        self._poses = self.DeclareAbstractInputPort("body_poses",
-                                                    Value[list[RigidTransform]]())
-        self._vels = self.DeclareAbstractInputPort("body_spatial_velocities",
-                                                   Value[list[SpatialVelocity]]())
+        self._poses = self.DeclareAbstractInputPort("body_poses", Value[list[RigidTransform]]())
+        self._vels = self.DeclareAbstractInputPort(
+            "body_spatial_velocities", Value[list[SpatialVelocity]]()
+        )
         self._kappa = self.DeclareVectorInputPort("automation_level", 1)
         self._g_int = self.DeclareDiscreteState(7)
         self._g_seg = self.DeclareDiscreteState(np.array([-1.0]))
         self._g_force = self.DeclareDiscreteState(3)
         self._g_intended = self.DeclareDiscreteState(
-            self._paths[0].position(0.0) if self._paths else np.zeros(3))
+            self._paths[0].position(0.0) if self._paths else np.zeros(3)
+        )
         self._g_grip = self.DeclareDiscreteState(1)
         self.DeclarePeriodicDiscreteUpdateEvent(time_step, 0.0, self._update)
 
@@ -290,9 +309,11 @@ class SimulatedOperator(LeafSystem):
         self._template = force_template
         self._zero3 = np.zeros(3)
         self.DeclareAbstractOutputPort(
-            "spatial_force", lambda: AbstractValue.Make([ExternallyAppliedSpatialForce()]),
+            "spatial_force",
+            lambda: AbstractValue.Make([ExternallyAppliedSpatialForce()]),
             self._calc_spatial_force,
-            prerequisites_of_calc={self.discrete_state_ticket(self._g_force)})
+            prerequisites_of_calc={self.discrete_state_ticket(self._g_force)},
+        )
         self.DeclareStateOutputPort("hand_force", self._g_force)
         self.DeclareStateOutputPort("intended_position", self._g_intended)
         self.DeclareStateOutputPort("grip", self._g_grip)
@@ -316,15 +337,16 @@ class SimulatedOperator(LeafSystem):
         """Position and velocity of the handle point in world (two tuples of 3 floats)."""
         X = self._poses.Eval(context)[self._body]
         V = self._vels.Eval(context)[self._body]
-        (r00, r01, r02, px), (r10, r11, r12, py), (r20, r21, r22, pz) = \
-            X.GetAsMatrix34().tolist()
+        (r00, r01, r02, px), (r10, r11, r12, py), (r20, r21, r22, pz) = X.GetAsMatrix34().tolist()
         hx, hy, hz = self._hp
         rx = r00 * hx + r01 * hy + r02 * hz
         ry = r10 * hx + r11 * hy + r12 * hz
         rz = r20 * hx + r21 * hy + r22 * hz
         wx, wy, wz, vx, vy, vz = V.get_coeffs().tolist()
-        return ((px + rx, py + ry, pz + rz),
-                (vx + (wy * rz - wz * ry), vy + (wz * rx - wx * rz), vz + (wx * ry - wy * rx)))
+        return (
+            (px + rx, py + ry, pz + rz),
+            (vx + (wy * rz - wz * ry), vy + (wz * rx - wx * rz), vz + (wx * ry - wy * rx)),
+        )
 
     # -- dynamics -----------------------------------------------------------------------------
     def _update(self, context, discrete_state):
@@ -428,6 +450,7 @@ class SimulatedOperator(LeafSystem):
     def _calc_spatial_force(self, context, output):
         # The template (body, point) is scratch: its force is overwritten from the state here.
         force = self._template
-        force.F_Bq_W = SpatialForce(tau=self._zero3,
-                                    f=context.get_discrete_state(self._g_force).value())
+        force.F_Bq_W = SpatialForce(
+            tau=self._zero3, f=context.get_discrete_state(self._g_force).value()
+        )
         output.set_value([force])

@@ -43,8 +43,17 @@ def param(
 
     ``source`` is "Table 1" for the paper's values, otherwise a short reason for the choice.
     """
-    meta = dict(symbol=symbol, unit=unit, doc=doc, source=source, gt=gt, ge=ge, lt=lt, le=le,
-                choices=choices)
+    meta = dict(
+        symbol=symbol,
+        unit=unit,
+        doc=doc,
+        source=source,
+        gt=gt,
+        ge=ge,
+        lt=lt,
+        le=le,
+        choices=choices,
+    )
     return dataclasses.field(default=default, metadata=meta)
 
 
@@ -68,21 +77,22 @@ def _check_value(owner: str, name: str, value: Any, meta: dict) -> None:
     where = f"{owner}.{name}"
     if meta["choices"] is not None:
         if value not in meta["choices"]:
-            raise ParameterError(
-                f"{where} = {value!r} is invalid: must be {_range_text(meta)}")
+            raise ParameterError(f"{where} = {value!r} is invalid: must be {_range_text(meta)}")
         return
     if isinstance(value, bool) or not isinstance(value, (int, float)):
         raise ParameterError(f"{where} = {value!r} is invalid: must be a number")
     if not math.isfinite(value):
         raise ParameterError(
-            f"{where} = {value!r} is invalid: must be finite and {_range_text(meta)}")
-    ok = ((meta["gt"] is None or value > meta["gt"])
-          and (meta["ge"] is None or value >= meta["ge"])
-          and (meta["lt"] is None or value < meta["lt"])
-          and (meta["le"] is None or value <= meta["le"]))
+            f"{where} = {value!r} is invalid: must be finite and {_range_text(meta)}"
+        )
+    ok = (
+        (meta["gt"] is None or value > meta["gt"])
+        and (meta["ge"] is None or value >= meta["ge"])
+        and (meta["lt"] is None or value < meta["lt"])
+        and (meta["le"] is None or value <= meta["le"])
+    )
     if not ok:
-        raise ParameterError(
-            f"{where} = {value!r} is out of range: must be {_range_text(meta)}")
+        raise ParameterError(f"{where} = {value!r} is out of range: must be {_range_text(meta)}")
 
 
 class Params:
@@ -111,15 +121,24 @@ class Params:
             if "symbol" not in f.metadata:
                 continue
             m = f.metadata
-            rows.append(dict(name=f"{cls.__name__}.{f.name}", symbol=m["symbol"],
-                             default=f.default, unit=m["unit"], range=_range_text(m),
-                             doc=m["doc"], source=m["source"]))
+            rows.append(
+                dict(
+                    name=f"{cls.__name__}.{f.name}",
+                    symbol=m["symbol"],
+                    default=f.default,
+                    unit=m["unit"],
+                    range=_range_text(m),
+                    doc=m["doc"],
+                    source=m["source"],
+                )
+            )
         return rows
 
 
 # --------------------------------------------------------------------------------------------
 # Constructor-argument checks shared by the systems
 # --------------------------------------------------------------------------------------------
+
 
 def check_count(name: str, value) -> int:
     """An integer ≥ 1 (e.g. a number of axes), or ValueError naming ``name`` and the value."""
@@ -130,8 +149,12 @@ def check_count(name: str, value) -> int:
 
 def check_time_step(value) -> float:
     """A finite period > 0 [s], or ValueError naming the value."""
-    if (isinstance(value, bool) or not isinstance(value, (int, float, np.floating))
-            or not math.isfinite(value) or value <= 0):
+    if (
+        isinstance(value, bool)
+        or not isinstance(value, (int, float, np.floating))
+        or not math.isfinite(value)
+        or value <= 0
+    ):
         raise ValueError(f"time_step = {value!r} is invalid: must be finite and > 0 [s]")
     return float(value)
 
@@ -151,21 +174,30 @@ def check_vector(name: str, value, size: int) -> np.ndarray:
 # Learning core (paper §2.2–2.4)
 # --------------------------------------------------------------------------------------------
 
+
 @dataclasses.dataclass
 class OscillatorParams(Params):
     """Adaptive frequency oscillators with Fourier series, eqs (1), (5)–(10)."""
 
     coupling: float = param(50.0, "a", "1/(m·s)", "coupling constant of eqs (5)-(6)", gt=0)
-    learning_rate: float = param(1.0, "η", "1/s", "Fourier amplitude learning constant, eqs (9)-(10)",
-                                 gt=0)
+    learning_rate: float = param(
+        1.0, "η", "1/s", "Fourier amplitude learning constant, eqs (9)-(10)", gt=0
+    )
     offset_learning_rate: float = param(
-        0.3, "η₀", "1/s",
-        "learning constant of the DC terms α_{i,0} (eq 9 with c = 0) if offset_estimator = 'dc_law'",
+        0.3,
+        "η₀",
+        "1/s",
+        "learning constant of the DC terms α_{i,0} (eq. (9) with c = 0) if "
+        "offset_estimator = 'dc_law'",
         source="chosen: eq (9) uses η for every c; a DC rate well below the task frequencies "
         "keeps the offset from absorbing the oscillation (measured: re-locking 2.4→1.8 rad/s "
-        "took 14 s with η₀ = η = 1, 6 s with η₀ = 0.3)", gt=0)
+        "took 14 s with η₀ = η = 1, 6 s with η₀ = 0.3)",
+        gt=0,
+    )
     coupling_form: str = param(
-        "paper", "-", "-",
+        "paper",
+        "-",
+        "-",
         "form of the coupling in eqs (5), (6), (9), (10): 'paper' uses a e_i sin φ_i and η as "
         "printed; 'normalized' uses ν ω_i r_i sin φ_i in eq (5), ν_ω ω_i² r_i sin φ_i in eq (6) "
         "and η_n ω_i in eqs (9)-(10), with r_i = e_i/Â_i clipped to [-1, 1] and Â_i the "
@@ -176,29 +208,51 @@ class OscillatorParams(Params):
         "the ω_min clamp after a 6 cm move to a 1.4 rad/s ellipse, where the normalized form "
         "settles within 3 % in 3.8 s and 13.1 s; but in closed loop on sims/free_space.yaml "
         "it automated the four segments in 13.4 / 22.0 / 18.0 / 19.1 s against 10.3 / 16.8 / "
-        "16.3 / 17.2 s, so the paper's form stays the default", choices=("paper", "normalized"))
+        "16.3 / 17.2 s, so the paper's form stays the default",
+        choices=("paper", "normalized"),
+    )
     normalized_coupling: float = param(
-        1.0, "ν", "-", "coupling of the normalized form, per radian of phase and unit relative "
-        "error e_i/Â_i",
+        1.0,
+        "ν",
+        "-",
+        "coupling of the normalized form, per radian of phase and unit relative error e_i/Â_i",
         source="chosen: ν ≤ 1 keeps the phase from stalling on a constant relative error "
         "|e/Â| < 1, which is the case whenever the centre estimate lies within the signal's "
-        "range; at 5 cm and 2.4 rad/s it equals the paper's a·A/ω = 1.04", gt=0)
+        "range; at 5 cm and 2.4 rad/s it equals the paper's a·A/ω = 1.04",
+        gt=0,
+    )
     normalized_frequency_gain: float = param(
-        0.5, "ν_ω", "-", "frequency adaptation of the normalized form, eq (6): "
+        0.5,
+        "ν_ω",
+        "-",
+        "frequency adaptation of the normalized form, eq (6): "
         "ω̇_i = −(1 − κ) ν_ω ω_i² r_i sin φ_i, per radian of phase and unit relative error",
         source="chosen: averaged over a period the phase error obeys ψ'' + (ν/2) ψ' + (ν_ω/2) ψ "
         "= 0 per radian of phase; ν_ω = ν/2 gives damping ratio 0.5 (the paper's a = 50 on a 5 "
-        "cm circle at 2.4 rad/s gives ν = 1.04, ν_ω = 0.43, damping 0.56)", gt=0)
+        "cm circle at 2.4 rad/s gives ν = 1.04, ν_ω = 0.43, damping 0.56)",
+        gt=0,
+    )
     normalized_learning_rate: float = param(
-        0.5, "η_n", "-", "Fourier learning constant of the normalized form, per radian of phase "
-        "(η = η_n ω_i)",
-        source="chosen: η_n ω(0) = 1/s, Table 1's η at the initial frequency", gt=0)
+        0.5,
+        "η_n",
+        "-",
+        "Fourier learning constant of the normalized form, per radian of phase (η = η_n ω_i)",
+        source="chosen: η_n ω(0) = 1/s, Table 1's η at the initial frequency",
+        gt=0,
+    )
     amplitude_floor: float = param(
-        0.001, "Â_min", "m", "smallest Â_i of the normalized form",
+        0.001,
+        "Â_min",
+        "m",
+        "smallest Â_i of the normalized form",
         source="chosen: keeps e/Â finite on an axis that barely moves; below the 5 mm amplitude "
-        "of the smallest task (1 cm extent)", gt=0)
+        "of the smallest task (1 cm extent)",
+        gt=0,
+    )
     offset_estimator: str = param(
-        "midrange", "-", "-",
+        "midrange",
+        "-",
+        "-",
         "how the DC terms α_{i,0} are found: 'midrange' follows (max + min)/2 of p_i over the last "
         "k_c periods 2π/ω_i, 'mean' the mean of p_i with triangular weights over the last two "
         "periods, both through a filter "
@@ -210,17 +264,29 @@ class OscillatorParams(Params):
         "curve (24 %/20 % 2nd/3rd harmonics: midrange 9.2 mm off the mean), but it needs two "
         "periods where the midrange needs k_c, and open loop (normalized form) a 5 cm circle at "
         "2.4 rad/s took 23 s instead of 8.7 s to stay within 3 %",
-        choices=("mean", "midrange", "dc_law"))
+        choices=("mean", "midrange", "dc_law"),
+    )
     midrange_window: float = param(
-        1.25, "k_c", "periods", "length of the midrange window, in periods 2π/ω_i of each axis",
+        1.25,
+        "k_c",
+        "periods",
+        "length of the midrange window, in periods 2π/ω_i of each axis",
         source="chosen: > 1 so that the window holds a full period while ω_i is up to 20 % high",
-        gt=0)
+        gt=0,
+    )
     midrange_time_constant: float = param(
-        0.3, "τ_c", "s", "time constant of the filter from the midrange to α_{i,0} (gated by 1 - κ)",
+        0.3,
+        "τ_c",
+        "s",
+        "time constant of the filter from the midrange to α_{i,0} (gated by 1 - κ)",
         source="chosen: smooths the DMP anchor (two stages of τ_c/2 each, so its velocity is "
-        "continuous); τ_c = 1 s let a moved centre stall the phase again in open-loop runs", gt=0)
+        "continuous); τ_c = 1 s let a moved centre stall the phase again in open-loop runs",
+        gt=0,
+    )
     frequency_average: str = param(
-        "none", "-", "-",
+        "none",
+        "-",
+        "-",
         "what eq (1) takes the minimum of: 'none' Ω = min ω_i as printed; 'period' Ω = min ω̄_i, "
         "ω̄_i the mean of ω_i over its last period 2π/ω_i",
         source="eq (1) as printed by default; 'period' (with coupling_form = 'normalized'): with "
@@ -228,36 +294,61 @@ class OscillatorParams(Params):
         "mean, which a moving mean over one period removes (open loop, a closed curve with "
         "24 %/20 % 2nd/3rd harmonics: Ω within -3.0..0 % against -13..+4 % without), but Ω then "
         "keeps moving for a period after κ reaches 1 (Ω drift 0.15 % after the figure 8 of "
-        "sims/free_space.yaml)", choices=("none", "period"))
+        "sims/free_space.yaml)",
+        choices=("none", "period"),
+    )
     num_harmonics: int = param(1, "M", "-", "number of Fourier components in eq (8)", ge=1, le=10)
     initial_frequency: float = param(
-        2.0, "ω(0)", "rad/s", "initial frequency of every oscillator",
-        source="chosen: mid-range of the 0.8-4 rad/s hand movements the method targets", gt=0)
+        2.0,
+        "ω(0)",
+        "rad/s",
+        "initial frequency of every oscillator",
+        source="chosen: mid-range of the 0.8-4 rad/s hand movements the method targets",
+        gt=0,
+    )
     min_frequency: float = param(
-        0.5, "ω_min", "rad/s", "lower clamp of each ω before Ω = min ω_i (eq 1)",
-        source="chosen (docs/design.md §2): keeps p̈/Ω² in eq (18) bounded after a shove", gt=0)
+        0.5,
+        "ω_min",
+        "rad/s",
+        "lower clamp of each ω before Ω = min ω_i (eq 1)",
+        source="chosen (docs/design.md §2): keeps p̈/Ω² in eq (18) bounded after a shove",
+        gt=0,
+    )
     max_frequency: float = param(
-        20.0, "ω_max", "rad/s", "upper clamp of each ω",
-        source="chosen: above any hand-demonstrated rhythm (≈3 Hz)", gt=0)
+        20.0,
+        "ω_max",
+        "rad/s",
+        "upper clamp of each ω",
+        source="chosen: above any hand-demonstrated rhythm (≈3 Hz)",
+        gt=0,
+    )
     gating: str = param(
-        "coupling", "-", "-",
+        "coupling",
+        "-",
+        "-",
         "where (1 - κ) gates the phase: 'literal' eq (5) gates the whole phase rate, "
         "'coupling' gates only the coupling term (docs/design.md §2)",
-        source="chosen by measurement (see README)", choices=("coupling", "literal"))
+        source="chosen by measurement (see README)",
+        choices=("coupling", "literal"),
+    )
 
     def _validate_relations(self, owner):
         if isinstance(self.num_harmonics, float) and not self.num_harmonics.is_integer():
-            raise ParameterError(f"{owner}.num_harmonics = {self.num_harmonics!r} is invalid: "
-                                 f"must be a whole number >= 1 and <= 10")
+            raise ParameterError(
+                f"{owner}.num_harmonics = {self.num_harmonics!r} is invalid: "
+                f"must be a whole number >= 1 and <= 10"
+            )
         if self.max_frequency <= self.min_frequency:
             raise ParameterError(
                 f"{owner}.max_frequency = {self.max_frequency!r} is out of range: "
-                f"must be > min_frequency = {self.min_frequency!r}")
+                f"must be > min_frequency = {self.min_frequency!r}"
+            )
         if not self.min_frequency <= self.initial_frequency <= self.max_frequency:
             raise ParameterError(
                 f"{owner}.initial_frequency = {self.initial_frequency!r} is out of range: "
                 f"must lie in [min_frequency, max_frequency] = "
-                f"[{self.min_frequency!r}, {self.max_frequency!r}]")
+                f"[{self.min_frequency!r}, {self.max_frequency!r}]"
+            )
 
 
 @dataclasses.dataclass
@@ -265,29 +356,52 @@ class DmpParams(Params):
     """Periodic DMP on a common phase, learned by RLS, eqs (11)–(18)."""
 
     num_basis: int = param(
-        60, "N", "-", "number of von Mises basis functions, eq (14)",
+        60,
+        "N",
+        "-",
+        "number of von Mises basis functions, eq (14)",
         source="chosen (Table 1: 30): the paper notes more basis functions resolve the common-"
         "clock approximation; with online RLS, narrower kernels also shorten the causal lag of "
         "each weight (measured on an 8 cm circle at 1.8 rad/s, λ = 0.9995: 4.0 mm RMS with 30, "
-        "2.9 mm with 60); the tick costs the same (benchmarks/learning_tick.py)", ge=1, le=1000)
+        "2.9 mm with 60); the tick costs the same (benchmarks/learning_tick.py)",
+        ge=1,
+        le=1000,
+    )
     basis_width_per_basis: float = param(
-        2.5, "h/N", "-", "basis width h = (h/N)·N of eq (14)",
-        source="chosen: h = 2.5 N, the usual choice for periodic DMPs (docs/design.md §3)", gt=0)
+        2.5,
+        "h/N",
+        "-",
+        "basis width h = (h/N)·N of eq (14)",
+        source="chosen: h = 2.5 N, the usual choice for periodic DMPs (docs/design.md §3)",
+        gt=0,
+    )
     alpha_y: float = param(20.0, "a_y", "-", "transformation-system gain, eqs (12), (18)", gt=0)
     beta_y: float = param(5.0, "β_y", "-", "transformation-system gain, eqs (12), (18)", gt=0)
     forgetting: float = param(
-        0.9995, "λ", "-", "RLS forgetting factor per reference period, eq (16), if "
-        "forgetting_basis = 'sample'",
+        0.9995,
+        "λ",
+        "-",
+        "RLS forgetting factor per reference period, eq (16), if forgetting_basis = 'sample'",
         source="chosen (Table 1: 0.999): at 1 kHz, 0.999 forgets 97 % of a kernel's data between "
         "two passes of a 1.8 rad/s task, so each weight is re-learned from the leading half of "
         "its kernel and the DMP lags the demonstration (measured 45 ms, 6.4 mm RMS on an 8 cm "
         "circle with N = 30); 0.9995 (2 s memory) with N = 60: 2.9 mm, and a new task is "
-        "absorbed within a few seconds", gt=0, le=1)
+        "absorbed within a few seconds",
+        gt=0,
+        le=1,
+    )
     forgetting_period: float = param(
-        0.001, "-", "s", "sample period at which λ applies; λ is rescaled to the control period",
-        source="chosen: the paper ran at 1 kHz (docs/design.md §3)", gt=0)
+        0.001,
+        "-",
+        "s",
+        "sample period at which λ applies; λ is rescaled to the control period",
+        source="chosen: the paper ran at 1 kHz (docs/design.md §3)",
+        gt=0,
+    )
     forgetting_basis: str = param(
-        "sample", "-", "-",
+        "sample",
+        "-",
+        "-",
         "what λ refers to in eq (16): 'sample' applies forgetting per sample of forgetting_period "
         "s (the paper's per-sample λ); 'phase' applies forgetting_per_period per period 2π of "
         "the phase Φ, λ_dt = λ_Φ^(Ω dt / 2π)",
@@ -298,17 +412,29 @@ class DmpParams(Params):
         "(6.0 % and 1.7 % of the radius), and per period of phase (λ_Φ = 0.5) by 1.3-1.6 % at "
         "every size and speed; but a longer memory also holds the previous task longer after an "
         "intervention: on sims/free_space.yaml 'phase' automated the larger circle in 20.2 s "
-        "(λ_Φ = 0.27) and 19.0 s (0.5) against 16.8 s", choices=("sample", "phase"))
+        "(λ_Φ = 0.27) and 19.0 s (0.5) against 16.8 s",
+        choices=("sample", "phase"),
+    )
     forgetting_per_period: float = param(
-        0.27, "λ_Φ", "-", "RLS forgetting factor per period of the phase Φ, eq (16), if "
-        "forgetting_basis = 'phase'",
+        0.27,
+        "λ_Φ",
+        "-",
+        "RLS forgetting factor per period of the phase Φ, eq (16), if forgetting_basis = 'phase'",
         source="chosen: the factor per period that λ = 0.9995 per ms gives at the paper's first "
         "task (2.4 rad/s), so that task keeps its memory (0.76 periods); open loop the DMP lags "
         "a demonstration by 1.3-1.6 % of its size with 0.5, 3.3-3.5 % with 0.2 and 4.3-5.2 % "
-        "with 0.05 per period", gt=0, le=1)
+        "with 0.05 per period",
+        gt=0,
+        le=1,
+    )
     initial_covariance: float = param(
-        1.0, "P(0)", "-", "initial RLS inverse covariance of every kernel, eq (16)",
-        source="chosen (docs/design.md §3)", gt=0)
+        1.0,
+        "P(0)",
+        "-",
+        "initial RLS inverse covariance of every kernel, eq (16)",
+        source="chosen (docs/design.md §3)",
+        gt=0,
+    )
     amplitude: float = param(1.0, "r", "-", "amplitude control parameter of eq (12)", gt=0)
 
     @property
@@ -318,8 +444,10 @@ class DmpParams(Params):
 
     def _validate_relations(self, owner):
         if isinstance(self.num_basis, float) and not self.num_basis.is_integer():
-            raise ParameterError(f"{owner}.num_basis = {self.num_basis!r} is invalid: "
-                                 f"must be a whole number >= 1 and <= 1000")
+            raise ParameterError(
+                f"{owner}.num_basis = {self.num_basis!r} is invalid: "
+                f"must be a whole number >= 1 and <= 1000"
+            )
 
 
 @dataclasses.dataclass
@@ -333,21 +461,34 @@ class RoleAllocationParams(Params):
     lambda_2: float = param(10.0, "λ₂", "N", "operator-force scale of eq (4)", gt=0)
     initial_level: float = param(0.0, "κ(0)", "-", "initial automation level, eq (3)", ge=0, le=1)
     force_hold_time: float = param(
-        0.05, "-", "s", "a non-finite F_h sample is replaced by the last finite one for up to "
+        0.05,
+        "-",
+        "s",
+        "a non-finite F_h sample is replaced by the last finite one for up to "
         "this long; a longer run of non-finite samples latches the sensor fault",
         source="chosen: bridges isolated bad samples (one NaN tick cost the automation: Ω "
         "2.40 → 0.50 rad/s, measured) while delaying the reaction to a person's push by at "
-        "most 50 ms, against the 0.3 s over which a grasp builds up", ge=0, le=1)
+        "most 50 ms, against the 0.3 s over which a grasp builds up",
+        ge=0,
+        le=1,
+    )
     fault_fall_time: float = param(
-        0.5, "-", "s", "with the sensor fault latched κ falls linearly from 1 to 0 in this time "
+        0.5,
+        "-",
+        "s",
+        "with the sensor fault latched κ falls linearly from 1 to 0 in this time "
         "(compliant, safe) and the learning is frozen",
         source="chosen: a smooth fall, no torque jump (a one-tick fall of K_v from k_max steps "
-        "the force by k_max·|p̃|); as fast as the person's release_time", gt=0, le=10)
+        "the force by k_max·|p̃|); as fast as the person's release_time",
+        gt=0,
+        le=10,
+    )
 
 
 # --------------------------------------------------------------------------------------------
 # Controller (paper §2.5, §3.2)
 # --------------------------------------------------------------------------------------------
+
 
 @dataclasses.dataclass
 class TankParams(Params):
@@ -355,24 +496,41 @@ class TankParams(Params):
 
     capacity: float = param(10.0, "p̄_t", "J", "upper limit of the tank energy", gt=0)
     initial_energy: float = param(
-        5.0, "p_t(0)", "J", "initial tank energy",
-        source="chosen: half full, so the tank can both give and take (docs/design.md §1)", ge=0)
+        5.0,
+        "p_t(0)",
+        "J",
+        "initial tank energy",
+        source="chosen: half full, so the tank can both give and take (docs/design.md §1)",
+        ge=0,
+    )
     band: float = param(
-        0.5, "δ_p", "J", "width of the smooth gates near the bounds",
-        source="chosen (docs/design.md §1)", gt=0)
+        0.5,
+        "δ_p",
+        "J",
+        "width of the smooth gates near the bounds",
+        source="chosen (docs/design.md §1)",
+        gt=0,
+    )
     floor: float = param(
-        0.1, "ε", "J", "energy below which draining is cut",
-        source="chosen (docs/design.md §1)", ge=0)
+        0.1,
+        "ε",
+        "J",
+        "energy below which draining is cut",
+        source="chosen (docs/design.md §1)",
+        ge=0,
+    )
 
     def _validate_relations(self, owner):
         if self.initial_energy > self.capacity:
             raise ParameterError(
                 f"{owner}.initial_energy = {self.initial_energy!r} is out of range: "
-                f"must be <= capacity = {self.capacity!r}")
+                f"must be <= capacity = {self.capacity!r}"
+            )
         if self.floor + 2 * self.band > self.capacity:
             raise ParameterError(
                 f"{owner}.band = {self.band!r} is out of range: floor + 2·band must be <= "
-                f"capacity = {self.capacity!r}")
+                f"capacity = {self.capacity!r}"
+            )
 
 
 @dataclasses.dataclass
@@ -380,55 +538,104 @@ class ForceControlParams(Params):
     """PI normal-force law with feed-forward, eqs (26)–(27), and its safeguards
     (:mod:`pa_drake.control.force`)."""
 
-    set_point: float = param(10.0, "f_sp", "N", "desired normal contact force, eq (27)",
-                             source="paper §3.2; upper bound: < max_force, the feed-forward's "
-                             "saturation", ge=0)
+    set_point: float = param(
+        10.0,
+        "f_sp",
+        "N",
+        "desired normal contact force, eq (27)",
+        source="paper §3.2; upper bound: < max_force, the feed-forward's saturation",
+        ge=0,
+    )
     k_p: float = param(1.0, "k_P", "-", "proportional gain of eq (27)", source="paper §3.2", ge=0)
     k_i: float = param(1.0, "k_I", "1/s", "integral gain of eq (27)", source="paper §3.2", ge=0)
     integral_limit: float = param(
-        10.0, "-", "N·s", "bound on |∫(f_sp - f_n) dt| (anti-windup)",
-        source="chosen: caps the integral's share of the force at k_I·10 = 10 N", gt=0)
+        10.0,
+        "-",
+        "N·s",
+        "bound on |∫(f_sp - f_n) dt| (anti-windup)",
+        source="chosen: caps the integral's share of the force at k_I·10 = 10 N",
+        gt=0,
+    )
     contact_threshold: float = param(
-        2.0, "-", "N", "measured normal force below which the contact counts as lost: the "
+        2.0,
+        "-",
+        "N",
+        "measured normal force below which the contact counts as lost: the "
         "integral stops and leaks away, the travel guard takes its reference from the last "
-        "contact", source="chosen: 20 % of f_sp, well above the estimate's noise (< 0.1 N)",
-        gt=0)
+        "contact",
+        source="chosen: 20 % of f_sp, well above the estimate's noise (< 0.1 N)",
+        gt=0,
+    )
     integral_leak_rate: float = param(
-        2.0, "-", "1/s", "decay rate of the integral while the contact is lost",
-        source="chosen: a lost contact forgets the integral in ≈0.5 s", ge=0)
+        2.0,
+        "-",
+        "1/s",
+        "decay rate of the integral while the contact is lost",
+        source="chosen: a lost contact forgets the integral in ≈0.5 s",
+        ge=0,
+    )
     max_force: float = param(
-        30.0, "-", "N", "saturation of the feed-forward |F_f| (the integral stops in the "
-        "saturated direction)", source="chosen: 3 f_sp", gt=0)
+        30.0,
+        "-",
+        "N",
+        "saturation of the feed-forward |F_f| (the integral stops in the saturated direction)",
+        source="chosen: 3 f_sp",
+        gt=0,
+    )
     ramp_time: float = param(
-        2.0, "-", "s", "the set-point rises smoothly from 0 to f_sp over this time from t = 0 "
-        "(the approach phase)", source="chosen: from 12 mm above the table, contact at 0.72 s "
-        "(measured), f_sp held from ≈2.3 s, before the demonstration at 5 s", ge=0)
+        2.0,
+        "-",
+        "s",
+        "the set-point rises smoothly from 0 to f_sp over this time from t = 0 "
+        "(the approach phase)",
+        source="chosen: from 12 mm above the table, contact at 0.72 s "
+        "(measured), f_sp held from ≈2.3 s, before the demonstration at 5 s",
+        ge=0,
+    )
     travel_limit: float = param(
-        0.03, "-", "m", "largest travel into the surface beyond the last contact point: the "
+        0.03,
+        "-",
+        "m",
+        "largest travel into the surface beyond the last contact point: the "
         "pressing force fades to zero at this travel (and a spring holds the tool there)",
-        source="chosen: a few cm, more than the 2 cm surface drop the guard must follow", gt=0)
+        source="chosen: a few cm, more than the 2 cm surface drop the guard must follow",
+        gt=0,
+    )
     travel_fade: float = param(
-        0.01, "-", "m", "width over which the pressing force fades before travel_limit",
-        source="chosen", gt=0)
+        0.01,
+        "-",
+        "m",
+        "width over which the pressing force fades before travel_limit",
+        source="chosen",
+        gt=0,
+    )
     guard_stiffness: float = param(
-        1000.0, "-", "N/m", "spring that pulls the tool back beyond travel_limit",
+        1000.0,
+        "-",
+        "N/m",
+        "spring that pulls the tool back beyond travel_limit",
         source="chosen: with the table removed the tool stopped after 33.1 mm of travel "
-        "(measured) and rested at the limit", ge=0)
+        "(measured) and rested at the limit",
+        ge=0,
+    )
 
     def _validate_relations(self, owner):
         if self.travel_fade > self.travel_limit:
             raise ParameterError(
                 f"{owner}.travel_fade = {self.travel_fade!r} is out of range: must be <= "
-                f"travel_limit = {self.travel_limit!r}")
+                f"travel_limit = {self.travel_limit!r}"
+            )
         if self.set_point >= self.max_force:
             raise ParameterError(
                 f"{owner}.set_point = {self.set_point!r} is out of range: must be < max_force = "
                 f"{self.max_force!r} (the feed-forward saturates at max_force: the law could "
-                "never press harder than the set-point to correct a deficit)")
+                "never press harder than the set-point to correct a deficit)"
+            )
         if self.set_point > 0 and self.contact_threshold >= self.set_point:
             raise ParameterError(
                 f"{owner}.contact_threshold = {self.contact_threshold!r} is out of range: must "
-                f"be < set_point = {self.set_point!r}")
+                f"be < set_point = {self.set_point!r}"
+            )
 
 
 @dataclasses.dataclass
@@ -440,59 +647,118 @@ class ImpedanceParams(Params):
     """
 
     k_rot: float = param(
-        100.0, "k_rot", "N·m/rad", "rotational stiffness on the quaternion error ε_e, eq (20) "
-        "(torque −k_rot ε_e; k_rot/2 per radian for small angles)", source="paper §3; upper "
+        100.0,
+        "k_rot",
+        "N·m/rad",
+        "rotational stiffness on the quaternion error ε_e, eq (20) "
+        "(torque −k_rot ε_e; k_rot/2 per radian for small angles)",
+        source="paper §3; upper "
         "bound: the sampled loop (S1) at the home pose stable (pa_drake.feasibility), k_rot ≤ "
-        "4580 with the other defaults", gt=0)
+        "4580 with the other defaults",
+        gt=0,
+    )
     d_p: float = param(
-        100.0, "d_p", "N·s/m", "translational damping on the error velocity, eqs (19), (21)",
+        100.0,
+        "d_p",
+        "N·s/m",
+        "translational damping on the error velocity, eqs (19), (21)",
         source="chosen: ζ = 0.53/0.53/0.34 at k_max with Λ at HOME_Q; the coupled damping "
         "rate stays ≤ 0.5/dt; upper bound: the sampled loop (S1) at the home pose stable "
-        "(pa_drake.feasibility), d_p ≤ 558 with the other defaults", gt=0)
+        "(pa_drake.feasibility), d_p ≤ 558 with the other defaults",
+        gt=0,
+    )
     d_p_min: float = param(
-        10.0, "d_p,min", "N·s/m", "translational damping at zero stiffness: each axis is damped "
+        10.0,
+        "d_p,min",
+        "N·s/m",
+        "translational damping at zero stiffness: each axis is damped "
         "with d = d_p,min + (d_p − d_p,min)·√(K/k_d), K its total stiffness",
         source="chosen: a constant d_p on ṗ − ṗ_d lets a DMP still learning drag a freely guided "
         "arm (measured: 0.45 m/s of ṗ_d after an intervention gave 60 N against the person); "
-        "the √K law keeps the damping ratio of eq (19) at stiff axes", gt=0)
+        "the √K law keeps the damping ratio of eq (19) at stiff axes",
+        gt=0,
+    )
     damping_reference_stiffness: float = param(
-        2500.0, "k_d", "N/m", "stiffness at and above which an axis gets the full d_p",
-        source="chosen: k_max of Table 1", gt=0)
+        2500.0,
+        "k_d",
+        "N/m",
+        "stiffness at and above which an axis gets the full d_p",
+        source="chosen: k_max of Table 1",
+        gt=0,
+    )
     d_r: float = param(
-        1.5, "d_r", "N·m·s/rad", "rotational damping about the axes normal to the tool axis",
+        1.5,
+        "d_r",
+        "N·m·s/rad",
+        "rotational damping about the axes normal to the tool axis",
         source="chosen: largest with the coupled damping rate ≤ 0.5/dt (the wrist joints' "
         "small inertia sets the limit); ζ ≈ 0.2-0.4 in the tilt modes at k_rot; upper bound: "
-        "(S1) stable (pa_drake.feasibility), d_r ≤ 15.5 with the other defaults", gt=0)
+        "(S1) stable (pa_drake.feasibility), d_r ≤ 15.5 with the other defaults",
+        gt=0,
+    )
     d_roll: float = param(
-        0.1, "d_roll", "N·m·s/rad", "rotational damping about the tool axis",
+        0.1,
+        "d_roll",
+        "N·m·s/rad",
+        "rotational damping about the tool axis",
         source="chosen: roll inertia 5.5e-4 kg·m² gives rate 0.18/dt; ζ = 0.30 at k_rot/2, "
         "0.76 with joint 7's viscous damping; upper bound: (S1) stable (pa_drake.feasibility), "
-        "d_roll ≤ 1.10 with the other defaults", gt=0)
+        "d_roll ≤ 1.10 with the other defaults",
+        gt=0,
+    )
     d_null: float = param(
-        2.0, "D_n", "N·m·s/rad", "passive null-space damping −N D_n Nᵀ q̇ (dynamically "
-        "consistent N)", source="chosen: self-motion inertia ≈ 0.056 kg·m² at HOME_Q, "
-        "decay time ≈ 28 ms, rate 0.04/dt (docs/design.md §4)", ge=0)
+        2.0,
+        "D_n",
+        "N·m·s/rad",
+        "passive null-space damping −N D_n Nᵀ q̇ (dynamically consistent N)",
+        source="chosen: self-motion inertia ≈ 0.056 kg·m² at HOME_Q, "
+        "decay time ≈ 28 ms, rate 0.04/dt (docs/design.md §4)",
+        ge=0,
+    )
     k_null: float = param(
-        0.0, "K_n", "N·m/rad", "null-space posture spring N K_n (q_0 − q); off by default",
+        0.0,
+        "K_n",
+        "N·m/rad",
+        "null-space posture spring N K_n (q_0 − q); off by default",
         source="chosen: a posture spring is not passive without a tank (docs/design.md §4)",
-        ge=0)
+        ge=0,
+    )
     max_stiffness: float = param(
-        5000.0, "-", "N/m", "upper clamp of each variable and fixed translational stiffness",
+        5000.0,
+        "-",
+        "N/m",
+        "upper clamp of each variable and fixed translational stiffness",
         source="chosen: 2·k_max; at HOME_Q the fastest translational mode then has "
         "√(K/Λ)·dt = 0.13 (the roll mode at k_rot: 0.30); upper bound: (S1) stable "
-        "(pa_drake.feasibility), ≤ 9.2e5 with the other defaults", gt=0)
+        "(pa_drake.feasibility), ≤ 9.2e5 with the other defaults",
+        gt=0,
+    )
     fallback_damping_rate: float = param(
-        50.0, "-", "1/s", "joint damping of the safe fallback per unit joint inertia, "
-        "d_j = rate·M_jj(HOME_Q)", source="chosen: velocity time constant 20 ms, rate·dt = "
-        "0.05", gt=0)
+        50.0,
+        "-",
+        "1/s",
+        "joint damping of the safe fallback per unit joint inertia, d_j = rate·M_jj(HOME_Q)",
+        source="chosen: velocity time constant 20 ms, rate·dt = 0.05",
+        gt=0,
+    )
     dynamics_update_ticks: int = param(
-        16, "-", "ticks", "period, in control ticks, of refreshing M, Λ and the null-space "
+        16,
+        "-",
+        "ticks",
+        "period, in control ticks, of refreshing M, Λ and the null-space "
         "projector N (the Jacobian, pose and gravity are evaluated every tick)",
         source="chosen: along sims/free_space.yaml M changes by 0.42 % (median; 1.5 % at most) "
         "in 16 ms; they enter only the null-space terms and the Λ p̈_d feed-forward, and the "
-        "tool path along the 5 cm circle moves 1.7 µm against refreshing every tick", ge=1, le=50)
+        "tool path along the 5 cm circle moves 1.7 µm against refreshing every tick",
+        ge=1,
+        le=50,
+    )
     fallback_mode: str = param(
-        "latch", "-", "-", "after a non-finite input: 'latch' stays in the fallback until the "
+        "latch",
+        "-",
+        "-",
+        "after a non-finite input: 'latch' stays in the fallback until the "
         "context is reset, 'resume' returns to impedance control once all inputs are finite",
         source="chosen: a non-finite signal means a broken upstream system",
-        choices=("latch", "resume"))
+        choices=("latch", "resume"),
+    )

@@ -22,7 +22,7 @@ from pa_drake.scenario import ScenarioError, load_scenario_text
 
 
 def _log_uniform(lo, hi):
-    return st.floats(math.log10(lo), math.log10(hi)).map(lambda e: float(f"{10 ** e:.4g}"))
+    return st.floats(math.log10(lo), math.log10(hi)).map(lambda e: float(f"{10**e:.4g}"))
 
 
 def _uniform(lo, hi, digits=4):
@@ -41,13 +41,15 @@ def scenarios(draw, duration: float = 4.0) -> str:
     k_max = draw(_uniform(500.0, 5000.0, 1))
     k_h = draw(_log_uniform(100.0, 1e7))
     dt = draw(_log_uniform(1e-4, 5e-3))
-    return (f"duration: {duration}\n"
-            f"task:\n  learned_axes: [x, y]\n  time_step: {dt}\n"
-            f"  impedance: {{k_rot: {k_rot}, d_p: {d_p}, d_r: {d_r}}}\n"
-            f"  role_allocation: {{k_max: {k_max}}}\n"
-            f"operator: {{stiffness: {k_h}}}\n"
-            f"segments:\n  - start: 0.0\n    pattern: {{shape: {shape}, center: {center}, "
-            f"size: {size}, frequency: {frequency}}}\n")
+    return (
+        f"duration: {duration}\n"
+        f"task:\n  learned_axes: [x, y]\n  time_step: {dt}\n"
+        f"  impedance: {{k_rot: {k_rot}, d_p: {d_p}, d_r: {d_r}}}\n"
+        f"  role_allocation: {{k_max: {k_max}}}\n"
+        f"operator: {{stiffness: {k_h}}}\n"
+        f"segments:\n  - start: 0.0\n    pattern: {{shape: {shape}, center: {center}, "
+        f"size: {size}, frequency: {frequency}}}\n"
+    )
 
 
 def run_case(text: str) -> dict:
@@ -61,15 +63,19 @@ def run_case(text: str) -> dict:
         return dict(outcome="refused", reason=str(e), wall=time.perf_counter() - start)
     try:
         sim, signals, _ = simulate(scenario, progress=False)
-    except Exception as e:      # a crash is a counter-example too
-        return dict(outcome="failed", reason=f"{type(e).__name__}: {e}",
-                    wall=time.perf_counter() - start)
+    except Exception as e:  # a crash is a counter-example too
+        return dict(
+            outcome="failed", reason=f"{type(e).__name__}: {e}", wall=time.perf_counter() - start
+        )
     from pa_drake.safety import describe_event, safety_metrics
 
     m = safety_metrics(signals)
     events = m["safety_events"]
     if sim.status != "complete" or events:
-        return dict(outcome="breach", reason=describe_event(events[0]) if events else sim.status,
-                    wall=time.perf_counter() - start, safety=m["safety"])
-    return dict(outcome="complete", reason="", wall=time.perf_counter() - start,
-                safety=m["safety"])
+        return dict(
+            outcome="breach",
+            reason=describe_event(events[0]) if events else sim.status,
+            wall=time.perf_counter() - start,
+            safety=m["safety"],
+        )
+    return dict(outcome="complete", reason="", wall=time.perf_counter() - start, safety=m["safety"])

@@ -36,8 +36,14 @@ from pa_drake.scenario import Scenario
 #: Simulated time kept after a safety stop, to record the arm coming to rest [s].
 SETTLE_AFTER_STOP = 1.0
 #: The files a run writes (any of them in a folder marks it as holding a run's results).
-RUN_FILES = ("metrics.json", "signals.npz", "time_series.png", "paths.png", "wiping.png",
-             "replay.html")
+RUN_FILES = (
+    "metrics.json",
+    "signals.npz",
+    "time_series.png",
+    "paths.png",
+    "wiping.png",
+    "replay.html",
+)
 
 
 class OutputError(OSError):
@@ -76,8 +82,14 @@ class _Interrupt:
         return False
 
 
-def simulate(scenario: Scenario, progress=True, meshcat=None, chunk: float = 1.0,
-             stream=None, stop_after_breach: float | None = SETTLE_AFTER_STOP):
+def simulate(
+    scenario: Scenario,
+    progress=True,
+    meshcat=None,
+    chunk: float = 1.0,
+    stream=None,
+    stop_after_breach: float | None = SETTLE_AFTER_STOP,
+):
     """Build and run the scenario's diagram; return (simulation, signals, wall_time).
 
     The returned simulation carries ``status`` ('complete', 'interrupted' or 'failed') and
@@ -96,8 +108,10 @@ def simulate(scenario: Scenario, progress=True, meshcat=None, chunk: float = 1.0
     monitor_ctx = monitor.GetMyContextFromRoot(ctx) if monitor is not None else None
     if meshcat is not None:
         from pa_drake.viz import RECORDING_FPS
-        meshcat.StartRecording(frames_per_second=RECORDING_FPS,
-                               set_visualizations_while_recording=True)
+
+        meshcat.StartRecording(
+            frames_per_second=RECORDING_FPS, set_visualizations_while_recording=True
+        )
     t_end = scenario.duration
     wall0 = time.perf_counter()
     # The simulator's monitor (every step): stop on Ctrl-C, and stop_after_breach s after the
@@ -111,8 +125,11 @@ def simulate(scenario: Scenario, progress=True, meshcat=None, chunk: float = 1.0
         if stop["at"] is None:
             if monitor is not None and monitor.stopped(monitor_ctx):
                 stop["reason"] = "failed"
-                stop["at"] = (math.inf if stop_after_breach is None
-                              else root_context.get_time() + stop_after_breach)
+                stop["at"] = (
+                    math.inf
+                    if stop_after_breach is None
+                    else root_context.get_time() + stop_after_breach
+                )
         elif root_context.get_time() >= stop["at"] - 1e-9:
             return EventStatus.ReachedTermination(sim.diagram, "safety stop")
         return EventStatus.DidNothing()
@@ -125,7 +142,8 @@ def simulate(scenario: Scenario, progress=True, meshcat=None, chunk: float = 1.0
                 simulator.AdvanceTo(min(t_end, t + chunk))
                 t = ctx.get_time()
                 if stop["reason"] == "interrupted" or (
-                        stop["at"] is not None and t >= stop["at"] - 1e-9):
+                    stop["at"] is not None and t >= stop["at"] - 1e-9
+                ):
                     break
                 if progress:
                     wall = time.perf_counter() - wall0
@@ -134,7 +152,8 @@ def simulate(scenario: Scenario, progress=True, meshcat=None, chunk: float = 1.0
                     stream.write(
                         f"\r[{bar:<30}] {t:6.1f}/{t_end:.1f} s  "
                         f"κ={kappa_port.Eval(role_ctx)[0]:.2f} "
-                        f"Ω={omega_port.Eval(osc_ctx)[0]:.3f} rad/s  {t / wall:4.2f}× real time ")
+                        f"Ω={omega_port.Eval(osc_ctx)[0]:.3f} rad/s  {t / wall:4.2f}× real time "
+                    )
                     stream.flush()
         finally:
             simulator.clear_monitor()
@@ -160,7 +179,7 @@ def json_default(x):
 
 
 def _now() -> str:
-    return datetime.datetime.now(datetime.timezone.utc).isoformat(timespec="seconds")
+    return datetime.datetime.now(datetime.UTC).isoformat(timespec="seconds")
 
 
 def prepare_output(out_dir, force: bool = False) -> Path:
@@ -171,8 +190,7 @@ def prepare_output(out_dir, force: bool = False) -> Path:
     try:
         out.mkdir(parents=True, exist_ok=True)
     except OSError as e:
-        raise OutputError(f"{out}: cannot create the output folder: "
-                          f"{e.strerror or e}") from None
+        raise OutputError(f"{out}: cannot create the output folder: {e.strerror or e}") from None
     if not out.is_dir():
         raise OutputError(f"{out}: not a folder")
     probe = out / f".pa-drake-write-test-{os.getpid()}"
@@ -180,12 +198,13 @@ def prepare_output(out_dir, force: bool = False) -> Path:
         probe.write_bytes(b"0")
         probe.unlink()
     except OSError as e:
-        raise OutputError(f"{out}: the output folder is not writable: "
-                          f"{e.strerror or e}") from None
+        raise OutputError(f"{out}: the output folder is not writable: {e.strerror or e}") from None
     old = [name for name in RUN_FILES if (out / name).exists()]
     if old and not force:
-        raise OutputError(f"{out}: holds another run's files ({', '.join(old)}); choose another "
-                          "--out or pass --force to replace them")
+        raise OutputError(
+            f"{out}: holds another run's files ({', '.join(old)}); choose another "
+            "--out or pass --force to replace them"
+        )
     return out
 
 
@@ -197,20 +216,46 @@ def _truncated(scenario: Scenario, end_time: float) -> Scenario:
     return dataclasses.replace(scenario, duration=max(end_time, 1e-3), segments=kept)
 
 
-def run_record(scenario_text: str | None, source: str | None, command: list | None,
-               start: str, end: str, status: str, end_time: float, duration: float) -> dict:
+def run_record(
+    scenario_text: str | None,
+    source: str | None,
+    command: list | None,
+    start: str,
+    end: str,
+    status: str,
+    end_time: float,
+    duration: float,
+) -> dict:
     """The ``run`` block of metrics.json (module docstring)."""
     text = scenario_text if scenario_text is not None else ""
-    return dict(status=status, scenario_file=source, scenario_text=scenario_text,
-                scenario_sha256=hashlib.sha256(text.encode("utf-8")).hexdigest()
-                if scenario_text is not None else None,
-                command=command, package_version=__version__, start_time=start, end_time=end,
-                simulated_time=end_time, scenario_duration=duration)
+    return dict(
+        status=status,
+        scenario_file=source,
+        scenario_text=scenario_text,
+        scenario_sha256=hashlib.sha256(text.encode("utf-8")).hexdigest()
+        if scenario_text is not None
+        else None,
+        command=command,
+        package_version=__version__,
+        start_time=start,
+        end_time=end,
+        simulated_time=end_time,
+        scenario_duration=duration,
+    )
 
 
-def run_scenario(scenario: Scenario, out_dir, progress=True, meshcat=None,
-                 plots=True, *, force: bool = False, scenario_text: str | None = None,
-                 source: str | None = None, command: list | None = None) -> RunResult:
+def run_scenario(
+    scenario: Scenario,
+    out_dir,
+    progress=True,
+    meshcat=None,
+    plots=True,
+    *,
+    force: bool = False,
+    scenario_text: str | None = None,
+    source: str | None = None,
+    command: list | None = None,
+) -> RunResult:
     """Simulate, then write ``metrics.json``, ``signals.npz`` and the plots into ``out_dir``.
 
     With a ``meshcat``, the run is drawn there and recorded, and ``replay.html``, a page that
@@ -223,14 +268,16 @@ def run_scenario(scenario: Scenario, out_dir, progress=True, meshcat=None,
     sim, signals, wall = simulate(scenario, progress=progress, meshcat=meshcat)
     measured = _truncated(scenario, sim.end_time)
     metrics = run_metrics(measured, signals, wall)
-    metrics["run"] = run_record(scenario_text, source, command, start, _now(), sim.status,
-                                sim.end_time, scenario.duration)
+    metrics["run"] = run_record(
+        scenario_text, source, command, start, _now(), sim.status, sim.end_time, scenario.duration
+    )
     files = write_outputs(out, measured, signals, metrics, meshcat=meshcat, plots=plots)
     return RunResult(metrics=metrics, signals=signals, files=files)
 
 
-def write_outputs(out: Path, scenario: Scenario, signals: dict, metrics: dict, meshcat=None,
-                  plots=True) -> list:
+def write_outputs(
+    out: Path, scenario: Scenario, signals: dict, metrics: dict, meshcat=None, plots=True
+) -> list:
     """Write every file into a staging folder inside ``out``, then rename each into place,
     ``metrics.json`` last; files of an earlier run that this one does not write are removed.
     Raise :class:`OutputError` (the staging folder removed) if a write fails."""
@@ -244,9 +291,11 @@ def write_outputs(out: Path, scenario: Scenario, signals: dict, metrics: dict, m
             os.fsync(f.fileno())
         if plots:
             from pa_drake.plots import write_plots
+
             names += [Path(p).name for p in write_plots(scenario, signals, metrics, stage)]
         if meshcat is not None:
             from pa_drake.viz import write_replay
+
             names.append(Path(write_replay(meshcat, stage / "replay.html")).name)
         text = json.dumps(metrics, indent=2, default=json_default)
         with open(stage / "metrics.json", "w", encoding="utf-8") as f:

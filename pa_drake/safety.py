@@ -151,9 +151,14 @@ class SafetyMonitor(LeafSystem):
         lim = self._limits
         height = float(self._n.dot(p))
         finite = math.isfinite(float(x.sum()) + height + tool_speed)
-        breach = (not finite or (np.abs(q) > self._q_max).any() or (speed > self._v_max).any()
-                  or (sat_for > lim.saturation_hold).any() or tool_speed > lim.tool_speed
-                  or height < lim.floor_offset)
+        breach = (
+            not finite
+            or (np.abs(q) > self._q_max).any()
+            or (speed > self._v_max).any()
+            or (sat_for > lim.saturation_hold).any()
+            or tool_speed > lim.tool_speed
+            or height < lim.floor_offset
+        )
         if not breach:
             return EventStatus.Succeeded()
         t = context.get_time()
@@ -161,19 +166,22 @@ class SafetyMonitor(LeafSystem):
         for j in np.flatnonzero(~(np.abs(q) <= self._q_max)):
             found.append(("joint_position", int(j), float(q[j]), float(self._q_max[j]), "rad"))
         for j in np.flatnonzero(~(speed <= self._v_max)):
-            found.append(("joint_velocity", int(j), float(v[j]), float(self._v_max[j]),
-                          "rad/s"))
+            found.append(("joint_velocity", int(j), float(v[j]), float(self._v_max[j]), "rad/s"))
         for j in np.flatnonzero(sat_for > lim.saturation_hold):
-            found.append(("joint_torque", int(j), float(tau[j]), float(lim.torque_limits[j]),
-                          "N·m"))
+            found.append(
+                ("joint_torque", int(j), float(tau[j]), float(lim.torque_limits[j]), "N·m")
+            )
         if not tool_speed <= lim.tool_speed:
             found.append(("tool_speed", -1, tool_speed, lim.tool_speed, "m/s"))
         if not height >= lim.floor_offset:
             found.append(("workspace", -1, height, lim.floor_offset, "m"))
         events = context.get_abstract_state(self._a_events).get_value()
         seen = {(e["kind"], e["joint"]) for e in events}
-        new = tuple(dict(time=t, kind=k, joint=j, value=val, limit=limit, unit=unit)
-                    for k, j, val, limit, unit in found if (k, j) not in seen)
+        new = tuple(
+            dict(time=t, kind=k, joint=j, value=val, limit=limit, unit=unit)
+            for k, j, val, limit, unit in found
+            if (k, j) not in seen
+        )
         if new:
             state.get_mutable_abstract_state(self._a_events).set_value(events + new)
         ds.get_mutable_vector(self._g_stop).SetAtIndex(0, 1.0)
@@ -195,21 +203,26 @@ class SafetyMonitor(LeafSystem):
             stopped=self.stopped(context),
             events=[dict(e) for e in context.get_abstract_state(self._a_events).get_value()],
             torque_saturation_time=float(
-                context.get_discrete_state(self._g_saturation_time).GetAtIndex(0)),
+                context.get_discrete_state(self._g_saturation_time).GetAtIndex(0)
+            ),
             peak_joint_speed=[float(s) for s in peak],
             joint_speed_limit=[float(s) for s in self._v_max],
             peak_joint_speed_ratio=float(np.max(peak / self._v_max)),
-            peak_tool_speed=float(context.get_discrete_state(self._g_peak_tool_speed)
-                                  .GetAtIndex(0)),
-            tool_speed_limit=float(self._limits.tool_speed))
+            peak_tool_speed=float(
+                context.get_discrete_state(self._g_peak_tool_speed).GetAtIndex(0)
+            ),
+            tool_speed_limit=float(self._limits.tool_speed),
+        )
 
 
 def describe_event(event: dict) -> str:
     """One line for a breach, e.g. ``t = 3.214 s: joint_velocity of joint A4 = 2.61 rad/s,
     limit 2.23 rad/s``."""
     what = event["kind"] + (f" of joint A{event['joint'] + 1}" if event["joint"] >= 0 else "")
-    return (f"t = {event['time']:.3f} s: {what} = {event['value']:.4g} {event['unit']}, "
-            f"limit {event['limit']:.4g} {event['unit']}")
+    return (
+        f"t = {event['time']:.3f} s: {what} = {event['value']:.4g} {event['unit']}, "
+        f"limit {event['limit']:.4g} {event['unit']}"
+    )
 
 
 def report_signals(report: dict) -> dict:
@@ -218,18 +231,30 @@ def report_signals(report: dict) -> dict:
     ``safety_peak_joint_speed`` and ``safety_joint_speed_limit`` (7, rad/s),
     ``safety_torque_saturation_time`` (1, s), ``safety_peak_tool_speed`` and
     ``safety_tool_speed_limit`` (1, m/s)."""
-    events = np.array([[e["time"], KINDS.index(e["kind"]), e["joint"], e["value"], e["limit"]]
-                       for e in report["events"]], dtype=float).reshape(-1, 5)
-    return dict(safety_events=events,
-                safety_peak_joint_speed=np.asarray(report["peak_joint_speed"]),
-                safety_joint_speed_limit=np.asarray(report["joint_speed_limit"]),
-                safety_torque_saturation_time=np.array([report["torque_saturation_time"]]),
-                safety_peak_tool_speed=np.array([report["peak_tool_speed"]]),
-                safety_tool_speed_limit=np.array([report["tool_speed_limit"]]))
+    events = np.array(
+        [
+            [e["time"], KINDS.index(e["kind"]), e["joint"], e["value"], e["limit"]]
+            for e in report["events"]
+        ],
+        dtype=float,
+    ).reshape(-1, 5)
+    return dict(
+        safety_events=events,
+        safety_peak_joint_speed=np.asarray(report["peak_joint_speed"]),
+        safety_joint_speed_limit=np.asarray(report["joint_speed_limit"]),
+        safety_torque_saturation_time=np.array([report["torque_saturation_time"]]),
+        safety_peak_tool_speed=np.array([report["peak_tool_speed"]]),
+        safety_tool_speed_limit=np.array([report["tool_speed_limit"]]),
+    )
 
 
-_UNITS = {"joint_position": "rad", "joint_velocity": "rad/s", "joint_torque": "N·m",
-          "tool_speed": "m/s", "workspace": "m"}
+_UNITS = {
+    "joint_position": "rad",
+    "joint_velocity": "rad/s",
+    "joint_torque": "N·m",
+    "tool_speed": "m/s",
+    "workspace": "m",
+}
 
 
 def safety_metrics(signals: dict) -> dict:
@@ -247,17 +272,29 @@ def safety_metrics(signals: dict) -> dict:
         return dict(safety=None, safety_events=None)
     peak = np.asarray(signals["safety_peak_joint_speed"], dtype=float)
     limit = np.asarray(signals["safety_joint_speed_limit"], dtype=float)
-    events = [dict(time=float(r[0]), kind=KINDS[int(r[1])], joint=int(r[2]), value=float(r[3]),
-                   limit=float(r[4]), unit=_UNITS[KINDS[int(r[1])]])
-              for r in np.asarray(signals["safety_events"], dtype=float).reshape(-1, 5)]
+    events = [
+        dict(
+            time=float(r[0]),
+            kind=KINDS[int(r[1])],
+            joint=int(r[2]),
+            value=float(r[3]),
+            limit=float(r[4]),
+            unit=_UNITS[KINDS[int(r[1])]],
+        )
+        for r in np.asarray(signals["safety_events"], dtype=float).reshape(-1, 5)
+    ]
     return dict(
-        safety=dict(torque_saturation_time=float(signals["safety_torque_saturation_time"][0]),
-                    peak_joint_speed=peak.tolist(), joint_speed_limit=limit.tolist(),
-                    peak_joint_speed_ratio=float(np.max(peak / limit)),
-                    peak_tool_speed=float(signals["safety_peak_tool_speed"][0]),
-                    tool_speed_limit=float(signals["safety_tool_speed_limit"][0]),
-                    stopped=bool(events)),
-        safety_events=events)
+        safety=dict(
+            torque_saturation_time=float(signals["safety_torque_saturation_time"][0]),
+            peak_joint_speed=peak.tolist(),
+            joint_speed_limit=limit.tolist(),
+            peak_joint_speed_ratio=float(np.max(peak / limit)),
+            peak_tool_speed=float(signals["safety_peak_tool_speed"][0]),
+            tool_speed_limit=float(signals["safety_tool_speed_limit"][0]),
+            stopped=bool(events),
+        ),
+        safety_events=events,
+    )
 
 
 def safety_summary(metrics: dict) -> str:
@@ -268,9 +305,10 @@ def safety_summary(metrics: dict) -> str:
     limit = np.asarray(s["joint_speed_limit"])
     j = int(np.argmax(peak / limit))
     events = metrics.get("safety_events") or []
-    tail = (f"{len(events)} breach(es), first {describe_event(events[0])}" if events
-            else "no breach")
-    return (f"safety: torque saturated {s['torque_saturation_time']:.3f} s, peak joint speed "
-            f"{100 * s['peak_joint_speed_ratio']:.0f} % of its limit (A{j + 1} {peak[j]:.2f} of "
-            f"{limit[j]:.2f} rad/s), peak tool speed {s['peak_tool_speed']:.2f} m/s (limit "
-            f"{s['tool_speed_limit']:g}); {tail}")
+    tail = f"{len(events)} breach(es), first {describe_event(events[0])}" if events else "no breach"
+    return (
+        f"safety: torque saturated {s['torque_saturation_time']:.3f} s, peak joint speed "
+        f"{100 * s['peak_joint_speed_ratio']:.0f} % of its limit (A{j + 1} {peak[j]:.2f} of "
+        f"{limit[j]:.2f} rad/s), peak tool speed {s['peak_tool_speed']:.2f} m/s (limit "
+        f"{s['tool_speed_limit']:g}); {tail}"
+    )

@@ -1,9 +1,9 @@
 """Scenario files: typed schema, loading and validation.
 
 A scenario is a YAML file loaded into the :class:`Scenario` dataclass with
-``pydrake.common.yaml.yaml_load_typed`` (safe YAML: nothing in the file is executed; unknown keys and
-wrong types are rejected), then range-checked by :func:`validate_scenario`. Every error names the
-file, the field and the reason, and happens before any simulation is built.
+``pydrake.common.yaml.yaml_load_typed`` (safe YAML: nothing in the file is executed; unknown keys
+and wrong types are rejected), then range-checked by :func:`validate_scenario`. Every error names
+the file, the field and the reason, and happens before any simulation is built.
 
 Schema (all units SI: s, m, N, rad/s, J)::
 
@@ -84,43 +84,76 @@ class PatternConfig(Params):
     θ advances at ``frequency`` (the basic frequency, rad/s), optionally with jitter.
     """
 
-    shape: str = param("circle", "-", "-", "shape of the intended path", source="scenario",
-                       choices=("circle", "ellipse", "figure8", "fourier", "line",
-                                "random_walk"))
+    shape: str = param(
+        "circle",
+        "-",
+        "-",
+        "shape of the intended path",
+        source="scenario",
+        choices=("circle", "ellipse", "figure8", "fourier", "line", "random_walk"),
+    )
     center: list[float] = dataclasses.field(default_factory=lambda: [0.55, 0.0, 0.30])
     size: list[float] = dataclasses.field(default_factory=lambda: [0.05, 0.05])
-    plane: str = param("xy", "-", "-", "plane of the path", source="scenario",
-                       choices=tuple(PLANES))
-    frequency: float = param(2.4, "ω", "rad/s", "basic frequency of the intended movement",
-                             source="scenario: up to 60 rad/s for an 8 Hz shake", gt=0, le=60)
+    plane: str = param(
+        "xy", "-", "-", "plane of the path", source="scenario", choices=tuple(PLANES)
+    )
+    frequency: float = param(
+        2.4,
+        "ω",
+        "rad/s",
+        "basic frequency of the intended movement",
+        source="scenario: up to 60 rad/s for an 8 Hz shake",
+        gt=0,
+        le=60,
+    )
     fourier_u: list[float] = dataclasses.field(default_factory=list)
     fourier_v: list[float] = dataclasses.field(default_factory=list)
     frequency_jitter: float = param(
-        0.0, "-", "-", "relative RMS of slow frequency variations of the person", source="scenario",
-        ge=0, le=0.2)
+        0.0,
+        "-",
+        "-",
+        "relative RMS of slow frequency variations of the person",
+        source="scenario",
+        ge=0,
+        le=0.2,
+    )
     amplitude_jitter: float = param(
-        0.0, "-", "-", "relative RMS of slow amplitude variations of the person", source="scenario",
-        ge=0, le=0.5)
-    tremor: float = param(0.0, "-", "m", "RMS of the hand's 8-12 Hz tremor", source="scenario",
-                          ge=0, le=0.01)
+        0.0,
+        "-",
+        "-",
+        "relative RMS of slow amplitude variations of the person",
+        source="scenario",
+        ge=0,
+        le=0.5,
+    )
+    tremor: float = param(
+        0.0, "-", "m", "RMS of the hand's 8-12 Hz tremor", source="scenario", ge=0, le=0.01
+    )
     seed: int = param(0, "-", "-", "seed of the variability", source="scenario", ge=0)
 
     def _validate_relations(self, owner):
         if len(self.center) != 3 or not all(math.isfinite(c) for c in self.center):
-            raise ParameterError(f"{owner}.center = {self.center!r} is invalid: must be three "
-                                 "finite numbers (m)")
+            raise ParameterError(
+                f"{owner}.center = {self.center!r} is invalid: must be three finite numbers (m)"
+            )
         if len(self.size) != 2 or not all(math.isfinite(s) and 0 < s <= 0.5 for s in self.size):
-            raise ParameterError(f"{owner}.size = {self.size!r} is invalid: must be two numbers "
-                                 "in (0, 0.5] m")
+            raise ParameterError(
+                f"{owner}.size = {self.size!r} is invalid: must be two numbers in (0, 0.5] m"
+            )
         if self.shape == "fourier":
             for name in ("fourier_u", "fourier_v"):
                 c = getattr(self, name)
-                if (len(c) == 0 or len(c) % 2 or not all(math.isfinite(x) for x in c)
-                        or sum(abs(x) for x in c) > 0.5):
+                if (
+                    len(c) == 0
+                    or len(c) % 2
+                    or not all(math.isfinite(x) for x in c)
+                    or sum(abs(x) for x in c) > 0.5
+                ):
                     raise ParameterError(
                         f"{owner}.{name} = {c!r} is invalid: a 'fourier' shape needs an even, "
                         "non-empty list [a_1, b_1, a_2, b_2, ...] of finite amplitudes summing to "
-                        "at most 0.5 m")
+                        "at most 0.5 m"
+                    )
 
 
 @dataclasses.dataclass
@@ -133,13 +166,32 @@ class ReleaseConfig(Params):
     * ``never``: holds on until the next segment (or the end).
     """
 
-    rule: str = param("automation", "-", "-", "release rule", source="scenario",
-                      choices=("automation", "time", "never"))
-    level: float = param(0.99, "κ", "-", "automation level that counts as 'robot leads'",
-                         source="scenario", gt=0, le=1)
+    rule: str = param(
+        "automation",
+        "-",
+        "-",
+        "release rule",
+        source="scenario",
+        choices=("automation", "time", "never"),
+    )
+    level: float = param(
+        0.99,
+        "κ",
+        "-",
+        "automation level that counts as 'robot leads'",
+        source="scenario",
+        gt=0,
+        le=1,
+    )
     hold: float = param(2.0, "-", "s", "how long κ ≥ level must hold", source="scenario", ge=0)
-    after: float = param(10.0, "-", "s", "release time after the segment's start (rule 'time')",
-                         source="scenario", gt=0)
+    after: float = param(
+        10.0,
+        "-",
+        "s",
+        "release time after the segment's start (rule 'time')",
+        source="scenario",
+        gt=0,
+    )
 
 
 @dataclasses.dataclass
@@ -156,37 +208,70 @@ class OperatorParams(Params):
     """The simulated person's arm: a spring-damper between hand and handle, with smooth grasps."""
 
     stiffness: float = param(
-        1000.0, "k_h", "N/m", "stiffness of the human arm holding the handle",
+        1000.0,
+        "k_h",
+        "N/m",
+        "stiffness of the human arm holding the handle",
         source="chosen: within the 300-1500 N/m of measured human arm endpoint stiffness; "
         "upper bound: the sampled loop (S1) at the home pose stable (pa_drake.feasibility), "
-        "≤ 2.05e6 with the other defaults", gt=0)
+        "≤ 2.05e6 with the other defaults",
+        gt=0,
+    )
     damping: float = param(
-        55.0, "d_h", "N·s/m", "damping of the human arm holding the handle",
+        55.0,
+        "d_h",
+        "N·s/m",
+        "damping of the human arm holding the handle",
         source="chosen: damping ratio d_h / (2 √(k_h m)) = 0.50 with k_h = 1000 N/m and the "
         "arm's ≈3 kg Cartesian inertia; upper bound: (S1) stable (pa_drake.feasibility), "
-        "≤ 1080 with the other defaults", ge=0)
+        "≤ 1080 with the other defaults",
+        ge=0,
+    )
     relaxed_stiffness: float = param(
-        300.0, "-", "N/m", "arm stiffness of the person once the robot leads (κ ≥ the release "
+        300.0,
+        "-",
+        "N/m",
+        "arm stiffness of the person once the robot leads (κ ≥ the release "
         "level): people relax their grip on a partner that takes over",
         source="chosen: relaxed human arm endpoint stiffness is a few hundred N/m; set it equal "
-        "to stiffness for a person who never yields", gt=0)
+        "to stiffness for a person who never yields",
+        gt=0,
+    )
     relax_from: float = param(
-        0.3, "-", "-", "automation level κ at which the person starts to yield: the arm relaxes "
-        "progressively from there to the release level", source="chosen: the person feels the "
-        "robot's growing stiffness", ge=0, lt=1)
-    relax_time: float = param(0.5, "-", "s", "time constant of relaxing or stiffening the arm",
-                              source="chosen", gt=0)
+        0.3,
+        "-",
+        "-",
+        "automation level κ at which the person starts to yield: the arm relaxes "
+        "progressively from there to the release level",
+        source="chosen: the person feels the robot's growing stiffness",
+        ge=0,
+        lt=1,
+    )
+    relax_time: float = param(
+        0.5, "-", "s", "time constant of relaxing or stiffening the arm", source="chosen", gt=0
+    )
     force_limit: float = param(
-        60.0, "-", "N", "largest force the person applies", source="chosen: a firm push", gt=0)
+        60.0, "-", "N", "largest force the person applies", source="chosen: a firm push", gt=0
+    )
     grasp_time: float = param(0.3, "-", "s", "grip ramp-up time", source="chosen", gt=0)
     transition_time: float = param(
-        1.0, "-", "s", "after grasping, the hand blends into the new movement over this time",
-        source="chosen: a second or two, as a person steers into a new rhythm", gt=0)
+        1.0,
+        "-",
+        "s",
+        "after grasping, the hand blends into the new movement over this time",
+        source="chosen: a second or two, as a person steers into a new rhythm",
+        gt=0,
+    )
     intervention: str = param(
-        "steer", "-", "-", "how the person takes the handle of a robot that runs the previous "
+        "steer",
+        "-",
+        "-",
+        "how the person takes the handle of a robot that runs the previous "
         "task: 'steer' moves with the old movement and morphs it into the new one; 'stop' holds "
-        "the handle where it was taken, then moves into the new one", source="chosen",
-        choices=("steer", "stop"))
+        "the handle where it was taken, then moves into the new one",
+        source="chosen",
+        choices=("steer", "stop"),
+    )
     release_time: float = param(0.5, "-", "s", "grip ramp-down time", source="chosen", gt=0)
 
 
@@ -194,14 +279,13 @@ class OperatorParams(Params):
 class TableMotionConfig(Params):
     """A surface fault: the table drops by ``depth`` along its normal and comes back."""
 
-    start: float = param(20.0, "-", "s", "when the table starts to drop", source="scenario",
-                         ge=0)
-    depth: float = param(0.02, "-", "m", "how far the table drops along its normal",
-                         source="scenario", gt=0, le=0.5)
+    start: float = param(20.0, "-", "s", "when the table starts to drop", source="scenario", ge=0)
+    depth: float = param(
+        0.02, "-", "m", "how far the table drops along its normal", source="scenario", gt=0, le=0.5
+    )
     duration: float = param(3.0, "-", "s", "how long it stays down", source="scenario", gt=0)
     drop_time: float = param(0.05, "-", "s", "time the drop takes", source="scenario", gt=0)
-    return_time: float = param(0.5, "-", "s", "time the way back up takes", source="scenario",
-                               gt=0)
+    return_time: float = param(0.5, "-", "s", "time the way back up takes", source="scenario", gt=0)
 
     @property
     def end(self) -> float:
@@ -217,8 +301,9 @@ class TableConfig(Params):
     listed drops (surface faults); without, it is welded to the world.
     """
 
-    height: float = param(0.0, "-", "m", "height of the table top in the world",
-                          source="scenario", ge=-0.5, le=1.0)
+    height: float = param(
+        0.0, "-", "m", "height of the table top in the world", source="scenario", ge=-0.5, le=1.0
+    )
     normal: list[float] = dataclasses.field(default_factory=lambda: [0.0, 0.0, 1.0])
     drops: list[TableMotionConfig] = dataclasses.field(default_factory=list)
 
@@ -227,17 +312,23 @@ class TableConfig(Params):
         return [c / n for c in self.normal]
 
     def _validate_relations(self, owner):
-        if (len(self.normal) != 3 or not all(math.isfinite(c) for c in self.normal)
-                or math.sqrt(sum(c * c for c in self.normal)) < 1e-6):
-            raise ParameterError(f"{owner}.normal = {self.normal!r} is invalid: must be three "
-                                 "finite numbers, not all zero (the table's outward normal)")
+        if (
+            len(self.normal) != 3
+            or not all(math.isfinite(c) for c in self.normal)
+            or math.sqrt(sum(c * c for c in self.normal)) < 1e-6
+        ):
+            raise ParameterError(
+                f"{owner}.normal = {self.normal!r} is invalid: must be three "
+                "finite numbers, not all zero (the table's outward normal)"
+            )
         previous_end = -math.inf
         for i, d in enumerate(self.drops):
             d.validate(f"{owner}.drops[{i}]")
             if d.start < previous_end:
                 raise ParameterError(
                     f"{owner}.drops[{i}].start = {d.start!r} is invalid: drops must follow one "
-                    f"another in time (the previous one ends at {previous_end!r} s)")
+                    f"another in time (the previous one ends at {previous_end!r} s)"
+                )
             previous_end = d.end
 
 
@@ -250,8 +341,9 @@ class FaultWindow(Params):
     """A time window [start, start + duration) of a sensor fault."""
 
     start: float = param(0.0, "-", "s", "when the fault begins", source="scenario", ge=0)
-    duration: float = param(UNTIL_END, "-", "s", "how long it lasts (default: to the end)",
-                            source="scenario", gt=0)
+    duration: float = param(
+        UNTIL_END, "-", "s", "how long it lasts (default: to the end)", source="scenario", gt=0
+    )
 
 
 @dataclasses.dataclass
@@ -261,18 +353,22 @@ class BiasFault(FaultWindow):
     force: list[float] = dataclasses.field(default_factory=lambda: [5.0, 0.0, 0.0])
 
     def _validate_relations(self, owner):
-        if len(self.force) != 3 or not all(math.isfinite(c) and abs(c) <= 100.0
-                                           for c in self.force):
-            raise ParameterError(f"{owner}.force = {self.force!r} is invalid: must be three "
-                                 "finite numbers within ±100 N")
+        if len(self.force) != 3 or not all(
+            math.isfinite(c) and abs(c) <= 100.0 for c in self.force
+        ):
+            raise ParameterError(
+                f"{owner}.force = {self.force!r} is invalid: must be three "
+                "finite numbers within ±100 N"
+            )
 
 
 @dataclasses.dataclass
 class NoiseFault(FaultWindow):
     """White Gaussian noise added to each component of the estimated F_h at every tick."""
 
-    rms: float = param(2.0, "-", "N", "RMS of the noise per component", source="scenario",
-                       ge=0, le=50)
+    rms: float = param(
+        2.0, "-", "N", "RMS of the noise per component", source="scenario", ge=0, le=50
+    )
     seed: int = param(0, "-", "-", "seed of the noise", source="scenario", ge=0)
 
 
@@ -295,13 +391,19 @@ class FaultConfig(Params):
             if window is not None:
                 window.validate(f"{owner}.{name}")
         if not isinstance(self.nan_at, list):
-            raise ParameterError(f"{owner}.nan_at = {self.nan_at!r} is invalid: must be a list "
-                                 "of times (s), e.g. [23.0]")
+            raise ParameterError(
+                f"{owner}.nan_at = {self.nan_at!r} is invalid: must be a list "
+                "of times (s), e.g. [23.0]"
+            )
         for i, t in enumerate(self.nan_at):
-            if isinstance(t, bool) or not isinstance(t, (int, float)) or not (
-                    math.isfinite(t) and t >= 0):
-                raise ParameterError(f"{owner}.nan_at[{i}] = {t!r} is invalid: must be a "
-                                     "finite time >= 0 s")
+            if (
+                isinstance(t, bool)
+                or not isinstance(t, (int, float))
+                or not (math.isfinite(t) and t >= 0)
+            ):
+                raise ParameterError(
+                    f"{owner}.nan_at[{i}] = {t!r} is invalid: must be a finite time >= 0 s"
+                )
 
 
 @dataclasses.dataclass
@@ -310,12 +412,12 @@ class TaskConfig:
 
     learned_axes: list[str] = dataclasses.field(default_factory=lambda: ["x", "y"])
     home_joint_positions_deg: list[float] = dataclasses.field(
-        default_factory=lambda: [0.0, -38.0, 0.0, 91.0, 0.0, -51.0, 0.0])
+        default_factory=lambda: [0.0, -38.0, 0.0, 91.0, 0.0, -51.0, 0.0]
+    )
     time_step: float = 0.001
     oscillators: OscillatorParams = dataclasses.field(default_factory=OscillatorParams)
     dmp: DmpParams = dataclasses.field(default_factory=DmpParams)
-    role_allocation: RoleAllocationParams = dataclasses.field(
-        default_factory=RoleAllocationParams)
+    role_allocation: RoleAllocationParams = dataclasses.field(default_factory=RoleAllocationParams)
     tank: TankParams = dataclasses.field(default_factory=TankParams)
     impedance: ImpedanceParams = dataclasses.field(default_factory=ImpedanceParams)
     force_control: ForceControlParams = dataclasses.field(default_factory=ForceControlParams)
@@ -363,7 +465,7 @@ def _fail(where: str, message: str):
 
 
 def validate_scenario(scenario: Scenario, where: str = "scenario") -> Scenario:
-    """Range-check a loaded scenario; raise :class:`ScenarioError` naming ``where`` and the field."""
+    """Range-check a loaded scenario; raise :class:`ScenarioError` naming ``where`` and a field."""
     try:
         _validate(scenario)
     except ParameterError as e:
@@ -375,24 +477,37 @@ def _validate(s: Scenario) -> None:
     if not (math.isfinite(s.duration) and s.duration > 0):
         raise ParameterError(f"duration = {s.duration!r} is out of range: must be > 0 s")
     if s.duration > MAX_DURATION:
-        raise ParameterError(f"duration = {s.duration!r} is out of range: must be <= "
-                             f"{MAX_DURATION:g} s (the logged signals of a longer run do not fit "
-                             "in memory)")
+        raise ParameterError(
+            f"duration = {s.duration!r} is out of range: must be <= "
+            f"{MAX_DURATION:g} s (the logged signals of a longer run do not fit "
+            "in memory)"
+        )
     if len(s.segments) > MAX_SEGMENTS:
-        raise ParameterError(f"segments is invalid: {len(s.segments)} segments, at most "
-                             f"{MAX_SEGMENTS} (the plots draw one panel each)")
+        raise ParameterError(
+            f"segments is invalid: {len(s.segments)} segments, at most "
+            f"{MAX_SEGMENTS} (the plots draw one panel each)"
+        )
     t = s.task
-    if not t.learned_axes or len(set(t.learned_axes)) != len(t.learned_axes) or any(
-            a not in AXES for a in t.learned_axes):
-        raise ParameterError(f"task.learned_axes = {t.learned_axes!r} is invalid: must be 1 to 3 "
-                             "distinct names from 'x', 'y', 'z'")
+    if (
+        not t.learned_axes
+        or len(set(t.learned_axes)) != len(t.learned_axes)
+        or any(a not in AXES for a in t.learned_axes)
+    ):
+        raise ParameterError(
+            f"task.learned_axes = {t.learned_axes!r} is invalid: must be 1 to 3 "
+            "distinct names from 'x', 'y', 'z'"
+        )
     if len(t.home_joint_positions_deg) != 7 or not all(
-            math.isfinite(q) and abs(q) <= 170 for q in t.home_joint_positions_deg):
-        raise ParameterError(f"task.home_joint_positions_deg = {t.home_joint_positions_deg!r} is "
-                             "invalid: must be 7 finite angles within ±170 deg")
+        math.isfinite(q) and abs(q) <= 170 for q in t.home_joint_positions_deg
+    ):
+        raise ParameterError(
+            f"task.home_joint_positions_deg = {t.home_joint_positions_deg!r} is "
+            "invalid: must be 7 finite angles within ±170 deg"
+        )
     if not (math.isfinite(t.time_step) and 1e-4 <= t.time_step <= 5e-3):
-        raise ParameterError(f"task.time_step = {t.time_step!r} is out of range: must be in "
-                             "[0.0001, 0.005] s")
+        raise ParameterError(
+            f"task.time_step = {t.time_step!r} is out of range: must be in [0.0001, 0.005] s"
+        )
     for name in ("oscillators", "dmp", "role_allocation", "tank", "impedance", "force_control"):
         getattr(t, name).validate(f"task.{name}")
     _check_learning_step(t.oscillators, t.time_step)
@@ -403,40 +518,54 @@ def _validate(s: Scenario) -> None:
         s.faults.validate("faults")
         for i, when in enumerate(s.faults.nan_at):
             if when >= s.duration:
-                raise ParameterError(f"faults.nan_at[{i}] = {when!r} is out of range: must be "
-                                     f"before the end of the run, duration = {s.duration!r} s")
+                raise ParameterError(
+                    f"faults.nan_at[{i}] = {when!r} is out of range: must be "
+                    f"before the end of the run, duration = {s.duration!r} s"
+                )
     fa = t.force_controlled_axis
     if fa:
         if fa not in AXES:
-            raise ParameterError(f"task.force_controlled_axis = {fa!r} is invalid: must be '' "
-                                 "(none) or one of 'x', 'y', 'z'")
+            raise ParameterError(
+                f"task.force_controlled_axis = {fa!r} is invalid: must be '' "
+                "(none) or one of 'x', 'y', 'z'"
+            )
         if fa in t.learned_axes:
             raise ParameterError(
                 f"task.force_controlled_axis = {fa!r} is invalid: it is also in "
-                f"task.learned_axes = {t.learned_axes!r} (a force-controlled axis is not learned)")
+                f"task.learned_axes = {t.learned_axes!r} (a force-controlled axis is not learned)"
+            )
         if s.table is None:
-            raise ParameterError(f"task.force_controlled_axis = {fa!r} is invalid: it needs a "
-                                 "surface to press on (add a 'table')")
+            raise ParameterError(
+                f"task.force_controlled_axis = {fa!r} is invalid: it needs a "
+                "surface to press on (add a 'table')"
+            )
         n = s.table.unit_normal()
         if abs(n[AXES.index(fa)]) < 1.0 - 1e-6:
             raise ParameterError(
                 f"table.normal = {s.table.normal!r} is invalid: it must be parallel to "
                 f"task.force_controlled_axis = {fa!r} (the force and position subspaces are "
-                "defined by the surface's orientation)")
+                "defined by the surface's orientation)"
+            )
     if s.table is not None and s.table.drops and not fa:
-        raise ParameterError("table.drops is invalid without task.force_controlled_axis: a "
-                             "surface fault tests the force-controlled wiping task")
+        raise ParameterError(
+            "table.drops is invalid without task.force_controlled_axis: a "
+            "surface fault tests the force-controlled wiping task"
+        )
     if not s.segments:
         raise ParameterError("segments = [] is invalid: a scenario needs at least one segment")
     previous = -math.inf
     for i, seg in enumerate(s.segments):
         w = f"segments[{i}]"
         if not (math.isfinite(seg.start) and 0 <= seg.start < s.duration):
-            raise ParameterError(f"{w}.start = {seg.start!r} is out of range: must be in "
-                                 f"[0, duration = {s.duration!r}) s")
+            raise ParameterError(
+                f"{w}.start = {seg.start!r} is out of range: must be in "
+                f"[0, duration = {s.duration!r}) s"
+            )
         if seg.start <= previous:
-            raise ParameterError(f"{w}.start = {seg.start!r} is invalid: segments must start in "
-                                 f"increasing time order (previous starts at {previous!r} s)")
+            raise ParameterError(
+                f"{w}.start = {seg.start!r} is invalid: segments must start in "
+                f"increasing time order (previous starts at {previous!r} s)"
+            )
         previous = seg.start
         seg.pattern.validate(f"{w}.pattern")
         seg.release.validate(f"{w}.release")
@@ -444,11 +573,13 @@ def _validate(s: Scenario) -> None:
         if not plane_axes & set(t.learned_axes):
             raise ParameterError(
                 f"{w}.pattern.plane = {seg.pattern.plane!r} is invalid: it shares no axis with "
-                f"task.learned_axes = {t.learned_axes!r}")
+                f"task.learned_axes = {t.learned_axes!r}"
+            )
         if fa and fa in plane_axes:
             raise ParameterError(
                 f"{w}.pattern.plane = {seg.pattern.plane!r} is invalid: it contains "
-                f"task.force_controlled_axis = {fa!r} (the pattern lies on the surface)")
+                f"task.force_controlled_axis = {fa!r} (the pattern lies on the surface)"
+            )
 
 
 def _check_learning_step(osc, dt: float) -> None:
@@ -457,8 +588,11 @@ def _check_learning_step(osc, dt: float) -> None:
     M = int(osc.num_harmonics)
     if getattr(osc, "coupling_form", "paper") == "normalized":
         eta = osc.normalized_learning_rate * osc.max_frequency
-        field, value, what = "normalized_learning_rate", osc.normalized_learning_rate, \
-            "η_n·max_frequency"
+        field, value, what = (
+            "normalized_learning_rate",
+            osc.normalized_learning_rate,
+            "η_n·max_frequency",
+        )
     else:
         eta, field, value, what = osc.learning_rate, "learning_rate", osc.learning_rate, "η"
     step = eta * dt * (M + 1)
@@ -466,13 +600,15 @@ def _check_learning_step(osc, dt: float) -> None:
         raise ParameterError(
             f"task.oscillators.{field} = {value!r} is out of range: the learning step "
             f"{what}·time_step·(num_harmonics + 1) = {step:.3g} must be <= "
-            f"{MAX_LEARNING_STEP:g} (eqs 9-10 by explicit Euler diverge above 2)")
+            f"{MAX_LEARNING_STEP:g} (eqs 9-10 by explicit Euler diverge above 2)"
+        )
     if osc.learning_rate * dt * (M + 1) > MAX_LEARNING_STEP:
         raise ParameterError(
             f"task.oscillators.learning_rate = {osc.learning_rate!r} is out of range: the "
             f"learning step η·time_step·(num_harmonics + 1) = "
             f"{osc.learning_rate * dt * (M + 1):.3g} must be <= {MAX_LEARNING_STEP:g} (eqs 9-10 "
-            "by explicit Euler diverge above 2)")
+            "by explicit Euler diverge above 2)"
+        )
 
 
 def _type_name(tp) -> str:
@@ -482,7 +618,8 @@ def _type_name(tp) -> str:
     if origin is list:
         return "a list"
     return {float: "a number", int: "an integer", str: "a string", bool: "true or false"}.get(
-        tp, getattr(tp, "__name__", str(tp)))
+        tp, getattr(tp, "__name__", str(tp))
+    )
 
 
 def _check_raw(value, tp, where: str) -> None:
@@ -498,8 +635,9 @@ def _check_raw(value, tp, where: str) -> None:
             return
         tp = args[0]
     if isinstance(value, dict) and "_tag" in value:
-        raise ParameterError(f"{where} has the YAML tag {value['_tag']!r}: tags are not "
-                             "allowed in a scenario file")
+        raise ParameterError(
+            f"{where} has the YAML tag {value['_tag']!r}: tags are not allowed in a scenario file"
+        )
     if dataclasses.is_dataclass(tp):
         if not isinstance(value, dict):
             raise ParameterError(f"{where} = {value!r} is invalid: must be {_type_name(tp)}")
@@ -507,8 +645,9 @@ def _check_raw(value, tp, where: str) -> None:
         for key, item in value.items():
             if key not in hints:
                 path = f"{where}.{key}" if where else str(key)
-                raise ParameterError(f"{path} is an unknown field of {tp.__name__} "
-                                     f"(fields: {', '.join(hints)})")
+                raise ParameterError(
+                    f"{path} is an unknown field of {tp.__name__} (fields: {', '.join(hints)})"
+                )
             _check_raw(item, hints[key], f"{where}.{key}" if where else str(key))
         return
     if typing.get_origin(tp) is list:
@@ -518,10 +657,12 @@ def _check_raw(value, tp, where: str) -> None:
         for i, item in enumerate(value):
             _check_raw(item, item_type, f"{where}[{i}]")
         return
-    ok = {float: lambda v: isinstance(v, (int, float)) and not isinstance(v, bool),
-          int: lambda v: isinstance(v, int) and not isinstance(v, bool),
-          str: lambda v: isinstance(v, str),
-          bool: lambda v: isinstance(v, bool)}.get(tp, lambda v: True)
+    ok = {
+        float: lambda v: isinstance(v, (int, float)) and not isinstance(v, bool),
+        int: lambda v: isinstance(v, int) and not isinstance(v, bool),
+        str: lambda v: isinstance(v, str),
+        bool: lambda v: isinstance(v, bool),
+    }.get(tp, lambda v: True)
     if not ok(value):
         raise ParameterError(f"{where} = {value!r} is invalid: must be {_type_name(tp)}")
 
@@ -532,14 +673,21 @@ _FLOAT_12 = re.compile(r"^[-+]?(\.[0-9]+|[0-9]+(\.[0-9]*)?)([eE][-+]?[0-9]+)?$")
 #: YAML 1.1 forms that YAML 1.2 reads differently, refused: octal (``010`` is 8 in 1.1 and 10
 #: in 1.2; ``0o10``), binary, sexagesimal (``1:30`` is 90 in 1.1) and digit separators.
 _AMBIGUOUS = (
-    (re.compile(r"^[-+]?0[0-9_]+$"), "a leading zero makes it octal in YAML 1.1 (010 = 8) and "
-     "decimal in YAML 1.2: write it without the leading zero"),
+    (
+        re.compile(r"^[-+]?0[0-9_]+$"),
+        "a leading zero makes it octal in YAML 1.1 (010 = 8) and "
+        "decimal in YAML 1.2: write it without the leading zero",
+    ),
     (re.compile(r"^[-+]?0o[0-7_]+$"), "octal numbers are not accepted: write it in decimal"),
     (re.compile(r"^[-+]?0b[01_]+$"), "binary numbers are not accepted: write it in decimal"),
-    (re.compile(r"^[-+]?[0-9][0-9_]*(:[0-5]?[0-9])+(\.[0-9_]*)?$"),
-     "a sexagesimal number in YAML 1.1 (1:30 = 90): write the value in decimal"),
-    (re.compile(r"^[-+]?[0-9][0-9]*(_[0-9]+)+(\.[0-9_]*)?$"),
-     "digit separators (_) are not accepted: write the number without them"),
+    (
+        re.compile(r"^[-+]?[0-9][0-9_]*(:[0-5]?[0-9])+(\.[0-9_]*)?$"),
+        "a sexagesimal number in YAML 1.1 (1:30 = 90): write the value in decimal",
+    ),
+    (
+        re.compile(r"^[-+]?[0-9][0-9]*(_[0-9]+)+(\.[0-9_]*)?$"),
+        "digit separators (_) are not accepted: write the number without them",
+    ),
 )
 _FLOAT_TAG = "tag:yaml.org,2002:float"
 
@@ -579,7 +727,8 @@ def strict_yaml_text(text: str, where: str) -> str:
                         line = key.start_mark.line + 1
                         raise ScenarioError(
                             f"{where}: {sub} is given twice (lines {seen[name]} and {line}): a "
-                            "key may appear only once in a mapping")
+                            "key may appear only once in a mapping"
+                        )
                     seen[name] = key.start_mark.line + 1
                 walk(value, sub)
         elif isinstance(node, yaml.SequenceNode):
@@ -588,35 +737,49 @@ def strict_yaml_text(text: str, where: str) -> str:
         elif isinstance(node, yaml.ScalarNode) and node.style is None:
             for pattern, reason in _AMBIGUOUS:
                 if pattern.match(node.value):
-                    raise ScenarioError(f"{where}: {path or 'the root'} = {node.value} is "
-                                        f"invalid: {reason}")
-            if node.tag != _FLOAT_TAG and node.tag.startswith("tag:yaml.org,2002:str") and \
-                    _FLOAT_12.match(node.value):
+                    raise ScenarioError(
+                        f"{where}: {path or 'the root'} = {node.value} is invalid: {reason}"
+                    )
+            if (
+                node.tag != _FLOAT_TAG
+                and node.tag.startswith("tag:yaml.org,2002:str")
+                and _FLOAT_12.match(node.value)
+            ):
                 node.value = _float_text(float(node.value))
                 node.tag = _FLOAT_TAG
 
     walk(root, "")
     if isinstance(root, yaml.MappingNode):
         for key, value in root.value:
-            if getattr(key, "value", None) == "segments" and isinstance(
-                    value, yaml.SequenceNode) and len(value.value) > MAX_SEGMENTS:
-                raise ScenarioError(f"{where}: segments is invalid: {len(value.value)} "
-                                    f"segments, at most {MAX_SEGMENTS} (the plots draw one "
-                                    "panel each)")
+            if (
+                getattr(key, "value", None) == "segments"
+                and isinstance(value, yaml.SequenceNode)
+                and len(value.value) > MAX_SEGMENTS
+            ):
+                raise ScenarioError(
+                    f"{where}: segments is invalid: {len(value.value)} "
+                    f"segments, at most {MAX_SEGMENTS} (the plots draw one "
+                    "panel each)"
+                )
     return yaml.serialize(root)
 
 
 def _load(text, where: str) -> Scenario:
     """Safe YAML (no tag constructs anything), the schema walk, then typed loading."""
     if len(text) > MAX_FILE_BYTES:
-        _fail(where, f"the file is {len(text)} characters long, at most {MAX_FILE_BYTES} (a "
-                     "scenario is a short YAML text)")
+        _fail(
+            where,
+            f"the file is {len(text)} characters long, at most {MAX_FILE_BYTES} (a "
+            "scenario is a short YAML text)",
+        )
     text = strict_yaml_text(text, where)
     try:
         raw = yaml_load_data(text)
     except yaml.constructor.ConstructorError as e:
-        raise ScenarioError(f"{where}: a YAML tag is used where it cannot be (tags are not "
-                            f"allowed; nothing in a scenario file is executed): {e}") from None
+        raise ScenarioError(
+            f"{where}: a YAML tag is used where it cannot be (tags are not "
+            f"allowed; nothing in a scenario file is executed): {e}"
+        ) from None
     except Exception as e:
         raise ScenarioError(f"{where}: not valid YAML: {e}") from None
     if raw is None:
@@ -624,8 +787,12 @@ def _load(text, where: str) -> Scenario:
     try:
         _check_raw(raw, Scenario, "")
     except ParameterError as e:
-        _fail(where, str(e) if isinstance(raw, dict) else
-              f"the root must be a mapping of fields, got {type(raw).__name__} {raw!r}")
+        _fail(
+            where,
+            str(e)
+            if isinstance(raw, dict)
+            else f"the root must be a mapping of fields, got {type(raw).__name__} {raw!r}",
+        )
     try:
         scenario = yaml_load_typed(schema=Scenario, data=text)
     except Exception as e:  # yaml_load_typed reports unknown keys / wrong types as RuntimeError
@@ -643,22 +810,26 @@ def read_scenario_text(path: str | Path) -> str:
     """The text of a scenario file: UTF-8, at most ``MAX_FILE_BYTES``; else ScenarioError."""
     path = Path(path)
     if not path.is_file():
-        raise ScenarioError(f"{path}: no such scenario file" if not path.exists() else
-                            f"{path}: not a file")
+        raise ScenarioError(
+            f"{path}: no such scenario file" if not path.exists() else f"{path}: not a file"
+        )
     try:
         size = path.stat().st_size
         if size > MAX_FILE_BYTES:
-            raise ScenarioError(f"{path}: the file is {size} bytes long, at most "
-                                f"{MAX_FILE_BYTES} (a scenario is a short YAML text)")
+            raise ScenarioError(
+                f"{path}: the file is {size} bytes long, at most "
+                f"{MAX_FILE_BYTES} (a scenario is a short YAML text)"
+            )
         data = path.read_bytes()
     except OSError as e:
         raise ScenarioError(f"{path}: cannot be read: {e.strerror or e}") from None
     try:
         text = data.decode("utf-8")
     except UnicodeDecodeError as e:
-        raise ScenarioError(f"{path}: not UTF-8 text (byte 0x{data[e.start]:02x} at offset "
-                            f"{e.start}): a scenario is a YAML text file, save it as UTF-8") \
-            from None
+        raise ScenarioError(
+            f"{path}: not UTF-8 text (byte 0x{data[e.start]:02x} at offset "
+            f"{e.start}): a scenario is a YAML text file, save it as UTF-8"
+        ) from None
     if "\x00" in text:
         raise ScenarioError(f"{path}: not a text file (it contains NUL bytes)")
     return text.removeprefix("\ufeff")

@@ -88,12 +88,16 @@ BUTTONS = {
     "quit": ("Quit (Q)", "KeyQ"),
 }
 #: Sliders of the live page that are not the review's: label → (min, max, step).
-SLIDERS = {"hand force [N]": (0.0, 40.0, 0.1), "real-time rate": (0.0, 2.0, 0.01),
-           "recording [s]": (0.0, 3600.0, 0.1)}
+SLIDERS = {
+    "hand force [N]": (0.0, 40.0, 0.1),
+    "real-time rate": (0.0, 2.0, 0.01),
+    "recording [s]": (0.0, 3600.0, 0.1),
+}
 #: The teach view: steep enough that a drag in the screen plane is mostly a drag in the table
 #: plane [m], [deg].
-TEACH_CAMERA = dict(camera_position=(0.64, -0.46, 1.18), camera_target=(0.52, 0.0, 0.22),
-                    camera_fov=45.0)
+TEACH_CAMERA = dict(
+    camera_position=(0.64, -0.46, 1.18), camera_target=(0.52, 0.0, 0.22), camera_fov=45.0
+)
 #: When the wiping task's role allocation starts (the sponge is on the table by then) [s].
 WIPING_START = 2.0
 MODES = ("free space", "wiping")
@@ -105,17 +109,25 @@ RATE_WINDOW = 2.0
 # Tasks
 # --------------------------------------------------------------------------------------------
 
+
 def teach_scenario(mode: str) -> Scenario:
     """The built-in task of a mode: ``free space`` (x, y learned, z held) or ``wiping`` (the
     table of sims/wiping.yaml, z force-controlled)."""
     if mode == "free space":
-        scenario = Scenario(duration=600.0, task=TaskConfig(learned_axes=["x", "y"]),
-                            segments=[SegmentConfig(start=0.0)])
+        scenario = Scenario(
+            duration=600.0,
+            task=TaskConfig(learned_axes=["x", "y"]),
+            segments=[SegmentConfig(start=0.0)],
+        )
     elif mode == "wiping":
         task = TaskConfig(learned_axes=["x", "y"], force_controlled_axis="z")
         task.role_allocation = dataclasses.replace(task.role_allocation, lambda_1=0.0125)
-        scenario = Scenario(duration=600.0, task=task, table=TableConfig(height=0.19),
-                            segments=[SegmentConfig(start=WIPING_START)])
+        scenario = Scenario(
+            duration=600.0,
+            task=task,
+            table=TableConfig(height=0.19),
+            segments=[SegmentConfig(start=WIPING_START)],
+        )
     else:
         raise ValueError(f"mode = {mode!r} is invalid: one of {', '.join(MODES)}")
     validate_scenario(scenario, f"teach ({mode})")
@@ -124,13 +136,17 @@ def teach_scenario(mode: str) -> Scenario:
 
 def scenario_mode(scenario: Scenario) -> str:
     """``wiping`` for a scenario with a table and a force-controlled axis, else ``free space``."""
-    return "wiping" if scenario.table is not None and scenario.task.force_controlled_axis \
+    return (
+        "wiping"
+        if scenario.table is not None and scenario.task.force_controlled_axis
         else "free space"
+    )
 
 
 def teach_camera(scenario: Scenario):
     """The review drawing's parameters for the teach view."""
     from pa_drake.viz import ReviewParams
+
     return ReviewParams(**TEACH_CAMERA)
 
 
@@ -138,6 +154,7 @@ def plane_directions(camera_position, camera_target, normal):
     """Unit vectors in the task plane (normal ``normal``): the camera's right and its forward
     direction, each projected onto the plane (3 each)."""
     from pa_drake.viz import camera_frame
+
     n = np.asarray(normal, float) / np.linalg.norm(normal)
     right, forward, _ = camera_frame(camera_position, camera_target)
     out = []
@@ -162,14 +179,18 @@ def gamepad_force(axes, button_values, right, forward, normal) -> np.ndarray:
             scale = min(1.0, (r - GAMEPAD_DEADZONE) / (1.0 - GAMEPAD_DEADZONE)) / r
             f += GAMEPAD_FORCE * scale * (x * np.asarray(right) - y * np.asarray(forward))
     if len(button_values) > GAMEPAD_TRIGGER:
-        f -= GAMEPAD_PRESS * min(1.0, max(0.0, float(button_values[GAMEPAD_TRIGGER]))) \
+        f -= (
+            GAMEPAD_PRESS
+            * min(1.0, max(0.0, float(button_values[GAMEPAD_TRIGGER])))
             * np.asarray(normal)
+        )
     return f
 
 
 # --------------------------------------------------------------------------------------------
 # Systems
 # --------------------------------------------------------------------------------------------
+
 
 class GamepadForce(LeafSystem):
     """The hand's force from the first gamepad connected to Meshcat's page.
@@ -181,34 +202,51 @@ class GamepadForce(LeafSystem):
         force: the same force, world frame (3) [N].
     """
 
-    def __init__(self, meshcat, handle_body_index, handle_point, right, forward, normal,
-                 period: float = POLL_PERIOD):
+    def __init__(
+        self,
+        meshcat,
+        handle_body_index,
+        handle_point,
+        right,
+        forward,
+        normal,
+        period: float = POLL_PERIOD,
+    ):
         super().__init__()
         self._meshcat = meshcat
-        self._dirs = (np.asarray(right, float), np.asarray(forward, float),
-                      np.asarray(normal, float))
+        self._dirs = (
+            np.asarray(right, float),
+            np.asarray(forward, float),
+            np.asarray(normal, float),
+        )
         self._force = self.DeclareDiscreteState(3)
         self.DeclarePeriodicDiscreteUpdateEvent(period, 0.0, self._update)
         self._body = handle_body_index
         self._point = np.asarray(handle_point, float).reshape(3)
         self.DeclareAbstractOutputPort(
-            "spatial_force", lambda: AbstractValue.Make([ExternallyAppliedSpatialForce()]),
+            "spatial_force",
+            lambda: AbstractValue.Make([ExternallyAppliedSpatialForce()]),
             self._calc_spatial_force,
-            prerequisites_of_calc={self.discrete_state_ticket(self._force)})
+            prerequisites_of_calc={self.discrete_state_ticket(self._force)},
+        )
         self.DeclareStateOutputPort("force", self._force)
 
     def _update(self, context, discrete_state):
         pad = self._meshcat.GetGamepad()
-        f = np.zeros(3) if pad.index is None else gamepad_force(pad.axes, pad.button_values,
-                                                                  *self._dirs)
+        f = (
+            np.zeros(3)
+            if pad.index is None
+            else gamepad_force(pad.axes, pad.button_values, *self._dirs)
+        )
         discrete_state.get_mutable_vector(self._force).SetFromVector(f)
 
     def _calc_spatial_force(self, context, output):
         force = ExternallyAppliedSpatialForce()
         force.body_index = self._body
         force.p_BoBq_B = self._point
-        force.F_Bq_W = SpatialForce(tau=np.zeros(3),
-                                    f=context.get_discrete_state(self._force).value())
+        force.F_Bq_W = SpatialForce(
+            tau=np.zeros(3), f=context.get_discrete_state(self._force).value()
+        )
         output.set_value([force])
 
 
@@ -233,7 +271,8 @@ class HandMonitor(LeafSystem):
     def __init__(self, handle_body_index, handle_point, tip_to_handle, time_step: float):
         super().__init__()
         self._forces = self.DeclareAbstractInputPort(
-            "applied_force", Value[list[ExternallyAppliedSpatialForce]]())
+            "applied_force", Value[list[ExternallyAppliedSpatialForce]]()
+        )
         self._poses = self.DeclareAbstractInputPort("body_poses", Value[list[RigidTransform]]())
         self._body = int(handle_body_index)
         self._body_index = handle_body_index
@@ -244,14 +283,16 @@ class HandMonitor(LeafSystem):
         self._g_intended = self.DeclareDiscreteState(3)
         self._g_grip = self.DeclareDiscreteState(1)
         self._g_segment = self.DeclareDiscreteState(np.array([-1.0]))
-        self._g_idle = self.DeclareDiscreteState(1)      # time the force has been zero [s]
+        self._g_idle = self.DeclareDiscreteState(1)  # time the force has been zero [s]
         # Forces on other bodies: body index, point in the body (3), force (3) [m], [N].
         self._g_other = self.DeclareAbstractState(AbstractValue.Make(()))
         self.DeclarePeriodicUnrestrictedUpdateEvent(time_step, 0.0, self._update)
         self.DeclareAbstractOutputPort(
-            "spatial_force", lambda: AbstractValue.Make([ExternallyAppliedSpatialForce()]),
+            "spatial_force",
+            lambda: AbstractValue.Make([ExternallyAppliedSpatialForce()]),
             self._calc_spatial_force,
-            prerequisites_of_calc={self.all_state_ticket()})
+            prerequisites_of_calc={self.all_state_ticket()},
+        )
         self.DeclareStateOutputPort("hand_force", self._g_force)
         self.DeclareStateOutputPort("intended_position", self._g_intended)
         self.DeclareStateOutputPort("grip", self._g_grip)
@@ -268,17 +309,24 @@ class HandMonitor(LeafSystem):
             if int(applied.body_index) == self._body:
                 handle += force
             elif float(force @ force) > 0.0:
-                other.append((int(applied.body_index), tuple(applied.p_BoBq_B),
-                              tuple(applied.F_Bq_W.get_coeffs())))
+                other.append(
+                    (
+                        int(applied.body_index),
+                        tuple(applied.p_BoBq_B),
+                        tuple(applied.F_Bq_W.get_coeffs()),
+                    )
+                )
         state.get_mutable_abstract_state(int(self._g_other)).set_value(
-            (tuple(handle.tolist()), tuple(other)))
+            (tuple(handle.tolist()), tuple(other))
+        )
         X = self._poses.Eval(context)[self._body]
         discrete_state.get_mutable_vector(self._g_force).SetFromVector(f)
         discrete_state.get_mutable_vector(self._g_intended).SetFromVector(
-            X.multiply(self._point) - self._tip_to_handle)
+            X.multiply(self._point) - self._tip_to_handle
+        )
         grip = context.get_discrete_state(self._g_grip).GetAtIndex(0)
         idle = context.get_discrete_state(self._g_idle).GetAtIndex(0)
-        if float(f @ f) > GRIP_FORCE ** 2:
+        if float(f @ f) > GRIP_FORCE**2:
             idle = 0.0
             if grip == 0.0:
                 grip = 1.0
@@ -352,8 +400,9 @@ class TeachControls(LeafSystem):
         t = context.get_time()
         for _ in range(int(new[1])):
             if rec.GetAtIndex(0) > 0:
-                rec.SetFromVector([0.0, rec.GetAtIndex(1), rec.GetAtIndex(2) + 1.0,
-                                   rec.GetAtIndex(1), t])
+                rec.SetFromVector(
+                    [0.0, rec.GetAtIndex(1), rec.GetAtIndex(2) + 1.0, rec.GetAtIndex(1), t]
+                )
             else:
                 rec.SetAtIndex(0, 1.0)
                 rec.SetAtIndex(1, t)
@@ -362,6 +411,7 @@ class TeachControls(LeafSystem):
 # --------------------------------------------------------------------------------------------
 # Diagram
 # --------------------------------------------------------------------------------------------
+
 
 def add_controls(meshcat) -> None:
     """The session's buttons and sliders on the live page (kept if already there)."""
@@ -384,37 +434,58 @@ def make_person(meshcat, review_params, home_joint_positions):
         plant = world.plant
         mass = world.handle_body.default_mass()
         config = VisualizationConfig()
-        config.publish_illustration = False        # the review adds the arm's visualiser
+        config.publish_illustration = False  # the review adds the arm's visualiser
         config.publish_proximity = False
         config.publish_contacts = False
         config.publish_inertia = False
         config.enable_alpha_sliders = False
         config.mouse_interaction_stiffness = HAND_SPRING / mass
-        ApplyVisualizationConfig(config, builder, plant=plant, scene_graph=world.scene_graph,
-                                 meshcat=meshcat, lcm=DrakeLcm("memq://null"))
+        ApplyVisualizationConfig(
+            config,
+            builder,
+            plant=plant,
+            scene_graph=world.scene_graph,
+            meshcat=meshcat,
+            lcm=DrakeLcm("memq://null"),
+        )
         spring = next(s for s in builder.GetSystems() if s.get_name() == "meshcat_mouse_spring")
         spring_out = spring.GetOutputPort("applied_spatial_force")
         builder.Disconnect(spring_out, plant.get_applied_spatial_force_input_port())
-        normal = (np.asarray(world.table_normal, float)
-                  if getattr(world, "table_normal", None) is not None else np.array([0, 0, 1.0]))
-        right, forward, n = plane_directions(review_params.camera_position,
-                                             review_params.camera_target, normal)
-        pad = builder.AddNamedSystem("gamepad_force", GamepadForce(
-            meshcat, world.handle_body.index(), world.handle_point, right, forward, n))
+        normal = (
+            np.asarray(world.table_normal, float)
+            if getattr(world, "table_normal", None) is not None
+            else np.array([0, 0, 1.0])
+        )
+        right, forward, n = plane_directions(
+            review_params.camera_position, review_params.camera_target, normal
+        )
+        pad = builder.AddNamedSystem(
+            "gamepad_force",
+            GamepadForce(meshcat, world.handle_body.index(), world.handle_point, right, forward, n),
+        )
         mux = builder.AddNamedSystem("hand_forces", ExternallyAppliedSpatialForceMultiplexer(2))
         builder.Connect(spring_out, mux.get_input_port(0))
         builder.Connect(pad.GetOutputPort("spatial_force"), mux.get_input_port(1))
         q0 = np.asarray(home_joint_positions, float)
-        monitor = builder.AddNamedSystem("hand_monitor", HandMonitor(
-            world.handle_body.index(), world.handle_point, _tip_to_handle(world, q0),
-            time_step=plant.time_step()))
+        monitor = builder.AddNamedSystem(
+            "hand_monitor",
+            HandMonitor(
+                world.handle_body.index(),
+                world.handle_point,
+                _tip_to_handle(world, q0),
+                time_step=plant.time_step(),
+            ),
+        )
         builder.Connect(mux.get_output_port(), monitor.GetInputPort("applied_force"))
         builder.Connect(plant.get_body_poses_output_port(), monitor.GetInputPort("body_poses"))
-        builder.Connect(monitor.GetOutputPort("spatial_force"),
-                        plant.get_applied_spatial_force_input_port())
+        builder.Connect(
+            monitor.GetOutputPort("spatial_force"), plant.get_applied_spatial_force_input_port()
+        )
         builder.AddNamedSystem("teach_controls", TeachControls(meshcat))
-        return {name: monitor.GetOutputPort(name)
-                for name in ("hand_force", "intended_position", "grip", "segment")}
+        return {
+            name: monitor.GetOutputPort(name)
+            for name in ("hand_force", "intended_position", "grip", "segment")
+        }
 
     return person
 
@@ -430,11 +501,15 @@ def _tip_to_handle(world, q) -> np.ndarray:
 def build_teach_simulation(scenario: Scenario, meshcat):
     """The teach diagram of a scenario's task (its segments are not used)."""
     from pa_drake.diagram import build_simulation
+
     params = teach_camera(scenario)
     add_controls(meshcat)
-    sim = build_simulation(scenario, meshcat=meshcat, person=make_person(
-        meshcat, params, np.radians(scenario.task.home_joint_positions_deg)),
-                           review_params=params)
+    sim = build_simulation(
+        scenario,
+        meshcat=meshcat,
+        person=make_person(meshcat, params, np.radians(scenario.task.home_joint_positions_deg)),
+        review_params=params,
+    )
     find = {s.get_name(): s for s in sim.diagram.GetSystems()}
     for name in ("hand_monitor", "teach_controls", "gamepad_force"):
         sim.systems[name] = find[name]
@@ -445,8 +520,10 @@ def build_teach_simulation(scenario: Scenario, meshcat):
 # Recording → the files of a run
 # --------------------------------------------------------------------------------------------
 
-def fit_pattern(t, points, plane: str, frequency_guess: float | None,
-                harmonics: int = 3) -> PatternConfig:
+
+def fit_pattern(
+    t, points, plane: str, frequency_guess: float | None, harmonics: int = 3
+) -> PatternConfig:
     """The periodic pattern that best explains a guided path: a ``fourier`` shape in ``plane``
     whose basic frequency [rad/s] minimises the least-squares residual of a ``harmonics``-term
     Fourier series over [0.7, 1.4] × ``frequency_guess`` (over [0.5, 6] rad/s without a guess);
@@ -481,8 +558,14 @@ def fit_pattern(t, points, plane: str, frequency_guess: float | None,
     # differs by a phase, which the path metrics do not see (they are phase-free).
     fu = [float(c) for c in coef[1:, 0]]
     fv = [float(c) for c in coef[1:, 1]]
-    return PatternConfig(shape="fourier", center=[float(c) for c in center], plane=plane,
-                         frequency=float(w), fourier_u=fu, fourier_v=fv)
+    return PatternConfig(
+        shape="fourier",
+        center=[float(c) for c in center],
+        plane=plane,
+        frequency=float(w),
+        fourier_u=fu,
+        fourier_v=fv,
+    )
 
 
 def recorded_segments(signals: dict, plane: str, periods: float = 3.0) -> list[SegmentConfig]:
@@ -498,18 +581,21 @@ def recorded_segments(signals: dict, plane: str, periods: float = 3.0) -> list[S
     for k, i in enumerate(rises):
         end = rises[k + 1] if k + 1 < len(rises) else len(t)
         held = np.flatnonzero(~grip[i:end])
-        j = i + (held[0] if held.size else end - i)          # release (or the segment's end)
+        j = i + (held[0] if held.size else end - i)  # release (or the segment's end)
         guess = float(omega[max(j - 1, i)])
         span = periods * 2 * math.pi / guess if guess > 0 else t[j - 1] - t[i]
         win = (t >= max(t[i], t[j - 1] - span)) & (t <= t[j - 1]) & (np.arange(len(t)) >= i)
         if win.sum() < 8:
             win = np.zeros(len(t), bool)
-            win[i:max(j, i + 8)] = True
+            win[i : max(j, i + 8)] = True
         pattern = fit_pattern(t[win], pos[win], plane, guess)
         # The segment starts at the last sample before the grasp (the grip is 0 there, as it is
         # at the start of a simulated person's segment).
-        segments.append(SegmentConfig(start=float(t[max(i - 1, 0)]), pattern=pattern,
-                                      release=ReleaseConfig(rule="never")))
+        segments.append(
+            SegmentConfig(
+                start=float(t[max(i - 1, 0)]), pattern=pattern, release=ReleaseConfig(rule="never")
+            )
+        )
     return segments
 
 
@@ -524,8 +610,9 @@ def slice_signals(sim, signals: dict, start: float, end: float) -> dict:
     return out
 
 
-def write_recording(sim, signals: dict, out_dir, meshcat=None, wall_time: float = 0.0,
-                    plots: bool = True) -> dict:
+def write_recording(
+    sim, signals: dict, out_dir, meshcat=None, wall_time: float = 0.0, plots: bool = True
+) -> dict:
     """Write a recording as ``pa-drake run`` writes a run: ``metrics.json``, ``signals.npz``,
     the plots and (with a ``meshcat`` holding the recording) ``replay.html``; return the
     metrics. The scenario's segments are the grasps of :func:`recorded_segments`; without a
@@ -541,16 +628,18 @@ def write_recording(sim, signals: dict, out_dir, meshcat=None, wall_time: float 
     plane = "".join("xyz"[a] for a in axes) if len(axes) == 2 else "xy"
     segments = recorded_segments(signals, plane)
     duration = float(signals["time"][-1]) if len(signals["time"]) else 0.0
-    scenario = dataclasses.replace(sim.scenario, duration=max(duration, 1e-3),
-                                   segments=segments)
+    scenario = dataclasses.replace(sim.scenario, duration=max(duration, 1e-3), segments=segments)
     metrics = run_metrics(scenario, signals, wall_time)
     if not segments:
         metrics["floors_missed"] = []
     metrics["teach"] = dict(
         segments_from="grasp and release of the hand (grip)",
-        pattern=("fourier series fitted to the tool's path over the last 3 periods of each "
-                 "grasp; intended_frequency: its best-fitting basic frequency"),
-        patterns=[dataclasses.asdict(s.pattern) for s in segments])
+        pattern=(
+            "fourier series fitted to the tool's path over the last 3 periods of each "
+            "grasp; intended_frequency: its best-fitting basic frequency"
+        ),
+        patterns=[dataclasses.asdict(s.pattern) for s in segments],
+    )
     files = []
     with open(out / "signals.npz", "wb") as f:
         np.savez_compressed(f, **signals)
@@ -559,15 +648,18 @@ def write_recording(sim, signals: dict, out_dir, meshcat=None, wall_time: float 
         files += [Path(p) for p in write_plots(scenario, signals, metrics, out)]
     if meshcat is not None:
         files.append(Path(write_replay(meshcat, out / "replay.html")))
-    (out / "metrics.json").write_text(json.dumps(metrics, indent=2, default=json_default),
-                                      encoding="utf-8")
+    (out / "metrics.json").write_text(
+        json.dumps(metrics, indent=2, default=json_default), encoding="utf-8"
+    )
     files.append(out / "metrics.json")
     metrics["files"] = [str(f) for f in files]
     return metrics
 
+
 # --------------------------------------------------------------------------------------------
 # The session
 # --------------------------------------------------------------------------------------------
+
 
 @dataclasses.dataclass
 class TeachStatus:
@@ -584,8 +676,16 @@ class TeachStatus:
     mode: str
 
 
-def teach(scenario: Scenario | None, meshcat, out_dir="out/teach", realtime_rate: float = 1.0,
-          step: float = 0.05, on_step=None, stream=sys.stderr, log_window: float = 60.0):
+def teach(
+    scenario: Scenario | None,
+    meshcat,
+    out_dir="out/teach",
+    realtime_rate: float = 1.0,
+    step: float = 0.05,
+    on_step=None,
+    stream=sys.stderr,
+    log_window: float = 60.0,
+):
     """Run a teach session until Quit (or ``on_step`` returns False); return the folders of
     the recordings written (``out_dir``/recording-NNN).
 
@@ -613,9 +713,14 @@ def teach(scenario: Scenario | None, meshcat, out_dir="out/teach", realtime_rate
             kappa=sim.systems["role_allocation"].GetOutputPort("automation_level"),
             omega=sim.systems["oscillators"].GetOutputPort("common_frequency"),
             tool=sim.systems["controller"].GetOutputPort("tool_position"),
-            force=sim.systems["hand_monitor"].GetOutputPort("hand_force"))
-        contexts = dict(kappa=sim.systems["role_allocation"], omega=sim.systems["oscillators"],
-                        tool=sim.systems["controller"], force=sim.systems["hand_monitor"])
+            force=sim.systems["hand_monitor"].GetOutputPort("hand_force"),
+        )
+        contexts = dict(
+            kappa=sim.systems["role_allocation"],
+            omega=sim.systems["oscillators"],
+            tool=sim.systems["controller"],
+            force=sim.systems["hand_monitor"],
+        )
         contexts = {k: s.GetMyContextFromRoot(ctx) for k, s in contexts.items()}
         finished = 0
         recording = False
@@ -634,26 +739,32 @@ def teach(scenario: Scenario | None, meshcat, out_dir="out/teach", realtime_rate
                 rates.popleft()
             rate = (t - rates[0][1]) / (now - rates[0][0]) if now > rates[0][0] else 0.0
             status = TeachStatus(
-                time=t, kappa=float(ports["kappa"].Eval(contexts["kappa"])[0]),
+                time=t,
+                kappa=float(ports["kappa"].Eval(contexts["kappa"])[0]),
                 omega=float(ports["omega"].Eval(contexts["omega"])[0]),
                 tool_position=np.array(ports["tool"].Eval(contexts["tool"])),
                 hand_force=np.array(ports["force"].Eval(contexts["force"])),
-                realtime_rate=rate, recording=recording, mode=mode)
-            meshcat.SetSliderValue("hand force [N]", round(float(np.linalg.norm(
-                status.hand_force)), 1))
+                realtime_rate=rate,
+                recording=recording,
+                mode=mode,
+            )
+            meshcat.SetSliderValue(
+                "hand force [N]", round(float(np.linalg.norm(status.hand_force)), 1)
+            )
             meshcat.SetSliderValue("real-time rate", round(rate, 2))
             meshcat.SetSliderValue("recording [s]", round(t - rec[1], 1) if recording else 0.0)
             leave = (on_step is not None and on_step(status) is False) or bool(requests.any())
-            if rec[0] > 0 and not recording and not leave:     # a recording starts
+            if rec[0] > 0 and not recording and not leave:  # a recording starts
                 recording = True
                 for logger in sim.loggers.values():
                     logger.FindMutableLog(ctx).Clear()
                 meshcat.DeleteRecording()
-                meshcat.StartRecording(frames_per_second=RECORDING_FPS,
-                                       set_visualizations_while_recording=True)
+                meshcat.StartRecording(
+                    frames_per_second=RECORDING_FPS, set_visualizations_while_recording=True
+                )
                 meshcat.get_mutable_recording().set_start_time(t)
                 rec_wall = now
-            if recording and (rec[2] > finished or leave):    # a recording ends
+            if recording and (rec[2] > finished or leave):  # a recording ends
                 begin, end = (rec[3], rec[4]) if rec[2] > finished else (rec[1], t)
                 finished = int(rec[2])
                 recording = False
@@ -663,11 +774,14 @@ def teach(scenario: Scenario | None, meshcat, out_dir="out/teach", realtime_rate
                 while folder.exists():
                     folder = folder.with_name(f"{folder.name}+")
                 signals = slice_signals(sim, collect_signals(sim), begin, end)
-                metrics = write_recording(sim, signals, folder, meshcat=meshcat,
-                                          wall_time=now - rec_wall)
+                metrics = write_recording(
+                    sim, signals, folder, meshcat=meshcat, wall_time=now - rec_wall
+                )
                 written.append(folder)
-                stream.write(f"teach: recording of {end - begin:.1f} s written to {folder} "
-                             f"({len(metrics['segments'])} segments)\n")
+                stream.write(
+                    f"teach: recording of {end - begin:.1f} s written to {folder} "
+                    f"({len(metrics['segments'])} segments)\n"
+                )
                 stream.flush()
                 log_start = t
             if not recording and t - log_start > log_window:
@@ -676,9 +790,9 @@ def teach(scenario: Scenario | None, meshcat, out_dir="out/teach", realtime_rate
                 log_start = t
             if leave:
                 break
-        if requests[2] > 0 or not requests.any():          # quit (or on_step said so)
+        if requests[2] > 0 or not requests.any():  # quit (or on_step said so)
             quit_session = True
-        elif requests[1] > 0:                               # the other task
+        elif requests[1] > 0:  # the other task
             mode = MODES[1 - MODES.index(mode)]
             scenario = teach_scenario(mode)
         # else reset: the same task anew

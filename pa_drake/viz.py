@@ -34,6 +34,7 @@ simulated time instead of playing from the start.
 from __future__ import annotations
 
 import dataclasses
+import itertools
 import math
 from pathlib import Path
 
@@ -147,24 +148,33 @@ class ReviewParams:
     panel_view_position: tuple = (0.35, 0.45)
 
     def __post_init__(self):
-        for name in ("publish_period", "trail_duration", "trail_radius", "force_scale",
-                     "frequency_full_scale", "camera_fov"):
+        for name in (
+            "publish_period",
+            "trail_duration",
+            "trail_radius",
+            "force_scale",
+            "frequency_full_scale",
+            "camera_fov",
+        ):
             value = getattr(self, name)
             if not (math.isfinite(value) and value > 0):
                 raise ValueError(f"ReviewParams.{name} = {value!r} is out of range: must be > 0")
         for name in ("trail_every", "trail_piece"):
             value = getattr(self, name)
             if not (isinstance(value, int) and value >= 1):
-                raise ValueError(f"ReviewParams.{name} = {value!r} is invalid: must be an "
-                                 f"integer >= 1")
+                raise ValueError(
+                    f"ReviewParams.{name} = {value!r} is invalid: must be an integer >= 1"
+                )
         if not self.min_force >= 0:
-            raise ValueError(f"ReviewParams.min_force = {self.min_force!r} is out of range: "
-                             f"must be >= 0")
+            raise ValueError(
+                f"ReviewParams.min_force = {self.min_force!r} is out of range: must be >= 0"
+            )
 
 
 # --------------------------------------------------------------------------------------------
 # Geometry helpers (plain numpy)
 # --------------------------------------------------------------------------------------------
+
 
 def tube_mesh(points, radius: float, sides: int = 6) -> tuple[np.ndarray, np.ndarray]:
     """A tube of ``radius`` around the polyline ``points`` (n ≥ 2, 3): (vertices 3×(n·sides),
@@ -191,7 +201,7 @@ def tube_mesh(points, radius: float, sides: int = 6) -> tuple[np.ndarray, np.nda
     n1 /= np.linalg.norm(n1, axis=1, keepdims=True)
     n2 = np.cross(t, n1)
     a = 2.0 * np.pi * np.arange(sides) / sides
-    ring = (np.cos(a)[None, :, None] * n1[:, None, :] + np.sin(a)[None, :, None] * n2[:, None, :])
+    ring = np.cos(a)[None, :, None] * n1[:, None, :] + np.sin(a)[None, :, None] * n2[:, None, :]
     vertices = (p[:, None, :] + radius * ring).reshape(-1, 3)
     i = np.arange(n - 1)[:, None]
     k = np.arange(sides)[None, :]
@@ -199,20 +209,34 @@ def tube_mesh(points, radius: float, sides: int = 6) -> tuple[np.ndarray, np.nda
     v01 = i * sides + (k + 1) % sides
     v10 = v00 + sides
     v11 = v01 + sides
-    faces = np.concatenate([np.stack([v00, v01, v11], -1).reshape(-1, 3),
-                            np.stack([v00, v11, v10], -1).reshape(-1, 3)])
+    faces = np.concatenate(
+        [np.stack([v00, v01, v11], -1).reshape(-1, 3), np.stack([v00, v11, v10], -1).reshape(-1, 3)]
+    )
     return vertices.T.copy(), faces.T.astype(np.int32).copy()
 
 
 #: Seven-segment layout of a digit of height 1 and width 0.6: segment → (start, end) in (x, z).
 _SEGMENTS = {
-    "a": ((0.0, 1.0), (0.6, 1.0)), "b": ((0.6, 0.5), (0.6, 1.0)), "c": ((0.6, 0.0), (0.6, 0.5)),
-    "d": ((0.0, 0.0), (0.6, 0.0)), "e": ((0.0, 0.0), (0.0, 0.5)), "f": ((0.0, 0.5), (0.0, 1.0)),
+    "a": ((0.0, 1.0), (0.6, 1.0)),
+    "b": ((0.6, 0.5), (0.6, 1.0)),
+    "c": ((0.6, 0.0), (0.6, 0.5)),
+    "d": ((0.0, 0.0), (0.6, 0.0)),
+    "e": ((0.0, 0.0), (0.0, 0.5)),
+    "f": ((0.0, 0.5), (0.0, 1.0)),
     "g": ((0.0, 0.5), (0.6, 0.5)),
 }
 _DIGITS = {
-    "0": "abcdef", "1": "bc", "2": "abged", "3": "abgcd", "4": "fgbc", "5": "afgcd",
-    "6": "afgedc", "7": "abc", "8": "abcdefg", "9": "abcdfg", " ": "",
+    "0": "abcdef",
+    "1": "bc",
+    "2": "abged",
+    "3": "abgcd",
+    "4": "fgbc",
+    "5": "afgcd",
+    "6": "afgedc",
+    "7": "abc",
+    "8": "abcdefg",
+    "9": "abcdfg",
+    " ": "",
 }
 
 
@@ -239,7 +263,7 @@ def readout_segments(value: float, digits: int = 3) -> list[tuple[str, bool]]:
 
 
 def _polyline_strokes(points) -> list[tuple[tuple[float, float], tuple[float, float]]]:
-    return [(tuple(a), tuple(b)) for a, b in zip(points[:-1], points[1:])]
+    return [(tuple(a), tuple(b)) for a, b in itertools.pairwise(points)]
 
 
 def _arc(cx, cz, r, a0, a1, num):
@@ -248,15 +272,26 @@ def _arc(cx, cz, r, a0, a1, num):
 
 #: Glyphs of the gauges in a unit box (x right, z up): κ, Ω and a tank (a battery outline).
 GLYPHS = {
-    "kappa": [((0.15, 0.0), (0.15, 0.7)), ((0.15, 0.28), (0.75, 0.7)),
-              ((0.35, 0.42), (0.8, 0.0))],
-    "omega": (_polyline_strokes([(0.05, 0.0), (0.32, 0.0)] + _arc(0.5, 0.55, 0.38,
-                                                                   math.radians(240),
-                                                                   math.radians(-60), 9)
-                                 + [(0.68, 0.0), (0.95, 0.0)])),
-    "tank": (_polyline_strokes([(0.1, 0.0), (0.9, 0.0), (0.9, 0.8), (0.1, 0.8), (0.1, 0.0)])
-             + [((0.35, 0.9), (0.65, 0.9)), ((0.2, 0.1), (0.8, 0.1)),
-                ((0.2, 0.25), (0.8, 0.25))]),
+    "kappa": [((0.15, 0.0), (0.15, 0.7)), ((0.15, 0.28), (0.75, 0.7)), ((0.35, 0.42), (0.8, 0.0))],
+    "omega": (
+        _polyline_strokes(
+            [
+                (0.05, 0.0),
+                (0.32, 0.0),
+                *_arc(0.5, 0.55, 0.38, math.radians(240), math.radians(-60), 9),
+                (0.68, 0.0),
+                (0.95, 0.0),
+            ]
+        )
+    ),
+    "tank": (
+        [
+            *_polyline_strokes([(0.1, 0.0), (0.9, 0.0), (0.9, 0.8), (0.1, 0.8), (0.1, 0.0)]),
+            ((0.35, 0.9), (0.65, 0.9)),
+            ((0.2, 0.1), (0.8, 0.1)),
+            ((0.2, 0.25), (0.8, 0.25)),
+        ]
+    ),
 }
 
 
@@ -268,8 +303,9 @@ def _stroke_box(meshcat, path, a, b, width, rgba):
     meshcat.SetObject(path, Box(length, width * 0.6, width), rgba)
     angle = math.atan2(d[1], d[0])
     mid = 0.5 * (a + b)
-    meshcat.SetTransform(path, RigidTransform(RotationMatrix.MakeYRotation(-angle),
-                                              [mid[0], 0.0, mid[1]]))
+    meshcat.SetTransform(
+        path, RigidTransform(RotationMatrix.MakeYRotation(-angle), [mid[0], 0.0, mid[1]])
+    )
 
 
 def _rgba(c) -> Rgba:
@@ -304,6 +340,7 @@ def panel_pose(params: ReviewParams) -> RigidTransform:
 # Live + recorded properties
 # --------------------------------------------------------------------------------------------
 
+
 class _Channel:
     """One drawn quantity: sent live when it changes, and keyed into Meshcat's recording.
 
@@ -313,8 +350,8 @@ class _Channel:
     """
 
     def __init__(self, send, key, tolerance: float = 1e-4):
-        self._send = send          # value → None (live)
-        self._key = key            # (animation, frame, value) → None (recording)
+        self._send = send  # value → None (live)
+        self._key = key  # (animation, frame, value) → None (recording)
         self._tol = tolerance
         self.reset()
 
@@ -324,8 +361,12 @@ class _Channel:
 
     def update(self, animation, frame, value, force=False):
         v = np.atleast_1d(np.asarray(value, dtype=float))
-        if (not force and self._last is not None and self._last.shape == v.shape
-                and np.max(np.abs(v - self._last)) <= self._tol):
+        if (
+            not force
+            and self._last is not None
+            and self._last.shape == v.shape
+            and np.max(np.abs(v - self._last)) <= self._tol
+        ):
             self._held_frame = frame
             return
         if self._held_frame is not None and self._last is not None:
@@ -359,7 +400,7 @@ class _Trail:
 
     def reset(self):
         self._points = []
-        self._pieces = []          # (path, time it expires), in order
+        self._pieces = []  # (path, time it expires), in order
         self.num_pieces = 0
 
     def add(self, animation, frame, t, point):
@@ -383,6 +424,7 @@ class _Trail:
 # --------------------------------------------------------------------------------------------
 # The system
 # --------------------------------------------------------------------------------------------
+
 
 class ReviewVisualizer(LeafSystem):
     """Draws the person, the force, the paths, κ on the tool and the κ/Ω/tank gauges in Meshcat.
@@ -414,9 +456,17 @@ class ReviewVisualizer(LeafSystem):
         prefix: root path of the drawing.
     """
 
-    def __init__(self, meshcat: Meshcat, tool_paths, tip_to_handle, tank_capacity: float,
-                 params: ReviewParams = ReviewParams(), prefix: str = REVIEW_PREFIX,
-                 hand_offset=(0.0, 0.0, 0.0), path_offset=(0.0, 0.0, 0.0)):
+    def __init__(
+        self,
+        meshcat: Meshcat,
+        tool_paths,
+        tip_to_handle,
+        tank_capacity: float,
+        params: ReviewParams = ReviewParams(),
+        prefix: str = REVIEW_PREFIX,
+        hand_offset=(0.0, 0.0, 0.0),
+        path_offset=(0.0, 0.0, 0.0),
+    ):
         super().__init__()
         if not (math.isfinite(tank_capacity) and tank_capacity > 0):
             raise ValueError(f"tank_capacity = {tank_capacity!r} is out of range: must be > 0 J")
@@ -444,15 +494,14 @@ class ReviewVisualizer(LeafSystem):
 
     # -- paths --------------------------------------------------------------------------------
     def _p(self, *parts) -> str:
-        return "/".join((self._prefix,) + parts)
+        return "/".join((self._prefix, *parts))
 
     # -- channels -----------------------------------------------------------------------------
     def _build_channels(self):
         mc = self._meshcat
         p = self._p
 
-        def prop(path, name, live_name=None, key_path=None, key_name=None, boolean=False,
-                 tol=1e-4):
+        def prop(path, name, live_name=None, key_path=None, key_name=None, boolean=False, tol=1e-4):
             live_name = live_name or name
             key_path = key_path or path
             key_name = key_name or name
@@ -462,14 +511,18 @@ class ReviewVisualizer(LeafSystem):
                     return bool(v[0] > 0.5)
                 return [float(x) for x in v]
 
-            return _Channel(lambda v: mc.SetProperty(path, live_name, convert(v)),
-                            lambda a, f, v: a.SetProperty(f, key_path, key_name, convert(v)),
-                            tolerance=tol)
+            return _Channel(
+                lambda v: mc.SetProperty(path, live_name, convert(v)),
+                lambda a, f, v: a.SetProperty(f, key_path, key_name, convert(v)),
+                tolerance=tol,
+            )
 
         def pose(path, tol=1e-5):
-            return _Channel(lambda v: mc.SetTransform(path, _pose_from_vector(v)),
-                            lambda a, f, v: a.SetTransform(f, path, _pose_from_vector(v)),
-                            tolerance=tol)
+            return _Channel(
+                lambda v: mc.SetTransform(path, _pose_from_vector(v)),
+                lambda a, f, v: a.SetTransform(f, path, _pose_from_vector(v)),
+                tolerance=tol,
+            )
 
         self._hand_pose = pose(p("hand"))
         self._hand_visible = prop(p("hand"), "visible", boolean=True)
@@ -480,11 +533,14 @@ class ReviewVisualizer(LeafSystem):
         self._head_scale = prop(p("force", "head"), "scale", tol=1e-3)
         # κ colour: the live viewer takes "color" on a node (all materials below it); the
         # recording animates the mesh's material directly.
-        self._colors = [prop(path, "color", key_path=path + "/<object>",
-                             key_name="material.color", tol=2e-3)
-                        for path in self._tool_paths + [p("panel", "kappa", "fill", "bar")]]
-        self._bars = {name: prop(p("panel", name, "fill"), "scale", tol=1e-3)
-                      for name in ("kappa", "omega", "tank")}
+        self._colors = [
+            prop(path, "color", key_path=path + "/<object>", key_name="material.color", tol=2e-3)
+            for path in [*self._tool_paths, p("panel", "kappa", "fill", "bar")]
+        ]
+        self._bars = {
+            name: prop(p("panel", name, "fill"), "scale", tol=1e-3)
+            for name in ("kappa", "omega", "tank")
+        }
         self._segments = {}
         for name in ("kappa", "omega", "tank"):
             for i in range(3):
@@ -492,23 +548,38 @@ class ReviewVisualizer(LeafSystem):
                     seg = "dp" if s == "." else s
                     path = p("panel", name, "readout", f"digit{i}", seg)
                     self._segments[(name, i, s)] = prop(path, "visible", boolean=True)
-        r, piece, dur = self._params.trail_radius, self._params.trail_piece, \
-            self._params.trail_duration
+        r, piece, dur = (
+            self._params.trail_radius,
+            self._params.trail_piece,
+            self._params.trail_duration,
+        )
         self._trails = [
             _Trail(mc, p("path", "tool"), TOOL_PATH_COLOR, r, piece, dur),
             _Trail(mc, p("path", "desired"), DESIRED_PATH_COLOR, r, piece, dur),
         ]
-        self._sliders = {"kappa": "κ automation level", "omega": "Ω common frequency [rad/s]",
-                         "tank": "tank energy [J]"}
+        self._sliders = {
+            "kappa": "κ automation level",
+            "omega": "Ω common frequency [rad/s]",
+            "tank": "tank energy [J]",
+        }
         self._slider_values = {}
         self._readouts = {}
         self._publishes = 0
         self._connections = 0
 
     def _all_channels(self):
-        return ([self._hand_pose, self._hand_visible, self._arrow_pose, self._arrow_visible,
-                 self._shaft_scale, self._head_position, self._head_scale] + self._colors
-                + list(self._bars.values()) + list(self._segments.values()))
+        return [
+            self._hand_pose,
+            self._hand_visible,
+            self._arrow_pose,
+            self._arrow_visible,
+            self._shaft_scale,
+            self._head_position,
+            self._head_scale,
+            *self._colors,
+            *list(self._bars.values()),
+            *list(self._segments.values()),
+        ]
 
     # -- events -------------------------------------------------------------------------------
     def _initialize(self, context):
@@ -533,23 +604,28 @@ class ReviewVisualizer(LeafSystem):
         mc.SetTransform(shaft, RigidTransform([0.0, 0.0, 0.5]))
         cone = self._p("force", "head", "cone")
         mc.SetObject(cone, MeshcatCone(_HEAD_LENGTH, 0.013, 0.013), _rgba(FORCE_COLOR))
-        mc.SetTransform(cone, RigidTransform(RotationMatrix.MakeXRotation(math.pi),
-                                             [0.0, 0.0, _HEAD_LENGTH]))
+        mc.SetTransform(
+            cone, RigidTransform(RotationMatrix.MakeXRotation(math.pi), [0.0, 0.0, _HEAD_LENGTH])
+        )
         mc.SetProperty(self._p("force"), "visible", False)
 
         self._draw_panel()
         for key, label in self._sliders.items():
             if label not in mc.GetSliderNames():
-                top = {"kappa": 1.0, "omega": 2.0 * prm.frequency_full_scale,
-                       "tank": self._capacity}[key]
+                top = {
+                    "kappa": 1.0,
+                    "omega": 2.0 * prm.frequency_full_scale,
+                    "tank": self._capacity,
+                }[key]
                 mc.AddSlider(label, 0.0, top, 1e-3, 0.0)
 
     def _set_camera(self):
         prm = self._params
         if prm.camera_position is not None and prm.camera_target is not None:
             self._meshcat.SetCamera(Meshcat.PerspectiveCamera(fov=prm.camera_fov))
-            self._meshcat.SetCameraPose(np.asarray(prm.camera_position, float),
-                                        np.asarray(prm.camera_target, float))
+            self._meshcat.SetCameraPose(
+                np.asarray(prm.camera_position, float), np.asarray(prm.camera_target, float)
+            )
 
     def _draw_panel(self):
         """The gauge panel: rows (κ, Ω, tank) of glyph, frame + bar, read-out, facing the camera
@@ -568,14 +644,14 @@ class ReviewVisualizer(LeafSystem):
                 _stroke_box(mc, f"{base}/glyph/{j}", a, b, _STROKE, _rgba(INK_COLOR))
             x0 = _GLYPH_SIZE + 0.03
             frame = f"{base}/frame"
-            mc.SetObject(frame, Box(_BAR_LENGTH + 0.01, 0.012, _BAR_HEIGHT + 0.01),
-                         _rgba(FRAME_COLOR))
+            mc.SetObject(
+                frame, Box(_BAR_LENGTH + 0.01, 0.012, _BAR_HEIGHT + 0.01), _rgba(FRAME_COLOR)
+            )
             mc.SetTransform(frame, RigidTransform([x0 + _BAR_LENGTH / 2, 0.0, _BAR_HEIGHT / 2]))
             fill = f"{base}/fill"
             mc.SetTransform(fill, RigidTransform([x0, 0.0, 0.0]))
             mc.SetObject(f"{fill}/bar", Box(_BAR_LENGTH, 0.016, _BAR_HEIGHT), _rgba(color))
-            mc.SetTransform(f"{fill}/bar", RigidTransform([_BAR_LENGTH / 2, 0.0,
-                                                           _BAR_HEIGHT / 2]))
+            mc.SetTransform(f"{fill}/bar", RigidTransform([_BAR_LENGTH / 2, 0.0, _BAR_HEIGHT / 2]))
             mc.SetProperty(fill, "scale", [1e-3, 1.0, 1.0])
             x_digits = x0 + _BAR_LENGTH + 0.035
             for i in range(3):
@@ -587,8 +663,7 @@ class ReviewVisualizer(LeafSystem):
                     _stroke_box(mc, f"{digit}/{s}", a, b, _STROKE, _rgba(INK_COLOR))
                     mc.SetProperty(f"{digit}/{s}", "visible", False)
                 dp = f"{digit}/dp"
-                mc.SetObject(dp, Box(_STROKE * 1.8, _STROKE * 0.6, _STROKE * 1.8),
-                             _rgba(INK_COLOR))
+                mc.SetObject(dp, Box(_STROKE * 1.8, _STROKE * 0.6, _STROKE * 1.8), _rgba(INK_COLOR))
                 gap = _DIGIT_PITCH - 0.6 * _DIGIT_SIZE
                 mc.SetTransform(dp, RigidTransform([0.6 * _DIGIT_SIZE + 0.5 * gap, 0.0, 0.0]))
                 mc.SetProperty(dp, "visible", False)
@@ -599,7 +674,7 @@ class ReviewVisualizer(LeafSystem):
         t = context.get_time()
         animation = mc.get_mutable_recording()
         frame = animation.frame(max(t, animation.start_time()))
-        force = self._publishes < 2       # the first publishes of a run always go out
+        force = self._publishes < 2  # the first publishes of a run always go out
         self._publishes += 1
 
         p = self._u_p.Eval(context)
@@ -612,7 +687,7 @@ class ReviewVisualizer(LeafSystem):
         energy = float(self._u_tank.Eval(context)[0])
 
         if (self._publishes - 1) % prm.trail_every == 0:
-            for trail, point in zip(self._trails, (p, pd)):
+            for trail, point in zip(self._trails, (p, pd), strict=False):
                 if np.all(np.isfinite(point)):
                     trail.add(animation, frame, t, point + self._path_offset)
 
@@ -628,10 +703,12 @@ class ReviewVisualizer(LeafSystem):
             head = min(1.0, length / (2.0 * _HEAD_LENGTH))
             shaft = max(length - head * _HEAD_LENGTH, 1e-4)
             R = RotationMatrix.MakeFromOneVector(f / f_norm, 2)
-            self._arrow_pose.update(animation, frame,
-                                    _pose_vector(RigidTransform(
-                                        R, p + self._tip_to_handle + self._hand_offset)),
-                                    force)
+            self._arrow_pose.update(
+                animation,
+                frame,
+                _pose_vector(RigidTransform(R, p + self._tip_to_handle + self._hand_offset)),
+                force,
+            )
             self._shaft_scale.update(animation, frame, [1.0, 1.0, shaft], force)
             self._head_position.update(animation, frame, [0.0, 0.0, shaft], force)
             self._head_scale.update(animation, frame, [head, head, head], force)
@@ -650,8 +727,9 @@ class ReviewVisualizer(LeafSystem):
                 self._readouts[name] = readout
                 for i, (lit, dp) in enumerate(readout):
                     for s in "abcdefg":
-                        self._segments[(name, i, s)].update(animation, frame,
-                                                            [float(s in lit)], force)
+                        self._segments[(name, i, s)].update(
+                            animation, frame, [float(s in lit)], force
+                        )
                     self._segments[(name, i, ".")].update(animation, frame, [float(dp)], force)
         if (self._publishes - 1) % _LIVE_ONLY_EVERY == 0:
             self._update_live_page(values)
@@ -680,8 +758,10 @@ class ReviewVisualizer(LeafSystem):
 # Diagram and files
 # --------------------------------------------------------------------------------------------
 
-def tool_visual_paths(world, visualizer_prefix: str = "visualizer",
-                      exclude=UNCOLORED_TOOL_VISUALS) -> list[str]:
+
+def tool_visual_paths(
+    world, visualizer_prefix: str = "visualizer", exclude=UNCOLORED_TOOL_VISUALS
+) -> list[str]:
     """Meshcat paths under which ``MeshcatVisualizer`` draws the tool's illustration geometry
     (``/drake/<prefix>/<frame name>/<geometry name>``, with ``::`` read as ``/``)."""
     inspector = world.scene_graph.model_inspector()
@@ -696,11 +776,24 @@ def tool_visual_paths(world, visualizer_prefix: str = "visualizer",
     return paths
 
 
-def add_review_visualization(builder, meshcat: Meshcat, world, *, tool_position,
-                             desired_position, intended_position, hand_force, grip,
-                             automation_level, common_frequency, tank_energy, tip_to_handle,
-                             tank_capacity: float, handle_axis=None,
-                             params: ReviewParams = ReviewParams()):
+def add_review_visualization(
+    builder,
+    meshcat: Meshcat,
+    world,
+    *,
+    tool_position,
+    desired_position,
+    intended_position,
+    hand_force,
+    grip,
+    automation_level,
+    common_frequency,
+    tank_energy,
+    tip_to_handle,
+    tank_capacity: float,
+    handle_axis=None,
+    params: ReviewParams = ReviewParams(),
+):
     """Add the arm's ``MeshcatVisualizer`` and a connected :class:`ReviewVisualizer`.
 
     The keyword arguments other than ``tip_to_handle``, ``tank_capacity``, ``handle_axis`` and
@@ -715,8 +808,9 @@ def add_review_visualization(builder, meshcat: Meshcat, world, *, tool_position,
         axis = np.asarray(handle_axis, dtype=float).reshape(3)
         axis /= np.linalg.norm(axis)
         if params.camera_position is not None and params.camera_target is not None:
-            toward_camera = (np.asarray(params.camera_position, float)
-                             - np.asarray(params.camera_target, float))
+            toward_camera = np.asarray(params.camera_position, float) - np.asarray(
+                params.camera_target, float
+            )
             if np.dot(axis, toward_camera) < 0:
                 axis = -axis
         hand_offset = GRIP_REACH * axis
@@ -727,13 +821,28 @@ def add_review_visualization(builder, meshcat: Meshcat, world, *, tool_position,
         path_offset = TABLE_PATH_LIFT * normal / np.linalg.norm(normal)
     vis_params = MeshcatVisualizerParams(publish_period=params.publish_period)
     MeshcatVisualizer.AddToBuilder(builder, world.scene_graph, meshcat, vis_params)
-    review = builder.AddNamedSystem("review_visualizer", ReviewVisualizer(
-        meshcat, tool_visual_paths(world, vis_params.prefix), tip_to_handle, tank_capacity,
-        params, hand_offset=hand_offset, path_offset=path_offset))
-    for name, port in (("tool_position", tool_position), ("desired_position", desired_position),
-                       ("intended_position", intended_position), ("hand_force", hand_force),
-                       ("grip", grip), ("automation_level", automation_level),
-                       ("common_frequency", common_frequency), ("tank_energy", tank_energy)):
+    review = builder.AddNamedSystem(
+        "review_visualizer",
+        ReviewVisualizer(
+            meshcat,
+            tool_visual_paths(world, vis_params.prefix),
+            tip_to_handle,
+            tank_capacity,
+            params,
+            hand_offset=hand_offset,
+            path_offset=path_offset,
+        ),
+    )
+    for name, port in (
+        ("tool_position", tool_position),
+        ("desired_position", desired_position),
+        ("intended_position", intended_position),
+        ("hand_force", hand_force),
+        ("grip", grip),
+        ("automation_level", automation_level),
+        ("common_frequency", common_frequency),
+        ("tank_energy", tank_energy),
+    ):
         builder.Connect(port, review.GetInputPort(name))
     return review
 
@@ -753,8 +862,10 @@ def resolve_host(host: str, timeout: float = HOST_RESOLVE_TIMEOUT) -> list[str]:
     import threading
 
     if not isinstance(host, str) or not host.strip():
-        raise MeshcatHostError("the host is empty (it would serve on every interface): name "
-                               "one, e.g. localhost, or 0.0.0.0 for every interface")
+        raise MeshcatHostError(
+            "the host is empty (it would serve on every interface): name "
+            "one, e.g. localhost, or 0.0.0.0 for every interface"
+        )
     result: dict = {}
 
     def lookup():
@@ -790,10 +901,13 @@ def start_meshcat(host: str = "localhost", port: int | None = None, warn=None) -
     """
     addresses = resolve_host(host)
     if not is_local(addresses):
-        message = (f"warning: Meshcat serves on {host} ({', '.join(addresses)}), which is not "
-                   "this machine only: anyone who can reach it on the network can open the page")
+        message = (
+            f"warning: Meshcat serves on {host} ({', '.join(addresses)}), which is not "
+            "this machine only: anyone who can reach it on the network can open the page"
+        )
         if warn is None:
             import sys
+
             print(message, file=sys.stderr, flush=True)
         else:
             warn(message)

@@ -39,8 +39,10 @@ class HandleForce(LeafSystem):
         self._body = arm_world.handle_body.index()
         self._point = np.asarray(arm_world.handle_point, dtype=float)
         self.DeclareAbstractOutputPort(
-            "spatial_forces", lambda: AbstractValue.Make([ExternallyAppliedSpatialForce()]),
-            self._calc)
+            "spatial_forces",
+            lambda: AbstractValue.Make([ExternallyAppliedSpatialForce()]),
+            self._calc,
+        )
         self.DeclareVectorOutputPort("force", 3, self._calc_force)
 
     def _calc(self, context, output):
@@ -84,23 +86,38 @@ class Loop:
         return data.sample_times(), data.data()
 
 
-def build_loop(*, stiffness=(0.0, 0.0, 0.0), force=None, desired_position=None,
-               desired_velocity=(0.0, 0.0, 0.0), desired_acceleration=(0.0, 0.0, 0.0),
-               force_feedforward=None, table_height=None, log_period=None,
-               time_step=1e-3, q0=None, **controller_kwargs) -> Loop:
+def build_loop(
+    *,
+    stiffness=(0.0, 0.0, 0.0),
+    force=None,
+    desired_position=None,
+    desired_velocity=(0.0, 0.0, 0.0),
+    desired_acceleration=(0.0, 0.0, 0.0),
+    force_feedforward=None,
+    table_height=None,
+    log_period=None,
+    time_step=1e-3,
+    q0=None,
+    **controller_kwargs,
+) -> Loop:
     """Arm at rest at ``q0`` (default HOME_Q) under a TankImpedanceController; every signal a
     constant or a f(t)."""
     builder = DiagramBuilder()
     world = add_arm_world(builder, time_step=time_step, table_height=table_height)
     controller = builder.AddSystem(
-        TankImpedanceController(world, time_step=time_step, **controller_kwargs))
+        TankImpedanceController(world, time_step=time_step, **controller_kwargs)
+    )
     builder.Connect(world.state_output_port(), controller.GetInputPort("robot_state"))
     builder.Connect(controller.GetOutputPort("joint_torque"), world.actuation_input_port())
     home_tip = home_tool_pose(world).translation()
     if desired_position is None:
         desired_position = home_tip
-    signals = {"desired_position": desired_position, "desired_velocity": desired_velocity,
-               "desired_acceleration": desired_acceleration, "variable_stiffness": stiffness}
+    signals = {
+        "desired_position": desired_position,
+        "desired_velocity": desired_velocity,
+        "desired_acceleration": desired_acceleration,
+        "variable_stiffness": stiffness,
+    }
     if force_feedforward is not None:
         signals["force_feedforward"] = force_feedforward
     for name, value in signals.items():
@@ -116,21 +133,25 @@ def build_loop(*, stiffness=(0.0, 0.0, 0.0), force=None, desired_position=None,
         "energy": LogVectorOutput(controller.GetOutputPort("tank_energy"), builder, period),
         "beta": LogVectorOutput(controller.GetOutputPort("stiffness_scale"), builder, period),
         "tool": LogVectorOutput(controller.GetOutputPort("tool_position"), builder, period),
-        "fallback": LogVectorOutput(controller.GetOutputPort("fallback_active"), builder,
-                                    period),
-        "damping": LogVectorOutput(controller.GetOutputPort("translational_damping"), builder,
-                                   period),
+        "fallback": LogVectorOutput(controller.GetOutputPort("fallback_active"), builder, period),
+        "damping": LogVectorOutput(
+            controller.GetOutputPort("translational_damping"), builder, period
+        ),
     }
     if force is not None:
-        fn = force if callable(force) else (lambda t, f=np.asarray(force, float): f)
+        fixed = None if callable(force) else np.asarray(force, float)
+        fn = force if fixed is None else (lambda t: fixed)
         pusher = builder.AddSystem(HandleForce(world, fn))
-        builder.Connect(pusher.GetOutputPort("spatial_forces"),
-                        world.plant.get_applied_spatial_force_input_port())
+        builder.Connect(
+            pusher.GetOutputPort("spatial_forces"),
+            world.plant.get_applied_spatial_force_input_port(),
+        )
         logs["force"] = LogVectorOutput(pusher.GetOutputPort("force"), builder, period)
     diagram = builder.Build()
     simulator = Simulator(diagram)
-    set_home_pose(world, world.plant.GetMyMutableContextFromRoot(simulator.get_mutable_context()),
-                  q0)
+    set_home_pose(
+        world, world.plant.GetMyMutableContextFromRoot(simulator.get_mutable_context()), q0
+    )
     simulator.Initialize()
     return Loop(world, controller, diagram, simulator, logs, home_tip)
 
@@ -145,12 +166,18 @@ def tool_jacobian(world, context):
     """The 6×7 spatial Jacobian [ω; v] of tool_tip in world at ``context``."""
     plant = world.plant
     return plant.CalcJacobianSpatialVelocity(
-        context, JacobianWrtVariable.kV, world.tool_frame, np.zeros(3), plant.world_frame(),
-        plant.world_frame())
+        context,
+        JacobianWrtVariable.kV,
+        world.tool_frame,
+        np.zeros(3),
+        plant.world_frame(),
+        plant.world_frame(),
+    )
 
 
-def energy_balance(loop, stiffness_fn, fixed=(0.0, 0.0, 0.0), desired_position=None,
-                   gravity_lag=False):
+def energy_balance(
+    loop, stiffness_fn, fixed=(0.0, 0.0, 0.0), desired_position=None, gravity_lag=False
+):
     """Storage, supply, dissipation and the discretisation allowance along a logged run.
 
     V = ½ q̇ᵀ M q̇ + 2 k_rot (1 − |η̃|) + ½ p̃ᵀ K_f p̃ + p_t: eq (24) (with ẋ_d = 0, ½ṽᵀΛṽ plus the
@@ -202,9 +229,10 @@ def energy_balance(loop, stiffness_fn, fixed=(0.0, 0.0, 0.0), desired_position=N
     handle = np.empty((n, 3))
     dissipation = np.empty(n)
     lag = np.empty(n)
-    damping = np.array([plant.GetJointByName(f"joint_{i}", world.arm).default_damping()
-                        for i in range(1, 8)])
-    booked = np.concatenate((energy[0, 1:], energy[0, -1:]))   # p_t matching the state at t_i
+    damping = np.array(
+        [plant.GetJointByName(f"joint_{i}", world.arm).default_damping() for i in range(1, 8)]
+    )
+    booked = np.concatenate((energy[0, 1:], energy[0, -1:]))  # p_t matching the state at t_i
     for i in range(n):
         plant.SetPositionsAndVelocities(context, X[:, i])
         M = plant.CalcMassMatrix(context)
@@ -214,21 +242,29 @@ def energy_balance(loop, stiffness_fn, fixed=(0.0, 0.0, 0.0), desired_position=N
         quat = X_WT.rotation().ToQuaternion().wxyz()
         p_d = loop.home_tip if desired_position is None else desired_position(t[i])
         e = X_WT.translation() - p_d
-        V[i] = (0.5 * v @ M @ v + 2 * params.k_rot * (1 - abs(quat @ qd))
-                + 0.5 * e @ (np.asarray(fixed) * e) + booked[i])
+        V[i] = (
+            0.5 * v @ M @ v
+            + 2 * params.k_rot * (1 - abs(quat @ qd))
+            + 0.5 * e @ (np.asarray(fixed) * e)
+            + booked[i]
+        )
         handle[i] = plant.CalcPointsPositions(
-            context, world.handle_body.body_frame(), world.handle_point,
-            plant.world_frame()).ravel()
+            context, world.handle_body.body_frame(), world.handle_point, plant.world_frame()
+        ).ravel()
         twist = J @ v
         omega, vel = twist[:3], twist[3:]
         z = X_WT.rotation().matrix()[:, 2]
         D_r = params.d_r * (np.eye(3) - np.outer(z, z)) + params.d_roll * np.outer(z, z)
         X7 = np.linalg.solve(M, J.T)
-        lam_twist = np.linalg.solve(J @ X7, twist)              # Λ ṽ
+        lam_twist = np.linalg.solve(J @ X7, twist)  # Λ ṽ
         v_null = v - X7 @ lam_twist
         V_task[i] = V[i] - 0.5 * v @ M @ v + 0.5 * twist @ lam_twist  # ½ṽᵀΛṽ instead
-        dissipation[i] = (0.5 * vel @ (d_trans[:, i] * vel) + omega @ D_r @ omega
-                          + v @ (damping * v) + params.d_null * v_null @ v_null)
+        dissipation[i] = (
+            0.5 * vel @ (d_trans[:, i] * vel)
+            + omega @ D_r @ omega
+            + v @ (damping * v)
+            + params.d_null * v_null @ v_null
+        )
         k = beta[0, i] * stiffness_fn(t[i]) + np.asarray(fixed)
         lag[i] = vel @ (k * vel) + 0.5 * params.k_rot * omega @ omega
         if gravity_lag:
@@ -239,7 +275,8 @@ def energy_balance(loop, stiffness_fn, fixed=(0.0, 0.0, 0.0), desired_position=N
             plant.SetPositions(context, q - h * v)
             g_minus = plant.CalcGravityGeneralizedForces(context)
             lag[i] += 2.0 * abs(v @ (g_plus - g_minus)) / (2 * h)
-    supply = np.concatenate(([0.0], np.cumsum(np.einsum("ij,ij->i", force.T[:-1],
-                                                        np.diff(handle, axis=0)))))
+    supply = np.concatenate(
+        ([0.0], np.cumsum(np.einsum("ij,ij->i", force.T[:-1], np.diff(handle, axis=0))))
+    )
     integrate = lambda y: np.concatenate(([0.0], np.cumsum(y[:-1]) * dt))  # noqa: E731
     return (t, V, supply, integrate(dissipation), dt * integrate(lag), energy[0], V_task)

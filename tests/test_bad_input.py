@@ -26,48 +26,91 @@ def _seg(pattern):
 
 #: (id, file contents, text the one-line message must contain)
 CASES = [
-    ("centre_out_of_reach", "duration: 5\n" + _seg("{center: [2.5, 0.0, 0.30]}"),
-     "segments[0].pattern.center = [2.5, 0.0, 0.3] is out of range: the curve reaches"),
-    ("centre_at_the_base", "duration: 5\n" + _seg("{center: [0.05, 0.0, 0.30]}"),
-     "segments[0].pattern.center = [0.05, 0.0, 0.3] is out of range"),
-    ("pattern_too_fast", "duration: 5\n" + _seg("{size: [0.1, 0.1], frequency: 20}"),
-     "segments[0].pattern.frequency = 20.0 is out of range: the intended curve's peak speed is "
-     "2.00 m/s"),
-    ("k_rot_unstable", "duration: 5\ntask: {impedance: {k_rot: 1.0e+4}}\n" + SEG,
-     "task.impedance.k_rot = 10000.0 is out of range: the sampled control loop (S1)"),
-    ("d_p_unstable", "duration: 5\ntask: {impedance: {d_p: 1.0e+4}}\n" + SEG,
-     "task.impedance.d_p = 10000.0 is out of range: the sampled control loop (S1)"),
-    ("time_step_unstable", "duration: 5\ntask: {time_step: 0.005}\n" + SEG,
-     "task.time_step = 0.005 is out of range: the sampled control loop (S1)"),
-    ("operator_stiffness_unstable", "duration: 5\noperator: {stiffness: 1e9}\n" + SEG,
-     "operator.stiffness = 1000000000.0 is out of range: the sampled control loop (S1)"),
-    ("table_above_the_tool", "duration: 5\ntable: {height: 0.5}\n" + SEG,
-     "table.height = 0.5 is out of range: the tool tip at the home pose is 297.7 mm below the "
-     "table top"),
-    ("wiping_table_out_of_reach",
-     "duration: 5\ntask: {force_controlled_axis: z}\ntable: {height: 0.1}\n"
-     + _seg("{shape: ellipse, center: [0.55, 0.0, 0.1], size: [0.06, 0.03]}"),
-     "table.height = 0.1 is out of range: the tool tip at the home pose is 102.3 mm above the "
-     "surface; for force-controlled wiping"),
-    ("wiping_set_point_unreachable",
-     "duration: 5\ntask: {force_controlled_axis: z, force_control: {set_point: 500, ramp_time: 0}}"
-     "\ntable: {height: 0.19}\n"
-     + _seg("{shape: ellipse, center: [0.55, 0.0, 0.184], size: [0.06, 0.03]}"),
-     "task.force_control.set_point = 500.0 is out of range: must be < max_force = 30.0"),
-    ("learning_rate_diverges", "duration: 5\ntask: {oscillators: {learning_rate: 1e4}}\n" + SEG,
-     "task.oscillators.learning_rate = 10000.0 is out of range: the learning step"),
-    ("duplicate_key", "duration: 5\nduration: 6\n" + SEG,
-     "duration is given twice (lines 1 and 2)"),
-    ("duplicate_nested_key", "task: {time_step: 0.001, time_step: 0.002}\n" + SEG,
-     "task.time_step is given twice"),
+    (
+        "centre_out_of_reach",
+        "duration: 5\n" + _seg("{center: [2.5, 0.0, 0.30]}"),
+        "segments[0].pattern.center = [2.5, 0.0, 0.3] is out of range: the curve reaches",
+    ),
+    (
+        "centre_at_the_base",
+        "duration: 5\n" + _seg("{center: [0.05, 0.0, 0.30]}"),
+        "segments[0].pattern.center = [0.05, 0.0, 0.3] is out of range",
+    ),
+    (
+        "pattern_too_fast",
+        "duration: 5\n" + _seg("{size: [0.1, 0.1], frequency: 20}"),
+        "segments[0].pattern.frequency = 20.0 is out of range: the intended curve's peak speed is "
+        "2.00 m/s",
+    ),
+    (
+        "k_rot_unstable",
+        "duration: 5\ntask: {impedance: {k_rot: 1.0e+4}}\n" + SEG,
+        "task.impedance.k_rot = 10000.0 is out of range: the sampled control loop (S1)",
+    ),
+    (
+        "d_p_unstable",
+        "duration: 5\ntask: {impedance: {d_p: 1.0e+4}}\n" + SEG,
+        "task.impedance.d_p = 10000.0 is out of range: the sampled control loop (S1)",
+    ),
+    (
+        "time_step_unstable",
+        "duration: 5\ntask: {time_step: 0.005}\n" + SEG,
+        "task.time_step = 0.005 is out of range: the sampled control loop (S1)",
+    ),
+    (
+        "operator_stiffness_unstable",
+        "duration: 5\noperator: {stiffness: 1e9}\n" + SEG,
+        "operator.stiffness = 1000000000.0 is out of range: the sampled control loop (S1)",
+    ),
+    (
+        "table_above_the_tool",
+        "duration: 5\ntable: {height: 0.5}\n" + SEG,
+        "table.height = 0.5 is out of range: the tool tip at the home pose is 297.7 mm below the "
+        "table top",
+    ),
+    (
+        "wiping_table_out_of_reach",
+        "duration: 5\ntask: {force_controlled_axis: z}\ntable: {height: 0.1}\n"
+        + _seg("{shape: ellipse, center: [0.55, 0.0, 0.1], size: [0.06, 0.03]}"),
+        "table.height = 0.1 is out of range: the tool tip at the home pose is 102.3 mm above the "
+        "surface; for force-controlled wiping",
+    ),
+    (
+        "wiping_set_point_unreachable",
+        "duration: 5\ntask: {force_controlled_axis: z,"
+        " force_control: {set_point: 500, ramp_time: 0}}"
+        "\ntable: {height: 0.19}\n"
+        + _seg("{shape: ellipse, center: [0.55, 0.0, 0.184], size: [0.06, 0.03]}"),
+        "task.force_control.set_point = 500.0 is out of range: must be < max_force = 30.0",
+    ),
+    (
+        "learning_rate_diverges",
+        "duration: 5\ntask: {oscillators: {learning_rate: 1e4}}\n" + SEG,
+        "task.oscillators.learning_rate = 10000.0 is out of range: the learning step",
+    ),
+    (
+        "duplicate_key",
+        "duration: 5\nduration: 6\n" + SEG,
+        "duration is given twice (lines 1 and 2)",
+    ),
+    (
+        "duplicate_nested_key",
+        "task: {time_step: 0.001, time_step: 0.002}\n" + SEG,
+        "task.time_step is given twice",
+    ),
     ("octal", "duration: 010\n" + SEG, "duration = 010 is invalid: a leading zero"),
     ("octal_0o", "duration: 0o10\n" + SEG, "duration = 0o10 is invalid: octal numbers"),
     ("sexagesimal", "duration: 1:30\n" + SEG, "duration = 1:30 is invalid: a sexagesimal"),
-    ("huge_duration", "duration: 1.0e+308\n" + SEG,
-     "duration = 1e+308 is out of range: must be <= 1800 s"),
-    ("too_many_segments",
-     "duration: 100\nsegments:\n" + "".join(f"  - start: {i}\n" for i in range(10000)),
-     "segments is invalid: 10000 segments, at most 100"),
+    (
+        "huge_duration",
+        "duration: 1.0e+308\n" + SEG,
+        "duration = 1e+308 is out of range: must be <= 1800 s",
+    ),
+    (
+        "too_many_segments",
+        "duration: 100\nsegments:\n" + "".join(f"  - start: {i}\n" for i in range(10000)),
+        "segments is invalid: 10000 segments, at most 100",
+    ),
 ]
 
 
@@ -92,19 +135,21 @@ def test_refused_before_simulating_with_one_line(tmp_path, capsys, content, expe
     assert len(lines) == 1, err
     assert lines[0].startswith(f"error: {tmp_path / 'bad.yaml'}: "), lines[0]
     assert expected in lines[0], lines[0]
-    assert not out.exists()                   # nothing created: refused before anything
+    assert not out.exists()  # nothing created: refused before anything
     assert time.perf_counter() - start < 10.0  # (the 10 000 segments: refused, not loaded)
 
 
 def test_a_file_that_is_not_utf8_gets_a_message(tmp_path, capsys):
     code, err, _ = _run_cli(tmp_path, b"duration: 5\xff\nsegments:\n  - start: 0\n", capsys)
     assert code == 2
-    assert err.strip().endswith("not UTF-8 text (byte 0xff at offset 11): a scenario is a YAML "
-                                "text file, save it as UTF-8")
+    assert err.strip().endswith(
+        "not UTF-8 text (byte 0xff at offset 11): a scenario is a YAML text file, save it as UTF-8"
+    )
 
 
-@pytest.mark.parametrize("text,value", [("1e-3", 1e-3), ("1.5e3", 1500.0), ("2E1", 20.0),
-                                        ("1.0e+2", 100.0), (".5", 0.5)])
+@pytest.mark.parametrize(
+    "text,value", [("1e-3", 1e-3), ("1.5e3", 1500.0), ("2E1", 20.0), ("1.0e+2", 100.0), (".5", 0.5)]
+)
 def test_yaml_1_2_numbers_are_numbers(text, value):
     scenario = load_scenario_text(f"duration: {text}\n" + SEG.replace("start: 0", "start: 0"))
     assert scenario.duration == pytest.approx(value)
@@ -123,10 +168,18 @@ def test_the_sampled_loop_is_stable_at_the_defaults_and_the_bound_is_where_simul
     world = add_arm_world(DiagramBuilder())
     fig = loop_figures(world, HOME_Q, 1e-3, ImpedanceParams(), OperatorParams())
     assert fig["spectral_radius"] < 1.0 and fig["damping_rate"] < 2.0
-    assert loop_figures(world, HOME_Q, 1e-3, ImpedanceParams(d_p=500.0),
-                        OperatorParams())["spectral_radius"] < 1.0
-    assert loop_figures(world, HOME_Q, 1e-3, ImpedanceParams(d_p=2000.0),
-                        OperatorParams())["spectral_radius"] > 1.0
+    assert (
+        loop_figures(world, HOME_Q, 1e-3, ImpedanceParams(d_p=500.0), OperatorParams())[
+            "spectral_radius"
+        ]
+        < 1.0
+    )
+    assert (
+        loop_figures(world, HOME_Q, 1e-3, ImpedanceParams(d_p=2000.0), OperatorParams())[
+            "spectral_radius"
+        ]
+        > 1.0
+    )
     # The damper alone: q̇⁺ = (1 − ρ_d) q̇, so the damping rate is linear in d and dt.
     doubled = loop_figures(world, HOME_Q, 2e-3, ImpedanceParams(), OperatorParams())
     assert doubled["damping_rate"] == pytest.approx(2 * fig["damping_rate"])
@@ -150,7 +203,7 @@ def test_the_reach_is_the_elbow_triangle_of_the_fact_sheet():
     d_min, d_max = geo.reach()
     # A4 at its 120° limit: d² = a² + b² − ab; the 30° bend: d² = a² + b² + √3 ab.
     assert d_min == pytest.approx((0.16 + 0.1521 - 0.156) ** 0.5)
-    assert d_max == pytest.approx((0.16 + 0.1521 + 3 ** 0.5 * 0.156) ** 0.5)
+    assert d_max == pytest.approx((0.16 + 0.1521 + 3**0.5 * 0.156) ** 0.5)
     # The home pose itself is inside.
     d_home = float(((geo.tip + geo.wrist_from_tip - geo.shoulder) ** 2).sum() ** 0.5)
     assert d_min < d_home < d_max

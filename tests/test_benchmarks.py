@@ -9,22 +9,34 @@ import sys
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
-KEYS = ("free_space_ratio", "contact_ratio", "tick_median_us", "tick_p99_us", "n_scaling_ratio",
-        "dmp_vs_pydmps_ratio", "dmp_reproduction_vs_pydmps_ratio")
+KEYS = (
+    "free_space_ratio",
+    "contact_ratio",
+    "tick_median_us",
+    "tick_p99_us",
+    "n_scaling_ratio",
+    "dmp_vs_pydmps_ratio",
+    "dmp_reproduction_vs_pydmps_ratio",
+)
 
 
 def test_quick_benchmark_writes_its_figures(tmp_path):
     out = tmp_path / "figures.json"
-    proc = subprocess.run([sys.executable, str(ROOT / "benchmarks" / "run.py"), "--quick",
-                           "--json", str(out)], cwd=ROOT, capture_output=True, text=True,
-                          timeout=900)
+    proc = subprocess.run(
+        [sys.executable, str(ROOT / "benchmarks" / "run.py"), "--quick", "--json", str(out)],
+        cwd=ROOT,
+        capture_output=True,
+        text=True,
+        timeout=900,
+    )
     assert proc.returncode == 0, proc.stdout + proc.stderr
     assert "| free space |" in proc.stdout
     figures = json.loads(out.read_text())
     try:
         import pydmps  # noqa: F401
+
         optional = ()
-    except ImportError:      # the peer row is skipped without the 'bench' extra
+    except ImportError:  # the peer row is skipped without the 'bench' extra
         optional = ("dmp_vs_pydmps_ratio", "dmp_reproduction_vs_pydmps_ratio")
         assert "skipped: pydmps is not installed" in proc.stdout
     for key in KEYS:
@@ -33,5 +45,4 @@ def test_quick_benchmark_writes_its_figures(tmp_path):
         if key in optional:
             assert value is None
             continue
-        assert isinstance(value, (int, float)) and math.isfinite(value) and value > 0, \
-            (key, value)
+        assert isinstance(value, (int, float)) and math.isfinite(value) and value > 0, (key, value)

@@ -8,9 +8,16 @@ from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import DiagramBuilder, LeafSystem
 from pydrake.systems.primitives import ConstantVectorSource, LogVectorOutput
 
-from pa_drake.learning.dmp import (PeriodicDmp, basis_centres, basis_coefficients,
-                                   basis_functions, forcing_term, rls_update, shape_target,
-                                   transformation_step)
+from pa_drake.learning.dmp import (
+    PeriodicDmp,
+    basis_centres,
+    basis_coefficients,
+    basis_functions,
+    forcing_term,
+    rls_update,
+    shape_target,
+    transformation_step,
+)
 from pa_drake.params import DmpParams
 
 DT = 1e-3
@@ -30,10 +37,12 @@ class Demonstration(LeafSystem):
         super().__init__()
         self._t_stop = t_stop
         for name, order in (("p", 0), ("v", 1), ("a", 2)):
-            self.DeclareVectorOutputPort(name, 2, lambda c, o, k=order: o.SetFromVector(
-                self._signal(c.get_time(), k)))
-        self.DeclareVectorOutputPort("kappa", 1, lambda c, o: o.SetFromVector(
-            [0.0 if self._learning(c.get_time()) else 1.0]))
+            self.DeclareVectorOutputPort(
+                name, 2, lambda c, o, k=order: o.SetFromVector(self._signal(c.get_time(), k))
+            )
+        self.DeclareVectorOutputPort(
+            "kappa", 1, lambda c, o: o.SetFromVector([0.0 if self._learning(c.get_time()) else 1.0])
+        )
 
     def _learning(self, t):
         return t < self._t_stop - 0.5 * DT
@@ -47,15 +56,16 @@ class Demonstration(LeafSystem):
             return CENTRE + RADIUS * np.array([c, s])
         if order == 1:
             return RADIUS * OMEGA * np.array([-s, c])
-        return -RADIUS * OMEGA ** 2 * np.array([c, s])
+        return -RADIUS * OMEGA**2 * np.array([c, s])
 
 
 def circle(phase):
     return CENTRE[:, None] + RADIUS * np.vstack([np.cos(phase), np.sin(phase)])
 
 
-def learn_then_roll_out(t_stop, t_final, params=DmpParams()):
+def learn_then_roll_out(t_stop, t_final, params=None):
     """Learn the circle with κ = 0 until t_stop (true Ω, true anchor), then κ = 1 and no input."""
+    params = DmpParams() if params is None else params
     b = DiagramBuilder()
     demo = b.AddSystem(Demonstration(t_stop))
     dmp = b.AddSystem(PeriodicDmp(2, params, DT))
@@ -71,7 +81,7 @@ def learn_then_roll_out(t_stop, t_final, params=DmpParams()):
     logs = {n: LogVectorOutput(dmp.GetOutputPort(n), b, DT) for n in names}
     sim = Simulator(b.Build())
     ctx = dmp.GetMyMutableContextFromRoot(sim.get_mutable_context())
-    dmp.set_initial_position(ctx, circle(0.0)[:, 0])          # p_d(0) = p(0)
+    dmp.set_initial_position(ctx, circle(0.0)[:, 0])  # p_d(0) = p(0)
     sim.AdvanceTo(t_stop)
     weights_at_stop = dmp.weights(ctx)
     sim.AdvanceTo(t_final)
@@ -86,50 +96,51 @@ def learn_then_roll_out(t_stop, t_final, params=DmpParams()):
 @pytest.fixture(scope="module")
 def rollout():
     period = 2 * math.pi / OMEGA
-    t_stop = 8.0                                    # ≈ 3 demonstrated periods
-    return (t_stop, period) + learn_then_roll_out(t_stop, t_stop + 2 * period)
+    t_stop = 8.0  # ≈ 3 demonstrated periods
+    return (t_stop, period, *learn_then_roll_out(t_stop, t_stop + 2 * period))
 
 
 def test_rollout_reproduces_the_circle(rollout):
-    t_stop, period, dmp, ctx, out, _ = rollout
+    t_stop, period, _dmp, _ctx, out, _ = rollout
     t = out["t"]
     sel = (t > t_stop) & (t <= t_stop + 2 * period - DT)
     err = np.linalg.norm(out["desired_position"][:, sel] - circle(OMEGA * t[sel]), axis=0)
-    assert np.sqrt(np.mean(err ** 2)) < 2e-3
+    assert np.sqrt(np.mean(err**2)) < 2e-3
     assert np.all(np.isfinite(out["desired_position"]))
 
 
 def test_rollout_velocity_and_acceleration(rollout):
-    t_stop, period, dmp, ctx, out, _ = rollout
+    t_stop, period, _dmp, _ctx, out, _ = rollout
     t = out["t"]
     sel = (t > t_stop + 0.5) & (t <= t_stop + 2 * period - DT)
     ph = OMEGA * t[sel]
     v_ref = RADIUS * OMEGA * np.vstack([-np.sin(ph), np.cos(ph)])
     v_err = np.linalg.norm(out["desired_velocity"][:, sel] - v_ref, axis=0)
-    assert np.sqrt(np.mean(v_err ** 2)) < 0.1 * RADIUS * OMEGA
+    assert np.sqrt(np.mean(v_err**2)) < 0.1 * RADIUS * OMEGA
     # ṗ_d and p̈_d are consistent: p̈_d is the time derivative of ṗ_d, ṗ_d that of p_d.
     acc_fd = np.gradient(out["desired_velocity"], t, axis=1)[:, sel]
     a_err = np.linalg.norm(out["desired_acceleration"][:, sel] - acc_fd, axis=0)
-    assert np.sqrt(np.mean(a_err ** 2)) < 0.02 * RADIUS * OMEGA ** 2
+    assert np.sqrt(np.mean(a_err**2)) < 0.02 * RADIUS * OMEGA**2
     vel_fd = np.gradient(out["desired_position"], t, axis=1)[:, sel]
     dv = np.linalg.norm(out["desired_velocity"][:, sel] - vel_fd, axis=0)
-    assert np.sqrt(np.mean(dv ** 2)) < 0.01 * RADIUS * OMEGA
+    assert np.sqrt(np.mean(dv**2)) < 0.01 * RADIUS * OMEGA
 
 
 def test_weights_do_not_move_at_full_automation(rollout):
-    t_stop, period, dmp, ctx, out, weights_at_stop = rollout
-    assert np.abs(weights_at_stop).max() > 1.0           # something was learned (f_d ≈ 5 m)
+    t_stop, _period, dmp, ctx, out, weights_at_stop = rollout
+    assert np.abs(weights_at_stop).max() > 1.0  # something was learned (f_d ≈ 5 m)
     np.testing.assert_array_equal(dmp.weights(ctx), weights_at_stop)
     t = out["t"]
     logged = out["weights"][:, t >= t_stop]
-    np.testing.assert_array_equal(logged, np.repeat(weights_at_stop.reshape(-1, 1),
-                                                    logged.shape[1], axis=1))
+    np.testing.assert_array_equal(
+        logged, np.repeat(weights_at_stop.reshape(-1, 1), logged.shape[1], axis=1)
+    )
 
 
 def test_phase_advances_at_the_common_frequency(rollout):
     _, _, _, _, out, _ = rollout
     t = out["t"]
-    grid = np.abs(t / DT - np.round(t / DT)) < 1e-6       # the last log sample is off the grid
+    grid = np.abs(t / DT - np.round(t / DT)) < 1e-6  # the last log sample is off the grid
     phase = out["phase"][0, grid]
     assert np.all((phase >= 0.0) & (phase <= 2 * math.pi))
     wrapped = np.angle(np.exp(1j * (phase - OMEGA * t[grid])))
@@ -139,7 +150,7 @@ def test_phase_advances_at_the_common_frequency(rollout):
 def test_learned_weights_approximate_the_shape_target(rollout):
     # w_j should approach the kernel-weighted average of f_d (eq 18) around c_j; for the circle
     # f_d(Φ) = R (a_y β_y − 1) cos Φ − R a_y sin Φ in x.
-    _, _, dmp, ctx, _, weights = rollout
+    _, _, dmp, _ctx, _, weights = rollout
     p = DmpParams()
     c = dmp.centres
     fd_x = RADIUS * (p.alpha_y * p.beta_y - 1) * np.cos(c) - RADIUS * p.alpha_y * np.sin(c)
@@ -164,7 +175,8 @@ def test_anchor_attracts_with_the_critically_damped_response():
         sim.AdvanceTo(t)
         expected = 0.1 + 0.2 * (1 + s * t) * math.exp(-s * t)
         assert dmp.GetOutputPort("desired_position").Eval(ctx)[0] == pytest.approx(
-            expected, abs=0.01 * 0.2)
+            expected, abs=0.01 * 0.2
+        )
 
 
 def test_forgetting_is_rescaled_to_the_time_step():
@@ -181,9 +193,9 @@ def test_forgetting_is_rescaled_to_the_time_step():
         dmp.GetInputPort("automation_level").FixValue(ctx, [1.0])
         for name in ("measured_position", "measured_velocity", "measured_acceleration"):
             dmp.GetInputPort(name).FixValue(ctx, [0.0])
-        sim.AdvanceTo(0.2 - 0.5 * dt)                       # updates at t = 0, dt, …, 0.2 − dt
-        opposite = dmp.num_basis // 2                        # centre at π, the phase stays < 0.2
-        assert dmp.covariance(ctx)[opposite] == pytest.approx(lam ** -200, rel=1e-9)
+        sim.AdvanceTo(0.2 - 0.5 * dt)  # updates at t = 0, dt, …, 0.2 − dt
+        opposite = dmp.num_basis // 2  # centre at π, the phase stays < 0.2
+        assert dmp.covariance(ctx)[opposite] == pytest.approx(lam**-200, rel=1e-9)
 
 
 def test_forgetting_per_period_of_phase_is_independent_of_the_frequency():
@@ -195,18 +207,25 @@ def test_forgetting_per_period_of_phase_is_independent_of_the_frequency():
         params = DmpParams(forgetting_basis="phase", forgetting_per_period=lam_phi)
         dmp = PeriodicDmp(1, params, DT)
         assert dmp.forgetting_per_step(omega) == pytest.approx(
-            lam_phi ** (omega * DT / (2 * math.pi)), rel=1e-12)
+            lam_phi ** (omega * DT / (2 * math.pi)), rel=1e-12
+        )
         sim = Simulator(dmp)
         ctx = sim.get_mutable_context()
-        for name, v in {"common_frequency": [omega], "anchor": [0.0], "automation_level": [1.0],
-                        "measured_position": [0.0], "measured_velocity": [0.0],
-                        "measured_acceleration": [0.0]}.items():
+        for name, v in {
+            "common_frequency": [omega],
+            "anchor": [0.0],
+            "automation_level": [1.0],
+            "measured_position": [0.0],
+            "measured_velocity": [0.0],
+            "measured_acceleration": [0.0],
+        }.items():
             dmp.GetInputPort(name).FixValue(ctx, v)
         ticks = round(delta / (omega * DT))
         sim.AdvanceTo((ticks - 0.5) * DT)
-        opposite = dmp.num_basis // 2                        # centre at π, the phase stays < 0.6
+        opposite = dmp.num_basis // 2  # centre at π, the phase stays < 0.6
         assert dmp.covariance(ctx)[opposite] == pytest.approx(
-            lam_phi ** (-ticks * omega * DT / (2 * math.pi)), rel=1e-9)
+            lam_phi ** (-ticks * omega * DT / (2 * math.pi)), rel=1e-9
+        )
 
 
 def test_partial_automation_slows_learning():
@@ -216,9 +235,14 @@ def test_partial_automation_slows_learning():
     for kappa in (0.0, 0.6, 1.0):
         dmp = PeriodicDmp(1, DmpParams(), DT, initial_position=[0.2])
         ctx = dmp.CreateDefaultContext()
-        values = {"common_frequency": [2.0], "anchor": [0.1], "automation_level": [kappa],
-                  "measured_position": [0.15], "measured_velocity": [0.3],
-                  "measured_acceleration": [-0.4]}
+        values = {
+            "common_frequency": [2.0],
+            "anchor": [0.1],
+            "automation_level": [kappa],
+            "measured_position": [0.15],
+            "measured_velocity": [0.3],
+            "measured_acceleration": [-0.4],
+        }
         for name, v in values.items():
             dmp.GetInputPort(name).FixValue(ctx, v)
         simulator = Simulator(dmp, ctx)
@@ -245,42 +269,71 @@ def test_first_tick_matches_the_core_functions():
     internal = ctx.get_discrete_state(dmp.state_group("internal")).value().copy()
     phase0 = 0.7
     psi0 = basis_functions(phase0, dmp.centres, dmp.width)
-    internal[2:4] = forcing_term(w0, psi0)           # keep the derived entries consistent
-    internal[4 + 12:] = psi0                         # layout [z, f, P, Ψ]
+    internal[2:4] = forcing_term(w0, psi0)  # keep the derived entries consistent
+    internal[4 + 12 :] = psi0  # layout [z, f, P, Ψ]
     ctx.get_mutable_discrete_state(dmp.state_group("internal")).SetFromVector(internal)
     ctx.get_mutable_discrete_state(dmp.state_group("phase")).SetFromVector([phase0])
-    g, om, p, v, a = np.array([0.3, 0.1]), 2.2, np.array([0.32, 0.1]), np.array([0.1, -0.2]), \
-        np.array([-0.3, 0.05])
-    for name, val in {"common_frequency": [om], "anchor": g, "automation_level": [0.25],
-                      "measured_position": p, "measured_velocity": v,
-                      "measured_acceleration": a}.items():
+    g, om, p, v, a = (
+        np.array([0.3, 0.1]),
+        2.2,
+        np.array([0.32, 0.1]),
+        np.array([0.1, -0.2]),
+        np.array([-0.3, 0.05]),
+    )
+    for name, val in {
+        "common_frequency": [om],
+        "anchor": g,
+        "automation_level": [0.25],
+        "measured_position": p,
+        "measured_velocity": v,
+        "measured_acceleration": a,
+    }.items():
         dmp.GetInputPort(name).FixValue(ctx, val)
     Simulator(dmp, ctx).AdvanceTo(0.5 * DT)
-    pd1, z1 = transformation_step(np.array([0.31, 0.12]), np.zeros(2), g, forcing_term(w0, psi0),
-                                  om, DT, params.alpha_y, params.beta_y)
+    pd1, z1 = transformation_step(
+        np.array([0.31, 0.12]),
+        np.zeros(2),
+        g,
+        forcing_term(w0, psi0),
+        om,
+        DT,
+        params.alpha_y,
+        params.beta_y,
+    )
     np.testing.assert_allclose(dmp.GetOutputPort("desired_position").Eval(ctx), pd1, rtol=1e-13)
-    np.testing.assert_allclose(dmp.GetOutputPort("desired_velocity").Eval(ctx), om * z1,
-                               rtol=1e-12)
+    np.testing.assert_allclose(dmp.GetOutputPort("desired_velocity").Eval(ctx), om * z1, rtol=1e-12)
     assert dmp.GetOutputPort("phase").Eval(ctx)[0] == pytest.approx(phase0 + DT * om, rel=1e-14)
     w1, cov1 = w0.copy(), np.ones(12)
-    rls_update(w1, cov1, psi0, shape_target(p, v, a, g, om, params.alpha_y, params.beta_y),
-               0.75, dmp.forgetting_per_step(om))
+    rls_update(
+        w1,
+        cov1,
+        psi0,
+        shape_target(p, v, a, g, om, params.alpha_y, params.beta_y),
+        0.75,
+        dmp.forgetting_per_step(om),
+    )
     np.testing.assert_allclose(dmp.weights(ctx), w1, rtol=1e-12)
     np.testing.assert_allclose(dmp.covariance(ctx), cov1, rtol=1e-12)
     # p̈_d = Ω ż at the new state (eq 12 with Ψ at the new phase and the new weights).
     f1 = forcing_term(w1, basis_functions(phase0 + DT * om, dmp.centres, dmp.width))
     zdot = om * (params.alpha_y * (params.beta_y * (g - pd1) - z1) + f1)
-    np.testing.assert_allclose(dmp.GetOutputPort("desired_acceleration").Eval(ctx), om * zdot,
-                               rtol=1e-9)
+    np.testing.assert_allclose(
+        dmp.GetOutputPort("desired_acceleration").Eval(ctx), om * zdot, rtol=1e-9
+    )
 
 
 def test_non_positive_frequency_holds_the_primitive():
     dmp = PeriodicDmp(2, DmpParams(), DT, initial_position=[0.3, 0.2])
     sim = Simulator(dmp)
     ctx = sim.get_mutable_context()
-    for name, v in {"common_frequency": [math.nan], "anchor": [0.0, 0.0],
-                    "automation_level": [0.0], "measured_position": [0.0, 0.0],
-                    "measured_velocity": [0.0, 0.0], "measured_acceleration": [0.0, 0.0]}.items():
+    for name, v in {
+        "common_frequency": [math.nan],
+        "anchor": [0.0, 0.0],
+        "automation_level": [0.0],
+        "measured_position": [0.0, 0.0],
+        "measured_velocity": [0.0, 0.0],
+        "measured_acceleration": [0.0, 0.0],
+    }.items():
         dmp.GetInputPort(name).FixValue(ctx, v)
     sim.AdvanceTo(0.5)
     np.testing.assert_array_equal(dmp.GetOutputPort("desired_position").Eval(ctx), [0.3, 0.2])
@@ -318,8 +371,7 @@ def test_set_initial_position():
     ctx = dmp.CreateDefaultContext()
     np.testing.assert_array_equal(dmp.GetOutputPort("desired_position").Eval(ctx), [1, 2, 3])
     dmp.set_initial_position(ctx, [0.4, 0.5, 0.6])
-    np.testing.assert_array_equal(dmp.GetOutputPort("desired_position").Eval(ctx),
-                                  [0.4, 0.5, 0.6])
+    np.testing.assert_array_equal(dmp.GetOutputPort("desired_position").Eval(ctx), [0.4, 0.5, 0.6])
     np.testing.assert_array_equal(dmp.GetOutputPort("desired_velocity").Eval(ctx), 0.0)
     assert dmp.GetOutputPort("weights").size() == 3 * dmp.num_basis
     with pytest.raises(ValueError, match="p0"):
@@ -338,12 +390,21 @@ def test_two_contexts_are_independent():
     finals = []
     for _ in range(2):
         ctx = dmp.CreateDefaultContext()
-        for name, v in {"common_frequency": [3.0], "anchor": [0.2], "automation_level": [0.2],
-                        "measured_position": [0.25], "measured_velocity": [0.1],
-                        "measured_acceleration": [0.0]}.items():
+        for name, v in {
+            "common_frequency": [3.0],
+            "anchor": [0.2],
+            "automation_level": [0.2],
+            "measured_position": [0.25],
+            "measured_velocity": [0.1],
+            "measured_acceleration": [0.0],
+        }.items():
             dmp.GetInputPort(name).FixValue(ctx, v)
         Simulator(dmp, ctx).AdvanceTo(0.3)
-        finals.append([ctx.get_discrete_state(i).value().copy()
-                       for i in range(ctx.num_discrete_state_groups())])
-    for a, b in zip(*finals):
+        finals.append(
+            [
+                ctx.get_discrete_state(i).value().copy()
+                for i in range(ctx.num_discrete_state_groups())
+            ]
+        )
+    for a, b in zip(*finals, strict=False):
         np.testing.assert_array_equal(a, b)

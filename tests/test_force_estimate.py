@@ -19,17 +19,21 @@ def _run(force_fn, t_final, stiffness=2500.0, table_height=None):
     builder.Connect(world.state_output_port(), ctrl.GetInputPort("robot_state"))
     builder.Connect(ctrl.GetOutputPort("joint_torque"), world.actuation_input_port())
     tip = home_tool_pose(world).translation()
-    for name, value in [("desired_position", tip), ("desired_velocity", np.zeros(3)),
-                        ("desired_acceleration", np.zeros(3)),
-                        ("variable_stiffness", np.full(3, stiffness))]:
+    for name, value in [
+        ("desired_position", tip),
+        ("desired_velocity", np.zeros(3)),
+        ("desired_acceleration", np.zeros(3)),
+        ("variable_stiffness", np.full(3, stiffness)),
+    ]:
         src = builder.AddSystem(ConstantVectorSource(np.asarray(value, float)))
         builder.Connect(src.get_output_port(), ctrl.GetInputPort(name))
     est = builder.AddSystem(ExternalForceEstimator(world.plant, world.arm, world.tool_frame))
     builder.Connect(world.state_output_port(), est.GetInputPort("robot_state"))
     builder.Connect(ctrl.GetOutputPort("joint_torque"), est.GetInputPort("joint_torque"))
     push = builder.AddSystem(HandleForce(world, force_fn))
-    builder.Connect(push.GetOutputPort("spatial_forces"),
-                    world.plant.get_applied_spatial_force_input_port())
+    builder.Connect(
+        push.GetOutputPort("spatial_forces"), world.plant.get_applied_spatial_force_input_port()
+    )
     log_est = LogVectorOutput(est.GetOutputPort("external_force"), builder, 1e-3)
     log_true = LogVectorOutput(push.GetOutputPort("force"), builder, 1e-3)
     diagram = builder.Build()
@@ -45,7 +49,7 @@ def _run(force_fn, t_final, stiffness=2500.0, table_height=None):
 def test_constant_force_is_recovered(axis):
     f = np.zeros(3)
     f[axis] = 10.0
-    t, est, _ = _run(lambda t: f, 1.5)
+    _t, est, _ = _run(lambda t: f, 1.5)
     np.testing.assert_allclose(est[-1], f, atol=0.1)  # 1 % of 10 N
 
 
@@ -62,7 +66,7 @@ def test_slow_sinusoidal_force_is_tracked():
     t, est, true = _run(fn, 4.0, stiffness=500.0)
     m = t > 0.5
     err = est[m] - true[m]
-    assert np.sqrt(np.mean(err ** 2)) < 0.15
+    assert np.sqrt(np.mean(err**2)) < 0.15
 
 
 def test_cartesian_force_inverts_the_jacobian_transpose():
@@ -81,23 +85,32 @@ def test_controller_estimate_is_the_estimator_bit_for_bit():
     builder.Connect(world.state_output_port(), ctrl.GetInputPort("robot_state"))
     builder.Connect(ctrl.GetOutputPort("joint_torque"), world.actuation_input_port())
     tip = home_tool_pose(world).translation()
-    for name, value in [("desired_position", tip), ("desired_velocity", np.zeros(3)),
-                        ("desired_acceleration", np.zeros(3)),
-                        ("variable_stiffness", np.full(3, 500.0))]:
+    for name, value in [
+        ("desired_position", tip),
+        ("desired_velocity", np.zeros(3)),
+        ("desired_acceleration", np.zeros(3)),
+        ("variable_stiffness", np.full(3, 500.0)),
+    ]:
         src = builder.AddSystem(ConstantVectorSource(np.asarray(value, float)))
         builder.Connect(src.get_output_port(), ctrl.GetInputPort(name))
     est = builder.AddSystem(ExternalForceEstimator(world.plant, world.arm, world.tool_frame))
     builder.Connect(world.state_output_port(), est.GetInputPort("robot_state"))
     builder.Connect(ctrl.GetOutputPort("joint_torque"), est.GetInputPort("joint_torque"))
-    push = builder.AddSystem(HandleForce(
-        world, lambda t: np.array([5.0 * np.sin(3 * t), 3.0, -2.0 * np.cos(2 * t)])))
-    builder.Connect(push.GetOutputPort("spatial_forces"),
-                    world.plant.get_applied_spatial_force_input_port())
-    logs = {name: LogVectorOutput(port, builder, 1e-3) for name, port in (
-        ("ctrl_f", ctrl.GetOutputPort("external_force")),
-        ("est_f", est.GetOutputPort("external_force")),
-        ("ctrl_tau", ctrl.GetOutputPort("external_joint_torque")),
-        ("est_tau", est.GetOutputPort("external_joint_torque")))}
+    push = builder.AddSystem(
+        HandleForce(world, lambda t: np.array([5.0 * np.sin(3 * t), 3.0, -2.0 * np.cos(2 * t)]))
+    )
+    builder.Connect(
+        push.GetOutputPort("spatial_forces"), world.plant.get_applied_spatial_force_input_port()
+    )
+    logs = {
+        name: LogVectorOutput(port, builder, 1e-3)
+        for name, port in (
+            ("ctrl_f", ctrl.GetOutputPort("external_force")),
+            ("est_f", est.GetOutputPort("external_force")),
+            ("ctrl_tau", ctrl.GetOutputPort("external_joint_torque")),
+            ("est_tau", est.GetOutputPort("external_joint_torque")),
+        )
+    }
     diagram = builder.Build()
     sim = Simulator(diagram)
     set_home_pose(world, world.plant.GetMyMutableContextFromRoot(sim.get_mutable_context()))

@@ -27,7 +27,7 @@ def run():
 
 
 def test_first_demonstration_is_learned_and_automated(run):
-    scenario, _, metrics = run
+    _scenario, _, metrics = run
     first = metrics["segments"][0]
     assert first["frequency_error"] <= FLOORS["frequency_error"], first
     assert first["time_to_automation"] <= FLOORS["time_to_automation"], first
@@ -51,7 +51,7 @@ def test_an_intervention_takes_the_lead_back(run):
 
 
 def test_z_is_held_and_the_tank_stays_in_bounds(run):
-    scenario, signals, metrics = run
+    scenario, _signals, metrics = run
     assert metrics["max_z_deviation"] <= FLOORS["max_z_deviation"]
     capacity = scenario.task.tank.capacity
     assert 0.0 <= metrics["tank_min"] and metrics["tank_max"] <= capacity
@@ -63,4 +63,4 @@ def test_the_estimated_operator_force_is_what_the_person_applied(run):
     _, signals, _ = run
     err = signals["external_force"] - signals["hand_force"]
     # The estimate trails the applied force by the 30 Hz filter and one control period.
-    assert np.sqrt(np.mean(np.sum(err ** 2, axis=1))) < 0.5
+    assert np.sqrt(np.mean(np.sum(err**2, axis=1))) < 0.5

@@ -4,12 +4,12 @@ import math
 
 import numpy as np
 import pytest
-from pydrake.systems.framework import DiagramBuilder, LeafSystem
-from pydrake.systems.primitives import ConstantVectorSource
-
 from conftest import build_loop
 from conftest import energy_balance as _energy_balance
 from conftest import tool_jacobian as _jacobian
+from pydrake.systems.framework import DiagramBuilder, LeafSystem
+from pydrake.systems.primitives import ConstantVectorSource
+
 from pa_drake.control import TankImpedanceController
 from pa_drake.params import ImpedanceParams, TankParams
 from pa_drake.robot import HOME_Q, add_arm_world, home_tool_pose, set_home_pose
@@ -18,11 +18,24 @@ K_MAX = 2500.0
 F = 10.0
 HOME_TIP = home_tool_pose(add_arm_world(DiagramBuilder())).translation()
 
-INPUTS = {"robot_state": 14, "desired_position": 3, "desired_velocity": 3,
-          "desired_acceleration": 3, "variable_stiffness": 3, "force_feedforward": 3,
-          "safety_stop": 1}
-OUTPUTS = {"joint_torque": 7, "tank_energy": 1, "stiffness_scale": 1, "tool_position": 3,
-           "tool_velocity": 3, "fallback_active": 1, "translational_damping": 3}
+INPUTS = {
+    "robot_state": 14,
+    "desired_position": 3,
+    "desired_velocity": 3,
+    "desired_acceleration": 3,
+    "variable_stiffness": 3,
+    "force_feedforward": 3,
+    "safety_stop": 1,
+}
+OUTPUTS = {
+    "joint_torque": 7,
+    "tank_energy": 1,
+    "stiffness_scale": 1,
+    "tool_position": 3,
+    "tool_velocity": 3,
+    "fallback_active": 1,
+    "translational_damping": 3,
+}
 
 
 # ----------------------------------------------------------------------------------------------
@@ -32,10 +45,14 @@ OUTPUTS = {"joint_torque": 7, "tank_energy": 1, "stiffness_scale": 1, "tool_posi
 def test_ports_and_no_direct_feedthrough():
     world = add_arm_world(DiagramBuilder())
     controller = TankImpedanceController(world)
-    assert {controller.get_input_port(i).get_name(): controller.get_input_port(i).size()
-            for i in range(controller.num_input_ports())} == INPUTS
-    assert {controller.get_output_port(i).get_name(): controller.get_output_port(i).size()
-            for i in range(controller.num_output_ports())} == OUTPUTS
+    assert {
+        controller.get_input_port(i).get_name(): controller.get_input_port(i).size()
+        for i in range(controller.num_input_ports())
+    } == INPUTS
+    assert {
+        controller.get_output_port(i).get_name(): controller.get_output_port(i).size()
+        for i in range(controller.num_output_ports())
+    } == OUTPUTS
     for i in range(controller.num_input_ports()):
         for o in range(controller.num_output_ports()):
             assert not controller.HasDirectFeedthrough(i, o)
@@ -69,6 +86,7 @@ def test_tool_position_feeds_back_without_algebraic_loop():
         builder.Connect(source.get_output_port(), controller.GetInputPort(name))
     diagram = builder.Build()  # raises on an algebraic loop
     from pydrake.systems.analysis import Simulator
+
     simulator = Simulator(diagram)
     set_home_pose(world, world.plant.GetMyMutableContextFromRoot(simulator.get_mutable_context()))
     simulator.AdvanceTo(0.05)
@@ -136,8 +154,8 @@ def test_free_arm_comes_to_rest_after_a_nudge_without_sagging():
     loop = build_loop(stiffness=(0.0, 0.0, 0.0))
     loop.world.plant.SetVelocities(loop.plant_context(), loop.world.arm, np.full(7, 0.05))
     d_min = ImpedanceParams().d_p_min
-    tau = 8.89 / d_min                       # slowest task-space mode: Λ ≤ 8.89 kg at home
-    t_rest = 7.0 * tau                       # e^-7: < 0.1 % of the initial speed left
+    tau = 8.89 / d_min  # slowest task-space mode: Λ ≤ 8.89 kg at home
+    t_rest = 7.0 * tau  # e^-7: < 0.1 % of the initial speed left
     loop.run(t_rest + 1.0)
     t, tool = loop.log("tool")
     moved = np.linalg.norm(tool[:, -1] - loop.home_tip)
@@ -158,7 +176,7 @@ def test_without_gravity_compensation_the_arm_would_sag():
         def __getattr__(self, name):
             return getattr(plant, name)
 
-        def CalcGravityGeneralizedForces(self, context):  # noqa: N802 (Drake's name)
+        def CalcGravityGeneralizedForces(self, context):
             return 0.0 * original(context)
 
     controller._plant = Weightless()
@@ -185,9 +203,13 @@ def test_posture_spring_moves_the_elbow_and_not_the_tool(k_null):
     q1 = HOME_Q + 0.15 * n
     set_home_pose(world, context, q1)
     X1 = world.tool_frame.CalcPoseInWorld(context)
-    loop = build_loop(stiffness=np.full(3, K_MAX), desired_position=X1.translation(),
-                      desired_orientation=X1.rotation(), params=ImpedanceParams(k_null=k_null),
-                      q0=q1).run(2.0)
+    loop = build_loop(
+        stiffness=np.full(3, K_MAX),
+        desired_position=X1.translation(),
+        desired_orientation=X1.rotation(),
+        params=ImpedanceParams(k_null=k_null),
+        q0=q1,
+    ).run(2.0)
     t, X = loop.log("state")
     c = n @ (X[:7] - HOME_Q[:, None])
     _, tool = loop.log("tool")
@@ -195,7 +217,7 @@ def test_posture_spring_moves_the_elbow_and_not_the_tool(k_null):
     assert moved.max() < 0.5e-3
     if k_null > 0.0:
         assert abs(c[-1]) < 0.05 * 0.15
-        assert abs(c[np.searchsorted(t, 1.0)] - c[-1]) < 1e-3   # settled, not still moving
+        assert abs(c[np.searchsorted(t, 1.0)] - c[-1]) < 1e-3  # settled, not still moving
     else:
         assert abs(c[-1]) > 0.9 * 0.15
 
@@ -228,13 +250,14 @@ def _operator_force(seed, amplitude=15.0, t_release=3.0):
     rng = np.random.default_rng(seed)
     freq = rng.uniform(0.3, 2.5, (3, 4))
     amp = rng.normal(0.0, 1.0, (3, 4))
-    amp *= amplitude / np.sqrt((amp ** 2).sum(axis=1, keepdims=True))
+    amp *= amplitude / np.sqrt((amp**2).sum(axis=1, keepdims=True))
     phase = rng.uniform(0.0, 2 * np.pi, (3, 4))
 
     def force(t):
         if t >= t_release:
             return np.zeros(3)
         return min(1.0, t / 0.2) * (amp * np.sin(2 * np.pi * freq * t + phase)).sum(axis=1)
+
     return force
 
 
@@ -255,8 +278,11 @@ def _stiffness_ramps(t):
     k = 0.0
     for start, value in _SCHEDULE:
         if t >= start:
-            k = value if start == 0.0 else k + np.clip(value - k, -K_MAX * (t - start),
-                                                       K_MAX * (t - start))
+            k = (
+                value
+                if start == 0.0
+                else k + np.clip(value - k, -K_MAX * (t - start), K_MAX * (t - start))
+            )
     return np.full(3, k)
 
 
@@ -271,11 +297,16 @@ PASSIVITY_CASES = {
     # allowance does not cover (0.07 J over it).
     "scheduled-damping": dict(tank=TankParams(), seed=1, damping="scheduled"),
     # A 1 J tank starting low: driven to both bounds (stiffness cut, full-tank dissipation).
-    "small-tank": dict(tank=TankParams(capacity=1.0, initial_energy=0.3, band=0.1, floor=0.02),
-                       seed=2),
+    "small-tank": dict(
+        tank=TankParams(capacity=1.0, initial_energy=0.3, band=0.1, floor=0.02), seed=2
+    ),
     # Planar task: Z held by a fixed k_max spring outside the tank.
-    "fixed-z": dict(tank=TankParams(capacity=1.0, initial_energy=0.3, band=0.1, floor=0.02),
-                    seed=3, fixed=(0.0, 0.0, K_MAX), variable_axes=(1.0, 1.0, 0.0)),
+    "fixed-z": dict(
+        tank=TankParams(capacity=1.0, initial_energy=0.3, band=0.1, floor=0.02),
+        seed=3,
+        fixed=(0.0, 0.0, K_MAX),
+        variable_axes=(1.0, 1.0, 0.0),
+    ),
 }
 
 
@@ -302,10 +333,16 @@ def test_passivity_under_random_operator_and_stiffness_steps(case):
     levels = _stiffness_ramps if scheduled else _stiffness_schedule
     schedule = lambda t: axes * levels(t)  # noqa: E731
     params = ImpedanceParams() if scheduled else CONSTANT_DAMPING
-    loop = build_loop(stiffness=schedule, force=_operator_force(cfg["seed"]), tank=tank,
-                      fixed_stiffness=fixed, params=params).run(4.0)
-    t, V, supply, dissipation, allowance, energy, V_task = _energy_balance(loop, schedule, fixed,
-                                                                        gravity_lag=True)
+    loop = build_loop(
+        stiffness=schedule,
+        force=_operator_force(cfg["seed"]),
+        tank=tank,
+        fixed_stiffness=fixed,
+        params=params,
+    ).run(4.0)
+    _t, V, supply, dissipation, allowance, energy, V_task = _energy_balance(
+        loop, schedule, fixed, gravity_lag=True
+    )
     assert energy.min() >= 0.0 and energy.max() <= tank.capacity
     # Inequality (25), integrated, with every known dissipation on the right-hand side.
     residual = V - V[0] - supply + dissipation
@@ -333,10 +370,11 @@ def test_passivity_check_detects_an_ungated_spring(monkeypatch):
 
     monkeypatch.setattr(impedance, "tank_step_work", ungated)
     tank = TankParams(capacity=1.0, initial_energy=0.3, band=0.1, floor=0.02)
-    loop = build_loop(stiffness=_stiffness_schedule, force=_operator_force(1), tank=tank,
-                      params=CONSTANT_DAMPING)
+    loop = build_loop(
+        stiffness=_stiffness_schedule, force=_operator_force(1), tank=tank, params=CONSTANT_DAMPING
+    )
     loop.run(4.0)
-    t, V, supply, dissipation, allowance, _, _ = _energy_balance(loop, _stiffness_schedule)
+    _t, V, supply, dissipation, allowance, _, _ = _energy_balance(loop, _stiffness_schedule)
     residual = V - V[0] - supply + dissipation
     assert np.max(residual - allowance) > 0.1
 
@@ -352,16 +390,22 @@ def test_empty_tank_cuts_rising_stiffness():
     target_offset = np.array([0.02, 0.0, 0.0])
     results = {}
     for label, e0 in (("empty", 0.0), ("low", 0.3), ("half", 5.0)):
-        loop = build_loop(stiffness=ramp, tank=TankParams(initial_energy=e0),
-                          desired_position=HOME_TIP + target_offset)
+        loop = build_loop(
+            stiffness=ramp,
+            tank=TankParams(initial_energy=e0),
+            desired_position=HOME_TIP + target_offset,
+        )
         home = loop.home_tip
         loop.run(1.5)
         _, tool = loop.log("tool")
         _, energy = loop.log("energy")
         _, beta = loop.log("beta")
         assert energy.min() >= 0.0
-        results[label] = (np.linalg.norm(tool[:, -1] - (home + target_offset)), beta.min(),
-                          energy[0, -1])
+        results[label] = (
+            np.linalg.norm(tool[:, -1] - (home + target_offset)),
+            beta.min(),
+            energy[0, -1],
+        )
     distance, beta_min, _ = results["empty"]
     assert beta_min < 1.0 and distance > 0.019  # stays put: nothing to pay the spring with
     distance, beta_min, final = results["low"]
@@ -378,10 +422,13 @@ def _standalone(**kwargs):
     world = add_arm_world(DiagramBuilder())
     controller = TankImpedanceController(world, **kwargs)
     context = controller.CreateDefaultContext()
-    values = {"robot_state": np.concatenate((HOME_Q, 0.1 * np.ones(7))),
-              "desired_position": home_tool_pose(world).translation() + [0.01, 0.0, 0.0],
-              "desired_velocity": np.zeros(3), "desired_acceleration": np.zeros(3),
-              "variable_stiffness": np.full(3, K_MAX)}
+    values = {
+        "robot_state": np.concatenate((HOME_Q, 0.1 * np.ones(7))),
+        "desired_position": home_tool_pose(world).translation() + np.array([0.01, 0.0, 0.0]),
+        "desired_velocity": np.zeros(3),
+        "desired_acceleration": np.zeros(3),
+        "variable_stiffness": np.full(3, K_MAX),
+    }
     for name, value in values.items():
         controller.GetInputPort(name).FixValue(context, value)
     return world, controller, context, values
@@ -391,9 +438,10 @@ def _tick(controller, context):
     """One periodic update: the new discrete state, applied to the context."""
     update = controller.EvalUniquePeriodicDiscreteUpdate(context)
     context.SetDiscreteState(update)
-    out = {controller.get_output_port(i).get_name():
-           controller.get_output_port(i).Eval(context).copy()
-           for i in range(controller.num_output_ports())}
+    out = {
+        controller.get_output_port(i).get_name(): controller.get_output_port(i).Eval(context).copy()
+        for i in range(controller.num_output_ports())
+    }
     return out
 
 
@@ -423,17 +471,21 @@ def test_orientation_error_torque_is_k_rot_sin_half_angle_about_the_axis(angle_d
     u = np.array([0.3, -0.5, 0.8]) / np.linalg.norm([0.3, -0.5, 0.8])
     theta = math.radians(angle_deg)
     R_d = RotationMatrix(AngleAxis(theta, u)).multiply(R_home)
-    k_rot = 10.0   # small enough that no joint saturates
+    k_rot = 10.0  # small enough that no joint saturates
     torques = {}
     turned = -R_d.ToQuaternion().wxyz() if negated else R_d
     for name, orientation in (("rest", R_home), ("turned", turned)):
-        controller = TankImpedanceController(world, ImpedanceParams(k_rot=k_rot),
-                                             desired_orientation=orientation)
+        controller = TankImpedanceController(
+            world, ImpedanceParams(k_rot=k_rot), desired_orientation=orientation
+        )
         ctx = controller.CreateDefaultContext()
-        for port, value in {"robot_state": np.concatenate((HOME_Q, np.zeros(7))),
-                            "desired_position": home_tool_pose(world).translation(),
-                            "desired_velocity": np.zeros(3), "desired_acceleration": np.zeros(3),
-                            "variable_stiffness": np.full(3, K_MAX)}.items():
+        for port, value in {
+            "robot_state": np.concatenate((HOME_Q, np.zeros(7))),
+            "desired_position": home_tool_pose(world).translation(),
+            "desired_velocity": np.zeros(3),
+            "desired_acceleration": np.zeros(3),
+            "variable_stiffness": np.full(3, K_MAX),
+        }.items():
             controller.GetInputPort(port).FixValue(ctx, value)
         torques[name] = _tick(controller, ctx)["joint_torque"]
     J = _jacobian(world, context)
@@ -441,9 +493,16 @@ def test_orientation_error_torque_is_k_rot_sin_half_angle_about_the_axis(angle_d
     np.testing.assert_allclose(torques["turned"] - torques["rest"], expected, atol=1e-9)
 
 
-@pytest.mark.parametrize("port,index", [("desired_position", 0), ("desired_velocity", 1),
-                                        ("desired_acceleration", 2), ("variable_stiffness", 2),
-                                        ("force_feedforward", 0)])
+@pytest.mark.parametrize(
+    "port,index",
+    [
+        ("desired_position", 0),
+        ("desired_velocity", 1),
+        ("desired_acceleration", 2),
+        ("variable_stiffness", 2),
+        ("force_feedforward", 0),
+    ],
+)
 @pytest.mark.parametrize("bad", [math.nan, math.inf])
 def test_non_finite_input_gives_the_safe_fallback(port, index, bad):
     world, controller, context, values = _standalone()
@@ -455,9 +514,9 @@ def test_non_finite_input_gives_the_safe_fallback(port, index, bad):
     energy = normal["tank_energy"][0]
     out = _tick(controller, context)
     assert out["fallback_active"][0] == 1.0
-    np.testing.assert_allclose(out["joint_torque"],
-                               _fallback_torque(world, controller, values["robot_state"]),
-                               atol=1e-9)
+    np.testing.assert_allclose(
+        out["joint_torque"], _fallback_torque(world, controller, values["robot_state"]), atol=1e-9
+    )
     assert out["tank_energy"][0] == energy  # frozen
 
 
@@ -475,7 +534,7 @@ def test_non_finite_state_holds_last_gravity_torque():
 
 @pytest.mark.parametrize("mode", ["latch", "resume"])
 def test_fallback_latches_or_resumes(mode):
-    world, controller, context, values = _standalone(params=ImpedanceParams(fallback_mode=mode))
+    _world, controller, context, values = _standalone(params=ImpedanceParams(fallback_mode=mode))
     normal = _tick(controller, context)["joint_torque"]
     controller.GetInputPort("desired_position").FixValue(context, np.full(3, math.nan))
     assert _tick(controller, context)["fallback_active"][0] == 1.0
@@ -495,6 +554,7 @@ def test_nan_desired_position_in_closed_loop_never_reaches_the_arm():
 
     def desired(t):
         return np.full(3, math.nan) if t >= 0.3 else home
+
     loop = build_loop(stiffness=np.full(3, K_MAX), desired_position=desired)
     loop.run(1.3)
     t, torque = loop.log("torque")
@@ -505,15 +565,14 @@ def test_nan_desired_position_in_closed_loop_never_reaches_the_arm():
     assert fallback[0, t < 0.3].max() == 0.0 and fallback[0, t > 0.302].min() == 1.0
     # The torque logged at t_k was computed from the state logged at t_{k-1}.
     for k in np.flatnonzero(t > 0.31)[::50]:
-        np.testing.assert_allclose(torque[:, k],
-                                   _fallback_torque(loop.world, loop.controller, X[:, k - 1]),
-                                   atol=1e-8)
+        np.testing.assert_allclose(
+            torque[:, k], _fallback_torque(loop.world, loop.controller, X[:, k - 1]), atol=1e-8
+        )
     assert np.linalg.norm(tool[:, -1] - home) < 1e-3
 
 
 def test_torques_are_saturated_to_the_joint_limits():
-    world, controller, context, values = _standalone(
-        params=ImpedanceParams(max_stiffness=5000.0))
+    world, controller, context, _values = _standalone(params=ImpedanceParams(max_stiffness=5000.0))
     controller.GetInputPort("desired_position").FixValue(context, np.array([2.0, 2.0, -2.0]))
     controller.GetInputPort("variable_stiffness").FixValue(context, np.full(3, 1e6))
     tau = _tick(controller, context)["joint_torque"]
@@ -536,10 +595,15 @@ def _track_circle(radius=0.05, omega=2.4, duration=3.0, **controller_kwargs):
         return radius * omega * np.array([-np.sin(omega * t), np.cos(omega * t), 0.0])
 
     def a_d(t):
-        return -radius * omega ** 2 * np.array([np.cos(omega * t), np.sin(omega * t), 0.0])
+        return -radius * omega**2 * np.array([np.cos(omega * t), np.sin(omega * t), 0.0])
 
-    loop = build_loop(stiffness=np.full(3, K_MAX), desired_position=p_d,
-                      desired_velocity=v_d, desired_acceleration=a_d, **controller_kwargs)
+    loop = build_loop(
+        stiffness=np.full(3, K_MAX),
+        desired_position=p_d,
+        desired_velocity=v_d,
+        desired_acceleration=a_d,
+        **controller_kwargs,
+    )
     return loop.run(duration), p_d, v_d
 
 
@@ -555,7 +619,7 @@ def test_dynamics_refresh_period_leaves_the_tracked_path_unchanged():
     assert np.abs(tool - reference).max() < 1e-5
 
     stale, _, _ = _track_circle(params=ImpedanceParams(dynamics_update_ticks=1), duration=0.0)
-    stale.controller._decimation = 10 ** 9   # after the first tick, never again
+    stale.controller._decimation = 10**9  # after the first tick, never again
     _, tool = stale.run(3.0).log("tool")
     assert np.abs(tool - reference).max() > 1e-5
 

@@ -13,12 +13,14 @@ from pa_drake.cli import main
 def test_an_empty_host_is_refused_before_anything(tmp_path, capsys):
     scenario = tmp_path / "s.yaml"
     scenario.write_text("duration: 1\nsegments:\n  - start: 0\n")
-    code = main(["run", str(scenario), "--out", str(tmp_path / "out"), "--meshcat",
-                 "--host", "", "--quiet"])
+    code = main(
+        ["run", str(scenario), "--out", str(tmp_path / "out"), "--meshcat", "--host", "", "--quiet"]
+    )
     assert code == 2
     assert capsys.readouterr().err.strip() == (
         "error: --host '': the host is empty (it would serve on every interface): name one, "
-        "e.g. localhost, or 0.0.0.0 for every interface")
+        "e.g. localhost, or 0.0.0.0 for every interface"
+    )
     assert not (tmp_path / "out").exists()
 
 
@@ -28,7 +30,7 @@ def test_a_host_that_does_not_resolve_in_time_fails_within_the_timeout(monkeypat
 
     monkeypatch.setattr(socket, "getaddrinfo", stalls)
     start = time.perf_counter()
-    with pytest.raises(viz.MeshcatHostError, match="did not resolve within 0.5 s"):
+    with pytest.raises(viz.MeshcatHostError, match=r"did not resolve within 0\.5 s"):
         viz.resolve_host("slow.example", timeout=0.5)
     assert time.perf_counter() - start < 1.5
     assert viz.HOST_RESOLVE_TIMEOUT == 5.0

@@ -1,5 +1,7 @@
 """The LWR4+ model and its world against the fact sheet, and the sponge against physics."""
 
+import itertools
+
 import numpy as np
 import pytest
 from pydrake.geometry import HalfSpace
@@ -17,8 +19,15 @@ from pa_drake.robot import (
 )
 
 # Fact sheet: position ± deg, speed deg/s, torque N·m.
-SHEET_LIMITS = [(170, 110, 176), (120, 110, 176), (170, 128, 100), (120, 128, 100),
-                (170, 204, 100), (120, 184, 38), (170, 184, 38)]
+SHEET_LIMITS = [
+    (170, 110, 176),
+    (120, 110, 176),
+    (170, 128, 100),
+    (120, 128, 100),
+    (170, 204, 100),
+    (120, 184, 38),
+    (170, 184, 38),
+]
 
 
 @pytest.fixture(scope="module")
@@ -32,15 +41,19 @@ def test_parses_with_seven_actuated_joints_and_sheet_limits(world):
     assert plant.time_step() == pytest.approx(1e-3)
     assert plant.num_positions() == plant.num_velocities() == plant.num_actuators() == 7
     assert plant.num_actuated_dofs(world.arm) == 7
-    for name, (pos, speed, torque) in zip(JOINT_NAMES, SHEET_LIMITS):
+    for name, (pos, speed, torque) in zip(JOINT_NAMES, SHEET_LIMITS, strict=False):
         joint = plant.GetJointByName(name, world.arm)
         assert joint.position_lower_limits()[0] == pytest.approx(-np.radians(pos), abs=1e-6)
         assert joint.position_upper_limits()[0] == pytest.approx(np.radians(pos), abs=1e-6)
         assert joint.velocity_upper_limits()[0] == pytest.approx(np.radians(speed), abs=1e-6)
         assert joint.default_damping() == pytest.approx(0.15)
         actuator = plant.get_joint_actuator(
-            next(i for i in plant.GetJointActuatorIndices(world.arm)
-                 if plant.get_joint_actuator(i).joint().name() == name))
+            next(
+                i
+                for i in plant.GetJointActuatorIndices(world.arm)
+                if plant.get_joint_actuator(i).joint().name() == name
+            )
+        )
         assert actuator.effort_limit() == pytest.approx(torque)
     np.testing.assert_allclose(world.torque_limits, [t for _, _, t in SHEET_LIMITS])
 
@@ -70,7 +83,7 @@ def test_home_pose_flange_matches_sheet_forward_kinematics(world):
     # ...pointing straight down, and the tool tip 0.10 m further along the flange axis.
     assert X_WF.rotation().matrix()[:, 2] @ [0, 0, -1] > 1 - 1e-9
     tip = home_tool_pose(world).translation()
-    np.testing.assert_allclose(tip, X_WF.translation() + [0, 0, -TOOL_LENGTH], atol=1e-9)
+    np.testing.assert_allclose(tip, X_WF.translation() + np.array([0, 0, -TOOL_LENGTH]), atol=1e-9)
 
 
 def test_chain_matches_sheet_dh_parameters(world):
@@ -80,10 +93,16 @@ def test_chain_matches_sheet_dh_parameters(world):
 
     def flange_dh(q):
         T = np.eye(4)
-        for qi, di, ai in zip(q, d, alpha):
+        for qi, di, ai in zip(q, d, alpha, strict=False):
             ct, st, ca, sa = np.cos(qi), np.sin(qi), np.cos(ai), np.sin(ai)
-            T = T @ np.array([[ct, -st * ca, st * sa, 0], [st, ct * ca, -ct * sa, 0],
-                              [0, sa, ca, di], [0, 0, 0, 1]])
+            T = T @ np.array(
+                [
+                    [ct, -st * ca, st * sa, 0],
+                    [st, ct * ca, -ct * sa, 0],
+                    [0, sa, ca, di],
+                    [0, 0, 0, 1],
+                ]
+            )
         return T[:3, 3]
 
     plant = world.plant
@@ -91,8 +110,9 @@ def test_chain_matches_sheet_dh_parameters(world):
     rng = np.random.default_rng(7)
     for q in [HOME_Q, *rng.uniform(-2.0, 2.0, (10, 7))]:
         plant.SetPositions(context, q)
-        np.testing.assert_allclose(world.flange_frame.CalcPoseInWorld(context).translation(),
-                                   flange_dh(q), atol=1e-9)
+        np.testing.assert_allclose(
+            world.flange_frame.CalcPoseInWorld(context).translation(), flange_dh(q), atol=1e-9
+        )
 
 
 def test_collision_filters(world):
@@ -105,7 +125,7 @@ def test_collision_filters(world):
     def filtered(a, b):
         return all(inspector.CollisionFiltered(g, h) for g in a for h in b)
 
-    for a, b in zip(LINK_NAMES[:-1], LINK_NAMES[1:]):
+    for a, b in itertools.pairwise(LINK_NAMES):
         assert filtered(geometries(a), geometries(b)), (a, b)
     tool = geometries("tool_body", world.tool)
     for a in ("link_5", "link_6", "link_7"):
@@ -130,16 +150,18 @@ def test_sponge_is_compliant_hydroelastic(world):
     assert friction.dynamic_friction() == pytest.approx(0.3)
     table = inspector.GetProximityProperties(world.table_geometry)
     assert table.GetProperty("material", "relaxation_time") == 0.0
-    assert table.GetProperty("material", "coulomb_friction").dynamic_friction() == \
-        pytest.approx(0.3)
+    assert table.GetProperty("material", "coulomb_friction").dynamic_friction() == pytest.approx(
+        0.3
+    )
 
 
 def test_sponge_presses_on_table_with_ten_newtons(loop_factory):
     """Z force-controlled (K^Z = 0, F_f^Z = 10 N): the table carries 10 N through the sponge
     over its whole face, and the sponge compresses by a few millimetres (5.9 mm simulated)."""
     table = 0.19
-    loop = loop_factory(table_height=table, stiffness=(2500.0, 2500.0, 0.0),
-                        force_feedforward=(0.0, 0.0, 10.0))
+    loop = loop_factory(
+        table_height=table, stiffness=(2500.0, 2500.0, 0.0), force_feedforward=(0.0, 0.0, 10.0)
+    )
     loop.run(1.5)
     plant = loop.world.plant
     context = loop.plant_context()
@@ -148,8 +170,9 @@ def test_sponge_presses_on_table_with_ten_newtons(loop_factory):
     force = results.hydroelastic_contact_info(0).F_Ac_W().translational()
     normal = abs(force[2])
     assert normal == pytest.approx(10.0, rel=0.02)
-    assert results.hydroelastic_contact_info(0).contact_surface().total_area() == \
-        pytest.approx(0.08 * 0.08, rel=0.05)
+    assert results.hydroelastic_contact_info(0).contact_surface().total_area() == pytest.approx(
+        0.08 * 0.08, rel=0.05
+    )
     tip = loop.world.tool_frame.CalcPoseInWorld(context).translation()
     compression = table - tip[2]
     assert 0.003 < compression < 0.007

@@ -14,8 +14,9 @@ def _spectrum_peak(x, dt):
 
 
 def test_circle_has_its_radius_centre_and_frequency():
-    p = IntendedPath(PatternConfig(shape="circle", center=[0.5, 0.1, 0.3], size=[0.05, 0.05],
-                                   frequency=2.4))
+    p = IntendedPath(
+        PatternConfig(shape="circle", center=[0.5, 0.1, 0.3], size=[0.05, 0.05], frequency=2.4)
+    )
     t = np.arange(0, 20, 0.01)
     x = np.array([p.position(s) for s in t])
     r = np.linalg.norm(x[:, :2] - [0.5, 0.1], axis=1)
@@ -37,8 +38,9 @@ def test_figure8_second_axis_moves_at_twice_the_basic_frequency():
 
 
 def test_variability_is_seeded_bounded_and_keeps_the_mean_frequency():
-    cfg = dict(shape="circle", frequency=2.0, frequency_jitter=0.05, amplitude_jitter=0.1,
-               tremor=0.001)
+    cfg = dict(
+        shape="circle", frequency=2.0, frequency_jitter=0.05, amplitude_jitter=0.1, tremor=0.001
+    )
     a = IntendedPath(PatternConfig(**cfg, seed=3))
     b = IntendedPath(PatternConfig(**cfg, seed=3))
     c = IntendedPath(PatternConfig(**cfg, seed=4))
@@ -53,24 +55,36 @@ def test_variability_is_seeded_bounded_and_keeps_the_mean_frequency():
 
 
 def test_fourier_shape_matches_its_coefficients():
-    p = IntendedPath(PatternConfig(shape="fourier", center=[0, 0, 0], frequency=1.0,
-                                   fourier_u=[0.02, 0.0, 0.0, 0.01], fourier_v=[0.0, 0.03]))
+    p = IntendedPath(
+        PatternConfig(
+            shape="fourier",
+            center=[0, 0, 0],
+            frequency=1.0,
+            fourier_u=[0.02, 0.0, 0.0, 0.01],
+            fourier_v=[0.0, 0.03],
+        )
+    )
     th = 0.7
     x = p.position(th)
     assert x[0] == pytest.approx(0.02 * np.cos(th) + 0.01 * np.sin(2 * th))
     assert x[1] == pytest.approx(0.03 * np.sin(th))
 
 
-@pytest.mark.parametrize("shape", ["circle", "ellipse", "figure8", "line", "fourier",
-                                   "random_walk"])
+@pytest.mark.parametrize(
+    "shape", ["circle", "ellipse", "figure8", "line", "fourier", "random_walk"]
+)
 @pytest.mark.parametrize("plane", ["xy", "xz", "yz"])
 def test_specialised_plain_path_is_the_general_formula_bit_for_bit(shape, plane):
     # A pattern without variability gets a specialised closure for the 1 kHz update; it must
     # give the same floats as the general formula (shape, phase, variability, plane).
-    extra = ({"fourier_u": [0.02, 0.0, 0.0, 0.01], "fourier_v": [0.0, 0.03]}
-             if shape == "fourier" else {})
-    config = PatternConfig(shape=shape, plane=plane, center=[0.5, 0.1, 0.3], size=[0.05, 0.03],
-                           frequency=2.4, **extra)
+    extra = (
+        {"fourier_u": [0.02, 0.0, 0.0, 0.01], "fourier_v": [0.0, 0.03]}
+        if shape == "fourier"
+        else {}
+    )
+    config = PatternConfig(
+        shape=shape, plane=plane, center=[0.5, 0.1, 0.3], size=[0.05, 0.03], frequency=2.4, **extra
+    )
     fast, general = IntendedPath(config), IntendedPath(config)
     general._fast = None
     for t in np.linspace(0.0, 30.0, 301):

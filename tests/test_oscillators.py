@@ -21,11 +21,20 @@ import numpy as np
 import pytest
 from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import DiagramBuilder
-from pydrake.systems.primitives import (Adder, ConstantVectorSource, LogVectorOutput, MatrixGain,
-                                        Sine)
+from pydrake.systems.primitives import (
+    Adder,
+    ConstantVectorSource,
+    LogVectorOutput,
+    MatrixGain,
+    Sine,
+)
 
-from pa_drake.learning.oscillators import (AdaptiveFrequencyOscillators, fourier_estimate,
-                                           gate_from_level, oscillator_axis_step)
+from pa_drake.learning.oscillators import (
+    AdaptiveFrequencyOscillators,
+    fourier_estimate,
+    gate_from_level,
+    oscillator_axis_step,
+)
 from pa_drake.params import OscillatorParams
 
 DT = 1e-3
@@ -36,8 +45,7 @@ NORMALIZED = OscillatorParams(coupling_form="normalized", frequency_average="per
 class Rig:
     """p = offset + A sin(ω t + φ₀) per axis (Drake Sine + constant) → oscillators; κ constant."""
 
-    def __init__(self, freqs, amps, offsets, phases=None, kappa=0.0,
-                 params=PAPER, log_period=0.01):
+    def __init__(self, freqs, amps, offsets, phases=None, kappa=0.0, params=PAPER, log_period=0.01):
         m = len(freqs)
         phases = np.zeros(m) if phases is None else np.asarray(phases, float)
         b = DiagramBuilder()
@@ -50,12 +58,14 @@ class Rig:
         self.osc = b.AddSystem(AdaptiveFrequencyOscillators(m, params, DT))
         b.Connect(adder.get_output_port(), self.osc.GetInputPort("measured_position"))
         b.Connect(self.kappa_source.get_output_port(), self.osc.GetInputPort("automation_level"))
-        self.logs = {name: LogVectorOutput(self.osc.GetOutputPort(name), b, log_period)
-                     for name in ("frequencies", "common_frequency")}
+        self.logs = {
+            name: LogVectorOutput(self.osc.GetOutputPort(name), b, log_period)
+            for name in ("frequencies", "common_frequency")
+        }
         self.diagram = b.Build()
         self.sim = Simulator(self.diagram)
         p0 = np.asarray(offsets, float) + np.asarray(amps, float) * np.sin(phases)
-        self.osc.set_initial_offset(self.context(), p0)     # α_{i,0}(0) = p_i(0)
+        self.osc.set_initial_offset(self.context(), p0)  # α_{i,0}(0) = p_i(0)
 
     def context(self):
         return self.osc.GetMyMutableContextFromRoot(self.sim.get_mutable_context())
@@ -74,8 +84,9 @@ class Rig:
 
     def state(self):
         ctx = self.context()
-        return [ctx.get_discrete_state(i).value().copy()
-                for i in range(ctx.num_discrete_state_groups())]
+        return [
+            ctx.get_discrete_state(i).value().copy() for i in range(ctx.num_discrete_state_groups())
+        ]
 
 
 def worst_relative_error(rig, name, target, t0, t1, row=0):
@@ -94,12 +105,19 @@ def test_5cm_sinusoid_at_2_4_rad_s_within_2_percent_by_10_s():
     assert offset == pytest.approx(0.5, abs=2e-3)
 
 
-@pytest.mark.parametrize("freq, amplitude, t0", [
-    (4.0, 0.05, 10.0), (3.2, 0.05, 10.0), (2.4, 0.05, 10.0),
-    (2.0, 0.05, 20.0), (1.6, 0.05, 22.0),
-    (1.2, 0.05, 40.0),
-    (1.0, 0.10, 30.0), (0.8, 0.10, 40.0),
-])
+@pytest.mark.parametrize(
+    "freq, amplitude, t0",
+    [
+        (4.0, 0.05, 10.0),
+        (3.2, 0.05, 10.0),
+        (2.4, 0.05, 10.0),
+        (2.0, 0.05, 20.0),
+        (1.6, 0.05, 22.0),
+        (1.2, 0.05, 40.0),
+        (1.0, 0.10, 30.0),
+        (0.8, 0.10, 40.0),
+    ],
+)
 def test_frequency_sweep_from_one_initial_frequency(freq, amplitude, t0):
     assert OscillatorParams().initial_frequency == 2.0
     rig = Rig([freq], [amplitude], [0.5]).run(t0 + 5.0)
@@ -113,18 +131,22 @@ def test_figure_8_common_frequency_is_the_minimum():
     assert worst_relative_error(rig, "common_frequency", w, 15.0, 25.0) < 0.03
     assert worst_relative_error(rig, "frequencies", w, 15.0, 25.0, row=0) < 0.03
     assert worst_relative_error(rig, "frequencies", 2 * w, 15.0, 25.0, row=1) < 0.03
-    t, omega = rig.log("frequencies")
+    _t, omega = rig.log("frequencies")
     _, common = rig.log("common_frequency")
     np.testing.assert_array_equal(common[0], omega.min(axis=0))
 
 
 @pytest.mark.parametrize("gating", ["literal", "coupling"])
 def test_full_automation_freezes_the_learned_state_exactly(gating):
-    rig = Rig([2.4, 2.4], [0.05, 0.04], [0.5, 0.1], phases=[math.pi / 2, 0.0],
-              params=OscillatorParams(gating=gating, coupling_form="paper",
-                                                      frequency_average="none")).run(3.0)
+    rig = Rig(
+        [2.4, 2.4],
+        [0.05, 0.04],
+        [0.5, 0.1],
+        phases=[math.pi / 2, 0.0],
+        params=OscillatorParams(gating=gating, coupling_form="paper", frequency_average="none"),
+    ).run(3.0)
     rig.set_kappa(1.0)
-    rig.run(3.0 + DT)          # the tick at t = 3 s still saw κ = 0 (inputs sampled at t_k)
+    rig.run(3.0 + DT)  # the tick at t = 3 s still saw κ = 0 (inputs sampled at t_k)
     osc = rig.osc
     names = ("frequencies", "common_frequency", "offset", "position_estimate")
     before = {n: osc.GetOutputPort(n).Eval(rig.context()).copy() for n in names}
@@ -133,7 +155,7 @@ def test_full_automation_freezes_the_learned_state_exactly(gating):
     steps = 4000
     rig.run(3.0 + DT + steps * DT)
     alpha1, beta1 = osc.fourier_coefficients(rig.context())
-    np.testing.assert_array_equal(alpha1, alpha0)       # bitwise
+    np.testing.assert_array_equal(alpha1, alpha0)  # bitwise
     np.testing.assert_array_equal(beta1, beta0)
     for n in ("frequencies", "common_frequency", "offset"):
         np.testing.assert_array_equal(osc.GetOutputPort(n).Eval(rig.context()), before[n])
@@ -141,8 +163,9 @@ def test_full_automation_freezes_the_learned_state_exactly(gating):
     if gating == "literal":
         # eq (5) as printed: φ̇ = (1 − κ)(…) = 0, so the whole state is frozen.
         np.testing.assert_array_equal(phi1, phi0)
-        np.testing.assert_array_equal(osc.GetOutputPort("position_estimate").Eval(rig.context()),
-                                      before["position_estimate"])
+        np.testing.assert_array_equal(
+            osc.GetOutputPort("position_estimate").Eval(rig.context()), before["position_estimate"]
+        )
     else:
         # φ̇ = ω − (1 − κ)(…) = ω: the phase free-runs at the frozen frequencies.
         omega = before["frequencies"]
@@ -161,16 +184,21 @@ def test_gating_forms_at_constant_partial_automation(gating, expected):
 
 def test_frequency_clamp():
     # Signals outside [min_frequency, max_frequency] push ω onto a bound, never past it.
-    params = OscillatorParams(min_frequency=1.0, max_frequency=3.0, initial_frequency=2.0,
-                              coupling_form="paper", frequency_average="none")
+    params = OscillatorParams(
+        min_frequency=1.0,
+        max_frequency=3.0,
+        initial_frequency=2.0,
+        coupling_form="paper",
+        frequency_average="none",
+    )
     fast = Rig([9.0], [0.5], [0.0], params=params).run(5.0)
     _, omega = fast.log("frequencies")
     assert omega.min() >= 1.0 and omega.max() <= 3.0
-    assert np.mean(omega[0, -100:] == 3.0) > 0.5         # pinned at the upper bound
+    assert np.mean(omega[0, -100:] == 3.0) > 0.5  # pinned at the upper bound
     slow = Rig([0.6], [0.3], [0.0], params=params).run(20.0)
     _, omega = slow.log("frequencies")
     assert omega.min() >= 1.0 and omega.max() <= 3.0
-    assert np.all(omega[0, -100:] == 1.0)                 # pinned at the lower bound
+    assert np.all(omega[0, -100:] == 1.0)  # pinned at the lower bound
 
 
 def test_non_finite_measurement_suspends_learning():
@@ -184,7 +212,7 @@ def test_non_finite_measurement_suspends_learning():
     offset = osc.GetOutputPort("offset").Eval(ctx)
     assert omega[0] == OscillatorParams().initial_frequency and offset[0] == 0.5
     assert np.all(np.isfinite(omega)) and np.all(np.isfinite(offset))
-    assert offset[1] > 0.1                  # the healthy axis keeps learning its offset
+    assert offset[1] > 0.1  # the healthy axis keeps learning its offset
 
 
 def test_set_initial_offset_and_initial_outputs():
@@ -196,8 +224,9 @@ def test_set_initial_offset_and_initial_outputs():
     assert osc.GetOutputPort("common_frequency").Eval(ctx)[0] == 3.0
     osc.set_initial_offset(ctx, [0.4, -0.2, 0.9])
     np.testing.assert_array_equal(osc.GetOutputPort("offset").Eval(ctx), [0.4, -0.2, 0.9])
-    np.testing.assert_array_equal(osc.GetOutputPort("position_estimate").Eval(ctx),
-                                  [0.4, -0.2, 0.9])
+    np.testing.assert_array_equal(
+        osc.GetOutputPort("position_estimate").Eval(ctx), [0.4, -0.2, 0.9]
+    )
     with pytest.raises(ValueError, match="offset"):
         osc.set_initial_offset(ctx, [0.0, 1.0])
 
@@ -250,7 +279,7 @@ def test_second_run_reproduces_the_first():
     rig.osc.set_initial_offset(rig.context(), [0.5])
     rig.sim.Initialize()
     rig.run(2.0)
-    for a, b in zip(first, rig.state()):
+    for a, b in zip(first, rig.state(), strict=False):
         np.testing.assert_array_equal(a, b)
 
 
@@ -258,8 +287,9 @@ def test_second_run_reproduces_the_first():
 def test_system_matches_the_core_step_function(gating):
     # The system's M = 1 path and the general per-axis core function implement the same step
     # (the core function implements the DC law of eq (9), c = 0).
-    params = OscillatorParams(gating=gating, offset_estimator="dc_law", coupling_form="paper",
-                              frequency_average="none")
+    params = OscillatorParams(
+        gating=gating, offset_estimator="dc_law", coupling_form="paper", frequency_average="none"
+    )
     osc = AdaptiveFrequencyOscillators(1, params, DT, initial_offset=[0.5])
     ctx = osc.CreateDefaultContext()
     osc.GetInputPort("automation_level").FixValue(ctx, [0.3])
@@ -271,9 +301,20 @@ def test_system_matches_the_core_step_function(gating):
         osc.GetInputPort("measured_position").FixValue(ctx, [p])
         sim.AdvanceTo((k + 0.5) * DT)
         phi, omega, alpha, beta, _ = oscillator_axis_step(
-            phi, omega, alpha, beta, p, gate, DT, params.coupling, params.learning_rate,
-            gating == "literal", params.min_frequency, params.max_frequency,
-            params.offset_learning_rate)
+            phi,
+            omega,
+            alpha,
+            beta,
+            p,
+            gate,
+            DT,
+            params.coupling,
+            params.learning_rate,
+            gating == "literal",
+            params.min_frequency,
+            params.max_frequency,
+            params.offset_learning_rate,
+        )
     a, b = osc.fourier_coefficients(ctx)
     np.testing.assert_allclose(osc.phases(ctx), [phi], rtol=1e-9)
     np.testing.assert_allclose(osc.GetOutputPort("frequencies").Eval(ctx), [omega], rtol=1e-9)
@@ -295,8 +336,9 @@ def test_midrange_relocks_on_a_circle_moved_by_6_cm():
     # around (0.52, 0.06).  The midrange finds the new centre within ≈ 1.25 periods and Ω is
     # within 3 % after ≈ 5 s; the DC law (a d = 3 > ω: the phase stalls while α₀ lags) took 9 s.
     b = DiagramBuilder()
-    sine = b.AddSystem(Sine(np.array([0.05, 0.05]), np.array([2.4, 2.4]),
-                            np.array([math.pi / 2, 0.0])))
+    sine = b.AddSystem(
+        Sine(np.array([0.05, 0.05]), np.array([2.4, 2.4]), np.array([math.pi / 2, 0.0]))
+    )
     centre = b.AddSystem(ConstantVectorSource([0.5, 0.0]))
     adder = b.AddSystem(Adder(2, 2))
     b.Connect(sine.get_output_port(0), adder.get_input_port(0))
@@ -323,14 +365,20 @@ def test_midrange_relocks_on_a_circle_moved_by_6_cm():
 # Normalized coupling (coupling_form = "normalized") and the period mean of ω in eq (1)
 # ------------------------------------------------------------------------------------------
 
+
 def test_normalized_form_is_invariant_to_the_task_size():
     # Every law of the normalized form is homogeneous of degree 0 in (p, p̂, α, β, Â): scaling
     # the signal (centre at 0) scales the whole Fourier state and leaves φ and ω unchanged (the
     # amplitude floor, a length, is set below both signals' half-ranges).
-    params = OscillatorParams(coupling_form="normalized", frequency_average="period",
-                              amplitude_floor=1e-9)
-    runs = [Rig([1.8, 1.8], [a, 0.6 * a], [0.0, 0.0], phases=[math.pi / 2, 0.0],
-                params=params).run(12.0) for a in (0.02, 0.12)]
+    params = OscillatorParams(
+        coupling_form="normalized", frequency_average="period", amplitude_floor=1e-9
+    )
+    runs = [
+        Rig([1.8, 1.8], [a, 0.6 * a], [0.0, 0.0], phases=[math.pi / 2, 0.0], params=params).run(
+            12.0
+        )
+        for a in (0.02, 0.12)
+    ]
     (_, w_small), (_, w_large) = (r.log("frequencies") for r in runs)
     np.testing.assert_allclose(w_small, w_large, rtol=1e-6)
     assert np.max(np.abs(w_small[:, -100:] / 1.8 - 1.0)) < 0.03
@@ -344,10 +392,24 @@ def test_normalized_phase_never_stalls(nu):
     amp, omega = 0.03, 2.0
     for _ in range(2000):
         phi = rng.uniform(0.0, 2 * math.pi)
-        p = rng.normal(scale=0.5)                      # errors up to ~50 Â
-        nxt, *_ = oscillator_axis_step(phi, omega, [0.0, 0.03], [0.0, 0.0], p, 1.0, DT,
-                                       nu * omega / amp, 1.0, False, 0.5, 20.0, None,
-                                       0.5 * omega, amp)
+        p = rng.normal(scale=0.5)  # errors up to ~50 Â
+        nxt, *_ = oscillator_axis_step(
+            phi,
+            omega,
+            [0.0, 0.03],
+            [0.0, 0.0],
+            p,
+            1.0,
+            DT,
+            nu * omega / amp,
+            1.0,
+            False,
+            0.5,
+            20.0,
+            None,
+            0.5 * omega,
+            amp,
+        )
         assert (nxt - phi) % (2 * math.pi) >= (1.0 - nu) * omega * DT - 1e-15
 
 
@@ -355,8 +417,13 @@ def test_normalized_phase_never_stalls(nu):
 def test_normalized_form_locks_small_fast_and_large_slow_signals(freq, amplitude, settle):
     # The paper's a e sin φ is in metres: a·A = 0.25 rad/s for 5 mm, 6 rad/s for 12 cm against
     # ω = 4 and 0.8.  Per radian of phase and unit relative error, both lock within 3 %.
-    rig = Rig([freq, freq], [amplitude, amplitude], [0.5, 0.0], phases=[math.pi / 2, 0.0],
-              params=NORMALIZED).run(settle + 5.0)
+    rig = Rig(
+        [freq, freq],
+        [amplitude, amplitude],
+        [0.5, 0.0],
+        phases=[math.pi / 2, 0.0],
+        params=NORMALIZED,
+    ).run(settle + 5.0)
     assert worst_relative_error(rig, "common_frequency", freq, settle, settle + 5.0) < 0.03
 
 
@@ -365,8 +432,9 @@ def test_period_mean_removes_the_harmonic_ripple_from_the_common_frequency():
     # e and swings ω_i within each period; the mean over one period 2π/ω_i has zero gain at ω_i
     # and its harmonics, so Ω = min ω̄_i is steady.
     b = DiagramBuilder()
-    sine = b.AddSystem(Sine(np.array([0.04, 0.012]), np.array([1.5, 4.5]),
-                            np.array([0.0, math.pi / 2])))
+    sine = b.AddSystem(
+        Sine(np.array([0.04, 0.012]), np.array([1.5, 4.5]), np.array([0.0, math.pi / 2]))
+    )
     mix = b.AddSystem(MatrixGain(np.array([[1.0, 1.0]])))
     osc = b.AddSystem(AdaptiveFrequencyOscillators(1, NORMALIZED, DT))
     k = b.AddSystem(ConstantVectorSource([0.0]))
@@ -381,5 +449,5 @@ def test_period_mean_removes_the_harmonic_ripple_from_the_common_frequency():
     tail = t > 30.0
     w = log_w.FindLog(sim.get_context()).data()[0, tail]
     common = log_c.FindLog(sim.get_context()).data()[0, tail]
-    assert np.max(np.abs(w / 1.5 - 1.0)) > 0.03              # the ripple is there
-    assert np.max(np.abs(common / 1.5 - 1.0)) < 0.01         # and gone from Ω
+    assert np.max(np.abs(w / 1.5 - 1.0)) > 0.03  # the ripple is there
+    assert np.max(np.abs(common / 1.5 - 1.0)) < 0.01  # and gone from Ω

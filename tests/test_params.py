@@ -9,32 +9,35 @@ from pa_drake.learning import AdaptiveFrequencyOscillators, PeriodicDmp, RoleAll
 from pa_drake.params import DmpParams, OscillatorParams, ParameterError, RoleAllocationParams
 
 
-@pytest.mark.parametrize("cls, field, value, range_text", [
-    (RoleAllocationParams, "k_max", 0.0, "> 0"),
-    (RoleAllocationParams, "k_max", -2500.0, "> 0"),
-    (RoleAllocationParams, "f_r", 0.0, "> 0"),
-    (RoleAllocationParams, "f_min", -0.01, "> 0"),
-    (RoleAllocationParams, "lambda_1", 0.0, "> 0"),
-    (RoleAllocationParams, "lambda_2", -10.0, "> 0"),
-    (RoleAllocationParams, "initial_level", 1.5, ">= 0 and <= 1"),
-    (RoleAllocationParams, "initial_level", -0.1, ">= 0 and <= 1"),
-    (DmpParams, "num_basis", 0, ">= 1 and <= 1000"),
-    (DmpParams, "num_basis", 1001, ">= 1 and <= 1000"),
-    (DmpParams, "forgetting", 0.0, "> 0 and <= 1"),
-    (DmpParams, "forgetting", 1.0001, "> 0 and <= 1"),
-    (DmpParams, "forgetting", -0.5, "> 0 and <= 1"),
-    (DmpParams, "forgetting_period", 0.0, "> 0"),
-    (DmpParams, "alpha_y", 0.0, "> 0"),
-    (DmpParams, "beta_y", -5.0, "> 0"),
-    (DmpParams, "basis_width_per_basis", 0.0, "> 0"),
-    (DmpParams, "initial_covariance", 0.0, "> 0"),
-    (DmpParams, "amplitude", 0.0, "> 0"),
-    (OscillatorParams, "coupling", 0.0, "> 0"),
-    (OscillatorParams, "learning_rate", -1.0, "> 0"),
-    (OscillatorParams, "num_harmonics", 0, ">= 1 and <= 10"),
-    (OscillatorParams, "num_harmonics", 11, ">= 1 and <= 10"),
-    (OscillatorParams, "min_frequency", 0.0, "> 0"),
-])
+@pytest.mark.parametrize(
+    "cls, field, value, range_text",
+    [
+        (RoleAllocationParams, "k_max", 0.0, "> 0"),
+        (RoleAllocationParams, "k_max", -2500.0, "> 0"),
+        (RoleAllocationParams, "f_r", 0.0, "> 0"),
+        (RoleAllocationParams, "f_min", -0.01, "> 0"),
+        (RoleAllocationParams, "lambda_1", 0.0, "> 0"),
+        (RoleAllocationParams, "lambda_2", -10.0, "> 0"),
+        (RoleAllocationParams, "initial_level", 1.5, ">= 0 and <= 1"),
+        (RoleAllocationParams, "initial_level", -0.1, ">= 0 and <= 1"),
+        (DmpParams, "num_basis", 0, ">= 1 and <= 1000"),
+        (DmpParams, "num_basis", 1001, ">= 1 and <= 1000"),
+        (DmpParams, "forgetting", 0.0, "> 0 and <= 1"),
+        (DmpParams, "forgetting", 1.0001, "> 0 and <= 1"),
+        (DmpParams, "forgetting", -0.5, "> 0 and <= 1"),
+        (DmpParams, "forgetting_period", 0.0, "> 0"),
+        (DmpParams, "alpha_y", 0.0, "> 0"),
+        (DmpParams, "beta_y", -5.0, "> 0"),
+        (DmpParams, "basis_width_per_basis", 0.0, "> 0"),
+        (DmpParams, "initial_covariance", 0.0, "> 0"),
+        (DmpParams, "amplitude", 0.0, "> 0"),
+        (OscillatorParams, "coupling", 0.0, "> 0"),
+        (OscillatorParams, "learning_rate", -1.0, "> 0"),
+        (OscillatorParams, "num_harmonics", 0, ">= 1 and <= 10"),
+        (OscillatorParams, "num_harmonics", 11, ">= 1 and <= 10"),
+        (OscillatorParams, "min_frequency", 0.0, "> 0"),
+    ],
+)
 def test_out_of_range_value_names_field_value_and_range(cls, field, value, range_text):
     with pytest.raises(ParameterError) as err:
         cls(**{field: value}).validate()
@@ -44,11 +47,17 @@ def test_out_of_range_value_names_field_value_and_range(cls, field, value, range
     assert range_text in msg
 
 
-@pytest.mark.parametrize("cls, field", [
-    (RoleAllocationParams, "k_max"), (RoleAllocationParams, "lambda_2"),
-    (DmpParams, "forgetting"), (DmpParams, "alpha_y"),
-    (OscillatorParams, "coupling"), (OscillatorParams, "initial_frequency"),
-])
+@pytest.mark.parametrize(
+    "cls, field",
+    [
+        (RoleAllocationParams, "k_max"),
+        (RoleAllocationParams, "lambda_2"),
+        (DmpParams, "forgetting"),
+        (DmpParams, "alpha_y"),
+        (OscillatorParams, "coupling"),
+        (OscillatorParams, "initial_frequency"),
+    ],
+)
 @pytest.mark.parametrize("value", [math.nan, math.inf, -math.inf])
 def test_non_finite_values_are_rejected(cls, field, value):
     with pytest.raises(ParameterError, match=rf"{cls.__name__}\.{field} = {value!r} .*finite"):
@@ -64,18 +73,26 @@ def test_wrong_gating_string(value):
     assert "'coupling'" in msg and "'literal'" in msg
 
 
-@pytest.mark.parametrize("cls, field, value", [
-    (DmpParams, "num_basis", 2.5), (OscillatorParams, "num_harmonics", 1.5),
-])
+@pytest.mark.parametrize(
+    "cls, field, value",
+    [
+        (DmpParams, "num_basis", 2.5),
+        (OscillatorParams, "num_harmonics", 1.5),
+    ],
+)
 def test_counts_must_be_whole_numbers(cls, field, value):
     with pytest.raises(ParameterError, match=rf"{cls.__name__}\.{field} = {value!r} .*whole"):
         cls(**{field: value}).validate()
 
 
-@pytest.mark.parametrize("cls, field, value", [
-    (RoleAllocationParams, "k_max", "2500"), (DmpParams, "forgetting", None),
-    (OscillatorParams, "coupling", True),
-])
+@pytest.mark.parametrize(
+    "cls, field, value",
+    [
+        (RoleAllocationParams, "k_max", "2500"),
+        (DmpParams, "forgetting", None),
+        (OscillatorParams, "coupling", True),
+    ],
+)
 def test_non_numbers_are_rejected(cls, field, value):
     with pytest.raises(ParameterError, match=rf"{cls.__name__}\.{field} = .* must be a number"):
         cls(**{field: value}).validate()
@@ -84,15 +101,27 @@ def test_non_numbers_are_rejected(cls, field, value):
 def test_frequency_relations():
     with pytest.raises(ParameterError, match=r"max_frequency = 0\.5 .* min_frequency = 0\.5"):
         OscillatorParams(min_frequency=0.5, max_frequency=0.5).validate()
-    with pytest.raises(ParameterError,
-                       match=r"initial_frequency = 0\.3 .* \[min_frequency, max_frequency\]"):
+    with pytest.raises(
+        ParameterError, match=r"initial_frequency = 0\.3 .* \[min_frequency, max_frequency\]"
+    ):
         OscillatorParams(initial_frequency=0.3).validate()
 
 
 #: The paper's Table 1.
-TABLE_1 = {"k_max": 2500.0, "f_r": 1.0, "f_min": 0.01, "lambda_1": 0.02, "lambda_2": 10.0,
-           "coupling": 50.0, "learning_rate": 1.0, "num_harmonics": 1, "num_basis": 30,
-           "forgetting": 0.999, "alpha_y": 20.0, "beta_y": 5.0}
+TABLE_1 = {
+    "k_max": 2500.0,
+    "f_r": 1.0,
+    "f_min": 0.01,
+    "lambda_1": 0.02,
+    "lambda_2": 10.0,
+    "coupling": 50.0,
+    "learning_rate": 1.0,
+    "num_harmonics": 1,
+    "num_basis": 30,
+    "forgetting": 0.999,
+    "alpha_y": 20.0,
+    "beta_y": 5.0,
+}
 
 
 def test_defaults_are_table_1_unless_a_documented_choice():
@@ -113,33 +142,42 @@ def test_defaults_are_table_1_unless_a_documented_choice():
     assert OscillatorParams().gating == "coupling"
 
 
-@pytest.mark.parametrize("make, params", [
-    (lambda p: AdaptiveFrequencyOscillators(2, p), OscillatorParams(coupling=-1.0)),
-    (lambda p: PeriodicDmp(2, p), DmpParams(num_basis=0)),
-    (lambda p: RoleAllocation(2, 3, p), RoleAllocationParams(k_max=0.0)),
-])
+@pytest.mark.parametrize(
+    "make, params",
+    [
+        (lambda p: AdaptiveFrequencyOscillators(2, p), OscillatorParams(coupling=-1.0)),
+        (lambda p: PeriodicDmp(2, p), DmpParams(num_basis=0)),
+        (lambda p: RoleAllocation(2, 3, p), RoleAllocationParams(k_max=0.0)),
+    ],
+)
 def test_constructors_validate_their_parameters(make, params):
     with pytest.raises(ParameterError):
         make(params)
 
 
 @pytest.mark.parametrize("time_step", [0.0, -1e-3, math.nan, math.inf, "1e-3", None])
-@pytest.mark.parametrize("make", [
-    lambda dt: AdaptiveFrequencyOscillators(2, time_step=dt),
-    lambda dt: PeriodicDmp(2, time_step=dt),
-    lambda dt: RoleAllocation(2, time_step=dt),
-])
+@pytest.mark.parametrize(
+    "make",
+    [
+        lambda dt: AdaptiveFrequencyOscillators(2, time_step=dt),
+        lambda dt: PeriodicDmp(2, time_step=dt),
+        lambda dt: RoleAllocation(2, time_step=dt),
+    ],
+)
 def test_constructors_reject_a_bad_time_step(make, time_step):
     with pytest.raises(ValueError, match=r"time_step = .* must be finite and > 0"):
         make(time_step)
 
 
 @pytest.mark.parametrize("num_axes", [0, -1, 2.0, True, "3"])
-@pytest.mark.parametrize("make", [
-    lambda m: AdaptiveFrequencyOscillators(m),
-    lambda m: PeriodicDmp(m),
-    lambda m: RoleAllocation(m),
-])
+@pytest.mark.parametrize(
+    "make",
+    [
+        lambda m: AdaptiveFrequencyOscillators(m),
+        lambda m: PeriodicDmp(m),
+        lambda m: RoleAllocation(m),
+    ],
+)
 def test_constructors_reject_a_bad_axis_count(make, num_axes):
     with pytest.raises(ValueError, match=r"num_axes = .* must be an integer >= 1"):
         make(num_axes)

@@ -7,8 +7,13 @@ from hypothesis import HealthCheck, given, settings
 from pa_drake.property_cases import run_case, scenarios
 
 
-@settings(max_examples=4, deadline=None, derandomize=True, database=None,
-          suppress_health_check=list(HealthCheck))
+@settings(
+    max_examples=4,
+    deadline=None,
+    derandomize=True,
+    database=None,
+    suppress_health_check=list(HealthCheck),
+)
 @given(scenarios(duration=2.0))
 def test_refused_or_inside_the_limits(text):
     result = run_case(text)

@@ -26,8 +26,9 @@ def test_parameter_table_matches_the_code():
     rows = [line for line in out.getvalue().splitlines() if line.startswith("| `")]
     assert len(rows) > 40
     missing = [r for r in rows if r not in PARAMETERS]
-    assert not missing, ("docs/parameters.md is stale; paste `pa-drake params`:\n"
-                         + "\n".join(missing[:5]))
+    assert not missing, "docs/parameters.md is stale; paste `pa-drake params`:\n" + "\n".join(
+        missing[:5]
+    )
 
 
 def test_readme_starts_with_the_two_commands():

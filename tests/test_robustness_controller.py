@@ -57,11 +57,11 @@ import math
 import os
 
 import numpy as np
+from conftest import build_loop, energy_balance
 from hypothesis import HealthCheck, Phase, example, given, note, settings
 from hypothesis import strategies as st
 from pydrake.systems.framework import DiagramBuilder
 
-from conftest import build_loop, energy_balance
 from pa_drake.params import ImpedanceParams, TankParams
 from pa_drake.robot import add_arm_world, home_tool_pose
 
@@ -88,17 +88,29 @@ LIMIT_MARGIN = 1e-3
 SHRINK = os.environ.get("PA_DRAKE_HYPOTHESIS_SHRINK", "1") != "0"
 LOG = os.environ.get("PA_DRAKE_HYPOTHESIS_LOG")
 SETTINGS = settings(
-    max_examples=EXAMPLES, deadline=None, derandomize=EXAMPLES == CI_EXAMPLES,
-    database=None, print_blob=True,
+    max_examples=EXAMPLES,
+    deadline=None,
+    derandomize=EXAMPLES == CI_EXAMPLES,
+    database=None,
+    print_blob=True,
     phases=[Phase.explicit, Phase.reuse, Phase.generate] + ([Phase.shrink] if SHRINK else []),
-    suppress_health_check=[HealthCheck.too_slow, HealthCheck.data_too_large])
+    suppress_health_check=[HealthCheck.too_slow, HealthCheck.data_too_large],
+)
 
 
 def _log_case(**fields):
     if LOG:
         with open(LOG, "a") as f:
-            f.write(json.dumps({k: float(v) if isinstance(v, (np.floating, float)) else v
-                                for k, v in fields.items()}) + "\n")
+            f.write(
+                json.dumps(
+                    {
+                        k: float(v) if isinstance(v, (np.floating, float)) else v
+                        for k, v in fields.items()
+                    }
+                )
+                + "\n"
+            )
+
 
 finite = dict(allow_nan=False, allow_infinity=False)
 
@@ -117,8 +129,10 @@ def unit_vectors(draw):
 def make_force(parts):
     """f(t) from ``parts`` = [(kind, vector, start, duration), ...] (kind: step, ramp, impulse),
     the sum clipped to |f| ≤ 60 N. ``force.parts`` keeps the description (log, @example)."""
-    parts = [(kind, np.asarray(vec, dtype=float), float(start), float(duration))
-             for kind, vec, start, duration in parts]
+    parts = [
+        (kind, np.asarray(vec, dtype=float), float(start), float(duration))
+        for kind, vec, start, duration in parts
+    ]
 
     def force(t):
         f = np.zeros(3)
@@ -133,6 +147,7 @@ def make_force(parts):
                 f += vec
         n = np.linalg.norm(f)
         return f * (F_MAX / n) if n > F_MAX else f
+
     force.parts = parts
     force.spec = [(kind, vec.tolist(), start, duration) for kind, vec, start, duration in parts]
     return force
@@ -153,17 +168,25 @@ def force_profiles(draw):
             duration = draw(st.floats(0.01, HORIZON, **finite))
         parts.append((kind, magnitude * direction, start, duration))
     force = make_force(parts)
-    note("force parts: " + str([(kind, np.round(vec, 2).tolist(), round(start, 3),
-                                  round(duration, 3)) for kind, vec, start, duration in parts]))
+    note(
+        "force parts: "
+        + str(
+            [
+                (kind, np.round(vec, 2).tolist(), round(start, 3), round(duration, 3))
+                for kind, vec, start, duration in parts
+            ]
+        )
+    )
     return force
 
 
 def make_schedule(knots, levels, ramps: bool):
     """K_v(t) per axis: ``levels[i]`` (3 values in [0, 1], times k_max) from ``knots[i]`` on
     (knots[0] = 0); steps, or ramps at ≤ k_max/s. ``schedule.spec`` keeps the description."""
-    knots = [0.0] + sorted(float(k) for k in knots[1:])
+    knots = [0.0, *sorted(float(k) for k in knots[1:])]
     targets = np.array(levels, dtype=float) * K_MAX
     if not ramps:
+
         def schedule(t):
             return targets[np.searchsorted(knots, t, side="right") - 1].copy()
     else:
@@ -177,7 +200,8 @@ def make_schedule(knots, levels, ramps: bool):
             values[i] = k
 
         def schedule(t):
-            return values[min(len(grid) - 1, int(round(t / 1e-3)))].copy()
+            return values[min(len(grid) - 1, round(t / 1e-3))].copy()
+
     schedule.levels = targets
     schedule.spec = dict(knots=knots, levels=np.asarray(levels, float).tolist(), ramps=ramps)
     return schedule
@@ -187,11 +211,12 @@ def make_schedule(knots, levels, ramps: bool):
 def stiffness_schedules(draw, ramps: bool):
     """K_v(t) per axis: levels κ·k_max at random times; steps, or ramps at ≤ k_max/s."""
     knots = sorted(draw(st.lists(st.floats(0.0, HORIZON, **finite), min_size=1, max_size=5)))
-    levels = [draw(st.lists(st.floats(0.0, 1.0, **finite), min_size=3, max_size=3))
-              for _ in knots]
+    levels = [draw(st.lists(st.floats(0.0, 1.0, **finite), min_size=3, max_size=3)) for _ in knots]
     knots[0] = 0.0
-    note(f"stiffness knots {np.round(knots, 3).tolist()} levels "
-         f"{np.round(np.array(levels) * K_MAX).tolist()} {'ramps' if ramps else 'steps'}")
+    note(
+        f"stiffness knots {np.round(knots, 3).tolist()} levels "
+        f"{np.round(np.array(levels) * K_MAX).tolist()} {'ramps' if ramps else 'steps'}"
+    )
     return make_schedule(knots, levels, ramps)
 
 
@@ -203,8 +228,10 @@ def make_smooth_trajectory(offset, amplitude, omega, phase):
     def position(t):
         d = offset + amplitude * (math.sin(omega * t + phase) - math.sin(phase))
         return min(1.0, t / 0.2) * d
-    position.spec = dict(offset=offset.tolist(), amplitude=amplitude.tolist(),
-                         omega=float(omega), phase=float(phase))
+
+    position.spec = dict(
+        offset=offset.tolist(), amplitude=amplitude.tolist(), omega=float(omega), phase=float(phase)
+    )
     return position, None, None
 
 
@@ -212,15 +239,27 @@ def make_smooth_trajectory(offset, amplitude, omega, phase):
 def trajectories(draw, steps: bool = True):
     """p_d(t) − home: offset (≤ 3 cm) + a step at t_s (≤ 2 cm per axis; none if not ``steps``)
     + a sinusoid (≤ 4 cm, ≤ 1 Hz), with its exact velocity and acceleration."""
-    vec = lambda lim: np.array(draw(st.lists(st.floats(-lim, lim, **finite),  # noqa: E731
-                                             min_size=3, max_size=3)))
+
+    def vec(lim):
+        return np.array(
+            draw(
+                st.lists(
+                    st.floats(-lim, lim, **finite),
+                    min_size=3,
+                    max_size=3,
+                )
+            )
+        )
+
     offset, jump, amplitude = vec(0.03), vec(0.02 if steps else 0.0), vec(0.04)
     t_step = draw(st.floats(0.0, HORIZON, **finite))
     omega = 2 * math.pi * draw(st.floats(0.0, 1.0, **finite))
     phase = draw(st.floats(0.0, 2 * math.pi, **finite))
     if not steps:
-        note(f"smooth trajectory offset {offset.round(4).tolist()} amplitude "
-             f"{amplitude.round(4).tolist()} omega {omega:.3f}")
+        note(
+            f"smooth trajectory offset {offset.round(4).tolist()} amplitude "
+            f"{amplitude.round(4).tolist()} omega {omega:.3f}"
+        )
         return make_smooth_trajectory(offset, amplitude, omega, phase)
 
     def position(t):
@@ -230,16 +269,22 @@ def trajectories(draw, steps: bool = True):
         return amplitude * omega * math.cos(omega * t + phase)
 
     def acceleration(t):
-        return -amplitude * omega ** 2 * math.sin(omega * t + phase)
-    note(f"trajectory offset {offset.round(4).tolist()} jump {jump.round(4).tolist()} at "
-         f"{t_step:.3f} amplitude {amplitude.round(4).tolist()} omega {omega:.3f}")
+        return -amplitude * omega**2 * math.sin(omega * t + phase)
+
+    note(
+        f"trajectory offset {offset.round(4).tolist()} jump {jump.round(4).tolist()} at "
+        f"{t_step:.3f} amplitude {amplitude.round(4).tolist()} omega {omega:.3f}"
+    )
     return position, velocity, acceleration
 
 
 tanks = st.one_of(
     st.builds(lambda e: TankParams(initial_energy=e), st.floats(0.0, 10.0, **finite)),
-    st.builds(lambda e: TankParams(capacity=1.0, initial_energy=e, band=0.1, floor=0.02),
-              st.floats(0.0, 1.0, **finite)))
+    st.builds(
+        lambda e: TankParams(capacity=1.0, initial_energy=e, band=0.1, floor=0.02),
+        st.floats(0.0, 1.0, **finite),
+    ),
+)
 
 
 # ----------------------------------------------------------------------------------------------
@@ -250,8 +295,9 @@ def _first_limit_sample(loop, t):
     """Index of the first logged sample with a joint within LIMIT_MARGIN of a limit (else len)."""
     q = loop.log("state")[1][:7]
     plant = loop.world.plant
-    margin = np.minimum(q - plant.GetPositionLowerLimits()[:7, None],
-                        plant.GetPositionUpperLimits()[:7, None] - q).min(axis=0)
+    margin = np.minimum(
+        q - plant.GetPositionLowerLimits()[:7, None], plant.GetPositionUpperLimits()[:7, None] - q
+    ).min(axis=0)
     hits = np.nonzero(margin < LIMIT_MARGIN)[0]
     return int(hits[0]) if len(hits) else len(t)
 
@@ -276,34 +322,183 @@ def _check_bounds(loop, tank):
 #: work (PA_DRAKE_HYPOTHESIS_EXAMPLES=1000 ... --hypothesis-seed=1, logged with
 #: PA_DRAKE_HYPOTHESIS_LOG; docs/robustness.md): kept as explicit examples, run in every profile.
 REGRESSION_CASES = [
-    # seed 1, case 401: 1 J tank from empty, constant damping: β_r pumping in the low band (44 mJ over the allowance with 0.26 J supplied)
-    dict(force=[['step', [3.413372030147305, -5.028649984817559, 5.952349018211323e-157], 0.25393484326798593, 0.35037288928420546], ['step', [3.066068811587046e-193, 2.8139341322780923e-257, 59.05798297595834], 0.4683723178453204, 0.5], ['step', [0.46968580277828603, -0.6919507994293032, 8.190533590663065e-158], 0.128528095100614, 0.051192659119992295], ['step', [1.5272846700310686e-193, 1.4016901533533947e-257, 29.41824126753662], 0.25880967718797715, 0.01]],
-         constant_damping=True, schedule={'knots': [0.0], 'levels': [[0.48222237423493663, 0.18835264394301038, 0.8]], 'ramps': True},
-         trajectory={'offset': [-1.2924504379213117e-127, 3.1313228939923835e-29, -0.021140214970168908], 'amplitude': [0.022642674920438817, 3.262326838196212e-231, -0.04], 'omega': 3.7969566885623696, 'phase': 4.388750807980192},
-         tank={'capacity': 1.0, 'initial_energy': 0.0, 'band': 0.1, 'floor': 0.02}),
+    # seed 1, case 401: 1 J tank from empty, constant damping: β_r pumping in the low band
+    # (44 mJ over the allowance with 0.26 J supplied)
+    dict(
+        force=[
+            [
+                "step",
+                [3.413372030147305, -5.028649984817559, 5.952349018211323e-157],
+                0.25393484326798593,
+                0.35037288928420546,
+            ],
+            [
+                "step",
+                [3.066068811587046e-193, 2.8139341322780923e-257, 59.05798297595834],
+                0.4683723178453204,
+                0.5,
+            ],
+            [
+                "step",
+                [0.46968580277828603, -0.6919507994293032, 8.190533590663065e-158],
+                0.128528095100614,
+                0.051192659119992295,
+            ],
+            [
+                "step",
+                [1.5272846700310686e-193, 1.4016901533533947e-257, 29.41824126753662],
+                0.25880967718797715,
+                0.01,
+            ],
+        ],
+        constant_damping=True,
+        schedule={
+            "knots": [0.0],
+            "levels": [[0.48222237423493663, 0.18835264394301038, 0.8]],
+            "ramps": True,
+        },
+        trajectory={
+            "offset": [-1.2924504379213117e-127, 3.1313228939923835e-29, -0.021140214970168908],
+            "amplitude": [0.022642674920438817, 3.262326838196212e-231, -0.04],
+            "omega": 3.7969566885623696,
+            "phase": 4.388750807980192,
+        },
+        tank={"capacity": 1.0, "initial_energy": 0.0, "band": 0.1, "floor": 0.02},
+    ),
     # seed 1, case 318: paper tank drained to 0.03 J, scheduled damping, 23 J supplied (87 mJ over)
-    dict(force=[['ramp', [-5.85969024931393e-53, -1.3620170048656505e-209, -51.97778217696688], 1.9702200009996095e-122, 0.01], ['impulse', [-1.127345185557101e-54, -2.620383071036852e-211, -1.0], 0.4342693197434863, 0.007417058721184856], ['ramp', [-4.318176816228968e-269, 6.359704794876695, -21.821115281503268], 0.3464728498905209, 0.7423719105422597]],
-         constant_damping=False, schedule={'knots': [0.0, 0.2753393801345427, 0.7764143633164902, 0.7909480385379773], 'levels': [[0.0, 0.2753393801345427, 0.0], [0.7909480385379773, 0.0, 0.7764143633164902], [0.0, 0.20350433145872066, 0.0], [0.9523551288742746, 0.14901044125953147, 0.7170843380799382]], 'ramps': True},
-         trajectory={'offset': [0.0, 0.0, 0.0], 'amplitude': [0.0038753228606528273, -1.1754943508222875e-38, -0.00014995856896614392], 'omega': 0.0, 'phase': 0.0},
-         tank={'capacity': 10.0, 'initial_energy': 0.026591281427727174, 'band': 0.5, 'floor': 0.1}),
+    dict(
+        force=[
+            [
+                "ramp",
+                [-5.85969024931393e-53, -1.3620170048656505e-209, -51.97778217696688],
+                1.9702200009996095e-122,
+                0.01,
+            ],
+            [
+                "impulse",
+                [-1.127345185557101e-54, -2.620383071036852e-211, -1.0],
+                0.4342693197434863,
+                0.007417058721184856,
+            ],
+            [
+                "ramp",
+                [-4.318176816228968e-269, 6.359704794876695, -21.821115281503268],
+                0.3464728498905209,
+                0.7423719105422597,
+            ],
+        ],
+        constant_damping=False,
+        schedule={
+            "knots": [0.0, 0.2753393801345427, 0.7764143633164902, 0.7909480385379773],
+            "levels": [
+                [0.0, 0.2753393801345427, 0.0],
+                [0.7909480385379773, 0.0, 0.7764143633164902],
+                [0.0, 0.20350433145872066, 0.0],
+                [0.9523551288742746, 0.14901044125953147, 0.7170843380799382],
+            ],
+            "ramps": True,
+        },
+        trajectory={
+            "offset": [0.0, 0.0, 0.0],
+            "amplitude": [0.0038753228606528273, -1.1754943508222875e-38, -0.00014995856896614392],
+            "omega": 0.0,
+            "phase": 0.0,
+        },
+        tank={"capacity": 10.0, "initial_energy": 0.026591281427727174, "band": 0.5, "floor": 0.1},
+    ),
     # seed 1, case 896: paper tank from empty, scheduled damping (11 mJ over)
-    dict(force=[['ramp', [0.0, -0.001043026215153974, 23.017734152102566], 6.572106839847443e-133, 0.3439963825211407], ['step', [0.8993469536370675, 0.0, 0.0], 0.8, 0.2539310325390384], ['ramp', [22.9926366913655, 4.3602468161354386e-48, -1.9903878582223804e-142], 0.7550573974988585, 0.5616057322529513]],
-         constant_damping=False, schedule={'knots': [0.0, 0.09031521784838009, 0.32037308333176684, 0.5063461562154848, 0.6436318250132577], 'levels': [[2.2250738585e-313, 1.401298464324817e-45, 2.225073858507203e-309], [0.5063461562154848, 0.6317211826584995, 1.9557301889677254e-09], [2.2250738585072014e-308, 3.196273703231634e-166, 0.49206527626332053], [0.3055445242479318, 0.9800880679734447, 0.5], [0.8327523212965009, 2.220446049250313e-16, 0.8993469536370675]], 'ramps': True},
-         trajectory={'offset': [5.1656965912186366e-34, 0.01577714727151324, 1.9557301889677254e-09], 'amplitude': [0.030290480407775343, 0.001, 0.020037856695427778], 'omega': 2.2075086498161505, 'phase': 5.548169821105906},
-         tank={'capacity': 10.0, 'initial_energy': 6.926748835199372e-202, 'band': 0.5, 'floor': 0.1}),
-    # seed 1, case 476: 46 J flinging the arm into a joint limit at 2.85 m/s (268 mJ over, after the impact)
-    dict(force=[['ramp', [5.529772958648273, 6.652443373917e-312, 23.40568999125514], 0.007746241066407757, 0.022497043701040755], ['ramp', [-39.065545303635865, 4.550292727914252e-307, 25.81502034100029], 0.16229301311664845, 0.1316727868534342], ['ramp', [-14.007046878335833, 1.631518594061801e-307, 14.657516455285721], 0.09777822523672824, 0.018917954658218532], ['ramp', [0.0, 0.0, 0.0], 0.4080027968869705, 0.7846452995834281]],
-         constant_damping=False, schedule={'knots': [0.0], 'levels': [[0.0, 0.7828610634154445, 0.0]], 'ramps': True},
-         trajectory={'offset': [3.433724738457623e-236, 0.0, 0.0], 'amplitude': [0.02407697216615419, 0.01602513638693348, -8.831764182109372e-147], 'omega': 0.0, 'phase': 0.0},
-         tank={'capacity': 10.0, 'initial_energy': 0.0, 'band': 0.5, 'floor': 0.1}),
+    dict(
+        force=[
+            [
+                "ramp",
+                [0.0, -0.001043026215153974, 23.017734152102566],
+                6.572106839847443e-133,
+                0.3439963825211407,
+            ],
+            ["step", [0.8993469536370675, 0.0, 0.0], 0.8, 0.2539310325390384],
+            [
+                "ramp",
+                [22.9926366913655, 4.3602468161354386e-48, -1.9903878582223804e-142],
+                0.7550573974988585,
+                0.5616057322529513,
+            ],
+        ],
+        constant_damping=False,
+        schedule={
+            "knots": [
+                0.0,
+                0.09031521784838009,
+                0.32037308333176684,
+                0.5063461562154848,
+                0.6436318250132577,
+            ],
+            "levels": [
+                [2.2250738585e-313, 1.401298464324817e-45, 2.225073858507203e-309],
+                [0.5063461562154848, 0.6317211826584995, 1.9557301889677254e-09],
+                [2.2250738585072014e-308, 3.196273703231634e-166, 0.49206527626332053],
+                [0.3055445242479318, 0.9800880679734447, 0.5],
+                [0.8327523212965009, 2.220446049250313e-16, 0.8993469536370675],
+            ],
+            "ramps": True,
+        },
+        trajectory={
+            "offset": [5.1656965912186366e-34, 0.01577714727151324, 1.9557301889677254e-09],
+            "amplitude": [0.030290480407775343, 0.001, 0.020037856695427778],
+            "omega": 2.2075086498161505,
+            "phase": 5.548169821105906,
+        },
+        tank={
+            "capacity": 10.0,
+            "initial_energy": 6.926748835199372e-202,
+            "band": 0.5,
+            "floor": 0.1,
+        },
+    ),
+    # seed 1, case 476: 46 J flinging the arm into a joint limit at 2.85 m/s
+    # (268 mJ over, after the impact)
+    dict(
+        force=[
+            [
+                "ramp",
+                [5.529772958648273, 6.652443373917e-312, 23.40568999125514],
+                0.007746241066407757,
+                0.022497043701040755,
+            ],
+            [
+                "ramp",
+                [-39.065545303635865, 4.550292727914252e-307, 25.81502034100029],
+                0.16229301311664845,
+                0.1316727868534342,
+            ],
+            [
+                "ramp",
+                [-14.007046878335833, 1.631518594061801e-307, 14.657516455285721],
+                0.09777822523672824,
+                0.018917954658218532,
+            ],
+            ["ramp", [0.0, 0.0, 0.0], 0.4080027968869705, 0.7846452995834281],
+        ],
+        constant_damping=False,
+        schedule={"knots": [0.0], "levels": [[0.0, 0.7828610634154445, 0.0]], "ramps": True},
+        trajectory={
+            "offset": [3.433724738457623e-236, 0.0, 0.0],
+            "amplitude": [0.02407697216615419, 0.01602513638693348, -8.831764182109372e-147],
+            "omega": 0.0,
+            "phase": 0.0,
+        },
+        tank={"capacity": 10.0, "initial_energy": 0.0, "band": 0.5, "floor": 0.1},
+    ),
 ]
 
 
 def _example(case):
-    return example(force=make_force(case["force"]), constant_damping=case["constant_damping"],
-                   schedule=make_schedule(**case["schedule"]),
-                   trajectory=make_smooth_trajectory(**case["trajectory"]),
-                   tank=TankParams(**case["tank"]))
+    return example(
+        force=make_force(case["force"]),
+        constant_damping=case["constant_damping"],
+        schedule=make_schedule(**case["schedule"]),
+        trajectory=make_smooth_trajectory(**case["trajectory"]),
+        tank=TankParams(**case["tank"]),
+    )
 
 
 #: The first three exceeded the tolerance with the earlier tank booking (the sampled spring
@@ -317,41 +512,63 @@ def _regression_examples(test):
 
 @SETTINGS
 @_regression_examples
-@given(force=force_profiles(), constant_damping=st.booleans(),
-       schedule=stiffness_schedules(ramps=True), trajectory=trajectories(steps=False),
-       tank=tanks)
-def test_passivity_holds_for_any_operator_and_schedule(force, constant_damping, schedule,
-                                                       trajectory, tank):
+@given(
+    force=force_profiles(),
+    constant_damping=st.booleans(),
+    schedule=stiffness_schedules(ramps=True),
+    trajectory=trajectories(steps=False),
+    tank=tanks,
+)
+def test_passivity_holds_for_any_operator_and_schedule(
+    force, constant_damping, schedule, trajectory, tank
+):
     params = CONSTANT_DAMPING if constant_damping else ImpedanceParams()
     position, _, _ = trajectory
     p_d = lambda t: HOME_TIP + position(t)  # noqa: E731
-    loop = build_loop(stiffness=schedule, force=force, tank=tank, params=params,
-                      desired_position=p_d).run(HORIZON)
+    loop = build_loop(
+        stiffness=schedule, force=force, tank=tank, params=params, desired_position=p_d
+    ).run(HORIZON)
     _check_bounds(loop, tank)
     t, V, supply, dissipation, allowance, energy, V_task = energy_balance(
-        loop, schedule, desired_position=p_d, gravity_lag=True)
+        loop, schedule, desired_position=p_d, gravity_lag=True
+    )
     residual = V - V[0] - supply + dissipation
     # Energy put through the arm so far: the person's work and what went through the tank.
-    throughput = (np.maximum.accumulate(np.abs(supply))
-                  + np.concatenate(([0.0], np.cumsum(np.abs(np.diff(energy))))))
+    throughput = np.maximum.accumulate(np.abs(supply)) + np.concatenate(
+        ([0.0], np.cumsum(np.abs(np.diff(energy))))
+    )
     relative = RELATIVE_TOLERANCE * throughput
     tolerance = TOLERANCE + relative
     excess = residual - allowance
     margin = excess - tolerance
-    logged_margin = excess - (1e-3 + relative)      # with the default tolerance
+    logged_margin = excess - (1e-3 + relative)  # with the default tolerance
     _, torque = loop.log("torque")
     i = int(excess.argmax())
-    _log_case(test="passivity", constant_damping=constant_damping, excess=excess.max(),
-              margin=logged_margin.max(), t_excess=t[i], allowance_there=allowance[i],
-              supply_there=supply[i], residual=residual.max(),
-              allowance=allowance[-1], supply=np.abs(supply).max(), energy_min=energy.min(),
-              energy_max=energy.max(), capacity=tank.capacity,
-              torque_ratio=np.abs(torque / loop.world.torque_limits[:, None]).max(),
-              force_max=max(np.linalg.norm(force(x)) for x in t[::10]),
-              excess_off_limits=excess[:_first_limit_sample(loop, t)].max(initial=0.0),
-              case=dict(force=force.spec, constant_damping=constant_damping,
-                        schedule=schedule.spec, trajectory=position.spec,
-                        tank=dataclasses.asdict(tank)))
+    _log_case(
+        test="passivity",
+        constant_damping=constant_damping,
+        excess=excess.max(),
+        margin=logged_margin.max(),
+        t_excess=t[i],
+        allowance_there=allowance[i],
+        supply_there=supply[i],
+        residual=residual.max(),
+        allowance=allowance[-1],
+        supply=np.abs(supply).max(),
+        energy_min=energy.min(),
+        energy_max=energy.max(),
+        capacity=tank.capacity,
+        torque_ratio=np.abs(torque / loop.world.torque_limits[:, None]).max(),
+        force_max=max(np.linalg.norm(force(x)) for x in t[::10]),
+        excess_off_limits=excess[: _first_limit_sample(loop, t)].max(initial=0.0),
+        case=dict(
+            force=force.spec,
+            constant_damping=constant_damping,
+            schedule=schedule.spec,
+            trajectory=position.spec,
+            tank=dataclasses.asdict(tank),
+        ),
+    )
     # Inequality (25) is a statement about the arm model (22), which has no joint limits: it
     # is checked up to the first sample at which a joint reaches its limit (the plant's limit
     # constraint then stops the arm within a tick, and its impulse and stored energy are not
@@ -362,15 +579,26 @@ def test_passivity_holds_for_any_operator_and_schedule(force, constant_damping, 
 
 
 @SETTINGS
-@given(force=force_profiles(), steps=st.booleans(), data=st.data(),
-       trajectory=trajectories(), tank=tanks)
+@given(
+    force=force_profiles(),
+    steps=st.booleans(),
+    data=st.data(),
+    trajectory=trajectories(),
+    tank=tanks,
+)
 def test_bounded_while_tracking_a_moving_reference(force, steps, data, trajectory, tank):
     schedule = data.draw(stiffness_schedules(ramps=not steps))
     params = CONSTANT_DAMPING if steps else ImpedanceParams()
     position, velocity, acceleration = trajectory
-    loop = build_loop(stiffness=schedule, force=force, tank=tank, params=params,
-                      desired_position=lambda t: HOME_TIP + position(t),
-                      desired_velocity=velocity, desired_acceleration=acceleration).run(HORIZON)
+    loop = build_loop(
+        stiffness=schedule,
+        force=force,
+        tank=tank,
+        params=params,
+        desired_position=lambda t: HOME_TIP + position(t),
+        desired_velocity=velocity,
+        desired_acceleration=acceleration,
+    ).run(HORIZON)
     _check_bounds(loop, tank)
     # Bounded: the tool stays within reach of where it started (60 N for 0.8 s on the lightest
     # damping, d_p,min = 20 N·s/m, moves it at most F/d·T ≈ 2.4 m; measured far less).

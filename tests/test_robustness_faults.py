@@ -32,8 +32,8 @@ import pytest
 from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.primitives import ConstantVectorSource
 
-from pa_drake.robot.sensor_faults import ForceSensorFault
 from pa_drake.diagram import build_simulation, collect_signals
+from pa_drake.robot.sensor_faults import ForceSensorFault
 from pa_drake.scenario import load_scenario_text
 
 SCENARIO = Path(__file__).resolve().parents[1] / "sims" / "free_space_faults.yaml"
@@ -56,23 +56,26 @@ def _injector_outputs(faults_yaml, times, force=(1.0, 2.0, 3.0)):
 
 
 def test_injector_bias_window():
-    y = _injector_outputs("{bias: {force: [5, 0, -1], start: 1.0, duration: 2.0}}",
-                          [0.5, 1.0, 2.9, 3.0])
+    y = _injector_outputs(
+        "{bias: {force: [5, 0, -1], start: 1.0, duration: 2.0}}", [0.5, 1.0, 2.9, 3.0]
+    )
     np.testing.assert_allclose(y, [[1, 2, 3], [6, 2, 2], [6, 2, 2], [1, 2, 3]])
 
 
 def test_injector_noise_rms_and_reproducible():
     times = np.arange(0.0, 5.0, 1e-3)
     y = _injector_outputs("{noise: {rms: 2.0, seed: 3}}", times, force=(0, 0, 0))
-    assert np.sqrt(np.mean(y ** 2)) == pytest.approx(2.0, rel=0.03)
+    assert np.sqrt(np.mean(y**2)) == pytest.approx(2.0, rel=0.03)
     assert abs(y.mean()) < 0.05
     again = _injector_outputs("{noise: {rms: 2.0, seed: 3}}", times[::7], force=(0, 0, 0))
-    np.testing.assert_array_equal(again, y[::7])   # a function of (seed, tick) only
+    np.testing.assert_array_equal(again, y[::7])  # a function of (seed, tick) only
 
 
 def test_injector_dropout_and_single_nan_tick():
-    y = _injector_outputs("{dropout: {start: 1.0, duration: 0.5}, nan_at: [2.0]}",
-                          [0.999, 1.0, 1.499, 1.5, 1.999, 2.0, 2.001])
+    y = _injector_outputs(
+        "{dropout: {start: 1.0, duration: 0.5}, nan_at: [2.0]}",
+        [0.999, 1.0, 1.499, 1.5, 1.999, 2.0, 2.001],
+    )
     assert np.all(y[1:3] == 0.0) and np.all(y[[0, 3, 4, 6]] == [1, 2, 3])
     assert np.all(np.isnan(y[5]))
 
@@ -87,10 +90,13 @@ SNAPSHOTS = (9.9, 30.4, 31.45, 31.6, 32.0, DURATION)
 @pytest.fixture(scope="module")
 def run():
     text = SCENARIO.read_text()
-    block = [round(NAN_BLOCK[0] + k * 1e-3, 6) for k in range(
-        int(round((NAN_BLOCK[1] - NAN_BLOCK[0]) / 1e-3)))]
+    block = [
+        round(NAN_BLOCK[0] + k * 1e-3, 6)
+        for k in range(round((NAN_BLOCK[1] - NAN_BLOCK[0]) / 1e-3))
+    ]
     text = text.replace("duration: 33.0", f"duration: {DURATION}").replace(
-        "nan_at: [30.5]", "nan_at: [10.0, 30.5, " + ", ".join(map(str, block)) + "]")
+        "nan_at: [30.5]", "nan_at: [10.0, 30.5, " + ", ".join(map(str, block)) + "]"
+    )
     scenario = load_scenario_text(text)
     assert len(scenario.faults.nan_at) == 502
     sim = build_simulation(scenario)
@@ -103,9 +109,11 @@ def run():
         simulator.AdvanceTo(t)
         snapshots[t] = dict(
             weights=dmp.weights(dmp.GetMyContextFromRoot(context)).copy(),
-            omega=osc.GetOutputPort("common_frequency").Eval(
-                osc.GetMyContextFromRoot(context)).copy(),
-            fault=role.sensor_fault(role.GetMyContextFromRoot(context)))
+            omega=osc.GetOutputPort("common_frequency")
+            .Eval(osc.GetMyContextFromRoot(context))
+            .copy(),
+            fault=role.sensor_fault(role.GetMyContextFromRoot(context)),
+        )
     signals = collect_signals(sim)
     dmp_context = dmp.GetMyContextFromRoot(context)
     signals["final_weights"] = dmp.weights(dmp_context)
@@ -141,23 +149,24 @@ def test_no_fault_reaches_the_torques(run):
     assert np.isnan(f).any() and not np.isnan(signals["external_force"]).any()
 
 
-@pytest.mark.parametrize("name,start,end", [("bias", 24.0, 26.0), ("noise", 26.5, 28.5),
-                                            ("dropout", 29.0, 29.5)])
+@pytest.mark.parametrize(
+    "name,start,end", [("bias", 24.0, 26.0), ("noise", 26.5, 28.5), ("dropout", 29.0, 29.5)]
+)
 def test_bias_noise_and_dropout_change_nothing_while_the_robot_leads(run, name, start, end):
     _, signals = run
     before = _window(signals, 23.0, 24.0)
     during = _window(signals, start, end + 0.5)
     kappa = signals["automation_level"][:, 0]
-    assert kappa[before].min() >= 0.99             # released: the robot leads
-    assert kappa[during].min() >= 0.99             # κ does not fall
+    assert kappa[before].min() >= 0.99  # released: the robot leads
+    assert kappa[during].min() >= 0.99  # κ does not fall
     steps = _torque_steps(signals)
     assert steps[during].max() <= 1.5 * steps[before].max() + 0.02
     r = _radius(signals, during)
-    assert 0.043 < r.min() and r.max() < 0.052     # the 5 cm circle goes on
+    assert 0.043 < r.min() and r.max() < 0.052  # the 5 cm circle goes on
     omega = signals["common_frequency"][during, 0]
     omega_before = signals["common_frequency"][before, 0][-1]
-    assert np.abs(omega - omega_before).max() < 1e-3       # the fault does not move Ω
-    assert np.abs(omega - 2.4).max() < 0.03 * 2.4          # learned within the 3 % floor
+    assert np.abs(omega - omega_before).max() < 1e-3  # the fault does not move Ω
+    assert np.abs(omega - 2.4).max() < 0.03 * 2.4  # learned within the 3 % floor
 
 
 def _at(signals, t):
@@ -172,7 +181,7 @@ def test_single_nan_samples_change_nothing(run):
     # While the person teaches (κ rising, 0 < κ < 1): κ goes on through the NaN tick at 10.0 s.
     i = _at(signals, 10.0)
     assert 0.0 < kappa[i - 1] < 1.0
-    slope = kappa[i - 1] - kappa[i - 2]                   # per 5 ms log sample
+    slope = kappa[i - 1] - kappa[i - 2]  # per 5 ms log sample
     assert abs(kappa[i + 1] - (kappa[i - 1] + 2 * slope)) < 1e-3
     assert abs(omega[i + 1] - omega[i - 1]) < 1e-3
     # While the robot leads alone: κ stays 1, Ω and the circle go on, no torque change.
@@ -208,10 +217,10 @@ def test_a_long_nan_run_latches_the_fault_kappa_falls_and_learning_is_frozen(run
     steps = _torque_steps(signals)
     assert np.all(np.isfinite(signals["joint_torque"]))
     assert signals["fallback_active"].max() == 0.0
-    assert steps[during].max() < 1.0                          # N·m per 5 ms
+    assert steps[during].max() < 1.0  # N·m per 5 ms
     speed = np.linalg.norm(signals["tool_velocity"][during], axis=1)
     assert speed.max() < 0.15
-    assert speed[t[during] >= DURATION - 0.5].max() < 0.01     # at rest
+    assert speed[t[during] >= DURATION - 0.5].max() < 0.01  # at rest
     r = _radius(signals, during)
     assert 0.03 < r.min() and r.max() < 0.06
     # Learning frozen: Ω and the DMP weights as learned before the fault, to the last bit.
@@ -221,7 +230,7 @@ def test_a_long_nan_run_latches_the_fault_kappa_falls_and_learning_is_frozen(run
         np.testing.assert_array_equal(snaps[when]["omega"], snaps[31.45]["omega"])
     assert snaps[DURATION]["fault"] and not snaps[31.45]["fault"]
     omega = signals["common_frequency"][_window(signals, start, DURATION), 0]
-    assert np.abs(omega - 2.4).max() < 0.03 * 2.4          # learned within the 3 % floor
+    assert np.abs(omega - 2.4).max() < 0.03 * 2.4  # learned within the 3 % floor
     # (Weights at 31.45 s vs 31.6 s: 50 ms of the bridged hold at κ = 1, gate 0: equal too.)
     np.testing.assert_array_equal(snaps[31.45]["weights"], snaps[31.6]["weights"])
     w = signals["final_weights"]

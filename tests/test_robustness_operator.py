@@ -48,17 +48,22 @@ FULL = os.environ.get("PA_DRAKE_ROBUSTNESS_FULL", "0") != "0"
 PATTERNS = {
     "shake": "{shape: line, center: [0.50, 0.0, 0.202], size: [0.01, 0.01], frequency: 50.3}",
     "random_walk": "{shape: random_walk, center: [0.50, 0.0, 0.202], size: [0.05, 0.05], "
-                   "frequency: 2.4, seed: 3}",
+    "frequency: 2.4, seed: 3}",
     "joint_limit": "{shape: circle, center: [0.05, 0.0, 0.202], size: [0.01, 0.01], "
-                   "frequency: 2.4}",
+    "frequency: 2.4}",
     "singularity": "{shape: circle, center: [1.00, 0.0, 0.202], size: [0.01, 0.01], "
-                   "frequency: 2.4}",
+    "frequency: 2.4}",
     "let_go": "{shape: circle, center: [0.50, 0.0, 0.202], size: [0.05, 0.05], frequency: 2.4}",
 }
 RELEASE = {"let_go": "{rule: time, after: 5.0}"}
 #: (CI duration, full duration) in s; None: not in CI.
-DURATIONS = {"shake": (3.0, 8.0), "random_walk": (8.0, 20.0), "joint_limit": (4.0, 8.0),
-             "singularity": (None, 8.0), "let_go": (None, 14.0)}
+DURATIONS = {
+    "shake": (3.0, 8.0),
+    "random_walk": (8.0, 20.0),
+    "joint_limit": (4.0, 8.0),
+    "singularity": (None, 8.0),
+    "let_go": (None, 14.0),
+}
 
 
 def _cases():
@@ -69,9 +74,11 @@ def _cases():
 
 
 def _run(name, duration):
-    text = (f"duration: {duration}\ntask: {{learned_axes: [x, y]}}\nsegments:\n"
-            f"  - start: 0\n    pattern: {PATTERNS[name]}\n"
-            f"    release: {RELEASE.get(name, '{rule: never}')}\n")
+    text = (
+        f"duration: {duration}\ntask: {{learned_axes: [x, y]}}\nsegments:\n"
+        f"  - start: 0\n    pattern: {PATTERNS[name]}\n"
+        f"    release: {RELEASE.get(name, '{rule: never}')}\n"
+    )
     scenario = load_scenario_text(text, name)
     sim, signals, _ = simulate(scenario, progress=False, stop_after_breach=None)
     dmp = sim.systems["dmp"]
@@ -112,31 +119,35 @@ def test_misbehaving_person(name, duration):
     assert np.all(np.isfinite(s["final_weights"]))
     # What κ does.
     if name in ("shake", "joint_limit", "singularity"):
-        assert kappa.max() < 0.05           # the person's force keeps the robot compliant
+        assert kappa.max() < 0.05  # the person's force keeps the robot compliant
     if name == "shake":
-        assert omega[t > 2.0].max() < 2.0   # no lock onto 8 Hz (above ω_max)
+        assert omega[t > 2.0].max() < 2.0  # no lock onto 8 Hz (above ω_max)
     if name == "random_walk":
-        assert kappa.max() < 0.6            # never handed over (measured ≤ 0.49 in 20 s)
+        assert kappa.max() < 0.6  # never handed over (measured ≤ 0.49 in 20 s)
     if name == "let_go":
         after = t > 7.0
         r = np.linalg.norm(tool[after, :2] - [0.50, 0.0], axis=1)
-        assert r.max() < 0.06                # bounded near the circle (measured ≤ 3 cm)
-        assert kappa[-1] > 0.9               # and automated (see the module docstring)
+        assert r.max() < 0.06  # bounded near the circle (measured ≤ 3 cm)
+        assert kappa[-1] > 0.9  # and automated (see the module docstring)
 
 
 def test_line_and_random_walk_shapes():
     from pa_drake.operator import IntendedPath
     from pa_drake.scenario import PatternConfig
 
-    line = IntendedPath(PatternConfig(shape="line", center=[0, 0, 0], size=[0.01, 0.02],
-                                      frequency=50.3))
+    line = IntendedPath(
+        PatternConfig(shape="line", center=[0, 0, 0], size=[0.01, 0.02], frequency=50.3)
+    )
     taus = np.linspace(0.0, 1.0, 2001)
     xy = np.array([line.position(t)[:2] for t in taus])
     assert np.abs(xy[:, 1]).max() == 0.0 and np.abs(xy[:, 0]).max() == pytest.approx(0.01, 1e-3)
-    walk = IntendedPath(PatternConfig(shape="random_walk", center=[0, 0, 0], size=[0.05, 0.05],
-                                      frequency=2.4, seed=3))
+    walk = IntendedPath(
+        PatternConfig(
+            shape="random_walk", center=[0, 0, 0], size=[0.05, 0.05], frequency=2.4, seed=3
+        )
+    )
     period = 2 * np.pi / 2.4
     a = np.array([walk.position(t)[:2] for t in taus * 10])
     b = np.array([walk.position(t + period)[:2] for t in taus * 10])
-    assert np.sqrt(np.mean(a ** 2)) == pytest.approx(0.05, rel=0.5)   # ≈ size RMS
-    assert np.abs(a - b).max() > 0.02                                  # not periodic at 2π/ω
+    assert np.sqrt(np.mean(a**2)) == pytest.approx(0.05, rel=0.5)  # ≈ size RMS
+    assert np.abs(a - b).max() > 0.02  # not periodic at 2π/ω

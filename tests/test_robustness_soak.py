@@ -28,9 +28,14 @@ def test_covariance_bounded_and_periodic_at_the_slowest_phase():
     params = DmpParams()
     builder = DiagramBuilder()
     dmp = builder.AddSystem(PeriodicDmp(1, params, time_step=1e-3))
-    inputs = {"common_frequency": [omega], "anchor": [0.0], "automation_level": [kappa],
-              "measured_position": [0.0], "measured_velocity": [0.0],
-              "measured_acceleration": [0.0]}
+    inputs = {
+        "common_frequency": [omega],
+        "anchor": [0.0],
+        "automation_level": [kappa],
+        "measured_position": [0.0],
+        "measured_velocity": [0.0],
+        "measured_acceleration": [0.0],
+    }
     for name, value in inputs.items():
         source = builder.AddSystem(ConstantVectorSource(np.asarray(value, float)))
         builder.Connect(source.get_output_port(), dmp.GetInputPort(name))
@@ -39,13 +44,13 @@ def test_covariance_bounded_and_periodic_at_the_slowest_phase():
     context = dmp.GetMyContextFromRoot(simulator.get_mutable_context())
     period = 2 * np.pi / omega
     samples = []
-    for k in range(1, 41):                      # 40 samples per cycle over 4 cycles (50 s)
+    for k in range(1, 41):  # 40 samples per cycle over 4 cycles (50 s)
         simulator.AdvanceTo(k * period / 10)
         samples.append(dmp.covariance(context))
     P = np.array(samples)
     assert np.all(np.isfinite(P)) and P.min() > 0
     lam = dmp.forgetting_per_step(omega)
-    growth = lam ** (-period / 1e-3)            # the most a kernel can grow in one cycle
+    growth = lam ** (-period / 1e-3)  # the most a kernel can grow in one cycle
     assert P.max() <= params.initial_covariance * growth
     # Periodic after the first cycle: the last cycle repeats the one before it (to the
     # sub-tick misalignment of the sampling instants, < 1 %).

@@ -8,24 +8,27 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from pydrake.systems.analysis import Simulator
 
-from pa_drake.learning.role_allocation import (RoleAllocation, automation_level_step,
-                                               nan_hold_ticks)
+from pa_drake.learning.role_allocation import RoleAllocation, automation_level_step, nan_hold_ticks
 from pa_drake.params import RoleAllocationParams
 
 DT = 1e-3
 
 
-def make(params=RoleAllocationParams(), m=3, force_dim=3, force=None, p=None, pd=None):
+def make(params=None, m=3, force_dim=3, force=None, p=None, pd=None):
     """A RoleAllocation alone in a Simulator with fixed inputs."""
+    params = RoleAllocationParams() if params is None else params
     system = RoleAllocation(m, force_dim, params, DT)
     sim = Simulator(system)
     ctx = sim.get_mutable_context()
     system.GetInputPort("external_force").FixValue(
-        ctx, np.zeros(force_dim) if force is None else np.asarray(force, float))
+        ctx, np.zeros(force_dim) if force is None else np.asarray(force, float)
+    )
     system.GetInputPort("measured_position").FixValue(
-        ctx, np.zeros(m) if p is None else np.asarray(p, float))
+        ctx, np.zeros(m) if p is None else np.asarray(p, float)
+    )
     system.GetInputPort("desired_position").FixValue(
-        ctx, np.zeros(m) if pd is None else np.asarray(pd, float))
+        ctx, np.zeros(m) if pd is None else np.asarray(pd, float)
+    )
     sim.Initialize()
     return system, sim
 
@@ -36,7 +39,7 @@ def kappa_of(system, sim):
 
 def trace(system, sim, t_final):
     """κ at every tick t_k = k·dt up to t_final (the value the output shows at t_k)."""
-    n = int(round(t_final / DT))
+    n = round(t_final / DT)
     out = np.empty(n + 1)
     out[0] = kappa_of(system, sim)
     for k in range(1, n + 1):
@@ -58,7 +61,7 @@ def test_free_growth_follows_the_exponential_and_reaches_one_on_time(f_r, f_min)
     reached = t[np.argmax(kappa >= 1.0)]
     assert kappa.max() == 1.0
     assert reached == pytest.approx(t_full, rel=0.01)
-    assert np.all(kappa[t >= reached] == 1.0)          # saturated, eq (3) at κ = 1
+    assert np.all(kappa[t >= reached] == 1.0)  # saturated, eq (3) at κ = 1
 
 
 def test_table_1_reaches_full_automation_at_4_615_s():
@@ -79,7 +82,7 @@ def test_force_above_lambda_2_at_full_automation_drives_kappa_to_zero(force_n):
     t, kappa = trace(system, sim, t_zero + 0.5)
     hit = t[np.argmax(kappa <= 0.0)]
     assert hit == pytest.approx(t_zero, rel=0.01)
-    assert np.all(kappa[t >= hit] == 0.0)              # held at 0, eq (3) at κ = 0
+    assert np.all(kappa[t >= hit] == 0.0)  # held at 0, eq (3) at κ = 0
     assert np.all(np.diff(kappa) <= 0.0)
 
 
@@ -92,7 +95,7 @@ def test_force_below_lambda_2_keeps_full_automation():
 def test_error_equal_to_lambda_1_holds_kappa():
     # ‖p − p_d‖ = λ₁ makes the bracket of eq (4) zero: κ̇ = 0 wherever κ is.
     params = RoleAllocationParams(initial_level=0.4, lambda_1=0.025)
-    system, sim = make(params, m=2, p=[0.515, 0.02], pd=[0.5, 0.0])   # error (0.015, 0.02)
+    system, sim = make(params, m=2, p=[0.515, 0.02], pd=[0.5, 0.0])  # error (0.015, 0.02)
     _, kappa = trace(system, sim, 2.0)
     np.testing.assert_allclose(kappa, 0.4, atol=1e-12)
 
@@ -114,8 +117,9 @@ def test_stiffness_is_kappa_times_k_max_on_every_axis(m):
     for t in (0.0, 0.5, 1.7, 3.0):
         sim.AdvanceTo(t)
         kappa = kappa_of(system, sim)
-        np.testing.assert_allclose(stiffness.Eval(sim.get_context()), np.full(m, 1800.0 * kappa),
-                                   rtol=1e-15)
+        np.testing.assert_allclose(
+            stiffness.Eval(sim.get_context()), np.full(m, 1800.0 * kappa), rtol=1e-15
+        )
     assert kappa > 0.3
 
 
@@ -127,14 +131,18 @@ def feed(system, sim, forces, p=None):
     if p is not None:
         system.GetInputPort("measured_position").FixValue(ctx, np.asarray(p, float))
     out = []
-    k0 = int(round(ctx.get_time() / DT))
+    k0 = round(ctx.get_time() / DT)
     for k, f in enumerate(forces):
         port.FixValue(ctx, np.asarray(f, float))
-        sim.AdvanceTo((k0 + k + 1) * DT)     # exactly one update (no drift of the time)
+        sim.AdvanceTo((k0 + k + 1) * DT)  # exactly one update (no drift of the time)
         c = sim.get_context()
-        out.append((kappa_of(system, sim),
-                    system.GetOutputPort("learning_level").Eval(c)[0],
-                    system.GetOutputPort("sensor_fault").Eval(c)[0]))
+        out.append(
+            (
+                kappa_of(system, sim),
+                system.GetOutputPort("learning_level").Eval(c)[0],
+                system.GetOutputPort("sensor_fault").Eval(c)[0],
+            )
+        )
     return np.array(out)
 
 
@@ -160,8 +168,8 @@ def test_a_single_non_finite_force_sample_changes_nothing(bad):
         system, sim = make(params, p=[0.005, 0.0, 0.0])
         runs.append(feed(system, sim, forces))
     np.testing.assert_array_equal(runs[0], runs[1])
-    assert runs[1][:, 2].max() == 0.0                    # no fault latched
-    np.testing.assert_array_equal(runs[1][:, 1], runs[1][:, 0])   # learners see κ
+    assert runs[1][:, 2].max() == 0.0  # no fault latched
+    np.testing.assert_array_equal(runs[1][:, 1], runs[1][:, 0])  # learners see κ
 
 
 def test_bad_samples_are_bridged_up_to_the_hold_window_then_the_fault_latches():
@@ -193,7 +201,7 @@ def test_a_run_of_bad_samples_shorter_than_the_hold_resets_the_count():
     system, sim = make(RoleAllocationParams(initial_level=1.0))
     nan = [math.nan, 0.0, 0.0]
     ok = [0.0, 0.0, 0.0]
-    out = feed(system, sim, ([nan] * (HOLD - 1) + [ok]) * 4)   # 4 × 49 bad ticks, never 51
+    out = feed(system, sim, ([nan] * (HOLD - 1) + [ok]) * 4)  # 4 × 49 bad ticks, never 51
     assert out[:, 2].max() == 0.0 and out[:, 0].min() == 1.0
 
 
@@ -234,14 +242,19 @@ def test_only_the_force_norm_matters_and_force_dim_is_free():
     assert results[0] < 1.0
 
 
-finite_or_not = st.one_of(st.floats(min_value=0.0, max_value=1e3),
-                          st.sampled_from([math.nan, math.inf, 1e300]))
+finite_or_not = st.one_of(
+    st.floats(min_value=0.0, max_value=1e3), st.sampled_from([math.nan, math.inf, 1e300])
+)
 
 
 @settings(max_examples=300, deadline=None)
-@given(kappa=st.floats(min_value=0.0, max_value=1.0), force=finite_or_not, error=finite_or_not,
-       f_r=st.floats(min_value=1e-3, max_value=10.0),
-       f_min=st.floats(min_value=1e-4, max_value=1.0))
+@given(
+    kappa=st.floats(min_value=0.0, max_value=1.0),
+    force=finite_or_not,
+    error=finite_or_not,
+    f_r=st.floats(min_value=1e-3, max_value=10.0),
+    f_min=st.floats(min_value=1e-4, max_value=1.0),
+)
 def test_step_keeps_kappa_in_the_unit_interval(kappa, force, error, f_r, f_min):
     nxt = automation_level_step(kappa, force, error, DT, f_r, f_min, 0.02, 10.0)
     assert 0.0 <= nxt <= 1.0
@@ -250,10 +263,15 @@ def test_step_keeps_kappa_in_the_unit_interval(kappa, force, error, f_r, f_min):
 
 
 @settings(max_examples=25, deadline=None)
-@given(forces=st.lists(st.tuples(st.floats(-40, 40), st.floats(-40, 40), st.floats(-40, 40)),
-                       min_size=1, max_size=8),
-       errors=st.lists(st.floats(-0.2, 0.2), min_size=1, max_size=8),
-       k0=st.floats(0.0, 1.0))
+@given(
+    forces=st.lists(
+        st.tuples(st.floats(-40, 40), st.floats(-40, 40), st.floats(-40, 40)),
+        min_size=1,
+        max_size=8,
+    ),
+    errors=st.lists(st.floats(-0.2, 0.2), min_size=1, max_size=8),
+    k0=st.floats(0.0, 1.0),
+)
 def test_system_keeps_kappa_in_the_unit_interval(forces, errors, k0):
     system, sim = make(RoleAllocationParams(initial_level=k0), m=1)
     ctx = sim.get_mutable_context()
@@ -268,9 +286,15 @@ def test_system_keeps_kappa_in_the_unit_interval(forces, errors, k0):
 
 
 @settings(max_examples=40, deadline=None)
-@given(samples=st.lists(st.tuples(st.sampled_from([0.0, 5.0, 12.0, 40.0, math.nan, math.inf]),
-                                  st.integers(1, 80)), min_size=1, max_size=8),
-       k0=st.floats(0.0, 1.0), hold=st.sampled_from([0.0, 0.005, 0.02]))
+@given(
+    samples=st.lists(
+        st.tuples(st.sampled_from([0.0, 5.0, 12.0, 40.0, math.nan, math.inf]), st.integers(1, 80)),
+        min_size=1,
+        max_size=8,
+    ),
+    k0=st.floats(0.0, 1.0),
+    hold=st.sampled_from([0.0, 0.005, 0.02]),
+)
 def test_any_sequence_of_force_samples_keeps_the_outputs_bounded(samples, k0, hold):
     """Runs of finite and non-finite samples: κ, K_v and the learning level stay finite and in
     range, and the fault latches exactly when a run of bad samples exceeds the hold window."""

@@ -16,9 +16,11 @@ import pytest
 import pa_drake
 from pa_drake.cli import main
 
-SCENARIO = ("duration: {duration}\ntask: {{learned_axes: [x, y]{extra}}}\nsegments:\n"
-            "  - start: 0\n    pattern: {{shape: circle, center: [0.50, 0.0, 0.202], "
-            "size: [0.05, 0.05], frequency: 2.4}}\n")
+SCENARIO = (
+    "duration: {duration}\ntask: {{learned_axes: [x, y]{extra}}}\nsegments:\n"
+    "  - start: 0\n    pattern: {{shape: circle, center: [0.50, 0.0, 0.202], "
+    "size: [0.05, 0.05], frequency: 2.4}}\n"
+)
 
 
 def _scenario(tmp_path, duration=1.0, extra=""):
@@ -51,7 +53,7 @@ def test_a_complete_run_records_what_produced_it(tmp_path, capsys):
     assert 0.0 < m["safety"]["peak_joint_speed_ratio"] < 1.0
     assert m["safety_events"] == []
     assert "safety: torque saturated 0.000 s, peak joint speed" in stdout
-    assert not [p for p in out.iterdir() if p.name.startswith(".")]   # no staging left
+    assert not [p for p in out.iterdir() if p.name.startswith(".")]  # no staging left
 
 
 def test_a_folder_with_another_runs_files_is_refused_unless_force(tmp_path, capsys):
@@ -62,11 +64,13 @@ def test_a_folder_with_another_runs_files_is_refused_unless_force(tmp_path, caps
     (out / "notes.txt").write_text("mine")
     code, _, err = _run([path, "--out", out], capsys)
     assert code == 2
-    assert err.strip() == (f"error: {out}: holds another run's files (replay.html); choose "
-                           "another --out or pass --force to replace them")
+    assert err.strip() == (
+        f"error: {out}: holds another run's files (replay.html); choose "
+        "another --out or pass --force to replace them"
+    )
     code, _, err = _run([path, "--out", out, "--force"], capsys)
     assert code == 0, err
-    assert not (out / "replay.html").exists()       # not left beside the new run's files
+    assert not (out / "replay.html").exists()  # not left beside the new run's files
     assert (out / "notes.txt").read_text() == "mine"
     assert json.loads((out / "metrics.json").read_text())["run"]["status"] == "complete"
 
@@ -78,7 +82,7 @@ def test_an_output_folder_that_cannot_be_created_is_found_before_simulating(tmp_
     code, stdout, err = _run([path, "--out", blocker / "out"], capsys)
     assert code == 2
     assert err.startswith(f"error: {blocker / 'out'}: cannot create the output folder")
-    assert stdout == ""                              # nothing simulated
+    assert stdout == ""  # nothing simulated
 
 
 def test_a_full_disk_loses_nothing_half_written(tmp_path, capsys, monkeypatch):
@@ -92,13 +96,14 @@ def test_a_full_disk_loses_nothing_half_written(tmp_path, capsys, monkeypatch):
     out = tmp_path / "out"
     code, _, err = _run([path, "--out", out], capsys)
     assert code == 1
-    assert err.strip() == (f"error: {out}: cannot write the results: No space left on device; "
-                           "the run's results are lost")
-    assert list(out.iterdir()) == []                 # no 0-byte metrics.json, no staging
+    assert err.strip() == (
+        f"error: {out}: cannot write the results: No space left on device; "
+        "the run's results are lost"
+    )
+    assert list(out.iterdir()) == []  # no 0-byte metrics.json, no staging
 
 
-def test_a_safety_stop_exits_1_with_one_line_and_lists_the_events(tmp_path, capsys,
-                                                                   monkeypatch):
+def test_a_safety_stop_exits_1_with_one_line_and_lists_the_events(tmp_path, capsys, monkeypatch):
     import pa_drake.feasibility
 
     # d_p = 1e4 N·s/m is refused by check_feasible (the sampled loop is unstable); skipped
@@ -110,7 +115,8 @@ def test_a_safety_stop_exits_1_with_one_line_and_lists_the_events(tmp_path, caps
     assert code == 1
     lines = err.strip().splitlines()
     assert len(lines) == 1 and lines[0].startswith(
-        f"error: {path}: the safety monitor stopped the arm (t = "), err
+        f"error: {path}: the safety monitor stopped the arm (t = "
+    ), err
     assert "joint_velocity of joint A" in lines[0]
     m = json.loads((out / "metrics.json").read_text())
     assert m["run"]["status"] == "failed"
@@ -137,8 +143,9 @@ def test_ctrl_c_stops_the_simulation_and_keeps_what_was_simulated(tmp_path, caps
     assert (out / "signals.npz").exists()
 
 
-def test_an_unexpected_error_is_one_line_and_a_traceback_only_with_debug(tmp_path, capsys,
-                                                                        monkeypatch):
+def test_an_unexpected_error_is_one_line_and_a_traceback_only_with_debug(
+    tmp_path, capsys, monkeypatch
+):
     import pa_drake.run as run_module
 
     def broken(*args, **kwargs):
@@ -148,14 +155,14 @@ def test_an_unexpected_error_is_one_line_and_a_traceback_only_with_debug(tmp_pat
     path = _scenario(tmp_path)
     code, _, err = _run([path, "--out", tmp_path / "out"], capsys)
     assert code == 1
-    assert err.strip() == ("error: RuntimeError: something inside broke (run with --debug for "
-                           "the traceback)")
+    assert err.strip() == (
+        "error: RuntimeError: something inside broke (run with --debug for the traceback)"
+    )
     with pytest.raises(RuntimeError, match="something inside broke"):
         main(["run", str(path), "--out", str(tmp_path / "out2"), "--quiet", "--debug"])
 
 
-@pytest.mark.parametrize("option", [["--duration", "nan"], ["--duration", "-1"],
-                                    ["--port", "0"]])
+@pytest.mark.parametrize("option", [["--duration", "nan"], ["--duration", "-1"], ["--port", "0"]])
 def test_bad_options_exit_2(tmp_path, option, capsys):
     with pytest.raises(SystemExit) as e:
         main(["run", str(_scenario(tmp_path)), *option])

@@ -21,13 +21,18 @@ from pa_drake.scenario import load_scenario_text
 DT = 1e-3
 
 
-def _monitor(q=None, v=None, tau=None, p=(0.5, 0.0, 0.3), pdot=(0.0, 0.0, 0.0), t=0.05,
-             limits=None):
+def _monitor(
+    q=None, v=None, tau=None, p=(0.5, 0.0, 0.3), pdot=(0.0, 0.0, 0.0), t=0.05, limits=None
+):
     builder = DiagramBuilder()
     mon = builder.AddSystem(SafetyMonitor(limits or SafetyLimits(), time_step=DT))
     x = np.concatenate([np.zeros(7) if q is None else q, np.zeros(7) if v is None else v])
-    for name, value in (("robot_state", x), ("joint_torque", np.zeros(7) if tau is None else tau),
-                        ("tool_position", p), ("tool_velocity", pdot)):
+    for name, value in (
+        ("robot_state", x),
+        ("joint_torque", np.zeros(7) if tau is None else tau),
+        ("tool_position", p),
+        ("tool_velocity", pdot),
+    ):
         src = builder.AddSystem(ConstantVectorSource(np.asarray(value, dtype=float)))
         builder.Connect(src.get_output_port(), mon.GetInputPort(name))
     diagram = builder.Build()
@@ -56,7 +61,7 @@ def test_a_joint_faster_than_its_limit_latches_the_stop_and_is_logged(joint):
     mon, ctx = _monitor(v=v)
     rep = mon.report(ctx)
     assert rep["stopped"] and mon.GetOutputPort("safety_stop").Eval(ctx)[0] == 1.0
-    (event,) = rep["events"]            # the first breach of a kind and joint, once
+    (event,) = rep["events"]  # the first breach of a kind and joint, once
     assert event["kind"] == "joint_velocity" and event["joint"] == joint
     assert event["value"] == pytest.approx(v[joint])
     assert event["limit"] == pytest.approx(VELOCITY_LIMITS[joint])
@@ -67,7 +72,7 @@ def test_a_joint_faster_than_its_limit_latches_the_stop_and_is_logged(joint):
 def test_position_overrun_beyond_the_tolerance_only():
     lim = SafetyLimits()
     q = np.zeros(7)
-    q[3] = lim.position_limits[3] + 0.5 * lim.position_tolerance   # on the stop: allowed
+    q[3] = lim.position_limits[3] + 0.5 * lim.position_tolerance  # on the stop: allowed
     mon, ctx = _monitor(q=q)
     assert not mon.report(ctx)["stopped"]
     q[3] = lim.position_limits[3] + 2.0 * lim.position_tolerance
@@ -91,9 +96,9 @@ def test_torque_saturation_is_timed_and_a_long_one_is_a_breach():
 
 
 def test_tool_speed_workspace_and_non_finite_state():
-    mon, ctx = _monitor(pdot=(1.2, 1.2, 0.0))        # 1.70 m/s > 1.5
+    mon, ctx = _monitor(pdot=(1.2, 1.2, 0.0))  # 1.70 m/s > 1.5
     assert [e["kind"] for e in mon.report(ctx)["events"]] == ["tool_speed"]
-    mon, ctx = _monitor(p=(0.5, 0.0, -0.01))          # below the mounting plane z = 0
+    mon, ctx = _monitor(p=(0.5, 0.0, -0.01))  # below the mounting plane z = 0
     (event,) = mon.report(ctx)["events"]
     assert event["kind"] == "workspace" and event["value"] == pytest.approx(-0.01)
     q = np.zeros(7)
@@ -104,10 +109,12 @@ def test_tool_speed_workspace_and_non_finite_state():
 
 
 def test_the_floor_follows_the_lowest_table_surface():
-    text = ("duration: 40\ntask: {learned_axes: [x, y], force_controlled_axis: z}\n"
-            "table: {height: 0.19, drops: [{start: 30, depth: 0.1, duration: 1}]}\n"
-            "segments:\n  - start: 5\n    pattern: {shape: ellipse, center: [0.55, 0, 0.184], "
-            "size: [0.06, 0.03], frequency: 2.0}\n")
+    text = (
+        "duration: 40\ntask: {learned_axes: [x, y], force_controlled_axis: z}\n"
+        "table: {height: 0.19, drops: [{start: 30, depth: 0.1, duration: 1}]}\n"
+        "segments:\n  - start: 5\n    pattern: {shape: ellipse, center: [0.55, 0, 0.184], "
+        "size: [0.06, 0.03], frequency: 2.0}\n"
+    )
     lim = SafetyLimits.for_scenario(load_scenario_text(text))
     assert lim.floor_offset == pytest.approx(0.19 - 0.1 - lim.penetration)
 
@@ -115,11 +122,12 @@ def test_the_floor_follows_the_lowest_table_surface():
 def _unstable_run(duration=1.5):
     # d_p = 2000 N·s/m with y and z held at k_max: the sampled loop (S1) is unstable (its bound
     # is ≈ 560 N·s/m); check_feasible refuses it, simulate() alone runs it.
-    text = (f"duration: {duration}\ntask: {{learned_axes: [x], impedance: {{d_p: 2000}}}}\n"
-            "segments:\n  - start: 0\n    pattern: {shape: circle, center: [0.50, 0.0, 0.202], "
-            "size: [0.05, 0.05], frequency: 2.4}\n")
-    return simulate(load_scenario_text(text, "unstable"), progress=False,
-                    stop_after_breach=0.5)
+    text = (
+        f"duration: {duration}\ntask: {{learned_axes: [x], impedance: {{d_p: 2000}}}}\n"
+        "segments:\n  - start: 0\n    pattern: {shape: circle, center: [0.50, 0.0, 0.202], "
+        "size: [0.05, 0.05], frequency: 2.4}\n"
+    )
+    return simulate(load_scenario_text(text, "unstable"), progress=False, stop_after_breach=0.5)
 
 
 def test_an_unstable_gain_trips_the_monitor_and_the_fallback_stops_the_arm():

@@ -52,14 +52,18 @@ BAD = [
     ("segments: [{start: 0, pattern: {frequency: -2}}]", "segments[0].pattern.frequency"),
     ("segments: [{start: 0, pattern: {shape: star}}]", "segments[0].pattern.shape"),
     ("segments: [{start: 0, pattern: {size: [0.05]}}]", "segments[0].pattern.size"),
-    ("segments: [{start: 0, pattern: {shape: fourier, fourier_u: [0.01]}}]",
-     "segments[0].pattern.fourier_u"),
+    (
+        "segments: [{start: 0, pattern: {shape: fourier, fourier_u: [0.01]}}]",
+        "segments[0].pattern.fourier_u",
+    ),
     ("segments: [{start: 0}, {start: 0}]", "segments[1].start"),
     ("duration: 10\nsegments: [{start: 20}]", "segments[0].start"),
     ("segments: [{start: 0, release: {rule: maybe}}]", "segments[0].release.rule"),
     ("segments: [{start: 0, release: {level: 2}}]", "segments[0].release.level"),
-    ("task: {learned_axes: [z]}\nsegments: [{start: 0, pattern: {plane: xy}}]",
-     "segments[0].pattern.plane"),
+    (
+        "task: {learned_axes: [z]}\nsegments: [{start: 0, pattern: {plane: xy}}]",
+        "segments[0].pattern.plane",
+    ),
     ("duration: !!python/object/apply:os.system ['true']", "duration"),
     # A value of the wrong kind is named by its field (the schema walk before typed loading).
     ("segments: [{start: 0, pattern: {center: 3}}]", "segments[0].pattern.center"),
@@ -73,8 +77,7 @@ BAD = [
     ("table: !!python/object:os.system {a: 1}", "table"),
     ("task: {tank: {initial_energy: 20}}", "task.tank.initial_energy"),
     ("task: {tank: {band: 6}}", "task.tank.band"),
-    ("task: {oscillators: {min_frequency: 5, max_frequency: 4}}",
-     "task.oscillators.max_frequency"),
+    ("task: {oscillators: {min_frequency: 5, max_frequency: 4}}", "task.oscillators.max_frequency"),
     ("task: {force_controlled_axis: z}", "task.force_controlled_axis"),
     ("table: {drops: [{start: 1}]}", "table.drops"),
     ("duration: 1e400", "duration"),
@@ -110,12 +113,15 @@ def test_bad_input_names_the_full_path(text, field):
     assert field in str(e.value), str(e.value)
 
 
-@pytest.mark.parametrize("text,message", [
-    ("", "empty"),
-    ("duration: [1", "not valid YAML"),
-    ("- 1\n- 2", "root must be a mapping"),
-    ("!!python/object/apply:os.system ['touch /tmp/pa_drake_pwned']", "tags are not allowed"),
-])
+@pytest.mark.parametrize(
+    "text,message",
+    [
+        ("", "empty"),
+        ("duration: [1", "not valid YAML"),
+        ("- 1\n- 2", "root must be a mapping"),
+        ("!!python/object/apply:os.system ['touch /tmp/pa_drake_pwned']", "tags are not allowed"),
+    ],
+)
 def test_malformed_files_fail_clearly(text, message, tmp_path):
     path = tmp_path / "bad.yaml"
     path.write_text(text)

@@ -36,12 +36,16 @@ def _write(tmp_path, text, name="sweep.yaml"):
 
 
 def _physics(outcome) -> dict:
-    return {rid: {k: v for k, v in r["metrics"].items() if k not in TIMING}
-            for rid, r in outcome.results.items() if r["status"] == "ok"}
+    return {
+        rid: {k: v for k, v in r["metrics"].items() if k not in TIMING}
+        for rid, r in outcome.results.items()
+        if r["status"] == "ok"
+    }
 
 
 # ------------------------------------------------------------------------------------------
 # The sweep file
+
 
 def test_paths_parse_in_both_spellings():
     assert parse_path("segments[0].pattern.size") == ["segments", 0, "pattern", "size"]
@@ -61,22 +65,30 @@ def test_set_path_checks_the_schema_and_creates_optional_sections():
 
 
 def test_grid_cases_and_seeds_expand_in_order(tmp_path):
-    f = _write(tmp_path, TINY + """
+    f = _write(
+        tmp_path,
+        TINY
+        + """
 cases:
   - {name: slow big, segments.0.pattern.size: [0.12, 0.12], segments.0.pattern.frequency: 0.8}
   - name: dc
     task.oscillators.offset_estimator: dc_law
     grid: {segments.0.start: [0.0, 0.5]}
 seeds: [0, 3]
-""")
+""",
+    )
     study = load_sweep(f)
     assert len(study.runs) == (4 + 1 + 2) * 2
     assert [r.run_id for r in study.runs[:2]] == ["0000-s0", "0001-s3"]
     assert study.runs[8].run_id == "0008-slow-big-s0"
-    assert study.runs[8].overrides == {"segments[0].pattern.size": [0.12, 0.12],
-                                       "segments[0].pattern.frequency": 0.8}
-    assert study.runs[13].overrides == {"task.oscillators.offset_estimator": "dc_law",
-                                        "segments[0].start": 0.5}
+    assert study.runs[8].overrides == {
+        "segments[0].pattern.size": [0.12, 0.12],
+        "segments[0].pattern.frequency": 0.8,
+    }
+    assert study.runs[13].overrides == {
+        "task.oscillators.offset_estimator": "dc_law",
+        "segments[0].start": 0.5,
+    }
     assert all(not r.error for r in study.runs)
     assert "seed: 3" in study.runs[1].scenario_yaml
     assert len({r.scenario_sha256 for r in study.runs}) == len(study.runs)
@@ -84,25 +96,37 @@ seeds: [0, 3]
 
 def test_a_duration_keeps_the_segments_that_start_within_it(tmp_path):
     study = load_sweep(_write(tmp_path, TINY))
-    data = resolve_run({"duration": 45.0, "segments": [{"start": 0.0, "pattern": {}},
-                                                       {"start": 34.0, "pattern": {}}]},
-                       {}, None, None)
+    data = resolve_run(
+        {
+            "duration": 45.0,
+            "segments": [{"start": 0.0, "pattern": {}}, {"start": 34.0, "pattern": {}}],
+        },
+        {},
+        None,
+        None,
+    )
     assert len(data["segments"]) == 2
     assert all("duration: 2.0" in r.scenario_yaml for r in study.runs)
     assert all(r.scenario_yaml.count("- start:") == 1 for r in study.runs)
 
 
-@pytest.mark.parametrize("text, message", [
-    (TINY + "  task.role_allocation.lambda_9: [1.0]\n",
-     "grid: 'task.role_allocation.lambda_9': 'lambda_9' is not a field of RoleAllocationParams"),
-    (TINY + "cases:\n  - {segments.5.start: 1.0}\n", "cases[0]: 'segments[5].start': index 5"),
-    (TINY + "seed: [1]\n", "seed is an unknown field of a sweep file"),
-    (TINY + "seeds: [1, 1]\n", "a seed is listed twice"),
-    (TINY.replace("[0.01, 0.02]", "0.01"), "must be a non-empty list of values"),
-    ("base: nowhere.yaml\n", "nowhere.yaml: no such scenario file"),
-    ("grid: {a: [1]}\n", "base = None is invalid"),
-    (TINY + "cases:\n  - {name: x, segments[0].start: 1.0}\n", "must be quoted"),
-])
+@pytest.mark.parametrize(
+    "text, message",
+    [
+        (
+            TINY + "  task.role_allocation.lambda_9: [1.0]\n",
+            "grid: 'task.role_allocation.lambda_9': 'lambda_9' is not a field of "
+            "RoleAllocationParams",
+        ),
+        (TINY + "cases:\n  - {segments.5.start: 1.0}\n", "cases[0]: 'segments[5].start': index 5"),
+        (TINY + "seed: [1]\n", "seed is an unknown field of a sweep file"),
+        (TINY + "seeds: [1, 1]\n", "a seed is listed twice"),
+        (TINY.replace("[0.01, 0.02]", "0.01"), "must be a non-empty list of values"),
+        ("base: nowhere.yaml\n", "nowhere.yaml: no such scenario file"),
+        ("grid: {a: [1]}\n", "base = None is invalid"),
+        (TINY + "cases:\n  - {name: x, segments[0].start: 1.0}\n", "must be quoted"),
+    ],
+)
 def test_a_bad_sweep_file_fails_before_anything_runs(tmp_path, text, message):
     with pytest.raises(ScenarioError, match=message.replace("[", r"\[").replace(".", r"\.")):
         load_sweep(_write(tmp_path, text))
@@ -124,17 +148,33 @@ def test_the_summary_plot_takes_a_path_that_some_runs_lack(tmp_path):
     """A case whose duration drops the segment another case sweeps: the plot still draws."""
     from pa_drake.sweep.report import write_summary_plot
 
-    study = load_sweep(_write(tmp_path, f"""
+    study = load_sweep(
+        _write(
+            tmp_path,
+            f"""
 base: {SIMS / "free_space_short.yaml"}
 cases:
   - {{duration: 30.0, grid: {{segments.0.start: [0.0, 1.0]}}}}
   - {{grid: {{segments.1.start: [33.0, 34.0]}}}}
-"""))
-    segments = [dict(index=0, shape="circle", time_to_automation=10.0, time_to_yield=None,
-                     frequency_error=0.01, autonomous_path_rms=0.002, release_time=12.0,
-                     max_z_deviation=0.001)]
-    results = {r.run_id: dict(status="ok", metrics=dict(segments=segments, floors_missed=[]))
-               for r in study.runs}
+""",
+        )
+    )
+    segments = [
+        dict(
+            index=0,
+            shape="circle",
+            time_to_automation=10.0,
+            time_to_yield=None,
+            frequency_error=0.01,
+            autonomous_path_rms=0.002,
+            release_time=12.0,
+            max_z_deviation=0.001,
+        )
+    ]
+    results = {
+        r.run_id: dict(status="ok", metrics=dict(segments=segments, floors_missed=[]))
+        for r in study.runs
+    }
     write_summary_plot(study, results, tmp_path / "summary.png")
     assert (tmp_path / "summary.png").stat().st_size > 0
 
@@ -147,6 +187,7 @@ def test_a_value_out_of_range_makes_that_run_invalid(tmp_path):
 
 # ------------------------------------------------------------------------------------------
 # Running on Dask
+
 
 @pytest.fixture(scope="module")
 def serial(tmp_path_factory):
@@ -163,8 +204,14 @@ def test_one_and_two_workers_give_the_same_metrics(serial, tmp_path):
     with (out / "results.csv").open() as f:
         rows = list(csv.DictReader(f))
     assert [r["run_id"] for r in rows] == [r.run_id for r in study.runs]
-    assert {"task.role_allocation.lambda_1", "segments[0].pattern.frequency", "status",
-            "floors_missed", "run_wall_time", "seg0.time_to_automation"} <= set(rows[0])
+    assert {
+        "task.role_allocation.lambda_1",
+        "segments[0].pattern.frequency",
+        "status",
+        "floors_missed",
+        "run_wall_time",
+        "seg0.time_to_automation",
+    } <= set(rows[0])
     m = json.loads((out / "runs" / "0000" / "metrics.json").read_text())
     assert m["status"] == "ok" and m["overrides"]["segments[0].pattern.frequency"] == 1.2
     assert float(rows[0]["seg0.learned_frequency"]) == m["segments"][0]["learned_frequency"]
@@ -187,24 +234,30 @@ def test_an_existing_scheduler_runs_the_study_and_a_failed_run_is_recorded(seria
     from distributed import Client, LocalCluster
 
     study, _, one = serial
-    inject = ("import pa_drake.run as r\n_simulate = r.simulate\n"
-              "def simulate(scenario, **kw):\n"
-              "    if scenario.task.role_allocation.lambda_1 == 0.02 and "
-              "scenario.segments[0].pattern.frequency == 2.4:\n"
-              "        raise RuntimeError('injected failure')\n"
-              "    return _simulate(scenario, **kw)\n"
-              "r.simulate = simulate\n")
-    with LocalCluster(n_workers=2, threads_per_worker=1,
-                      dashboard_address="127.0.0.1:0") as cluster, \
-            Client(cluster) as client:
+    inject = (
+        "import pa_drake.run as r\n_simulate = r.simulate\n"
+        "def simulate(scenario, **kw):\n"
+        "    if scenario.task.role_allocation.lambda_1 == 0.02 and "
+        "scenario.segments[0].pattern.frequency == 2.4:\n"
+        "        raise RuntimeError('injected failure')\n"
+        "    return _simulate(scenario, **kw)\n"
+        "r.simulate = simulate\n"
+    )
+    with (
+        LocalCluster(n_workers=2, threads_per_worker=1, dashboard_address="127.0.0.1:0") as cluster,
+        Client(cluster) as client,
+    ):
         client.run(exec, inject, {})
-        out = run_study(study, tmp_path / "remote", scheduler=cluster.scheduler_address,
-                        progress=False)
+        out = run_study(
+            study, tmp_path / "remote", scheduler=cluster.scheduler_address, progress=False
+        )
     assert out.count("ok") == 3 and out.count("failed") == 1
     failed = out.results["0003"]
     assert failed["error"] == "RuntimeError: injected failure"
-    assert json.loads((tmp_path / "remote" / "runs" / "0003" / "failed.json").read_text())[
-        "status"] == "failed"
+    assert (
+        json.loads((tmp_path / "remote" / "runs" / "0003" / "failed.json").read_text())["status"]
+        == "failed"
+    )
     good = _physics(out)
     assert all(good[k] == _physics(one)[k] for k in ("0000", "0001", "0002"))
 
@@ -215,24 +268,39 @@ def test_a_worker_that_dies_is_retried_once(tmp_path):
     import dask
     from distributed import Client, LocalCluster
 
-    study = load_sweep(_write(tmp_path, TINY.replace("[0.01, 0.02]", "[0.01]").replace(
-        "[1.2, 2.4]", "[2.4]")))
+    study = load_sweep(
+        _write(tmp_path, TINY.replace("[0.01, 0.02]", "[0.01]").replace("[1.2, 2.4]", "[2.4]"))
+    )
     kill = "import os, pa_drake.run as r\nr.simulate = lambda *a, **k: os._exit(1)\n"
-    with dask.config.set({"distributed.scheduler.allowed-failures": 1}), \
-            LocalCluster(n_workers=1, threads_per_worker=1,
-                         dashboard_address="127.0.0.1:0") as cluster, \
-            Client(cluster) as client:
+    with (
+        dask.config.set({"distributed.scheduler.allowed-failures": 1}),
+        LocalCluster(n_workers=1, threads_per_worker=1, dashboard_address="127.0.0.1:0") as cluster,
+        Client(cluster) as client,
+    ):
         client.run(exec, kill, {})
-        out = run_study(study, tmp_path / "o", scheduler=cluster.scheduler_address,
-                        progress=False)
+        out = run_study(study, tmp_path / "o", scheduler=cluster.scheduler_address, progress=False)
     assert out.count("ok") == 1
 
 
 def test_the_command_line_reports_and_exits_by_outcome(tmp_path, capsys):
-    f = _write(tmp_path, TINY.replace("[0.01, 0.02]", "[0.01]").replace("[1.2, 2.4]", "[2.4]")
-               + "cases:\n  - {name: bad, task.dmp.alpha_y: -1.0}\n")
-    code = main(["sweep", str(f), "--out", str(tmp_path / "o"), "--workers", "1",
-                 "--duration", "1.0", "--quiet"])
+    f = _write(
+        tmp_path,
+        TINY.replace("[0.01, 0.02]", "[0.01]").replace("[1.2, 2.4]", "[2.4]")
+        + "cases:\n  - {name: bad, task.dmp.alpha_y: -1.0}\n",
+    )
+    code = main(
+        [
+            "sweep",
+            str(f),
+            "--out",
+            str(tmp_path / "o"),
+            "--workers",
+            "1",
+            "--duration",
+            "1.0",
+            "--quiet",
+        ]
+    )
     printed = capsys.readouterr().out
     assert code == 1, printed
     assert "2 runs (1 invalid)" in printed and "1 ok" in printed and "1 invalid" in printed
@@ -248,8 +316,18 @@ def test_ctrl_c_keeps_the_finished_runs_and_the_same_command_resumes(tmp_path):
 
     f = _write(tmp_path, TINY)
     out = tmp_path / "o"
-    cmd = [sys.executable, "-m", "pa_drake.cli", "sweep", str(f), "--out", str(out),
-           "--workers", "1", "--quiet"]
+    cmd = [
+        sys.executable,
+        "-m",
+        "pa_drake.cli",
+        "sweep",
+        str(f),
+        "--out",
+        str(out),
+        "--workers",
+        "1",
+        "--quiet",
+    ]
     proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     deadline = time.monotonic() + 120
     while not list(out.glob("runs/*/metrics.json")) and time.monotonic() < deadline:

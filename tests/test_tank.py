@@ -1,5 +1,6 @@
 """Energy-tank gates (docs/design.md §1, pa_drake.control.tank): bounds, passivity, a point mass."""
 
+import itertools
 import math
 
 import numpy as np
@@ -16,11 +17,15 @@ CAP = DEFAULT.capacity
 energies = st.floats(min_value=-1.0, max_value=CAP + 1.0, allow_nan=False)
 params = st.builds(
     lambda cap, band_frac, floor_frac: TankParams(
-        capacity=cap, initial_energy=cap / 2, band=band_frac * cap / 2,
-        floor=floor_frac * cap * (1 - band_frac)),
+        capacity=cap,
+        initial_energy=cap / 2,
+        band=band_frac * cap / 2,
+        floor=floor_frac * cap * (1 - band_frac),
+    ),
     st.floats(min_value=0.01, max_value=100.0),
     st.floats(min_value=0.01, max_value=0.99),
-    st.floats(min_value=0.0, max_value=0.99))
+    st.floats(min_value=0.0, max_value=0.99),
+)
 
 
 def test_rise_fall_are_smooth_steps():
@@ -28,9 +33,9 @@ def test_rise_fall_are_smooth_steps():
     assert rise(0.5, 0.0, 1.0) == pytest.approx(0.5)
     xs = np.linspace(-0.5, 1.5, 401)
     ys = [rise(x, 0.0, 1.0) for x in xs]
-    assert all(b >= a for a, b in zip(ys, ys[1:]))            # monotone
-    assert max(abs(b - a) for a, b in zip(ys, ys[1:])) < 0.01  # continuous
-    assert all(fall(x, 0.0, 1.0) == pytest.approx(1.0 - y) for x, y in zip(xs, ys))
+    assert all(b >= a for a, b in itertools.pairwise(ys))  # monotone
+    assert max(abs(b - a) for a, b in itertools.pairwise(ys)) < 0.01  # continuous
+    assert all(fall(x, 0.0, 1.0) == pytest.approx(1.0 - y) for x, y in zip(xs, ys, strict=False))
 
 
 @settings(max_examples=400, deadline=None)
@@ -56,11 +61,15 @@ def test_stiffness_is_cut_only_near_empty(energy):
 
 
 @settings(max_examples=400, deadline=None)
-@given(energy=st.floats(min_value=0.0, max_value=CAP),
-       work=st.floats(min_value=-50.0, max_value=50.0),
-       dissipated=st.floats(min_value=-1.0, max_value=50.0), p=params)
-def test_booking_stays_in_bounds_pays_the_spring_and_never_creates_energy(energy, work,
-                                                                         dissipated, p):
+@given(
+    energy=st.floats(min_value=0.0, max_value=CAP),
+    work=st.floats(min_value=-50.0, max_value=50.0),
+    dissipated=st.floats(min_value=-1.0, max_value=50.0),
+    p=params,
+)
+def test_booking_stays_in_bounds_pays_the_spring_and_never_creates_energy(
+    energy, work, dissipated, p
+):
     c = tank_constants(p)
     energy = min(energy, c.capacity)
     new, beta_r = tank_step_work(energy, work, dissipated, c)
@@ -86,7 +95,7 @@ def test_booking_stays_in_bounds_pays_the_spring_and_never_creates_energy(energy
 
 def test_overdraft_empties_the_tank_and_releases_the_spring():
     c = tank_constants(TankParams(capacity=1.0, initial_energy=0.5, band=0.2, floor=0.0))
-    assert tank_step_work(0.05, 10.0, 0.0, c) == (0.0, 0.0)   # 10 J of work, 0.05 J held
+    assert tank_step_work(0.05, 10.0, 0.0, c) == (0.0, 0.0)  # 10 J of work, 0.05 J held
 
 
 def test_stiffness_is_capped_by_what_the_tank_can_pay_next():
@@ -105,8 +114,7 @@ def test_parameters_are_validated():
         tank_constants(TankParams(band=6.0))
 
 
-def _point_mass_run(seed, tank: TankParams, steps=20000, dt=1e-3, mass=2.0, d_p=100.0,
-                    gate=True):
+def _point_mass_run(seed, tank: TankParams, steps=20000, dt=1e-3, mass=2.0, d_p=100.0, gate=True):
     """A 3-D point mass under the tank impedance (eqs 19-21), driven hard: random operator
     force up to 60 N and a stiffness schedule jumping between 0 and 5000 N/m every 0.1-0.5 s.
 
@@ -135,8 +143,9 @@ def _point_mass_run(seed, tank: TankParams, steps=20000, dt=1e-3, mass=2.0, d_p=
     for i in range(steps):
         t = i * dt
         # Book the last step's forces over the last step's displacement.
-        energy, beta_r = tank_step_work(energy, float(f_spring @ dx), -float(f_damp @ dx), c,
-                                        -float((k * x) @ v) * dt)
+        energy, beta_r = tank_step_work(
+            energy, float(f_spring @ dx), -float(f_damp @ dx), c, -float((k * x) @ v) * dt
+        )
         if not gate:
             beta_r = 1.0
         if i > 0:
@@ -158,10 +167,11 @@ def _point_mass_run(seed, tank: TankParams, steps=20000, dt=1e-3, mass=2.0, d_p=
 
 
 @pytest.mark.parametrize("seed", [0, 1, 2])
-@pytest.mark.parametrize("tank", [TankParams(),
-                                  TankParams(capacity=0.5, initial_energy=0.0, band=0.1,
-                                             floor=0.01)],
-                         ids=["paper-tank", "small-empty-tank"])
+@pytest.mark.parametrize(
+    "tank",
+    [TankParams(), TankParams(capacity=0.5, initial_energy=0.0, band=0.1, floor=0.01)],
+    ids=["paper-tank", "small-empty-tank"],
+)
 def test_point_mass_driven_hard_keeps_tank_in_bounds(seed, tank):
     trace, residual = _point_mass_run(seed, tank)
     assert trace.min() >= 0.0

@@ -27,19 +27,20 @@ from pa_drake import teach
 from pa_drake.cli import build_parser
 from pa_drake.viz import start_meshcat, tool_visual_paths
 
-
 # --------------------------------------------------------------------------------------------
 # Pure functions
 # --------------------------------------------------------------------------------------------
 
+
 def test_gamepad_stick_is_the_force_in_the_plane_and_the_trigger_presses():
-    right, forward, normal = teach.plane_directions((0.6, -0.5, 1.2), (0.5, 0.0, 0.2),
-                                                    (0.0, 0.0, 1.0))
+    right, forward, normal = teach.plane_directions(
+        (0.6, -0.5, 1.2), (0.5, 0.0, 0.2), (0.0, 0.0, 1.0)
+    )
     for d in (right, forward):
         assert abs(d[2]) < 1e-12 and abs(np.linalg.norm(d) - 1.0) < 1e-12
     assert abs(right @ forward) < 1e-12
     idle = teach.gamepad_force([0.05, -0.05, 0, 0], [0.0] * 17, right, forward, normal)
-    np.testing.assert_array_equal(idle, 0.0)                  # inside the dead zone
+    np.testing.assert_array_equal(idle, 0.0)  # inside the dead zone
     full_up = teach.gamepad_force([0.0, -1.0, 0, 0], [0.0] * 17, right, forward, normal)
     np.testing.assert_allclose(full_up, teach.GAMEPAD_FORCE * forward, atol=1e-12)
     full_right = teach.gamepad_force([1.0, 0.0], [], right, forward, normal)
@@ -54,13 +55,15 @@ def test_fit_pattern_finds_the_frequency_and_the_curve_of_a_guided_path():
     rng = np.random.default_rng(3)
     t = np.arange(0.0, 9.0, 0.005)
     w = 2.13
-    p = np.c_[0.50 + 0.04 * np.cos(w * t + 0.3), 0.01 + 0.03 * np.sin(w * t + 0.3),
-              np.full_like(t, 0.202)] + rng.normal(0.0, 3e-4, (len(t), 3))
+    p = np.c_[
+        0.50 + 0.04 * np.cos(w * t + 0.3), 0.01 + 0.03 * np.sin(w * t + 0.3), np.full_like(t, 0.202)
+    ] + rng.normal(0.0, 3e-4, (len(t), 3))
     pattern = teach.fit_pattern(t, p, "xy", frequency_guess=1.9)
     assert abs(pattern.frequency - w) / w < 0.005
     np.testing.assert_allclose(pattern.center, [0.50, 0.01, 0.202], atol=5e-4)
     from pa_drake.metrics import curve_distance
     from pa_drake.operator import IntendedPath
+
     curve = IntendedPath(pattern).closed_curve(2048)[:, :2]
     assert np.sqrt(np.mean(curve_distance(p[:, :2], curve) ** 2)) < 1e-3
 
@@ -84,6 +87,7 @@ def test_teach_scenarios_validate():
 # The diagram, driven by Meshcat's messages
 # --------------------------------------------------------------------------------------------
 
+
 async def _connect(url, **kwargs):
     return await websocket_connect(url, **kwargs)
 
@@ -105,7 +109,7 @@ class _Page:
 
         for m in messages:
             self._run(write(m))
-        time.sleep(0.3)                  # Meshcat's server thread handles them
+        time.sleep(0.3)  # Meshcat's server thread handles them
 
     def close(self):
         self._loop.call_soon_threadsafe(self._conn.close)
@@ -125,16 +129,25 @@ def test_mouse_spring_gamepad_and_buttons_reach_the_plant_and_the_session():
 
     plant_ctx = sim.world.plant.GetMyContextFromRoot(ctx)
     anchor = sim.world.handle_body.EvalPoseInWorld(plant_ctx).multiply(sim.world.handle_point)
-    handle = [p for p in tool_visual_paths(sim.world, "visualizer", exclude=())
-              if p.endswith("handle_visual")][0]
+    handle = next(
+        p
+        for p in tool_visual_paths(sim.world, "visualizer", exclude=())
+        if p.endswith("handle_visual")
+    )
     simulator.AdvanceTo(0.01)
     page = _Page(meshcat)
     _send = page.send
     assert out(monitor, "grip")[0] == 0.0 and out(monitor, "segment")[0] == -1.0
 
     # A 5 cm drag of the handle, the arm at rest: 10 N (HAND_SPRING).
-    _send(dict(type="mouse_drag", name=handle, drag_anchor=list(anchor),
-                        drag_target=list(anchor + [0.0, 0.05, 0.0])))
+    _send(
+        dict(
+            type="mouse_drag",
+            name=handle,
+            drag_anchor=list(anchor),
+            drag_target=list(anchor + np.array([0.0, 0.05, 0.0])),
+        )
+    )
     simulator.AdvanceTo(0.013)
     f = out(monitor, "hand_force")
     np.testing.assert_allclose(f, [0.0, 10.0, 0.0], atol=0.3)
@@ -150,17 +163,28 @@ def test_mouse_spring_gamepad_and_buttons_reach_the_plant_and_the_session():
 
     # The gamepad's stick pushed fully up: GAMEPAD_FORCE away from the camera, a new grasp.
     buttons = [0.0] * 17
-    _send(dict(type="gamepad", name="", gamepad=dict(
-        index=0, button_values=buttons, axes=[0.0, -1.0, 0.0, 0.0])))
+    _send(
+        dict(
+            type="gamepad",
+            name="",
+            gamepad=dict(index=0, button_values=buttons, axes=[0.0, -1.0, 0.0, 0.0]),
+        )
+    )
     simulator.AdvanceTo(ctx.get_time() + 3 * teach.POLL_PERIOD)
     f = out(monitor, "hand_force")
     assert abs(np.linalg.norm(f) - teach.GAMEPAD_FORCE) < 1e-9 and abs(f[2]) < 1e-12
-    _, forward, _ = teach.plane_directions(teach.TEACH_CAMERA["camera_position"],
-                                           teach.TEACH_CAMERA["camera_target"], (0, 0, 1.0))
+    _, forward, _ = teach.plane_directions(
+        teach.TEACH_CAMERA["camera_position"], teach.TEACH_CAMERA["camera_target"], (0, 0, 1.0)
+    )
     np.testing.assert_allclose(f, teach.GAMEPAD_FORCE * forward, atol=1e-9)
     assert out(monitor, "segment")[0] == 1.0
-    _send(dict(type="gamepad", name="", gamepad=dict(
-        index=0, button_values=buttons, axes=[0.0, 0.0, 0.0, 0.0])))
+    _send(
+        dict(
+            type="gamepad",
+            name="",
+            gamepad=dict(index=0, button_values=buttons, axes=[0.0, 0.0, 0.0, 0.0]),
+        )
+    )
 
     # Buttons: recording starts and stops; reset, mode and quit are counted.
     labels = {k: v[0] for k, v in teach.BUTTONS.items()}
@@ -168,8 +192,11 @@ def test_mouse_spring_gamepad_and_buttons_reach_the_plant_and_the_session():
     simulator.AdvanceTo(ctx.get_time() + 3 * teach.POLL_PERIOD)
     rec = out(controls, "recording")
     assert rec[0] == 1.0 and rec[1] > 0.0
-    _send(dict(type="button", name=labels["record"]),
-          dict(type="button", name=labels["mode"]), dict(type="button", name=labels["quit"]))
+    _send(
+        dict(type="button", name=labels["record"]),
+        dict(type="button", name=labels["mode"]),
+        dict(type="button", name=labels["quit"]),
+    )
     simulator.AdvanceTo(ctx.get_time() + 3 * teach.POLL_PERIOD)
     rec = out(controls, "recording")
     assert rec[0] == 0.0 and rec[2] == 1.0 and rec[3] < rec[4]
@@ -228,8 +255,9 @@ class Cdp:
         self._next += 1
         future = self._loop.create_future()
         self._pending[self._next] = future
-        await self._conn.write_message(json.dumps(dict(id=self._next, method=method,
-                                                       params=params)))
+        await self._conn.write_message(
+            json.dumps(dict(id=self._next, method=method, params=params))
+        )
         return await future
 
     def __call__(self, method, **params):
@@ -239,20 +267,35 @@ class Cdp:
         return reply.get("result", {})
 
     def evaluate(self, expression):
-        return self("Runtime.evaluate", expression=expression,
-                    returnByValue=True)["result"].get("value")
+        return self("Runtime.evaluate", expression=expression, returnByValue=True)["result"].get(
+            "value"
+        )
 
     def mouse(self, kind, xy, buttons=0, button="none"):
         """A mouse event with Ctrl held; while a button is down, every event names it (as a
         browser reports a drag)."""
-        self("Input.dispatchMouseEvent", type=kind, x=float(xy[0]), y=float(xy[1]),
-             modifiers=2, buttons=buttons, button=button, clickCount=1 if kind != "mouseMoved"
-             else 0, pointerType="mouse")
+        self(
+            "Input.dispatchMouseEvent",
+            type=kind,
+            x=float(xy[0]),
+            y=float(xy[1]),
+            modifiers=2,
+            buttons=buttons,
+            button=button,
+            clickCount=1 if kind != "mouseMoved" else 0,
+            pointerType="mouse",
+        )
 
     def key(self, code, key, key_code):
         for kind in ("keyDown", "keyUp"):
-            self("Input.dispatchKeyEvent", type=kind, code=code, key=key,
-                 windowsVirtualKeyCode=key_code, nativeVirtualKeyCode=key_code)
+            self(
+                "Input.dispatchKeyEvent",
+                type=kind,
+                code=code,
+                key=key,
+                windowsVirtualKeyCode=key_code,
+                nativeVirtualKeyCode=key_code,
+            )
 
     def close(self):
         self._loop.call_soon_threadsafe(self._conn.close)
@@ -262,14 +305,30 @@ class Cdp:
 def _open_page(browser, url, profile):
     """Start headless Chromium on ``url``; return (process, Cdp of the page)."""
     proc = subprocess.Popen(
-        [browser, "--headless", "--no-sandbox", "--disable-gpu", "--disable-quic",
-         "--no-first-run", "--disable-background-networking", "--disable-component-update",
-         "--disable-sync", "--disable-renderer-backgrounding",
-         "--disable-background-timer-throttling", "--disable-backgrounding-occluded-windows",
-         # Nothing but this machine: any other request goes to a closed local port.
-         "--proxy-server=http://127.0.0.1:9", f"--user-data-dir={profile}",
-         "--remote-debugging-port=0", f"--window-size={WIDTH},{HEIGHT}", url],
-        stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
+        [
+            browser,
+            "--headless",
+            "--no-sandbox",
+            "--disable-gpu",
+            "--disable-quic",
+            "--no-first-run",
+            "--disable-background-networking",
+            "--disable-component-update",
+            "--disable-sync",
+            "--disable-renderer-backgrounding",
+            "--disable-background-timer-throttling",
+            "--disable-backgrounding-occluded-windows",
+            # Nothing but this machine: any other request goes to a closed local port.
+            "--proxy-server=http://127.0.0.1:9",
+            f"--user-data-dir={profile}",
+            "--remote-debugging-port=0",
+            f"--window-size={WIDTH},{HEIGHT}",
+            url,
+        ],
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.PIPE,
+        text=True,
+    )
     port = None
     deadline = time.monotonic() + 60
     while port is None and time.monotonic() < deadline:
@@ -277,10 +336,13 @@ def _open_page(browser, url, profile):
         if "DevTools listening on" in line:
             port = int(line.split("127.0.0.1:")[1].split("/")[0])
     assert port is not None, "chromium did not start its DevTools server"
-    threading.Thread(target=proc.stderr.read, daemon=True).start()     # keep the pipe drained
+    threading.Thread(target=proc.stderr.read, daemon=True).start()  # keep the pipe drained
     for _ in range(100):
-        pages = [t for t in json.load(urllib.request.urlopen(f"http://127.0.0.1:{port}/json/list"))
-                 if t["type"] == "page"]
+        pages = [
+            t
+            for t in json.load(urllib.request.urlopen(f"http://127.0.0.1:{port}/json/list"))
+            if t["type"] == "page"
+        ]
         if pages:
             break
         time.sleep(0.1)
@@ -296,8 +358,9 @@ class _View:
             "viewer.camera.projectionMatrix, viewer.camera.matrixWorldInverse)"
             ".multiply(viewer.scene.matrixWorld); const r = viewer.renderer.domElement"
             ".getBoundingClientRect(); return [m.elements, [r.left, r.top, r.width, r.height]];"
-            " })()")
-        self.matrix = np.array(m, float).reshape(4, 4).T        # three.js: column-major
+            " })()"
+        )
+        self.matrix = np.array(m, float).reshape(4, 4).T  # three.js: column-major
 
     def __call__(self, point):
         v = self.matrix @ np.r_[np.asarray(point, float), 1.0]
@@ -321,25 +384,31 @@ def _grab_point(page, view, handle, axis):
             ".getBoundingClientRect(); const c = new T.Raycaster(); c.setFromCamera(new T.Vector2("
             f"({x} - r.left) / r.width * 2 - 1, -({y} - r.top) / r.height * 2 + 1), "
             "viewer.camera); const h = c.intersectObject(viewer.scene_tree.find(['drake'])"
-            ".object, true); return h.length ? h[0].object.name || h[0].object.parent.name : ''; })()")
+            ".object, true); return h.length ? "
+            "h[0].object.name || h[0].object.parent.name : ''; })()"
+        )
         if hit in TOOL_VISUALS:
             return point
     raise AssertionError("the handle is hidden in the view")
 
 
 @pytest.mark.slow
-@pytest.mark.skipif(not os.environ.get("PA_DRAKE_TEACH_BROWSER"),
-                    reason="set PA_DRAKE_TEACH_BROWSER=1: on a loaded 2-core machine the page "
-                           "draws 1-4 frames per second and the lesson does not yet succeed "
-                           "every time (docs/teach.md)")
+@pytest.mark.skipif(
+    not os.environ.get("PA_DRAKE_TEACH_BROWSER"),
+    reason="set PA_DRAKE_TEACH_BROWSER=1: on a loaded 2-core machine the page "
+    "draws 1-4 frames per second and the lesson does not yet succeed "
+    "every time (docs/teach.md)",
+)
 def test_a_person_in_the_browser_teaches_a_circle_and_takes_the_arm_back(tmp_path):
     browser = _chromium()
     if browser is None:
         pytest.skip("chromium is not installed (Debian: apt-get install -y chromium)")
     meshcat = start_meshcat()
     scenario = teach.teach_scenario("free space")
-    from pa_drake.robot.plant import add_arm_world
     from pydrake.systems.framework import DiagramBuilder
+
+    from pa_drake.robot.plant import add_arm_world
+
     world = add_arm_world(DiagramBuilder())
     q_home = np.radians(scenario.task.home_joint_positions_deg)
     tip_to_handle = teach._tip_to_handle(world, q_home)
@@ -350,7 +419,7 @@ def test_a_person_in_the_browser_teaches_a_circle_and_takes_the_arm_back(tmp_pat
     latest = {}
     marks = {}
     lock = threading.Lock()
-    log = []                              # (phase, status) every step
+    log = []  # (phase, status) every step
     phase = ["waiting"]
     failure = []
     done = threading.Event()
@@ -360,9 +429,13 @@ def test_a_person_in_the_browser_teaches_a_circle_and_takes_the_arm_back(tmp_pat
             latest["status"] = status
         log.append((phase[0], status))
         if os.environ.get("PA_DRAKE_TEACH_TRACE"):
-            print(phase[0], f"{status.time:.2f} κ={status.kappa:.3f} Ω={status.omega:.3f} "
-                  f"F={np.linalg.norm(status.hand_force):.1f} p={np.round(status.tool_position, 3)} "
-                  f"rate={status.realtime_rate:.2f}", flush=True)
+            print(
+                phase[0],
+                f"{status.time:.2f} κ={status.kappa:.3f} Ω={status.omega:.3f} "
+                f"F={np.linalg.norm(status.hand_force):.1f} p={np.round(status.tool_position, 3)} "
+                f"rate={status.realtime_rate:.2f}",
+                flush=True,
+            )
         # A test that went wrong must not hang: quit after 240 s simulated.
         return not (failure or done.is_set() or status.time > 240.0)
 
@@ -387,8 +460,9 @@ def test_a_person_in_the_browser_teaches_a_circle_and_takes_the_arm_back(tmp_pat
             # The page has the arm (the tool's meshes are there to be grabbed).
             deadline = time.monotonic() + 60
             while time.monotonic() < deadline and not page.evaluate(
-                    "(() => { let n = 0; viewer.scene.traverse(o => { if (o.isMesh && "
-                    "o.parent && o.parent.name === 'handle_visual') n += 1; }); return n; })()"):
+                "(() => { let n = 0; viewer.scene.traverse(o => { if (o.isMesh && "
+                "o.parent && o.parent.name === 'handle_visual') n += 1; }); return n; })()"
+            ):
                 time.sleep(0.2)
 
             time.sleep(1.0)
@@ -396,26 +470,26 @@ def test_a_person_in_the_browser_teaches_a_circle_and_takes_the_arm_back(tmp_pat
             # The browser has no GPU here: it draws at a quarter of the resolution while the
             # person works (full resolution again for the screenshot).
             page.evaluate("viewer.renderer.setPixelRatio(0.25); 1")
-            page.key("Space", " ", 32)                       # start recording
+            page.key("Space", " ", 32)  # start recording
             wait_until(lambda s: s.recording, 20)
 
             # Grab the handle and draw circles at CIRCLE_RATE (in simulated time).
             phase[0] = "teaching"
             start = now()
             h0 = _grab_point(page, view, start.tool_position + tip_to_handle, handle_axis)
-            grab_offset = h0 - (start.tool_position + tip_to_handle)
+            h0 - (start.tool_position + tip_to_handle)
             center = h0 - [CIRCLE_RADIUS, 0.0, 0.0]
             page.mouse("mouseMoved", view(h0))
             page.mouse("mousePressed", view(h0), buttons=1, button="left")
             assert page.evaluate("mouseDrag.isActive()"), f"no drag at {view(h0)}"
-            assert page.evaluate("mouseDrag.path").split("/")[-1] in TOOL_VISUALS, \
-                page.evaluate("mouseDrag.path")
+            assert page.evaluate("mouseDrag.path").split("/")[-1] in TOOL_VISUALS, page.evaluate(
+                "mouseDrag.path"
+            )
             high_since = None
             while True:
                 s = now()
                 theta = CIRCLE_RATE * (s.time - start.time)
-                target = center + CIRCLE_RADIUS * np.array([math.cos(theta), math.sin(theta),
-                                                            0.0])
+                target = center + CIRCLE_RADIUS * np.array([math.cos(theta), math.sin(theta), 0.0])
                 page.mouse("mouseMoved", view(target), buttons=1, button="left")
                 if s.kappa >= 0.99 and s.time - start.time > 8.0:
                     high_since = s.time if high_since is None else high_since
@@ -453,7 +527,7 @@ def test_a_person_in_the_browser_teaches_a_circle_and_takes_the_arm_back(tmp_pat
             assert page.evaluate("mouseDrag.isActive()"), f"no drag at {view(h)}"
             grabbed = s.time
             away = (center - h) / np.linalg.norm(center - h)
-            across = center + 3 * CIRCLE_RADIUS * away       # 15-20 cm from the handle
+            across = center + 3 * CIRCLE_RADIUS * away  # 15-20 cm from the handle
             while now().kappa >= 0.1 and now().time < grabbed + 6.0:
                 page.mouse("mouseMoved", view(across), buttons=1, button="left")
                 time.sleep(0.02)
@@ -462,10 +536,10 @@ def test_a_person_in_the_browser_teaches_a_circle_and_takes_the_arm_back(tmp_pat
             phase[0] = "after"
             after = now().time
             wait_until(lambda s: s.time > after + 1.0, 30)
-            page.key("Space", " ", 32)                       # stop recording
+            page.key("Space", " ", 32)  # stop recording
             wait_until(lambda s: not s.recording, 20)
-            page.key("KeyQ", "q", 81)                        # quit
-        except BaseException as e:                          # reported by the main thread
+            page.key("KeyQ", "q", 81)  # quit
+        except BaseException as e:  # reported by the main thread
             failure.append(e)
         finally:
             done.set()
@@ -475,11 +549,12 @@ def test_a_person_in_the_browser_teaches_a_circle_and_takes_the_arm_back(tmp_pat
                 proc.terminate()
                 proc.wait(30)
 
-    url = meshcat.web_url()               # Meshcat is called from the main thread only
+    url = meshcat.web_url()  # Meshcat is called from the main thread only
     driver = threading.Thread(target=person, daemon=True)
     driver.start()
-    written = teach.teach(scenario, meshcat, out_dir=tmp_path / "out",
-                          realtime_rate=REALTIME_RATE, on_step=on_step)
+    written = teach.teach(
+        scenario, meshcat, out_dir=tmp_path / "out", realtime_rate=REALTIME_RATE, on_step=on_step
+    )
     done.wait(60)
     if failure:
         raise failure[0]
@@ -493,7 +568,7 @@ def test_a_person_in_the_browser_teaches_a_circle_and_takes_the_arm_back(tmp_pat
     assert max(np.linalg.norm(s.hand_force) for s in alone) == 0.0
     omega = np.array([s.omega for s in alone])
     assert np.all(np.abs(omega - CIRCLE_RATE) / CIRCLE_RATE < 0.1), omega
-    path = np.array([s.tool_position for s in alone[len(alone) // 4:]])
+    path = np.array([s.tool_position for s in alone[len(alone) // 4 :]])
     radius = np.linalg.norm(path[:, :2] - path[:, :2].mean(axis=0), axis=1)
     assert radius.mean() > 0.015, "the robot does not circle alone"
     assert min(s.kappa for p, s in log if p in ("intervening", "after")) < 0.1
@@ -509,5 +584,5 @@ def test_a_person_in_the_browser_teaches_a_circle_and_takes_the_arm_back(tmp_pat
     assert first["time_to_automation"] is not None and first["release_time"] is not None
     assert abs(first["intended_frequency"] - CIRCLE_RATE) / CIRCLE_RATE < 0.1
     assert first["frequency_error"] < 0.1
-    assert first["autonomous_path_rms"] < 0.005           # continues the circle it was shown
+    assert first["autonomous_path_rms"] < 0.005  # continues the circle it was shown
     assert second["time_to_yield"] is not None and second["time_to_yield"] < 3.0

@@ -53,6 +53,7 @@ def _commands(html: str) -> list[bytes]:
 # Helpers
 # --------------------------------------------------------------------------------------------
 
+
 def test_kappa_colour_goes_from_the_person_to_the_robot():
     np.testing.assert_allclose(viz.kappa_color(0.0), [*viz.PERSON_COLOR, 1.0])
     np.testing.assert_allclose(viz.kappa_color(1.0), [*viz.ROBOT_COLOR, 1.0])
@@ -66,7 +67,7 @@ def test_kappa_colour_goes_from_the_person_to_the_robot():
 def test_tube_mesh_wraps_the_path_at_its_radius():
     theta = np.linspace(0.0, np.pi, 9)
     points = np.c_[0.5 + 0.05 * np.cos(theta), 0.05 * np.sin(theta), np.full(9, 0.2)]
-    points = np.vstack([points, points[-1]])          # a repeated point (the tool at rest)
+    points = np.vstack([points, points[-1]])  # a repeated point (the tool at rest)
     vertices, faces = viz.tube_mesh(points, radius=0.003, sides=6)
     assert vertices.shape == (3, len(points) * 6)
     assert faces.shape == (3, 2 * (len(points) - 1) * 6)
@@ -78,10 +79,21 @@ def test_tube_mesh_wraps_the_path_at_its_radius():
         viz.tube_mesh(points[:1], 0.003)
 
 
-@pytest.mark.parametrize("value, text", [
-    (0.874, "0.87"), (1.0, "1.00"), (2.416, "2.42"), (9.996, "10.0"), (10.0, "10.0"),
-    (123.4, "123"), (0.0, "0.00"), (-0.2, "0.00"), (float("nan"), "0.00"), (5000.0, "999"),
-])
+@pytest.mark.parametrize(
+    "value, text",
+    [
+        (0.874, "0.87"),
+        (1.0, "1.00"),
+        (2.416, "2.42"),
+        (9.996, "10.0"),
+        (10.0, "10.0"),
+        (123.4, "123"),
+        (0.0, "0.00"),
+        (-0.2, "0.00"),
+        (float("nan"), "0.00"),
+        (5000.0, "999"),
+    ],
+)
 def test_readout_shows_three_significant_digits(value, text):
     lit = {segments: ch for ch, segments in viz._DIGITS.items()}
     shown = ""
@@ -101,21 +113,23 @@ def test_tool_visual_paths_name_the_visualizer_paths():
     world = add_arm_world(DiagramBuilder())
     paths = viz.tool_visual_paths(world)
     assert sorted(p.rsplit("/", 1)[1] for p in paths) == [
-        "adapter_visual", "plate_visual", "sponge_visual"]
-    assert all(p.startswith("/drake/visualizer/sponge_tool/tool_body/sponge_tool/")
-               for p in paths)
+        "adapter_visual",
+        "plate_visual",
+        "sponge_visual",
+    ]
+    assert all(p.startswith("/drake/visualizer/sponge_tool/tool_body/sponge_tool/") for p in paths)
 
 
 # --------------------------------------------------------------------------------------------
 # Command line and server
 # --------------------------------------------------------------------------------------------
 
+
 def test_run_flags_default_to_no_viewer_and_localhost():
     parser = build_parser()
     args = parser.parse_args(["run", "sims/free_space.yaml"])
     assert (args.meshcat, args.replay, args.host, args.port) == (False, False, "localhost", None)
-    args = parser.parse_args(["run", "x.yaml", "--meshcat", "--host", "0.0.0.0",
-                              "--port", "7123"])
+    args = parser.parse_args(["run", "x.yaml", "--meshcat", "--host", "0.0.0.0", "--port", "7123"])
     assert (args.meshcat, args.host, args.port) == (True, "0.0.0.0", 7123)
     with pytest.raises(SystemExit):
         parser.parse_args(["run", "x.yaml", "--port", "70000"])
@@ -140,25 +154,30 @@ def test_meshcat_listens_on_localhost_only():
 # Recording and replay
 # --------------------------------------------------------------------------------------------
 
+
 def test_run_records_the_review_and_writes_a_self_contained_replay(tmp_path):
     scenario = _scenario(tmp_path, duration=1.5)
     meshcat = viz.start_meshcat()
-    result = run_scenario(scenario, tmp_path / "out", progress=False, meshcat=meshcat,
-                          plots=False)
+    result = run_scenario(scenario, tmp_path / "out", progress=False, meshcat=meshcat, plots=False)
     replay = tmp_path / "out" / "replay.html"
     assert replay in result.files
     html = replay.read_text(encoding="utf-8")
     # Self-contained: no element loads anything from elsewhere (the browser test below also
     # renders it with the network cut off).
     assert not re.search(r"<(script|link|img|iframe)\b[^>]*\b(src|href)\s*=", html)
-    assert "viewer.animator" in html                # the #t= seek script
+    assert "viewer.animator" in html  # the #t= seek script
     commands = _commands(html)
     animation = [c for c in commands if b"set_animation" in c]
     assert len(animation) == 1
-    for path in (b"/review/hand", b"/review/force", b"/review/path/tool/000000",
-                 b"/review/path/desired/000000", b"/review/panel/kappa/fill",
-                 b"/drake/visualizer/sponge_tool/tool_body/sponge_tool/sponge_visual/<object>",
-                 b"/drake/visualizer/lwr4plus/link_3"):
+    for path in (
+        b"/review/hand",
+        b"/review/force",
+        b"/review/path/tool/000000",
+        b"/review/path/desired/000000",
+        b"/review/panel/kappa/fill",
+        b"/drake/visualizer/sponge_tool/tool_body/sponge_tool/sponge_visual/<object>",
+        b"/drake/visualizer/lwr4plus/link_3",
+    ):
         assert path in animation[0], path
     assert b"material.color" in animation[0]
 
@@ -195,14 +214,25 @@ def _chromium() -> str | None:
 
 def _screenshot(browser, page: Path, t: float, png: Path, profile: Path) -> np.ndarray:
     """Render ``page`` paused at simulated time t; return the RGB image (H, W, 3) in [0, 1]."""
-    cmd = [browser, "--headless", "--no-sandbox", "--disable-gpu",
-           "--disable-background-networking", "--disable-component-update", "--disable-sync",
-           "--no-first-run", "--disable-quic",
-           # No network at all: any http(s) request goes to a closed local port.
-           "--proxy-server=http://127.0.0.1:9", "--proxy-bypass-list=<-loopback>",
-           f"--user-data-dir={profile}", "--virtual-time-budget=15000",
-           f"--window-size={WIDTH},{HEIGHT}", f"--screenshot={png}",
-           f"{page.resolve().as_uri()}#t={t:.3f}"]
+    cmd = [
+        browser,
+        "--headless",
+        "--no-sandbox",
+        "--disable-gpu",
+        "--disable-background-networking",
+        "--disable-component-update",
+        "--disable-sync",
+        "--no-first-run",
+        "--disable-quic",
+        # No network at all: any http(s) request goes to a closed local port.
+        "--proxy-server=http://127.0.0.1:9",
+        "--proxy-bypass-list=<-loopback>",
+        f"--user-data-dir={profile}",
+        "--virtual-time-budget=15000",
+        f"--window-size={WIDTH},{HEIGHT}",
+        f"--screenshot={png}",
+        f"{page.resolve().as_uri()}#t={t:.3f}",
+    ]
     subprocess.run(cmd, check=True, capture_output=True, timeout=120)
     return imread(png)[..., :3]
 
@@ -227,8 +257,8 @@ def _hue(rgb) -> float:
 
 
 def _window(mask, pixel, radius):
-    c, r = int(round(pixel[0])), int(round(pixel[1]))
-    return mask[max(r - radius, 0):r + radius + 1, max(c - radius, 0):c + radius + 1]
+    c, r = round(pixel[0]), round(pixel[1])
+    return mask[max(r - radius, 0) : r + radius + 1, max(c - radius, 0) : c + radius + 1]
 
 
 def test_replay_renders_the_robot_and_the_handover_in_chromium(tmp_path):
@@ -236,14 +266,15 @@ def test_replay_renders_the_robot_and_the_handover_in_chromium(tmp_path):
     if browser is None:
         pytest.skip("chromium is not installed (Debian: apt-get install -y chromium)")
     scenario = _scenario(tmp_path, duration=3.5)
-    result = run_scenario(scenario, tmp_path / "out", progress=False,
-                          meshcat=viz.start_meshcat(), plots=False)
+    result = run_scenario(
+        scenario, tmp_path / "out", progress=False, meshcat=viz.start_meshcat(), plots=False
+    )
     page = tmp_path / "out" / "replay.html"
     signals = result.signals
     time, kappa = signals["time"], signals["automation_level"][:, 0]
     early, late = 0.6, 3.2
-    assert kappa[np.searchsorted(time, early)] < 0.1      # the person leads
-    assert kappa[np.searchsorted(time, late)] > 0.9       # the robot leads
+    assert kappa[np.searchsorted(time, early)] < 0.1  # the person leads
+    assert kappa[np.searchsorted(time, late)] > 0.9  # the robot leads
 
     world = add_arm_world(DiagramBuilder())
     plant = world.plant
@@ -262,8 +293,12 @@ def test_replay_renders_the_robot_and_the_handover_in_chromium(tmp_path):
         # The arm's orange is where the arm is: around each orange link (links 1-6) ...
         q = signals["robot_state"][np.searchsorted(time, t), :7]
         plant.SetPositions(context, world.arm, q)
-        origins = np.array([plant.GetBodyByName(name, world.arm).EvalPoseInWorld(context)
-                            .translation() for name in LINK_NAMES])
+        origins = np.array(
+            [
+                plant.GetBodyByName(name, world.arm).EvalPoseInWorld(context).translation()
+                for name in LINK_NAMES
+            ]
+        )
         along_arm = 0.5 * (origins[1:7] + origins[2:8])
         is_orange = _hue_mask(image, orange)
         for k, pixel in enumerate(_project(along_arm, params), start=1):
@@ -272,14 +307,16 @@ def test_replay_renders_the_robot_and_the_handover_in_chromium(tmp_path):
         corners = _project(origins, params)
         lo, hi = corners.min(axis=0) - 80, corners.max(axis=0) + 80
         rows, cols = np.nonzero(is_orange)
-        inside = ((cols >= lo[0]) & (cols <= hi[0]) & (rows >= lo[1]) & (rows <= hi[1]))
+        inside = (cols >= lo[0]) & (cols <= hi[0]) & (rows >= lo[1]) & (rows <= hi[1])
         assert is_orange.sum() > 2000 and inside.mean() > 0.98
 
         # The tool's κ colour: pixels around the tool (sponge and plate) of either colour.
         X_tool = world.tool_frame.CalcPoseInWorld(context)
         tool_pixel = _project(X_tool.multiply([0.0, 0.0, -0.025]), params)[0]
-        tool_counts[label] = {name: int(_window(_hue_mask(image, hue), tool_pixel, 22).sum())
-                              for name, hue in (("person", person), ("robot", robot))}
+        tool_counts[label] = {
+            name: int(_window(_hue_mask(image, hue), tool_pixel, 22).sum())
+            for name, hue in (("person", person), ("robot", robot))
+        }
     early_counts, late_counts = tool_counts["early"], tool_counts["late"]
     assert early_counts["person"] > 40 and early_counts["person"] > 5 * early_counts["robot"]
     assert late_counts["robot"] > 40 and late_counts["robot"] > 5 * late_counts["person"]

@@ -32,6 +32,7 @@ segments:
 # ------------------------------------------------------------------------------------------
 # Schema
 
+
 def test_wiping_scenarios_load():
     for name in ("wiping.yaml", "wiping_short.yaml", "wiping_fault.yaml"):
         s = load_scenario(SIMS / name)
@@ -43,26 +44,50 @@ def test_wiping_scenarios_load():
     assert load_scenario_text(WIPING).task.force_axis_index() == 2
 
 
-@pytest.mark.parametrize("edit, match", [
-    (("  force_controlled_axis: z", "  force_controlled_axis: w"),
-     r"task\.force_controlled_axis = 'w' is invalid"),
-    (("  learned_axes: [x, y]", "  learned_axes: [x, y, z]"),
-     r"task\.force_controlled_axis = 'z' is invalid: it is also in task\.learned_axes"),
-    (("table:\n  height: 0.19\n", ""),
-     r"task\.force_controlled_axis = 'z' is invalid: it needs a surface"),
-    (("  height: 0.19\n", "  height: 0.19\n  normal: [0.0, 0.3, 1.0]\n"),
-     r"table\.normal = \[0\.0, 0\.3, 1\.0\] is invalid: it must be parallel"),
-    (("  height: 0.19\n", "  height: 0.19\n  normal: [0.0, 0.0]\n"),
-     r"table\.normal = \[0\.0, 0\.0\] is invalid: must be three"),
-    (("frequency: 2.0}", "frequency: 2.0, plane: xz}"),
-     r"segments\[0\]\.pattern\.plane = 'xz' is invalid: it contains task\.force_controlled"),
-    (("  height: 0.19\n", "  height: 0.19\n  drops: [{start: 20.0}, {start: 21.0}]\n"),
-     r"table\.drops\[1\]\.start = 21\.0 is invalid: drops must follow one another"),
-    (("  height: 0.19\n", "  height: 0.19\n  drops: [{start: 20.0, depth: 0.0}]\n"),
-     r"table\.drops\[0\]\.depth = 0\.0 is out of range"),
-    (("  force_controlled_axis: z\n", "  force_control: {k_i: -1.0}\n  force_controlled_axis: z\n"),
-     r"task\.force_control\.k_i = -1\.0 is out of range"),
-])
+@pytest.mark.parametrize(
+    "edit, match",
+    [
+        (
+            ("  force_controlled_axis: z", "  force_controlled_axis: w"),
+            r"task\.force_controlled_axis = 'w' is invalid",
+        ),
+        (
+            ("  learned_axes: [x, y]", "  learned_axes: [x, y, z]"),
+            r"task\.force_controlled_axis = 'z' is invalid: it is also in task\.learned_axes",
+        ),
+        (
+            ("table:\n  height: 0.19\n", ""),
+            r"task\.force_controlled_axis = 'z' is invalid: it needs a surface",
+        ),
+        (
+            ("  height: 0.19\n", "  height: 0.19\n  normal: [0.0, 0.3, 1.0]\n"),
+            r"table\.normal = \[0\.0, 0\.3, 1\.0\] is invalid: it must be parallel",
+        ),
+        (
+            ("  height: 0.19\n", "  height: 0.19\n  normal: [0.0, 0.0]\n"),
+            r"table\.normal = \[0\.0, 0\.0\] is invalid: must be three",
+        ),
+        (
+            ("frequency: 2.0}", "frequency: 2.0, plane: xz}"),
+            r"segments\[0\]\.pattern\.plane = 'xz' is invalid: it contains task\.force_controlled",
+        ),
+        (
+            ("  height: 0.19\n", "  height: 0.19\n  drops: [{start: 20.0}, {start: 21.0}]\n"),
+            r"table\.drops\[1\]\.start = 21\.0 is invalid: drops must follow one another",
+        ),
+        (
+            ("  height: 0.19\n", "  height: 0.19\n  drops: [{start: 20.0, depth: 0.0}]\n"),
+            r"table\.drops\[0\]\.depth = 0\.0 is out of range",
+        ),
+        (
+            (
+                "  force_controlled_axis: z\n",
+                "  force_control: {k_i: -1.0}\n  force_controlled_axis: z\n",
+            ),
+            r"task\.force_control\.k_i = -1\.0 is out of range",
+        ),
+    ],
+)
 def test_schema_errors_name_the_field(edit, match):
     text = WIPING.replace(*edit)
     assert text != WIPING
@@ -72,7 +97,8 @@ def test_schema_errors_name_the_field(edit, match):
 
 def test_drops_need_a_force_controlled_axis():
     text = WIPING.replace("  force_controlled_axis: z\n", "").replace(
-        "  height: 0.19\n", "  height: 0.19\n  drops: [{start: 20.0}]\n")
+        "  height: 0.19\n", "  height: 0.19\n  drops: [{start: 20.0}]\n"
+    )
     with pytest.raises(ScenarioError, match=r"table\.drops is invalid without task\.force_"):
         load_scenario_text(text)
 
@@ -80,11 +106,12 @@ def test_drops_need_a_force_controlled_axis():
 # ------------------------------------------------------------------------------------------
 # Wiring
 
+
 def test_wiring_zero_normal_stiffness_force_law_and_in_plane_role_allocation():
     s = load_scenario_text(WIPING)
     sim = build_simulation(s)
     ctrl = sim.systems["controller"]
-    assert ctrl.fixed_stiffness == (0.0, 0.0, 0.0)       # x, y learned (variable), z: K^Z = 0
+    assert ctrl.fixed_stiffness == (0.0, 0.0, 0.0)  # x, y learned (variable), z: K^Z = 0
     role = sim.systems["role_allocation"]
     assert role.force_dim == 2 and role.num_axes == 2
     select = sim.diagram.GetSubsystemByName("select_in_plane_force")
@@ -93,10 +120,17 @@ def test_wiring_zero_normal_stiffness_force_law_and_in_plane_role_allocation():
     assert law.normal == (0.0, 0.0, 1.0)
     imp = s.task.impedance
     assert law.normal_damping == pytest.approx(imp.d_p - getattr(imp, "d_p_min", imp.d_p))
-    for name in ("normal_force", "set_point", "force_feedforward", "force_integral",
-                 "contact", "travel", "surface_contact_force"):
+    for name in (
+        "normal_force",
+        "set_point",
+        "force_feedforward",
+        "force_integral",
+        "contact",
+        "travel",
+        "surface_contact_force",
+    ):
         assert name in sim.loggers
-    assert sim.world.table_instance is None                 # no drops: a welded table
+    assert sim.world.table_instance is None  # no drops: a welded table
     # The free-space task is untouched: Z held at k_max, F_h in 3-D.
     free = build_simulation(load_scenario(SIMS / "free_space_short.yaml"))
     assert free.systems["controller"].fixed_stiffness[2] == s.task.role_allocation.k_max
@@ -122,9 +156,10 @@ def test_drops_make_the_table_a_pd_held_body():
 # ------------------------------------------------------------------------------------------
 # Closed loop
 
+
 def _run(name):
     s = load_scenario(SIMS / name)
-    sim, sig, wall = simulate(s, progress=False)
+    _sim, sig, wall = simulate(s, progress=False)
     return s, sig, run_metrics(s, sig, wall)
 
 
@@ -140,7 +175,7 @@ def fault_run():
 
 @pytest.mark.slow
 def test_short_wiping_meets_the_floors(short_run):
-    s, sig, m = short_run
+    s, _sig, m = short_run
     assert s.duration <= 30.0
     assert check_wiping_floors(m) == []
     seg = m["segments"][0]
@@ -159,7 +194,7 @@ def test_short_wiping_meets_the_floors(short_run):
 def test_the_approach_presses_with_f_sp_before_the_demonstration(short_run):
     s, sig, m = short_run
     t = sig["time"]
-    assert m["contact_time"] < 2.5                      # the paper: contact at 2.5 s
+    assert m["contact_time"] < 2.5  # the paper: contact at 2.5 s
     before = (t > 4.0) & (t < s.segments[0].start)
     assert np.abs(sig["normal_force"][before, 0] - 10.0).max() < 0.3
     assert np.all(sig["automation_level"][t < s.segments[0].start, 0] == 0.0)
@@ -169,7 +204,7 @@ def test_the_approach_presses_with_f_sp_before_the_demonstration(short_run):
 def test_friction_shows_in_plane_and_stays_below_lambda(short_run):
     """Fig. 4e: once the person lets go, the in-plane F_h is the sponge's friction, μ f_n ≈ 3 N;
     λ₂ and λ₁ sit above it and the tracking error it causes."""
-    s, sig, m = short_run
+    s, _sig, m = short_run
     ra = s.task.role_allocation
     assert 2.5 < m["in_plane_force_rms"] < 3.5
     assert m["in_plane_force_max"] < 0.5 * ra.lambda_2
@@ -198,7 +233,7 @@ def test_surface_faults_do_not_make_the_arm_run_away(fault_run):
     assert np.abs(fn[pre] - 10.0).max() < 0.5
     for d in s.table.drops:
         down = _window(sig, d.start, d.start + d.drop_time + d.duration)
-        assert (down & (true_fn < 1e-6)).any()                    # the contact is lost
+        assert (down & (true_fn < 1e-6)).any()  # the contact is lost
         # At most a few centimetres towards where the surface was.
         assert z_pre - z[down].min() < min(d.depth, fc.travel_limit) + 0.015
         # No growing integral while the contact is lost: bounded, and its size never grows
@@ -208,8 +243,9 @@ def test_surface_faults_do_not_make_the_arm_run_away(fault_run):
         assert lost.sum() > 10
         mag = np.abs(integral[lost])
         assert np.all(np.diff(mag) <= 1e-12)
-        settle = _window(sig, d.start + d.drop_time + d.duration - 1.0,
-                         d.start + d.drop_time + d.duration)
+        settle = _window(
+            sig, d.start + d.drop_time + d.duration - 1.0, d.start + d.drop_time + d.duration
+        )
         # The 2 cm drop is within the guard's reach (2 cm of full push beyond the last
         # contact, and the sponge's ≈6 mm); the 10 cm drop ("removed") is not.
         if d.depth <= 0.02:
@@ -252,12 +288,17 @@ def test_wiping_metrics_on_synthetic_signals():
     s = load_scenario_text(WIPING)
     t = np.arange(0.0, 30.0, 0.005)
     k = len(t)
-    sig = dict(time=t, learned_axes=np.array([0, 1]),
-               normal_force=np.full((k, 1), 10.0), contact=np.ones((k, 1)),
-               surface_contact_force=np.tile([0.0, 0.0, 10.0], (k, 1)),
-               external_force=np.tile([3.0, 0.0, 10.0], (k, 1)),
-               tool_position=np.zeros((k, 3)), desired_position=np.zeros((k, 3)),
-               automation_level=np.ones((k, 1)))
+    sig = dict(
+        time=t,
+        learned_axes=np.array([0, 1]),
+        normal_force=np.full((k, 1), 10.0),
+        contact=np.ones((k, 1)),
+        surface_contact_force=np.tile([0.0, 0.0, 10.0], (k, 1)),
+        external_force=np.tile([3.0, 0.0, 10.0], (k, 1)),
+        tool_position=np.zeros((k, 3)),
+        desired_position=np.zeros((k, 3)),
+        automation_level=np.ones((k, 1)),
+    )
     sig["normal_force"][t > 25.0] = 11.0
     segments = [dict(index=0, release_time=20.0, autonomous_path_rms=0.002)]
     w = wiping_metrics(s, sig, segments)
@@ -297,8 +338,9 @@ def test_role_allocation_holds_kappa_until_its_start_time():
 def test_the_force_estimate_sees_the_contact_on_a_movable_table():
     """The estimator selects the arm's coordinates when the plant also holds the table's slide:
     pressing with 10 N after the approach, the estimate and the plant's contact force agree."""
-    s = load_scenario_text(WIPING.replace("  height: 0.19\n",
-                                          "  height: 0.19\n  drops: [{start: 20.0}]\n"))
+    s = load_scenario_text(
+        WIPING.replace("  height: 0.19\n", "  height: 0.19\n  drops: [{start: 20.0}]\n")
+    )
     s.duration = 3.0
     sim, sig, _ = simulate(s, progress=False)
     assert sim.world.table_instance is not None
@@ -306,4 +348,4 @@ def test_the_force_estimate_sees_the_contact_on_a_movable_table():
     late = t > 2.5
     assert np.abs(sig["normal_force"][late, 0] - 10.0).max() < 0.2
     assert np.abs(sig["surface_contact_force"][late, 2] - 10.0).max() < 0.2
-    assert np.abs(sig["table_position"][late, 0]).max() < 1e-4      # the PD holds it
+    assert np.abs(sig["table_position"][late, 0]).max() < 1e-4  # the PD holds it

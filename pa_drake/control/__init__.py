@@ -3,5 +3,11 @@
 from pa_drake.control.impedance import TankImpedanceController
 from pa_drake.control.tank import TankConstants, fall, rise, tank_constants, tank_step_work
 
-__all__ = ["TankImpedanceController", "TankConstants", "fall", "rise",
-           "tank_constants", "tank_step_work"]
+__all__ = [
+    "TankConstants",
+    "TankImpedanceController",
+    "fall",
+    "rise",
+    "tank_constants",
+    "tank_step_work",
+]

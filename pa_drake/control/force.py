@@ -76,13 +76,20 @@ from pydrake.systems.framework import BasicVector, LeafSystem
 
 from pa_drake.params import ForceControlParams
 
-__all__ = ["NormalForceController", "SurfaceContactForce", "fade", "pi_force_step",
-           "set_point_at", "travel_guard"]
+__all__ = [
+    "NormalForceController",
+    "SurfaceContactForce",
+    "fade",
+    "pi_force_step",
+    "set_point_at",
+    "travel_guard",
+]
 
 
 # ------------------------------------------------------------------------------------------
 # Numerical core (plain floats)
 # ------------------------------------------------------------------------------------------
+
 
 def fade(x: float, lo: float, hi: float) -> float:
     """1 for x ≤ lo, 0 for x ≥ hi, a half cosine between."""
@@ -103,9 +110,18 @@ def set_point_at(t: float, set_point: float, ramp_time: float) -> float:
     return set_point * r * r * (3.0 - 2.0 * r)
 
 
-def pi_force_step(integral: float, normal_force: float, set_point: float, dt: float,
-                  k_p: float, k_i: float, in_contact: bool, integral_limit: float,
-                  leak_rate: float, max_force: float) -> tuple[float, float]:
+def pi_force_step(
+    integral: float,
+    normal_force: float,
+    set_point: float,
+    dt: float,
+    k_p: float,
+    k_i: float,
+    in_contact: bool,
+    integral_limit: float,
+    leak_rate: float,
+    max_force: float,
+) -> tuple[float, float]:
     """One tick of eq (27) with anti-windup; returns (F [N], new integral [N·s]).
 
     In contact: I ← clip(I + dt (f_sp − f_n), ±integral_limit); out of contact:
@@ -134,8 +150,9 @@ def pi_force_step(integral: float, normal_force: float, set_point: float, dt: fl
     return force, new
 
 
-def travel_guard(force: float, travel: float, travel_limit: float, travel_fade: float,
-                 guard_stiffness: float) -> float:
+def travel_guard(
+    force: float, travel: float, travel_limit: float, travel_fade: float, guard_stiffness: float
+) -> float:
     """Fade a pressing force (> 0) to zero as the travel beyond the last contact reaches
     ``travel_limit``; beyond it add the pull-back spring [N]."""
     if force > 0.0:
@@ -149,6 +166,7 @@ def travel_guard(force: float, travel: float, travel_limit: float, travel_fade: 
 # Drake system
 # ------------------------------------------------------------------------------------------
 
+
 class NormalForceController(LeafSystem):
     """The PI normal-force law with feed-forward (eqs 26–27) and its safeguards.
 
@@ -158,8 +176,13 @@ class NormalForceController(LeafSystem):
     ``normal_force``, ``set_point``, ``contact``, ``travel`` (1 each).
     """
 
-    def __init__(self, normal=(0.0, 0.0, 1.0), params: ForceControlParams | None = None,
-                 time_step: float = 1e-3, normal_damping: float = 0.0):
+    def __init__(
+        self,
+        normal=(0.0, 0.0, 1.0),
+        params: ForceControlParams | None = None,
+        time_step: float = 1e-3,
+        normal_damping: float = 0.0,
+    ):
         """
         Args:
             normal: the surface's outward normal in world (normalised here).
@@ -168,13 +191,21 @@ class NormalForceController(LeafSystem):
             normal_damping: d_n, damping added on the normal velocity [N·s/m] (≥ 0).
         """
         super().__init__()
-        if not (isinstance(normal_damping, (int, float)) and math.isfinite(normal_damping)
-                and normal_damping >= 0):
-            raise ValueError(f"normal_damping = {normal_damping!r} is invalid: must be finite "
-                             "and >= 0 [N·s/m]")
+        if not (
+            isinstance(normal_damping, (int, float))
+            and math.isfinite(normal_damping)
+            and normal_damping >= 0
+        ):
+            raise ValueError(
+                f"normal_damping = {normal_damping!r} is invalid: must be finite and >= 0 [N·s/m]"
+            )
         self._d_n = float(normal_damping)
-        if (isinstance(time_step, bool) or not isinstance(time_step, (int, float))
-                or not math.isfinite(time_step) or time_step <= 0):
+        if (
+            isinstance(time_step, bool)
+            or not isinstance(time_step, (int, float))
+            or not math.isfinite(time_step)
+            or time_step <= 0
+        ):
             raise ValueError(f"time_step = {time_step!r} is invalid: must be finite and > 0 [s]")
         n = np.asarray(normal, dtype=float).reshape(3)
         norm = float(np.linalg.norm(n))
@@ -259,17 +290,28 @@ class NormalForceController(LeafSystem):
         if in_contact or not math.isfinite(reference):
             reference = height
         travel = reference - height
-        force, integral = pi_force_step(integral, f_n, f_sp, self._dt, self._kp, self._ki,
-                                        in_contact, self._ilim, self._leak, self._fmax)
-        force = travel_guard(force, travel, self._travel_limit, self._travel_fade,
-                             self._k_guard) + self._d_n * v_n
+        force, integral = pi_force_step(
+            integral,
+            f_n,
+            f_sp,
+            self._dt,
+            self._kp,
+            self._ki,
+            in_contact,
+            self._ilim,
+            self._leak,
+            self._fmax,
+        )
+        force = (
+            travel_guard(force, travel, self._travel_limit, self._travel_fade, self._k_guard)
+            + self._d_n * v_n
+        )
         ff.SetFromVector((force * nx, force * ny, force * nz))
         discrete_state.get_mutable_vector(self._g_int).SetAtIndex(0, integral)
         discrete_state.get_mutable_vector(self._g_ref).SetAtIndex(0, reference)
         discrete_state.get_mutable_vector(self._g_fn).SetAtIndex(0, f_n)
         discrete_state.get_mutable_vector(self._g_sp).SetAtIndex(0, f_sp)
-        discrete_state.get_mutable_vector(self._g_contact).SetAtIndex(
-            0, 1.0 if in_contact else 0.0)
+        discrete_state.get_mutable_vector(self._g_contact).SetAtIndex(0, 1.0 if in_contact else 0.0)
         discrete_state.get_mutable_vector(self._g_travel).SetAtIndex(0, travel)
 
 
@@ -301,7 +343,7 @@ class SurfaceContactForce(LeafSystem):
         for i in range(results.num_hydroelastic_contacts()):
             info = results.hydroelastic_contact_info(i)
             surf = info.contact_surface()
-            f = info.F_Ac_W().translational()       # on the body of geometry M
+            f = info.F_Ac_W().translational()  # on the body of geometry M
             if surf.id_M() in tool and surf.id_N() == surface:
                 total += f
             elif surf.id_N() in tool and surf.id_M() == surface:
@@ -309,7 +351,7 @@ class SurfaceContactForce(LeafSystem):
         for i in range(results.num_point_pair_contacts()):
             info = results.point_pair_contact_info(i)
             pair = info.point_pair()
-            f = info.contact_force()                # on body B (geometry id_B)
+            f = info.contact_force()  # on body B (geometry id_B)
             if pair.id_B in tool and pair.id_A == surface:
                 total += f
             elif pair.id_A in tool and pair.id_B == surface:

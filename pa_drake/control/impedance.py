@@ -22,7 +22,8 @@ Cartesian impedance (19) without inertia reshaping (desired inertia = the arm's 
   DMP learned the arm's acceleration back from eq 18, and a 1-2 Hz ripple sustained itself:
   20-50 N against the person for 30 s after an intervention). Positive time-varying damping keeps
   (25) with d_p/2 replaced by d_i/2, and the tank is charged with half the work the applied
-  damping force actually took out (eq 21; see "Energy tank" below). On rotation, d_r about the two axes normal to
+  damping force actually took out (eq. (21); see "Energy tank" below). On rotation, d_r about
+  the two axes normal to
   the tool axis and d_roll about it. The paper's D_d has one d_r; a single value cannot suit
   both the tilt inertia (≈ 0.13–0.21 kg·m² at the tool tip) and the roll inertia of joint 7
   and the tool (5.5e-4 kg·m²) at a 1 ms period. D_d stays positive definite, so (25) holds with
@@ -66,8 +67,9 @@ feed-forward) is not finite, no impedance term is computed: the torque is gravit
 plus joint damping d_j = rate·M_jj(HOME_Q) (``ImpedanceParams.fallback_damping_rate``), or, when
 the robot state itself is not finite, the last gravity torque computed from a finite state;
 ``fallback_active`` reads 1 and the tank is frozen. A nonzero ``safety_stop`` input (a breach of
-the arm's limits, :mod:`pa_drake.safety`) selects the same fallback. With ``fallback_mode = "latch"`` (default)
-the controller stays in the fallback until its context is reset.
+the arm's limits, :mod:`pa_drake.safety`) selects the same fallback. With
+``fallback_mode = "latch"`` (default) the controller stays in the fallback until its context
+is reset.
 
 External force estimate. With ``estimate_external_force=True`` (as in the diagram) the tick
 also runs the estimate of :mod:`pa_drake.robot.force_estimate` (eqs 1–2 there): it evaluates
@@ -144,12 +146,24 @@ class TankImpedanceController(LeafSystem):
         fallback_active (1): 1.0 while the safe fallback is in force, else 0.0.
     """
 
-    def __init__(self, arm_world=None, params: ImpedanceParams | None = None,
-                 tank: TankParams | None = None, time_step: float = 1e-3,
-                 fixed_stiffness=(0.0, 0.0, 0.0), desired_orientation=None, *,
-                 plant=None, frame=None, model_instance=None, torque_limits=None,
-                 posture=None, estimate_external_force=False, force_cutoff_frequency=30.0,
-                 joint_damping=None):
+    def __init__(
+        self,
+        arm_world=None,
+        params: ImpedanceParams | None = None,
+        tank: TankParams | None = None,
+        time_step: float = 1e-3,
+        fixed_stiffness=(0.0, 0.0, 0.0),
+        desired_orientation=None,
+        *,
+        plant=None,
+        frame=None,
+        model_instance=None,
+        torque_limits=None,
+        posture=None,
+        estimate_external_force=False,
+        force_cutoff_frequency=30.0,
+        joint_damping=None,
+    ):
         """
         Args:
             arm_world: an :class:`pa_drake.robot.plant.ArmWorld`; or give ``plant`` and
@@ -201,8 +215,10 @@ class TankImpedanceController(LeafSystem):
         else:
             if model_instance is None:
                 raise ValueError("the plant has more than the arm's 7 DoF: give model_instance")
-            if (plant.num_positions(model_instance) != n
-                    or plant.num_velocities(model_instance) != n):
+            if (
+                plant.num_positions(model_instance) != n
+                or plant.num_velocities(model_instance) != n
+            ):
                 raise ValueError("the model instance must have 7 positions and 7 velocities")
             self._full = False
             starts = []
@@ -235,8 +251,9 @@ class TankImpedanceController(LeafSystem):
         self._fixed_stiffness = tuple(float(min(k, self._params.max_stiffness)) for k in kf)
 
         q_home = np.asarray(HOME_Q, dtype=float)
-        self._posture = q_home.copy() if posture is None else \
-            np.asarray(posture, dtype=float).reshape(n).copy()
+        self._posture = (
+            q_home.copy() if posture is None else np.asarray(posture, dtype=float).reshape(n).copy()
+        )
 
         # Q_d as (w, x, y, z), and the fallback's joint damping, both from the home pose.
         self._set_arm_positions(q_home)
@@ -277,7 +294,8 @@ class TankImpedanceController(LeafSystem):
 
         self._g_tau = self.DeclareDiscreteState(n)
         self._g_energy = self.DeclareDiscreteState(
-            BasicVector([float(self._tank_params.initial_energy)]))
+            BasicVector([float(self._tank_params.initial_energy)])
+        )
         self._g_beta = self.DeclareDiscreteState(BasicVector([1.0]))
         self._g_pos = self.DeclareDiscreteState(3)
         self._g_vel = self.DeclareDiscreteState(3)
@@ -297,7 +315,7 @@ class TankImpedanceController(LeafSystem):
         memory = np.zeros(_MEMORY_SIZE)
         memory[_M_ENERGY] = self._tank_params.initial_energy
         memory[_M_BETA] = 1.0
-        memory[_M_DAMPING:_M_DAMPING + 3] = self._d_p
+        memory[_M_DAMPING : _M_DAMPING + 3] = self._d_p
         self._g_mem = self.DeclareDiscreteState(BasicVector(memory))
         # Dynamics refreshed every `dynamics_update_ticks`: S = D_n N Nᵀ (49), Λ[:, 3:], the
         # columns of Λ that multiply [0; p̈_d] (18), the gravity torque g(q) (7; the fallback
@@ -317,8 +335,10 @@ class TankImpedanceController(LeafSystem):
         self._estimate = bool(estimate_external_force)
         if self._estimate:
             if not (force_cutoff_frequency > 0 and math.isfinite(force_cutoff_frequency)):
-                raise ValueError(f"force_cutoff_frequency = {force_cutoff_frequency!r} is out "
-                                 "of range: must be > 0 Hz")
+                raise ValueError(
+                    f"force_cutoff_frequency = {force_cutoff_frequency!r} is out "
+                    "of range: must be > 0 Hz"
+                )
             self._est_alpha = filter_coefficient(self._dt, force_cutoff_frequency)
             if joint_damping is None:
                 joint_damping = default_joint_damping(plant, model_instance, self._vsel)
@@ -397,8 +417,13 @@ class TankImpedanceController(LeafSystem):
 
     def _jacobian(self):
         J = self._plant.CalcJacobianSpatialVelocity(
-            self._plant_context, JacobianWrtVariable.kV, self._frame, self._zero3, self._world,
-            self._world)
+            self._plant_context,
+            JacobianWrtVariable.kV,
+            self._frame,
+            self._zero3,
+            self._world,
+            self._world,
+        )
         return J if self._full else J[:, self._vsel]
 
     def _bias(self):
@@ -436,15 +461,33 @@ class TankImpedanceController(LeafSystem):
             ffx = ffy = ffz = 0.0
         # One sum: finite iff every entry is (inf − inf and nan stay non-finite).
         state_sum = sum(x.tolist())
-        total = (state_sum + pdx + pdy + pdz + vdx + vdy + vdz + adx + ady + adz
-                 + kvx + kvy + kvz + ffx + ffy + ffz)
+        total = (
+            state_sum
+            + pdx
+            + pdy
+            + pdz
+            + vdx
+            + vdy
+            + vdz
+            + adx
+            + ady
+            + adz
+            + kvx
+            + kvy
+            + kvz
+            + ffx
+            + ffy
+            + ffz
+        )
         mem = context.get_discrete_state(self._g_mem).value().tolist()
         in_fallback = mem[_M_FALLBACK] != 0.0
         estimate = self._estimate and integrate
         if estimate:
             self._estimate_force(context, ds, x, math.isfinite(state_sum))
-        stop = (self._in_stop.HasValue(context)
-                and self._in_stop.EvalBasicVector(context).GetAtIndex(0) != 0.0)
+        stop = (
+            self._in_stop.HasValue(context)
+            and self._in_stop.EvalBasicVector(context).GetAtIndex(0) != 0.0
+        )
         if not math.isfinite(total) or (self._latch and in_fallback) or stop:
             self._fallback(context, ds, x, mem, estimate)
             return _SUCCEEDED
@@ -454,13 +497,14 @@ class TankImpedanceController(LeafSystem):
         if self._full:
             plant.SetPositionsAndVelocities(pc, x)
             J = plant.CalcJacobianSpatialVelocity(
-                pc, JacobianWrtVariable.kV, self._frame, self._zero3, self._world, self._world)
+                pc, JacobianWrtVariable.kV, self._frame, self._zero3, self._world, self._world
+            )
             g = plant.CalcGravityGeneralizedForces(pc)
         else:
             plant.SetPositionsAndVelocities(pc, self._instance, x)
             J = plant.CalcJacobianSpatialVelocity(
-                pc, JacobianWrtVariable.kV, self._frame, self._zero3, self._world,
-                self._world)[:, self._vsel]
+                pc, JacobianWrtVariable.kV, self._frame, self._zero3, self._world, self._world
+            )[:, self._vsel]
             g = plant.CalcGravityGeneralizedForces(pc)[self._vsel]
         X = self._frame.CalcPoseInWorld(pc)
         p = X.translation()
@@ -497,9 +541,12 @@ class TankImpedanceController(LeafSystem):
         dy = py - mem[_M_POS + 1] - sy * vdy * dt
         dz = pz - mem[_M_POS + 2] - sz * vdz * dt
         new_energy, beta_r = tank_step_work(
-            energy, mem[3] * dx + mem[4] * dy + mem[5] * dz,
-            -(mem[9] * dx + mem[10] * dy + mem[11] * dz), self._tank,
-            -(kvx * ex * ux + kvy * ey * uy + kvz * ez * uz) * self._dt)
+            energy,
+            mem[3] * dx + mem[4] * dy + mem[5] * dz,
+            -(mem[9] * dx + mem[10] * dy + mem[11] * dz),
+            self._tank,
+            -(kvx * ex * ux + kvy * ey * uy + kvz * ez * uz) * self._dt,
+        )
         if not integrate:
             new_energy = energy
         fx = -dpx * ux - (beta_r * kvx + kfx) * ex - ffx
@@ -534,28 +581,69 @@ class TankImpedanceController(LeafSystem):
             refresh_in = self._decimation
         else:
             cache = context.get_discrete_state(self._g_cache).value()
-        wrench = np.array((-k_rot * ex_ - d_r * wx - roll * ax,
-                           -k_rot * ey_ - d_r * wy - roll * ay,
-                           -k_rot * ez_ - d_r * wz - roll * az, fx, fy, fz))
-        if adx != 0.0 or ady != 0.0 or adz != 0.0:   # + Λ [0; s p̈_d]
+        wrench = np.array(
+            (
+                -k_rot * ex_ - d_r * wx - roll * ax,
+                -k_rot * ey_ - d_r * wy - roll * ay,
+                -k_rot * ez_ - d_r * wz - roll * az,
+                fx,
+                fy,
+                fz,
+            )
+        )
+        if adx != 0.0 or ady != 0.0 or adz != 0.0:  # + Λ [0; s p̈_d]
             wrench += cache[_LAMBDA].reshape(6, 3).dot(np.array((sx * adx, sy * ady, sz * adz)))
-        tau = wrench.dot(J)                           # Jᵀ w
-        tau -= cache[:49].reshape(7, 7).dot(qdot)     # τ_null = −N D_n Nᵀ q̇
-        if self._k_null > 0.0:                        # + N K_n (q_0 − q)
+        tau = wrench.dot(J)  # Jᵀ w
+        tau -= cache[:49].reshape(7, 7).dot(qdot)  # τ_null = −N D_n Nᵀ q̇
+        if self._k_null > 0.0:  # + N K_n (q_0 − q)
             tau += cache[_NULL].reshape(7, 7).dot(self._k_null * (self._posture - x[:7]))
         tau -= g
         np.minimum(np.maximum(tau, self._tau_min, out=tau), self._tau_max, out=tau)
 
-        if estimate:   # the sample of this period, for the next tick's estimate
-            ds.set_value(self._g_sample, pack_sample(
-                M, self._bias(), g, J, qdot, context.get_discrete_state(self._g_tau).value(),
-                self._m_order, self._j_order))
+        if estimate:  # the sample of this period, for the next tick's estimate
+            ds.set_value(
+                self._g_sample,
+                pack_sample(
+                    M,
+                    self._bias(),
+                    g,
+                    J,
+                    qdot,
+                    context.get_discrete_state(self._g_tau).value(),
+                    self._m_order,
+                    self._j_order,
+                ),
+            )
         ds.set_value(self._g_tau, tau)
-        ds.set_value(self._g_mem, np.array((
-            -beta_r * kvx * ex, -beta_r * kvy * ey, -beta_r * kvz * ez,
-            mem[0], mem[1], mem[2],
-            -dpx * ux, -dpy * uy, -dpz * uz, mem[6], mem[7], mem[8],
-            px, py, pz, new_energy, 0.0, beta_r, dpx, dpy, dpz, refresh_in - 1.0)))
+        ds.set_value(
+            self._g_mem,
+            np.array(
+                (
+                    -beta_r * kvx * ex,
+                    -beta_r * kvy * ey,
+                    -beta_r * kvz * ez,
+                    mem[0],
+                    mem[1],
+                    mem[2],
+                    -dpx * ux,
+                    -dpy * uy,
+                    -dpz * uz,
+                    mem[6],
+                    mem[7],
+                    mem[8],
+                    px,
+                    py,
+                    pz,
+                    new_energy,
+                    0.0,
+                    beta_r,
+                    dpx,
+                    dpy,
+                    dpz,
+                    refresh_in - 1.0,
+                )
+            ),
+        )
         if new_energy != energy:
             ds.get_mutable_vector(self._g_energy).SetAtIndex(0, new_energy)
         if beta_r != mem[_M_BETA]:
@@ -579,9 +667,15 @@ class TankImpedanceController(LeafSystem):
         if sample[-1] > 0.0 and finite:
             f_prev = context.get_discrete_state(self._g_force)
             tau_ext, f = estimate_step(
-                sample, x[7:], self._est_damping, self._dt,
+                sample,
+                x[7:],
+                self._est_damping,
+                self._dt,
                 (f_prev.GetAtIndex(0), f_prev.GetAtIndex(1), f_prev.GetAtIndex(2)),
-                self._est_alpha, self._m_order, self._j_order)
+                self._est_alpha,
+                self._m_order,
+                self._j_order,
+            )
             ds.set_value(self._g_tau_ext, tau_ext)
             out = ds.get_mutable_vector(self._g_force)
             out.SetAtIndex(0, f[0])
@@ -628,12 +722,13 @@ class TankImpedanceController(LeafSystem):
             ds.set_value(self._g_cache, cache)
             X = self._frame.CalcPoseInWorld(pc)
             J = self._plant.CalcJacobianTranslationalVelocity(
-                pc, JacobianWrtVariable.kV, self._frame, self._zero3, self._world, self._world)
+                pc, JacobianWrtVariable.kV, self._frame, self._zero3, self._world, self._world
+            )
             if not self._full:
                 J = J[:, self._vsel]
             p = X.translation()
             ds.get_mutable_vector(self._g_pos).SetFromVector(p)
-            mem[_M_POS:_M_POS + 3] = p.tolist()
+            mem[_M_POS : _M_POS + 3] = p.tolist()
             ds.get_mutable_vector(self._g_vel).SetFromVector(J @ v)
         else:
             # No usable configuration: hold the gravity torque of the last finite state.
@@ -641,17 +736,26 @@ class TankImpedanceController(LeafSystem):
         if estimate:
             # The estimate's sample of this period (as an ExternalForceEstimator would keep it).
             if math.isfinite(x.sum()):
-                ds.set_value(self._g_sample, pack_sample(
-                    self._mass_matrix(), self._bias(), -gravity, self._jacobian(), v,
-                    context.get_discrete_state(self._g_tau).value(), self._m_order,
-                    self._j_order))
+                ds.set_value(
+                    self._g_sample,
+                    pack_sample(
+                        self._mass_matrix(),
+                        self._bias(),
+                        -gravity,
+                        self._jacobian(),
+                        v,
+                        context.get_discrete_state(self._g_tau).value(),
+                        self._m_order,
+                        self._j_order,
+                    ),
+                )
             else:
                 ds.get_mutable_vector(self._g_sample).SetAtIndex(self._sample_flag, 0.0)
         tau = np.clip(tau, self._tau_min, self._tau_max)
         ds.get_mutable_vector(self._g_tau).SetFromVector(tau)
         ds.get_mutable_vector(self._g_beta).SetAtIndex(0, 0.0)
         ds.get_mutable_vector(self._g_fallback).SetAtIndex(0, 1.0)
-        mem[:12] = [0.0] * 12   # no impedance force acts
+        mem[:12] = [0.0] * 12  # no impedance force acts
         mem[_M_FALLBACK], mem[_M_BETA] = 1.0, 0.0
-        mem[_M_REFRESH] = 0.0   # on resuming, the dynamics are refreshed at once
+        mem[_M_REFRESH] = 0.0  # on resuming, the dynamics are refreshed at once
         ds.set_value(self._g_mem, np.array(mem))

@@ -1,4 +1,4 @@
-"""Energy tank of the variable-stiffness controller, paper eqs (20)–(21), gates of docs/design.md §1.
+"""Energy tank of the variable-stiffness controller: eqs. (20)–(21), gates of docs/design.md §1.
 
 Notation (scalars, SI units):
 
@@ -108,8 +108,13 @@ def tank_constants(params: TankParams) -> TankConstants:
     return TankConstants(params.capacity, params.band, params.floor)
 
 
-def tank_step_work(energy: float, spring_work: float, dissipated: float,
-                   constants: TankConstants, demand: float = 0.0) -> tuple[float, float]:
+def tank_step_work(
+    energy: float,
+    spring_work: float,
+    dissipated: float,
+    constants: TankConstants,
+    demand: float = 0.0,
+) -> tuple[float, float]:
     """Book one period's realised work; returns (new energy, β_r for the force computed now).
 
     ``spring_work`` is the work the applied variable spring did on the arm over the last period
@@ -126,13 +131,14 @@ def tank_step_work(energy: float, spring_work: float, dissipated: float,
     capacity, band, floor = constants
     upper = capacity - band
     if floor + band <= energy <= upper:
-        mu = store = 1.0                   # the gates are exactly 1 inside the band-free range
+        mu = store = 1.0  # the gates are exactly 1 inside the band-free range
     else:
         mu = store = fall(energy, upper, capacity)
     if dissipated < 0.0:
         dissipated = 0.0
-    new = energy + 0.5 * mu * dissipated - (spring_work if spring_work > 0.0
-                                            else store * spring_work)
+    new = (
+        energy + 0.5 * mu * dissipated - (spring_work if spring_work > 0.0 else store * spring_work)
+    )
     if new < 0.0:
         return 0.0, 0.0
     if new > capacity:

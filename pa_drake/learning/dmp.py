@@ -80,17 +80,14 @@ from pa_drake.params import DmpParams, check_count, check_time_step, check_vecto
 
 TWO_PI = 2.0 * math.pi
 
-_mul, _add, _sub, _div, _exp, _dot = (np.multiply, np.add, np.subtract, np.divide, np.exp,
-                                      np.dot)
+_mul, _add, _sub, _div, _exp, _dot = (np.multiply, np.add, np.subtract, np.divide, np.exp, np.dot)
 _reduce = np.add.reduce
-
-
-
 
 
 # ------------------------------------------------------------------------------------------
 # Numerical core (numpy arrays; usable without Drake)
 # ------------------------------------------------------------------------------------------
+
 
 def basis_centres(num_basis: int) -> np.ndarray:
     """c_j = 2π (j − 1) / N, j = 1..N (eq 14) [rad]."""
@@ -108,8 +105,9 @@ def basis_coefficients(centres: np.ndarray, width: float) -> np.ndarray:
     Lets the exponent of eq (14) be formed by one small matrix product instead of a cosine per
     kernel (used by :class:`PeriodicDmp`; identical to :func:`basis_functions` up to rounding).
     """
-    return np.vstack([width * np.cos(centres), width * np.sin(centres),
-                      np.full(centres.shape, -width)])
+    return np.vstack(
+        [width * np.cos(centres), width * np.sin(centres), np.full(centres.shape, -width)]
+    )
 
 
 def forcing_term(weights: np.ndarray, psi: np.ndarray) -> np.ndarray:
@@ -122,22 +120,37 @@ def shape_target(p, pdot, pddot, anchor, frequency: float, alpha_y: float, beta_
     return pddot / (frequency * frequency) - alpha_y * (beta_y * (anchor - p) - pdot / frequency)
 
 
-def rls_update(weights: np.ndarray, covariance: np.ndarray, psi: np.ndarray, f_d: np.ndarray,
-               gate: float, forgetting: float) -> None:
+def rls_update(
+    weights: np.ndarray,
+    covariance: np.ndarray,
+    psi: np.ndarray,
+    f_d: np.ndarray,
+    gate: float,
+    forgetting: float,
+) -> None:
     """One RLS step of eqs (15)–(17), in place.
 
     ``weights`` (m, N), ``covariance`` (N,) with one scalar P_j per kernel, ``psi`` (N,) the basis
     at the phase of the sample, ``f_d`` (m,) the target of eq (18), ``gate`` = 1 − κ, and
     ``forgetting`` the per-step λ.
     """
-    covariance /= forgetting + psi * covariance                          # eq (16)
+    covariance /= forgetting + psi * covariance  # eq (16)
     if gate > 0.0:
-        gain = gate * psi * covariance                                   # (1 − κ) Ψ_j P_j
-        weights += gain * (np.reshape(f_d, (-1, 1)) - weights)           # eqs (15), (17)
+        gain = gate * psi * covariance  # (1 − κ) Ψ_j P_j
+        weights += gain * (np.reshape(f_d, (-1, 1)) - weights)  # eqs (15), (17)
 
 
-def transformation_step(p_d: np.ndarray, z: np.ndarray, anchor, forcing, frequency: float,
-                        dt: float, alpha_y: float, beta_y: float, amplitude: float = 1.0):
+def transformation_step(
+    p_d: np.ndarray,
+    z: np.ndarray,
+    anchor,
+    forcing,
+    frequency: float,
+    dt: float,
+    alpha_y: float,
+    beta_y: float,
+    amplitude: float = 1.0,
+):
     """Semi-implicit Euler step of eqs (12)–(13); returns new (p_d, z) arrays."""
     zdot = frequency * (alpha_y * (beta_y * (anchor - p_d) - z) + amplitude * forcing)
     z_next = z + dt * zdot
@@ -150,12 +163,13 @@ def _gate_from_level(kappa: float) -> float:
         return 1.0
     if kappa < 1.0:
         return 1.0 - kappa
-    return 0.0   # κ ≥ 1 or NaN
+    return 0.0  # κ ≥ 1 or NaN
 
 
 # ------------------------------------------------------------------------------------------
 # Drake system
 # ------------------------------------------------------------------------------------------
+
 
 class PeriodicDmp(LeafSystem):
     """m periodic DMPs on one phase, learned online by RLS and gated by κ (eqs 11–18).
@@ -171,11 +185,17 @@ class PeriodicDmp(LeafSystem):
     therefore not be updated concurrently from different threads.
     """
 
-    def __init__(self, num_axes: int, params: DmpParams = DmpParams(), time_step: float = 1e-3,
-                 initial_position=None):
+    def __init__(
+        self,
+        num_axes: int,
+        params: DmpParams | None = None,
+        time_step: float = 1e-3,
+        initial_position=None,
+    ):
         super().__init__()
         m = check_count("num_axes", num_axes)
         self._dt = check_time_step(time_step)
+        params = DmpParams() if params is None else params
         if not isinstance(params, DmpParams):
             raise TypeError(f"params must be a DmpParams, got {type(params).__name__}")
         params.validate()
@@ -192,8 +212,11 @@ class PeriodicDmp(LeafSystem):
         self._centres = basis_centres(N)
         self._width = float(params.basis_width)
         self._coef = basis_coefficients(self._centres, self._width)
-        p0 = (np.zeros(m) if initial_position is None
-              else check_vector("initial_position", initial_position, m))
+        p0 = (
+            np.zeros(m)
+            if initial_position is None
+            else check_vector("initial_position", initial_position, m)
+        )
 
         self._u_freq = self.DeclareVectorInputPort("common_frequency", 1)
         self._u_anchor = self.DeclareVectorInputPort("anchor", m)
@@ -202,16 +225,22 @@ class PeriodicDmp(LeafSystem):
         self._u_v = self.DeclareVectorInputPort("measured_velocity", m)
         self._u_a = self.DeclareVectorInputPort("measured_acceleration", m)
 
-        internal0 = np.concatenate([np.zeros(2 * m),
-                                    np.full(N, float(params.initial_covariance)),
-                                    basis_functions(0.0, self._centres, self._width)])
+        internal0 = np.concatenate(
+            [
+                np.zeros(2 * m),
+                np.full(N, float(params.initial_covariance)),
+                basis_functions(0.0, self._centres, self._width),
+            ]
+        )
         self._groups = {}
-        for name, value in (("desired_position", p0.copy()),
-                            ("desired_velocity", np.zeros(m)),
-                            ("desired_acceleration", np.zeros(m)),
-                            ("phase", np.zeros(1)),
-                            ("weights", np.zeros(m * N)),
-                            ("internal", internal0)):
+        for name, value in (
+            ("desired_position", p0.copy()),
+            ("desired_velocity", np.zeros(m)),
+            ("desired_acceleration", np.zeros(m)),
+            ("phase", np.zeros(1)),
+            ("weights", np.zeros(m * N)),
+            ("internal", internal0),
+        ):
             index = self.DeclareDiscreteState(value)
             self._groups[name] = int(index)
             if name != "internal":
@@ -234,11 +263,35 @@ class PeriodicDmp(LeafSystem):
         self._fd_flat = self._fd.reshape(-1)
         self._diff = np.empty((m, N))
         # Everything the update needs, unpacked in one go.
-        self._hot = (m, N, self._dt, self._ay, self._by, self._r, self._lam0, self._tmp,
-                     self._gain, self._fd, self._fd_flat, self._diff, self._trig, self._coef,
-                     self._u_freq, self._u_anchor, self._u_kappa, self._u_p, self._u_v,
-                     self._u_a, self._g_pos, self._g_vel, self._g_acc, self._g_phase,
-                     self._g_w, self._g_int, range(m))
+        self._hot = (
+            m,
+            N,
+            self._dt,
+            self._ay,
+            self._by,
+            self._r,
+            self._lam0,
+            self._tmp,
+            self._gain,
+            self._fd,
+            self._fd_flat,
+            self._diff,
+            self._trig,
+            self._coef,
+            self._u_freq,
+            self._u_anchor,
+            self._u_kappa,
+            self._u_p,
+            self._u_v,
+            self._u_a,
+            self._g_pos,
+            self._g_vel,
+            self._g_acc,
+            self._g_phase,
+            self._g_w,
+            self._g_int,
+            range(m),
+        )
         self.DeclarePeriodicDiscreteUpdateEvent(self._dt, 0.0, self._update)
 
     # -- inspection -------------------------------------------------------------------------
@@ -284,7 +337,7 @@ class PeriodicDmp(LeafSystem):
     def covariance(self, context) -> np.ndarray:
         """P_j, j = 1..N (a copy)."""
         m, N = self._m, self._N
-        return context.get_discrete_state(self._g_int).value()[2 * m: 2 * m + N].copy()
+        return context.get_discrete_state(self._g_int).value()[2 * m : 2 * m + N].copy()
 
     # -- initial conditions -----------------------------------------------------------------
     def set_initial_position(self, context, p0) -> None:
@@ -303,8 +356,35 @@ class PeriodicDmp(LeafSystem):
         # group that is not written keeps its value.  Hot path: m-vectors as Python floats read
         # and written entry by entry (exporting a numpy view of a small vector costs more),
         # N-vectors with preallocated numpy calls (positional ``out``; scalars as 0-d arrays).
-        (m, N, dt, ay, by, r, lam0, tmp, gain, fd_col, fd, diff, trig, coef, u_freq, u_anchor,
-         u_kappa, u_p, u_v, u_a, g_pos, g_vel, g_acc, g_phase, g_w, g_int, axes) = self._hot
+        (
+            m,
+            N,
+            dt,
+            ay,
+            by,
+            r,
+            lam0,
+            tmp,
+            gain,
+            fd_col,
+            fd,
+            diff,
+            trig,
+            coef,
+            u_freq,
+            u_anchor,
+            u_kappa,
+            u_p,
+            u_v,
+            u_a,
+            g_pos,
+            g_vel,
+            g_acc,
+            g_phase,
+            g_w,
+            g_int,
+            axes,
+        ) = self._hot
         freq = u_freq.EvalBasicVector(context).GetAtIndex(0)
         gv = u_anchor.EvalBasicVector(context)
         g = [gv.GetAtIndex(i) for i in axes]
@@ -313,12 +393,12 @@ class PeriodicDmp(LeafSystem):
             discrete_state.get_mutable_vector(g_acc).SetZero()
             return
         kappa = u_kappa.EvalBasicVector(context).GetAtIndex(0)
-        gate = 1.0 if kappa <= 0.0 else (1.0 - kappa if kappa < 1.0 else 0.0)   # NaN → 0
+        gate = 1.0 if kappa <= 0.0 else (1.0 - kappa if kappa < 1.0 else 0.0)  # NaN → 0
 
         internal = discrete_state.get_mutable_value(g_int)
         zf = internal[: 2 * m].tolist()
-        cov = internal[2 * m: 2 * m + N]
-        psi = internal[2 * m + N:]
+        cov = internal[2 * m : 2 * m + N]
+        psi = internal[2 * m + N :]
         pos = discrete_state.get_mutable_vector(g_pos)
         phase_vec = discrete_state.get_mutable_vector(g_phase)
 
@@ -339,7 +419,7 @@ class PeriodicDmp(LeafSystem):
             lam0[()] = math.exp(freq * self._lam_rate)
         _mul(psi, cov, tmp)
         _add(tmp, lam0, tmp)
-        _div(cov, tmp, cov)                                             # eq (16)
+        _div(cov, tmp, cov)  # eq (16)
         weights = discrete_state.get_mutable_value(g_w).reshape(m, N)
         if gate > 0.0:
             pv = u_p.EvalBasicVector(context)
@@ -349,8 +429,9 @@ class PeriodicDmp(LeafSystem):
             inv_f2 = inv_f * inv_f
             total = 0.0
             for i in axes:
-                fdi = (av.GetAtIndex(i) * inv_f2
-                       - ay * (by * (g[i] - pv.GetAtIndex(i)) - vv.GetAtIndex(i) * inv_f))  # (18)
+                fdi = av.GetAtIndex(i) * inv_f2 - ay * (
+                    by * (g[i] - pv.GetAtIndex(i)) - vv.GetAtIndex(i) * inv_f
+                )  # (18)
                 fd[i] = fdi
                 total += fdi
             if math.isfinite(total):
@@ -358,10 +439,10 @@ class PeriodicDmp(LeafSystem):
                 if gate < 1.0:
                     gate0 = self._gate0
                     gate0[()] = gate
-                    _mul(gain, gate0, gain)                             # (1 − κ) Ψ_j P_j
+                    _mul(gain, gate0, gain)  # (1 − κ) Ψ_j P_j
                 _sub(fd_col, weights, diff)
                 _mul(diff, gain, diff)
-                _add(weights, diff, weights)                            # eqs (15), (17)
+                _add(weights, diff, weights)  # eqs (15), (17)
 
         # Basis (eq 14) and forcing term at the new phase, for the outputs and the next step.
         trig[0] = math.cos(phase)
@@ -379,7 +460,7 @@ class PeriodicDmp(LeafSystem):
             pdi = pd[i]
             pos.SetAtIndex(i, pdi)
             vel.SetAtIndex(i, freq * zi)
-            acc.SetAtIndex(i, ww * (ay * (by * (g[i] - pdi) - zi) + r * fi))   # Ω ż, eq (12)
+            acc.SetAtIndex(i, ww * (ay * (by * (g[i] - pdi) - zi) + r * fi))  # Ω ż, eq (12)
             zf[m + i] = fi
         internal[: 2 * m] = zf
         phase_vec.SetAtIndex(0, phase)

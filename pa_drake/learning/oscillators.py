@@ -112,16 +112,14 @@ from pydrake.systems.framework import LeafSystem
 from pa_drake.params import OscillatorParams, check_count, check_time_step, check_vector
 
 TWO_PI = 2.0 * math.pi
-MIDRANGE_BLOCK = 0.02   # s, block length of the midrange buffer (max/min kept per block)
-_BIG = 1e300            # "no sample yet" marker of a block's running max/min
-
-
-
+MIDRANGE_BLOCK = 0.02  # s, block length of the midrange buffer (max/min kept per block)
+_BIG = 1e300  # "no sample yet" marker of a block's running max/min
 
 
 # ------------------------------------------------------------------------------------------
 # Numerical core (plain Python floats: m ≤ 3 and M = 1 are far too small for numpy to pay off)
 # ------------------------------------------------------------------------------------------
+
 
 def fourier_estimate(phi: float, alpha: Sequence[float], beta: Sequence[float]) -> float:
     """p̂ of eq (8) for one axis: Σ_{c=0..M} α_c cos(cφ) + β_c sin(cφ).
@@ -138,12 +136,23 @@ def fourier_estimate(phi: float, alpha: Sequence[float], beta: Sequence[float]) 
     return est
 
 
-def oscillator_axis_step(phi: float, omega: float, alpha: Sequence[float],
-                         beta: Sequence[float], p: float, gate: float, dt: float,
-                         coupling: float, learning_rate: float, literal: bool,
-                         min_frequency: float, max_frequency: float,
-                         offset_learning_rate: float | None = None,
-                         frequency_gain: float = 1.0, error_limit: float = math.inf):
+def oscillator_axis_step(
+    phi: float,
+    omega: float,
+    alpha: Sequence[float],
+    beta: Sequence[float],
+    p: float,
+    gate: float,
+    dt: float,
+    coupling: float,
+    learning_rate: float,
+    literal: bool,
+    min_frequency: float,
+    max_frequency: float,
+    offset_learning_rate: float | None = None,
+    frequency_gain: float = 1.0,
+    error_limit: float = math.inf,
+):
     """One explicit-Euler step of eqs (5)–(10) for one axis.
 
     ``gate`` is 1 − κ (already clipped to [0, 1]).  ``coupling`` is the gain k of the pull
@@ -172,24 +181,24 @@ def oscillator_axis_step(phi: float, omega: float, alpha: Sequence[float],
     if not math.isfinite(e):
         e = 0.0
     e_c = e if -error_limit < e < error_limit else math.copysign(error_limit, e)
-    pull = coupling * e_c * s1                    # a e sin φ
+    pull = coupling * e_c * s1  # a e sin φ
     if literal:
-        phi_rate = gate * (omega - pull)          # eq (5) as printed
+        phi_rate = gate * (omega - pull)  # eq (5) as printed
     else:
-        phi_rate = omega - gate * pull            # coupling-only gating
-    omega_next = omega - dt * gate * frequency_gain * pull   # eq (6)
+        phi_rate = omega - gate * pull  # coupling-only gating
+    omega_next = omega - dt * gate * frequency_gain * pull  # eq (6)
     if omega_next < min_frequency:
         omega_next = min_frequency
     elif omega_next > max_frequency:
         omega_next = max_frequency
     phi_next = (phi + dt * phi_rate) % TWO_PI
     k = dt * gate * learning_rate * e
-    alpha_next = [alpha[c] + k * cos_c[c] for c in range(num_harmonics + 1)]   # eq (9)
-    if offset_learning_rate is not None:                                       # eq (9), c = 0
+    alpha_next = [alpha[c] + k * cos_c[c] for c in range(num_harmonics + 1)]  # eq (9)
+    if offset_learning_rate is not None:  # eq (9), c = 0
         alpha_next[0] = alpha[0] + dt * gate * offset_learning_rate * e
     beta_next = [0.0] * (num_harmonics + 1)
     for c in range(2, num_harmonics + 1):
-        beta_next[c] = beta[c] + k * sin_c[c]                                  # eq (10)
+        beta_next[c] = beta[c] + k * sin_c[c]  # eq (10)
     return phi_next, omega_next, alpha_next, beta_next, e
 
 
@@ -199,12 +208,13 @@ def gate_from_level(kappa: float) -> float:
         return 1.0
     if kappa < 1.0:
         return 1.0 - kappa
-    return 0.0   # κ ≥ 1 or NaN
+    return 0.0  # κ ≥ 1 or NaN
 
 
 # ------------------------------------------------------------------------------------------
 # Drake system
 # ------------------------------------------------------------------------------------------
+
 
 class AdaptiveFrequencyOscillators(LeafSystem):
     """m adaptive frequency oscillators with Fourier series, gated by κ (eqs 1, 5–10).
@@ -218,11 +228,17 @@ class AdaptiveFrequencyOscillators(LeafSystem):
     output is a plain state output port, computed without calling into Python.
     """
 
-    def __init__(self, num_axes: int, params: OscillatorParams = OscillatorParams(),
-                 time_step: float = 1e-3, initial_offset=None):
+    def __init__(
+        self,
+        num_axes: int,
+        params: OscillatorParams | None = None,
+        time_step: float = 1e-3,
+        initial_offset=None,
+    ):
         super().__init__()
         m = check_count("num_axes", num_axes)
         self._dt = check_time_step(time_step)
+        params = OscillatorParams() if params is None else params
         if not isinstance(params, OscillatorParams):
             raise TypeError(f"params must be an OscillatorParams, got {type(params).__name__}")
         params.validate()
@@ -235,8 +251,8 @@ class AdaptiveFrequencyOscillators(LeafSystem):
         self._literal = params.gating == "literal"
         self._wmin = float(params.min_frequency)
         self._wmax = float(params.max_frequency)
-        self._centre_mode = params.offset_estimator          # "mean", "midrange" or "dc_law"
-        self._midrange = self._centre_mode != "dc_law"       # centre from the buffer
+        self._centre_mode = params.offset_estimator  # "mean", "midrange" or "dc_law"
+        self._midrange = self._centre_mode != "dc_law"  # centre from the buffer
         self._normalized = params.coupling_form == "normalized"
         self._averaged = params.frequency_average == "period"
         self._buffered = self._midrange or self._normalized or self._averaged  # buffer runs
@@ -252,8 +268,11 @@ class AdaptiveFrequencyOscillators(LeafSystem):
         self._block = self._block_steps * self._dt
         self._nblocks = math.ceil(max(self._k_c, 2.0) * TWO_PI / self._wmin / self._block) + 2
         self._triangles = {}
-        offset0 = (np.zeros(m) if initial_offset is None
-                   else check_vector("initial_offset", initial_offset, m))
+        offset0 = (
+            np.zeros(m)
+            if initial_offset is None
+            else check_vector("initial_offset", initial_offset, m)
+        )
 
         self._p_port = self.DeclareVectorInputPort("measured_position", m)
         self._kappa_port = self.DeclareVectorInputPort("automation_level", 1)
@@ -261,13 +280,15 @@ class AdaptiveFrequencyOscillators(LeafSystem):
         w0 = float(params.initial_frequency)
         internal0 = np.zeros(m * (1 + 2 * self._M))
         self._groups = {}
-        for name, value in (("frequencies", np.full(m, w0)),
-                            ("common_frequency", np.array([w0])),
-                            ("position_estimate", offset0.copy()),
-                            ("offset", offset0.copy()),
-                            ("internal", internal0),
-                            ("midrange_filter", self._filter0(offset0)),
-                            ("midrange_blocks", self._blocks0(offset0))):
+        for name, value in (
+            ("frequencies", np.full(m, w0)),
+            ("common_frequency", np.array([w0])),
+            ("position_estimate", offset0.copy()),
+            ("offset", offset0.copy()),
+            ("internal", internal0),
+            ("midrange_filter", self._filter0(offset0)),
+            ("midrange_blocks", self._blocks0(offset0)),
+        ):
             index = self.DeclareDiscreteState(value)
             self._groups[name] = int(index)
             if name not in ("internal", "midrange_filter", "midrange_blocks"):
@@ -309,8 +330,8 @@ class AdaptiveFrequencyOscillators(LeafSystem):
         alpha = np.empty((m, M + 1))
         beta = np.zeros((m, M + 1))
         alpha[:, 0] = context.get_discrete_state(self._g_off).value()
-        alpha[:, 1:] = x[m: m + m * M].reshape(m, M)
-        beta[:, 1:] = x[m + m * M:].reshape(m, M)
+        alpha[:, 1:] = x[m : m + m * M].reshape(m, M)
+        beta[:, 1:] = x[m + m * M :].reshape(m, M)
         return alpha, beta
 
     # -- initial conditions -----------------------------------------------------------------
@@ -320,9 +341,19 @@ class AdaptiveFrequencyOscillators(LeafSystem):
         ω_1..m, ω̄_1..m]."""
         m = len(offset0)
         w0 = float(self._params.initial_frequency)
-        return np.concatenate([offset0, np.full(m, -_BIG), np.full(m, _BIG), [0.0, 0.0],
-                               offset0, np.zeros(2 * m), np.full(m, self._amp_min),
-                               np.zeros(m), np.full(m, w0)])
+        return np.concatenate(
+            [
+                offset0,
+                np.full(m, -_BIG),
+                np.full(m, _BIG),
+                [0.0, 0.0],
+                offset0,
+                np.zeros(2 * m),
+                np.full(m, self._amp_min),
+                np.zeros(m),
+                np.full(m, w0),
+            ]
+        )
 
     def _triangle(self, n):
         """Weights min(k + 1, 2n − 1 − k) of the blocks k = 0..2n − 2 back: a moving mean of n
@@ -339,9 +370,14 @@ class AdaptiveFrequencyOscillators(LeafSystem):
         ω(0)."""
         nb = self._nblocks
         ws = float(self._params.initial_frequency) * self._block_steps
-        return np.concatenate([np.concatenate([np.full(nb, c), np.full(nb, c), np.full(nb, c),
-                                               np.ones(nb), np.full(nb, ws)])
-                               for c in offset0])
+        return np.concatenate(
+            [
+                np.concatenate(
+                    [np.full(nb, c), np.full(nb, c), np.full(nb, c), np.ones(nb), np.full(nb, ws)]
+                )
+                for c in offset0
+            ]
+        )
 
     def set_initial_offset(self, context, offset) -> None:
         """Set the DC terms α_{i,0} (and the estimate p̂ consistently) in ``context`` [m].
@@ -368,8 +404,8 @@ class AdaptiveFrequencyOscillators(LeafSystem):
         m, nb_all = self._m, self._nblocks
         fv = discrete_state.get_mutable_value(self._g_mf)
         f = fv.tolist()
-        ks, kn, ka = 4 * m + 2, 5 * m + 2, 6 * m + 2          # running sum, count, Â
-        kw, kb = 7 * m + 2, 8 * m + 2                          # running Σω, ω̄
+        ks, kn, ka = 4 * m + 2, 5 * m + 2, 6 * m + 2  # running sum, count, Â
+        kw, kb = 7 * m + 2, 8 * m + 2  # running Σω, ω̄
         for i in range(m):
             f[kw + i] += w[i]
             pi = p[i]
@@ -405,10 +441,14 @@ class AdaptiveFrequencyOscillators(LeafSystem):
                 f[kb + i] = buf[i, 4, idx1].sum() / (n1 * self._block_steps)
                 n = min(max(math.ceil(self._k_c * periods), 1), nb_all)
                 lo_j = j - n
-                hi = max(buf[i, 0, max(lo_j, 0): j].max(initial=-_BIG),
-                         buf[i, 0, lo_j:].max(initial=-_BIG) if lo_j < 0 else -_BIG)
-                lo = min(buf[i, 1, max(lo_j, 0): j].min(initial=_BIG),
-                         buf[i, 1, lo_j:].min(initial=_BIG) if lo_j < 0 else _BIG)
+                hi = max(
+                    buf[i, 0, max(lo_j, 0) : j].max(initial=-_BIG),
+                    buf[i, 0, lo_j:].max(initial=-_BIG) if lo_j < 0 else -_BIG,
+                )
+                lo = min(
+                    buf[i, 1, max(lo_j, 0) : j].min(initial=_BIG),
+                    buf[i, 1, lo_j:].min(initial=_BIG) if lo_j < 0 else _BIG,
+                )
                 if not (hi > -_BIG and lo < _BIG):
                     continue
                 if self._centre_mode == "mean":
@@ -432,7 +472,7 @@ class AdaptiveFrequencyOscillators(LeafSystem):
             st += rate_c * (f[i] - st)
             f[k + i] = st
         fv[:] = f
-        return f[k: k + m], f[ka: ka + m], f[kb: kb + m]
+        return f[k : k + m], f[ka : ka + m], f[kb : kb + m]
 
     # -- update -----------------------------------------------------------------------------
     def _update(self, context, discrete_state):
@@ -512,14 +552,28 @@ class AdaptiveFrequencyOscillators(LeafSystem):
             ia = m
             ib = m + m * M
             for i in range(m):
-                alpha = [off[i]] + s[ia + i * M: ia + (i + 1) * M]
-                beta = [0.0] + s[ib + i * M: ib + (i + 1) * M]
+                alpha = [off[i], *s[ia + i * M : ia + (i + 1) * M]]
+                beta = [0.0, *s[ib + i * M : ib + (i + 1) * M]]
                 phi, omega, alpha, beta, _ = oscillator_axis_step(
-                    s[i], w[i], alpha, beta, p[i], gate, dt, k_phi[i], etas[i], literal, wmin,
-                    wmax, eta0, g_om[i], e_lim[i])
+                    s[i],
+                    w[i],
+                    alpha,
+                    beta,
+                    p[i],
+                    gate,
+                    dt,
+                    k_phi[i],
+                    etas[i],
+                    literal,
+                    wmin,
+                    wmax,
+                    eta0,
+                    g_om[i],
+                    e_lim[i],
+                )
                 s[i] = phi
-                s[ia + i * M: ia + (i + 1) * M] = alpha[1:]
-                s[ib + i * M: ib + (i + 1) * M] = beta[1:]
+                s[ia + i * M : ia + (i + 1) * M] = alpha[1:]
+                s[ib + i * M : ib + (i + 1) * M] = beta[1:]
                 if centre is not None:
                     alpha[0] = off[i] + rate_c * (centre[i] - off[i])
                 off[i] = alpha[0]
@@ -529,5 +583,5 @@ class AdaptiveFrequencyOscillators(LeafSystem):
                     common = omega
             x[:] = s
         if self._averaged:
-            common = min(wbar)                                  # Ω = min ω̄_i
+            common = min(wbar)  # Ω = min ω̄_i
         discrete_state.get_mutable_vector(self._g_W)[0] = common

@@ -60,15 +60,20 @@ from pydrake.systems.framework import LeafSystem
 
 from pa_drake.params import RoleAllocationParams, check_count, check_time_step
 
-
-
-
 # ------------------------------------------------------------------------------------------
 # Numerical core (plain floats)
 # ------------------------------------------------------------------------------------------
 
-def automation_rate(kappa: float, force_norm: float, error_norm: float, f_r: float,
-                    f_min: float, lambda_1: float, lambda_2: float) -> float:
+
+def automation_rate(
+    kappa: float,
+    force_norm: float,
+    error_norm: float,
+    f_r: float,
+    f_min: float,
+    lambda_1: float,
+    lambda_2: float,
+) -> float:
     """κ_r of eq (4) [1/s]; −∞ for a non-finite force or error (maximal intervention)."""
     if not (math.isfinite(force_norm) and math.isfinite(error_norm)):
         return -math.inf
@@ -76,21 +81,30 @@ def automation_rate(kappa: float, force_norm: float, error_norm: float, f_r: flo
     return (kappa / f_r + f_min) * (1.0 - x * x * x - error_norm / lambda_1)
 
 
-def automation_level_step(kappa: float, force_norm: float, error_norm: float, dt: float,
-                          f_r: float, f_min: float, lambda_1: float, lambda_2: float) -> float:
+def automation_level_step(
+    kappa: float,
+    force_norm: float,
+    error_norm: float,
+    dt: float,
+    f_r: float,
+    f_min: float,
+    lambda_1: float,
+    lambda_2: float,
+) -> float:
     """One explicit-Euler step of eqs (3)–(4), saturated to [0, 1]."""
-    nxt = kappa + dt * automation_rate(kappa, force_norm, error_norm, f_r, f_min, lambda_1,
-                                       lambda_2)
+    nxt = kappa + dt * automation_rate(
+        kappa, force_norm, error_norm, f_r, f_min, lambda_1, lambda_2
+    )
     if nxt >= 1.0:
         return 1.0
     if nxt > 0.0:
         return nxt
-    return 0.0   # also catches −∞ and NaN
+    return 0.0  # also catches −∞ and NaN
 
 
 def nan_hold_ticks(hold_time: float, dt: float) -> int:
     """How many consecutive non-finite F_h samples are bridged by the last finite one."""
-    return int(math.floor(hold_time / dt + 1e-9))
+    return math.floor(hold_time / dt + 1e-9)
 
 
 def time_to_full_automation(f_r: float, f_min: float) -> float:
@@ -101,6 +115,7 @@ def time_to_full_automation(f_r: float, f_min: float) -> float:
 # ------------------------------------------------------------------------------------------
 # Drake system
 # ------------------------------------------------------------------------------------------
+
 
 class RoleAllocation(LeafSystem):
     """Automation level κ (eqs 3–4) and the stiffness K_v = κ k_max it sets (eq 2).
@@ -116,10 +131,17 @@ class RoleAllocation(LeafSystem):
     wiping task's approach brings the sponge onto the table before the person's demonstration.
     """
 
-    def __init__(self, num_axes: int, force_dim: int = 3,
-                 params: RoleAllocationParams = RoleAllocationParams(), time_step: float = 1e-3,
-                 *, start_time: float = 0.0):
+    def __init__(
+        self,
+        num_axes: int,
+        force_dim: int = 3,
+        params: RoleAllocationParams | None = None,
+        time_step: float = 1e-3,
+        *,
+        start_time: float = 0.0,
+    ):
         super().__init__()
+        params = RoleAllocationParams() if params is None else params
         if not (isinstance(start_time, (int, float)) and math.isfinite(start_time)):
             raise ValueError(f"start_time = {start_time!r} is invalid: must be finite [s]")
         self._start = float(start_time)
@@ -182,7 +204,8 @@ class RoleAllocation(LeafSystem):
         kappa = min(max(kappa, 0.0), 1.0)
         context.get_mutable_discrete_state(self._g_kappa).SetFromVector([kappa])
         context.get_mutable_discrete_state(self._g_stiff).SetFromVector(
-            np.full(self._m, kappa * self._kmax))
+            np.full(self._m, kappa * self._kmax)
+        )
         if not self.sensor_fault(context):
             context.get_mutable_discrete_state(self._g_learn).SetFromVector([kappa])
 
@@ -236,8 +259,16 @@ class RoleAllocation(LeafSystem):
                 ei = p[i] - pd[i]
                 s += ei * ei
             error_norm = math.sqrt(s)
-            kappa = automation_level_step(kvec[0], force_norm, error_norm, self._dt, self._f_r,
-                                          self._f_min, self._l1, self._l2)
+            kappa = automation_level_step(
+                kvec[0],
+                force_norm,
+                error_norm,
+                self._dt,
+                self._f_r,
+                self._f_min,
+                self._l1,
+                self._l2,
+            )
             learning = kappa
         kvec[0] = kappa
         discrete_state.get_mutable_vector(self._g_learn)[0] = learning

@@ -5,18 +5,20 @@ the operator force F_h of the paper (§3) is that estimate mapped to Cartesian s
 does the same from the quantities a real controller has — joint positions, velocities and the
 torques it commanded — without reading the simulator's applied forces:
 
-    τ_ext[k] = M(q[k−1]) (v[k] − v[k−1]) / Δt + C(q, v)v[k−1] − τ_g(q[k−1]) − τ_cmd[k−1] + D v[k]   (1)
+    (E1)  τ_ext[k] = M(q[k−1]) (v[k] − v[k−1]) / Δt + C(q, v)v[k−1] − τ_g(q[k−1])
+                     − τ_cmd[k−1] + D v[k]
 
-(the discrete-time inverse-dynamics residual over the last period; D the joints' viscous
+((E1) is this module's own derivation, not a paper equation: the discrete-time inverse-dynamics
+residual over the last period; D the joints' viscous
 damping, which the plant applies implicitly), then
 
-    F_ext = argmin_F ‖Jᵀ F − τ_ext‖² + ρ²‖F‖²,   F = [n; f] at the tool tip, world frame     (2)
+    (E2)  F_ext = argmin_F ‖Jᵀ F − τ_ext‖² + ρ²‖F‖²,   F = [n; f] at the tool tip, world frame
 
 and a first-order low-pass filter with cut-off ``cutoff_frequency`` on f, standing for the filtering
 of a torque-sensor estimate. The translational part f is the paper's F_h (operator plus contact
 forces: during wiping the surface's friction shows in its in-plane components, as in Fig. 4e).
 
-Numerical core: :func:`external_joint_torque` (1), :func:`cartesian_force` (2),
+Numerical core: :func:`external_joint_torque` (E1), :func:`cartesian_force` (E2),
 :func:`low_pass` and :func:`estimate_step`, which runs the three on the *sample* of the previous
 period — [M, C v, τ_g, J at q[k−1], v[k−1], τ_cmd[k−1]], packed into one vector by
 :func:`pack_sample` — and the velocity v[k] now. Two Drake systems use it:
@@ -36,28 +38,37 @@ import numpy as np
 from pydrake.multibody.tree import JacobianWrtVariable, JointIndex
 from pydrake.systems.framework import LeafSystem
 
-try:   # The gufuncs behind np.linalg.solve: the same LAPACK call without its Python wrapper.
+try:  # The gufuncs behind np.linalg.solve: the same LAPACK call without its Python wrapper.
     from numpy.linalg import _umath_linalg as _lapack
 
     def _solve(a, b):
         return _lapack.solve1(a, b, signature="dd->d")
-except (ImportError, AttributeError):   # pragma: no cover
+except (ImportError, AttributeError):  # pragma: no cover
     _solve = np.linalg.solve
 
-__all__ = ["ExternalForceEstimator", "cartesian_force", "default_joint_damping", "estimate_step",
-           "external_joint_torque", "filter_coefficient", "low_pass", "memory_order", "pack_sample",
-           "sample_size"]
+__all__ = [
+    "ExternalForceEstimator",
+    "cartesian_force",
+    "default_joint_damping",
+    "estimate_step",
+    "external_joint_torque",
+    "filter_coefficient",
+    "low_pass",
+    "memory_order",
+    "pack_sample",
+    "sample_size",
+]
 
 
 def external_joint_torque(M, bias, gravity, tau_cmd, damping, v_prev, v_now, dt):
-    """Eq (1): the external joint torque over one control period [N·m]."""
+    """(E1): the external joint torque over one control period [N·m]."""
     return M.dot((v_now - v_prev) / dt) + bias - gravity - tau_cmd + damping * v_now
 
 
 def cartesian_force(J, tau_ext, rho=1e-3):
-    """Eq (2): damped least-squares wrench [n; f] with Jᵀ [n; f] ≈ τ_ext."""
+    """(E2): damped least-squares wrench [n; f] with Jᵀ [n; f] ≈ τ_ext."""
     A = J.dot(J.T)
-    A += _damping_matrix(A.shape[0], rho)      # ρ² on the diagonal (+ 0 elsewhere: exact)
+    A += _damping_matrix(A.shape[0], rho)  # ρ² on the diagonal (+ 0 elsewhere: exact)
     return _solve(A, J.dot(tau_ext))
 
 
@@ -71,7 +82,7 @@ def _damping_matrix(n: int, rho: float) -> np.ndarray:
 
 def low_pass(previous, sample, alpha):
     """First-order low-pass step y ← y + α (x − y) on sequences of floats (a new list)."""
-    return [y + alpha * (x - y) for y, x in zip(previous, sample)]
+    return [y + alpha * (x - y) for y, x in zip(previous, sample, strict=False)]
 
 
 def filter_coefficient(time_step: float, cutoff_frequency: float) -> float:
@@ -84,8 +95,11 @@ def default_joint_damping(plant, arm_instance, velocity_indices=None) -> np.ndar
     the arm's velocities (``velocity_indices`` selects them from the plant's when the plant has
     more than the arm)."""
     damping = np.zeros(plant.num_velocities())
-    joints = (plant.GetJointIndices(arm_instance) if arm_instance is not None
-              else [JointIndex(i) for i in range(plant.num_joints())])
+    joints = (
+        plant.GetJointIndices(arm_instance)
+        if arm_instance is not None
+        else [JointIndex(i) for i in range(plant.num_joints())]
+    )
     for ji in joints:
         joint = plant.get_joint(ji)
         for k, d in enumerate(joint.default_damping_vector()):
@@ -102,12 +116,11 @@ def sample_size(n: int) -> int:
 def pack_sample(M, bias, gravity, J, v, tau_cmd, m_order="F", j_order="F") -> np.ndarray:
     """One vector [M, C v, τ_g, J, v, τ_cmd, 1] (M and J flattened in their memory order
     ``m_order``/``j_order``, so that :func:`estimate_step` computes with the very same arrays)."""
-    return np.concatenate((M.ravel(m_order), bias, gravity, J.ravel(j_order), v, tau_cmd,
-                           (1.0,)))
+    return np.concatenate((M.ravel(m_order), bias, gravity, J.ravel(j_order), v, tau_cmd, (1.0,)))
 
 
 def estimate_step(sample, v_now, damping, dt, force_prev, alpha, m_order="F", j_order="F"):
-    """Eqs (1)–(2) and the low-pass filter over one period: ``sample`` from :func:`pack_sample`
+    """(E1)–(E2) and the low-pass filter over one period: ``sample`` from :func:`pack_sample`
     at k−1, ``v_now`` = v[k], ``force_prev`` the filtered f at k−1 (3 floats).
 
     Returns (τ_ext (n), filtered f as a list of 3 floats).
@@ -115,18 +128,18 @@ def estimate_step(sample, v_now, damping, dt, force_prev, alpha, m_order="F", j_
     n = len(v_now)
     a = n * n
     M = sample[:a].reshape((n, n), order=m_order)
-    bias = sample[a:a + n]
-    gravity = sample[a + n:a + 2 * n]
-    J = sample[a + 2 * n:a + 8 * n].reshape((6, n), order=j_order)
-    v_prev = sample[a + 8 * n:a + 9 * n]
-    tau_cmd = sample[a + 9 * n:a + 10 * n]
+    bias = sample[a : a + n]
+    gravity = sample[a + n : a + 2 * n]
+    J = sample[a + 2 * n : a + 8 * n].reshape((6, n), order=j_order)
+    v_prev = sample[a + 8 * n : a + 9 * n]
+    tau_cmd = sample[a + 9 * n : a + 10 * n]
     tau_ext = external_joint_torque(M, bias, gravity, tau_cmd, damping, v_prev, v_now, dt)
     f = cartesian_force(J, tau_ext)[3:].tolist()
     return tau_ext, low_pass(force_prev, f, alpha)
 
 
 def memory_order(a) -> str:
-    """"F" for a column-major (Fortran-ordered) matrix, else "C": how to flatten it for
+    """ "F" for a column-major (Fortran-ordered) matrix, else "C": how to flatten it for
     :func:`pack_sample`."""
     return "F" if a.flags.f_contiguous and not a.flags.c_contiguous else "C"
 
@@ -149,14 +162,22 @@ class ExternalForceEstimator(LeafSystem):
     its own, for any controller.
     """
 
-    def __init__(self, plant, arm_instance, frame, time_step: float = 1e-3,
-                 cutoff_frequency: float = 30.0, joint_damping=None):
+    def __init__(
+        self,
+        plant,
+        arm_instance,
+        frame,
+        time_step: float = 1e-3,
+        cutoff_frequency: float = 30.0,
+        joint_damping=None,
+    ):
         super().__init__()
         if not (time_step > 0):
             raise ValueError(f"time_step = {time_step!r} is out of range: must be > 0 s")
         if not (cutoff_frequency > 0 and math.isfinite(cutoff_frequency)):
-            raise ValueError(f"cutoff_frequency = {cutoff_frequency!r} is out of range: must be "
-                             "> 0 Hz")
+            raise ValueError(
+                f"cutoff_frequency = {cutoff_frequency!r} is out of range: must be > 0 Hz"
+            )
         self._plant = plant
         self._arm = arm_instance
         self._frame = frame
@@ -169,9 +190,11 @@ class ExternalForceEstimator(LeafSystem):
         self._full = plant.num_velocities() == n and plant.num_positions() == n
         self._vsel = None
         if not self._full:
-            starts = sorted(plant.get_joint(j).velocity_start()
-                            for j in plant.GetJointIndices(arm_instance)
-                            if plant.get_joint(j).num_velocities() == 1)
+            starts = sorted(
+                plant.get_joint(j).velocity_start()
+                for j in plant.GetJointIndices(arm_instance)
+                if plant.get_joint(j).num_velocities() == 1
+            )
             if len(starts) != n or plant.num_positions(arm_instance) != n:
                 raise ValueError("ExternalForceEstimator expects an arm of 1-DoF joints")
             self._vsel = np.array(starts)
@@ -206,23 +229,25 @@ class ExternalForceEstimator(LeafSystem):
         if s[-1] > 0 and finite:
             plant, pc = self._plant, self._plant_context
             if self._full:
-                plant.SetPositionsAndVelocities(pc, s[:2 * n])
+                plant.SetPositionsAndVelocities(pc, s[: 2 * n])
             else:
-                plant.SetPositionsAndVelocities(pc, self._arm, s[:2 * n])
+                plant.SetPositionsAndVelocities(pc, self._arm, s[: 2 * n])
             M = plant.CalcMassMatrix(pc)
             bias = plant.CalcBiasTerm(pc)
             grav = plant.CalcGravityGeneralizedForces(pc)
             J = plant.CalcJacobianSpatialVelocity(
-                pc, JacobianWrtVariable.kV, self._frame, self._zero3, self._world, self._world)
+                pc, JacobianWrtVariable.kV, self._frame, self._zero3, self._world, self._world
+            )
             if not self._full:
                 M, bias, grav = M[self._vsel_ix], bias[self._vsel], grav[self._vsel]
                 J = J[:, self._vsel]
-            tau_ext = external_joint_torque(M, bias, grav, s[2 * n:3 * n], self._damping,
-                                            s[n:2 * n], x[n:], self._dt)
+            tau_ext = external_joint_torque(
+                M, bias, grav, s[2 * n : 3 * n], self._damping, s[n : 2 * n], x[n:], self._dt
+            )
             f = cartesian_force(J, tau_ext)[3:].tolist()
             discrete_state.get_mutable_value(self._g_tau_ext)[:] = tau_ext
             f_prev = discrete_state.get_mutable_vector(self._g_force)
             f_prev.SetFromVector(low_pass(f_prev.value().tolist(), f, self._alpha))
-        s[:2 * n] = x
-        s[2 * n:3 * n] = tau
+        s[: 2 * n] = x
+        s[2 * n : 3 * n] = tau
         s[-1] = 1.0 if finite else 0.0

@@ -21,10 +21,13 @@ fact sheet, and the controller saturates its command to the same limits.
 
 import dataclasses
 import importlib.resources
+import itertools
 from pathlib import Path
 
 import numpy as np
 from pydrake.geometry import (
+    AddContactMaterial,
+    AddRigidHydroelasticProperties,
     Box,
     CollisionFilterDeclaration,
     GeometryId,
@@ -32,8 +35,6 @@ from pydrake.geometry import (
     HalfSpace,
     ProximityProperties,
     SceneGraph,
-    AddContactMaterial,
-    AddRigidHydroelasticProperties,
 )
 from pydrake.math import RigidTransform, RotationMatrix
 from pydrake.multibody.parsing import Parser
@@ -198,8 +199,7 @@ def add_arm_world(
     parser = Parser(plant)
     (arm,) = parser.AddModels(str(ARM_URDF))
     (tool,) = parser.AddModels(str(TOOL_SDF))
-    plant.WeldFrames(plant.world_frame(), plant.GetFrameByName("link_0", arm),
-                     RigidTransform())
+    plant.WeldFrames(plant.world_frame(), plant.GetFrameByName("link_0", arm), RigidTransform())
     flange_frame = plant.GetFrameByName("link_7", arm)
     tool_body = plant.GetBodyByName("tool_body", tool)
     plant.WeldFrames(flange_frame, tool_body.body_frame(), RigidTransform())
@@ -222,24 +222,31 @@ def add_arm_world(
         sx, sy, sz = table_visual_size
         cx, cy = table_visual_center_xy
         # The half-space's z along the normal (identity for a horizontal table).
-        R = (RotationMatrix() if normal[2] > 1.0 - 1e-12
-             else RotationMatrix.MakeFromOneVector(normal, 2))
+        R = (
+            RotationMatrix()
+            if normal[2] > 1.0 - 1e-12
+            else RotationMatrix.MakeFromOneVector(normal, 2)
+        )
         X_top = RigidTransform(R, [cx, cy, table_height])
         X_visual = X_top.multiply(RigidTransform([0.0, 0.0, -sz / 2]))
         table_body = plant.world_body()
         if movable_table:
             table_instance = plant.AddModelInstance("table")
             table_body = plant.AddRigidBody(
-                "table_body", table_instance,
-                SpatialInertia.SolidBoxWithMass(MOVABLE_TABLE_MASS, sx, sy, sz))
-            joint = plant.AddJoint(PrismaticJoint(
-                "table_slide", plant.world_frame(), table_body.body_frame(), normal))
+                "table_body",
+                table_instance,
+                SpatialInertia.SolidBoxWithMass(MOVABLE_TABLE_MASS, sx, sy, sz),
+            )
+            joint = plant.AddJoint(
+                PrismaticJoint("table_slide", plant.world_frame(), table_body.body_frame(), normal)
+            )
             table_actuator = plant.AddJointActuator("table_actuator", joint)
         table_geometry = plant.RegisterCollisionGeometry(
-            table_body, X_top, HalfSpace(), "table_collision", props)
+            table_body, X_top, HalfSpace(), "table_collision", props
+        )
         plant.RegisterVisualGeometry(
-            table_body, X_visual, Box(sx, sy, sz), "table_visual",
-            np.array([0.55, 0.4, 0.25, 1.0]))
+            table_body, X_visual, Box(sx, sy, sz), "table_visual", np.array([0.55, 0.4, 0.25, 1.0])
+        )
 
     plant.Finalize()
     if table_actuator is not None:
@@ -247,15 +254,18 @@ def add_arm_world(
         table_actuator.set_controller_gains(PdControllerGains(p=kp, d=kd))
 
     # The effort limits parsed from the URDF's <limit effort> are the fact sheet's.
-    for i, name in enumerate(JOINT_NAMES):
+    for i, _name in enumerate(JOINT_NAMES):
         actuator = plant.GetJointActuatorByName(f"motor_{i + 1}", arm)
         actuator.set_effort_limit(float(TORQUE_LIMITS[i]))
 
     _declare_collision_filters(plant, scene_graph, arm, tool, table_geometry)
 
     inspector = scene_graph.model_inspector()
-    sponge_id = next(g for g in plant.GetCollisionGeometriesForBody(tool_body)
-                     if inspector.GetName(g).endswith("sponge_collision"))
+    sponge_id = next(
+        g
+        for g in plant.GetCollisionGeometriesForBody(tool_body)
+        if inspector.GetName(g).endswith("sponge_collision")
+    )
     handle_frame = plant.GetFrameByName("handle", tool)
     handle_point = handle_frame.GetFixedPoseInBodyFrame().translation().copy()
 
@@ -287,12 +297,13 @@ def _declare_collision_filters(plant, scene_graph, arm, tool, table_geometry):
     tool_bodies = [plant.get_body(i) for i in plant.GetBodyIndices(tool)]
     manager = scene_graph.collision_filter_manager()
     declaration = CollisionFilterDeclaration()
-    for a, b in zip(links[:-1], links[1:]):
+    for a, b in itertools.pairwise(links):
         declaration.ExcludeWithin(plant.CollectRegisteredGeometries([a, b]))
     declaration.ExcludeWithin(plant.CollectRegisteredGeometries(links[5:] + tool_bodies))
     if table_geometry is not None:
-        declaration.ExcludeBetween(GeometrySet(table_geometry),
-                                   plant.CollectRegisteredGeometries(links[:2]))
+        declaration.ExcludeBetween(
+            GeometrySet(table_geometry), plant.CollectRegisteredGeometries(links[:2])
+        )
     manager.Apply(declaration)
 
 
@@ -306,7 +317,7 @@ def set_home_pose(arm_world: ArmWorld, plant_context, q: np.ndarray | None = Non
 def set_default_home_pose(arm_world: ArmWorld, q: np.ndarray | None = None) -> None:
     """Make ``q`` (default HOME_Q) the plant's default joint positions (for new contexts)."""
     q = HOME_Q if q is None else np.asarray(q)
-    for name, qi in zip(JOINT_NAMES, q):
+    for name, qi in zip(JOINT_NAMES, q, strict=False):
         arm_world.plant.GetJointByName(name, arm_world.arm).set_default_angle(float(qi))
 
 

@@ -1,8 +1,9 @@
-"""Fault injection on the estimated operator force F_h (robustness tests, issue 8).
+"""Fault injection on the estimated operator force F_h (robustness tests).
 
 :class:`ForceSensorFault` sits between the force estimator
-(:class:`~pa_drake.robot.force_estimate.ExternalForceEstimator`) and the systems that read F_h (the role allocation and, for wiping, the normal-force law) when
-a scenario has a ``faults`` block (:class:`pa_drake.scenario.FaultConfig`). It passes the estimate
+(:class:`~pa_drake.robot.force_estimate.ExternalForceEstimator`) and the systems that read F_h
+(the role allocation and, for wiping, the normal-force law) when a scenario has
+a ``faults`` block (:class:`pa_drake.scenario.FaultConfig`). It passes the estimate
 through, modified in time windows:
 
 * bias: a constant force vector added (e.g. a torque-sensor offset: 5 N);
@@ -39,17 +40,25 @@ class ForceSensorFault(LeafSystem):
         bias = faults.bias
         self._bias = None
         if bias is not None:
-            self._bias = (np.asarray(bias.force, dtype=float).reshape(self._n),
-                          float(bias.start), float(bias.start + bias.duration))
+            self._bias = (
+                np.asarray(bias.force, dtype=float).reshape(self._n),
+                float(bias.start),
+                float(bias.start + bias.duration),
+            )
         noise = faults.noise
         self._noise = None
         if noise is not None and noise.rms > 0:
-            self._noise = (float(noise.rms), int(noise.seed), float(noise.start),
-                           float(noise.start + noise.duration))
+            self._noise = (
+                float(noise.rms),
+                int(noise.seed),
+                float(noise.start),
+                float(noise.start + noise.duration),
+            )
         drop = faults.dropout
-        self._dropout = None if drop is None else (float(drop.start),
-                                                   float(drop.start + drop.duration))
-        self._nan_ticks = frozenset(int(round(t / self._dt)) for t in faults.nan_at)
+        self._dropout = (
+            None if drop is None else (float(drop.start), float(drop.start + drop.duration))
+        )
+        self._nan_ticks = frozenset(round(t / self._dt) for t in faults.nan_at)
         self._block_index = None
         self._block = None
         self.DeclareVectorInputPort("external_force", self._n)
@@ -57,7 +66,7 @@ class ForceSensorFault(LeafSystem):
 
     def _noise_sample(self, tick: int, rms: float, seed: int) -> np.ndarray:
         index = tick // _BLOCK
-        if index != self._block_index:   # a cache of a pure function of (seed, tick)
+        if index != self._block_index:  # a cache of a pure function of (seed, tick)
             rng = np.random.default_rng((seed, index))
             self._block = rng.normal(0.0, rms, (_BLOCK, self._n))
             self._block_index = index
@@ -65,7 +74,7 @@ class ForceSensorFault(LeafSystem):
 
     def _calc(self, context, output):
         t = context.get_time()
-        tick = int(round(t / self._dt))
+        tick = round(t / self._dt)
         if tick in self._nan_ticks:
             output.SetFromVector(np.full(self._n, math.nan))
             return

@@ -56,8 +56,9 @@ def execute_run(spec: dict, keep_signals: bool = False) -> dict:
     try:
         scenario = load_scenario_text(spec["scenario_yaml"], f"run {spec['run_id']}")
         _, signals, wall = simulate(scenario, progress=False)
-        out["metrics"] = json.loads(json.dumps(run_metrics(scenario, signals, wall),
-                                               default=json_default))
+        out["metrics"] = json.loads(
+            json.dumps(run_metrics(scenario, signals, wall), default=json_default)
+        )
         if keep_signals:
             buf = io.BytesIO()
             np.savez_compressed(buf, **signals)
@@ -78,8 +79,13 @@ def write_atomic(path: Path, data: bytes | str) -> None:
 
 
 def _record(spec: RunSpec) -> dict:
-    return dict(run_id=spec.run_id, case=spec.case, seed=spec.seed, overrides=spec.overrides,
-                scenario_sha256=spec.scenario_sha256)
+    return dict(
+        run_id=spec.run_id,
+        case=spec.case,
+        seed=spec.seed,
+        overrides=spec.overrides,
+        scenario_sha256=spec.scenario_sha256,
+    )
 
 
 def finished_result(run_dir: Path, spec: RunSpec) -> dict | None:
@@ -93,15 +99,25 @@ def finished_result(run_dir: Path, spec: RunSpec) -> dict | None:
         return None
     if stored.get("scenario_sha256") != spec.scenario_sha256 or stored.get("status") != "ok":
         return None
-    return dict(status="ok", metrics=stored, error="", task_time=stored.get("task_time"),
-                peak_rss=stored.get("peak_rss"), skipped=True)
+    return dict(
+        status="ok",
+        metrics=stored,
+        error="",
+        task_time=stored.get("task_time"),
+        peak_rss=stored.get("peak_rss"),
+        skipped=True,
+    )
 
 
 def store_result(run_dir: Path, spec: RunSpec, result: dict) -> dict:
     """Write a run's files; return the result with the stored metrics."""
     write_atomic(run_dir / "scenario.yaml", spec.scenario_yaml)
-    record = {**_record(spec), "status": result["status"], "task_time": result.get("task_time"),
-              "peak_rss": result.get("peak_rss")}
+    record = {
+        **_record(spec),
+        "status": result["status"],
+        "task_time": result.get("task_time"),
+        "peak_rss": result.get("peak_rss"),
+    }
     if result["status"] == "ok":
         metrics = {**record, **result["metrics"]}
         write_atomic(run_dir / "metrics.json", json.dumps(metrics, indent=2))
@@ -110,8 +126,9 @@ def store_result(run_dir: Path, spec: RunSpec, result: dict) -> dict:
             write_atomic(run_dir / "signals.npz", result["signals"])
         return {**result, "metrics": metrics, "signals": None}
     (run_dir / "metrics.json").unlink(missing_ok=True)
-    write_atomic(run_dir / "failed.json", json.dumps({**record, "error": result["error"]},
-                                                     indent=2))
+    write_atomic(
+        run_dir / "failed.json", json.dumps({**record, "error": result["error"]}, indent=2)
+    )
     return result
 
 
@@ -134,8 +151,10 @@ class Progress:
         left = self.total - self.done
         eta = elapsed / self._new * left
         bar = "#" * int(30 * self.done / max(self.total, 1))
-        text = (f"[{bar:<30}] {self.done}/{self.total} runs, {self.failed} not ok, "
-                f"{_clock(elapsed)} elapsed, ETA {_clock(eta)}")
+        text = (
+            f"[{bar:<30}] {self.done}/{self.total} runs, {self.failed} not ok, "
+            f"{_clock(elapsed)} elapsed, ETA {_clock(eta)}"
+        )
         if self._tty:
             self.stream.write(f"\r{text} ")
             if not left:
@@ -146,7 +165,7 @@ class Progress:
 
 
 def _clock(seconds: float) -> str:
-    m, s = divmod(int(round(seconds)), 60)
+    m, s = divmod(round(seconds), 60)
     return f"{m // 60}:{m % 60:02d}:{s:02d}" if m >= 60 else f"{m}:{s:02d}"
 
 
@@ -170,18 +189,30 @@ def dask_client(workers: int, scheduler: str | None):
     previous = signal.signal(signal.SIGINT, signal.SIG_IGN)
     try:
         with dask.config.set({"distributed.scheduler.allowed-failures": ALLOWED_FAILURES}):
-            cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
-                                   host="127.0.0.1", dashboard_address=dashboard,
-                                   silence_logs=40)
+            cluster = LocalCluster(
+                n_workers=workers,
+                threads_per_worker=1,
+                processes=True,
+                host="127.0.0.1",
+                dashboard_address=dashboard,
+                silence_logs=40,
+            )
     finally:
         signal.signal(signal.SIGINT, previous)
     with cluster, Client(cluster) as client:
         yield client
 
 
-def run_tasks(results: dict[str, dict], out: Path, specs: list[RunSpec], workers: int,
-              scheduler: str | None, keep_signals: bool, progress: Progress,
-              stream=sys.stderr) -> dict[str, dict]:
+def run_tasks(
+    results: dict[str, dict],
+    out: Path,
+    specs: list[RunSpec],
+    workers: int,
+    scheduler: str | None,
+    keep_signals: bool,
+    progress: Progress,
+    stream=sys.stderr,
+) -> dict[str, dict]:
     """Run ``specs`` on Dask; store each result as it arrives, into its files and into
     ``results`` (by run id), which is returned.
 
@@ -195,14 +226,19 @@ def run_tasks(results: dict[str, dict], out: Path, specs: list[RunSpec], workers
     by_key = {}
     with dask_client(workers, scheduler) as client:
         if "dashboard" in client.scheduler_info().get("services", {}) and (
-                scheduler or importlib.util.find_spec("bokeh")):
+            scheduler or importlib.util.find_spec("bokeh")
+        ):
             stream.write(f"Dask dashboard: {client.dashboard_link}\n")
             stream.flush()
         futures = []
         for spec in specs:
-            f = client.submit(execute_run, dataclasses.asdict(spec), keep_signals,
-                              key=f"pa-drake-{spec.run_id}-{spec.scenario_sha256[:16]}",
-                              pure=False)
+            f = client.submit(
+                execute_run,
+                dataclasses.asdict(spec),
+                keep_signals,
+                key=f"pa-drake-{spec.run_id}-{spec.scenario_sha256[:16]}",
+                pure=False,
+            )
             by_key[f.key] = spec
             futures.append(f)
         try:
@@ -211,8 +247,13 @@ def run_tasks(results: dict[str, dict], out: Path, specs: list[RunSpec], workers
                 try:
                     result = future.result()
                 except Exception as e:  # the task could not run: a worker died twice, ...
-                    result = dict(status="failed", metrics=None, task_time=None, peak_rss=None,
-                                  error=f"{type(e).__name__}: {e}".splitlines()[0])
+                    result = dict(
+                        status="failed",
+                        metrics=None,
+                        task_time=None,
+                        peak_rss=None,
+                        error=f"{type(e).__name__}: {e}".splitlines()[0],
+                    )
                 results[spec.run_id] = store_result(out / "runs" / spec.run_id, spec, result)
                 progress.update(spec.run_id, result["status"])
         except KeyboardInterrupt:
@@ -235,8 +276,11 @@ class StudyOutcome:
 
     @property
     def floors_met(self) -> int:
-        return sum(1 for r in self.results.values()
-                   if r["status"] == "ok" and not r["metrics"].get("floors_missed"))
+        return sum(
+            1
+            for r in self.results.values()
+            if r["status"] == "ok" and not r["metrics"].get("floors_missed")
+        )
 
 
 def check_writable(out: Path) -> None:
@@ -247,9 +291,15 @@ def check_writable(out: Path) -> None:
     probe.unlink()
 
 
-def run_study(study: Study, out, workers: int = 1, scheduler: str | None = None,
-              keep_signals: bool = False, progress: bool = True,
-              stream=sys.stderr) -> StudyOutcome:
+def run_study(
+    study: Study,
+    out,
+    workers: int = 1,
+    scheduler: str | None = None,
+    keep_signals: bool = False,
+    progress: bool = True,
+    stream=sys.stderr,
+) -> StudyOutcome:
     """Run every run of ``study`` not yet finished, then write ``results.csv``, ``summary.md``
     and ``summary.png`` into ``out`` (also after Ctrl-C, for the runs finished by then)."""
     out = Path(out)
@@ -259,8 +309,13 @@ def run_study(study: Study, out, workers: int = 1, scheduler: str | None = None,
     for spec in study.runs:
         run_dir = out / "runs" / spec.run_id
         if spec.error:
-            results[spec.run_id] = store_result(run_dir, spec, dict(
-                status="invalid", metrics=None, error=spec.error, task_time=None, peak_rss=None))
+            results[spec.run_id] = store_result(
+                run_dir,
+                spec,
+                dict(
+                    status="invalid", metrics=None, error=spec.error, task_time=None, peak_rss=None
+                ),
+            )
         elif (done := finished_result(run_dir, spec)) is not None:
             results[spec.run_id] = done
         else:

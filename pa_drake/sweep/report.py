@@ -30,8 +30,17 @@ MAIN_FIGURES = (
     ("time_to_yield", "κ < 0.1 after", 1.0, "s", 2),
     ("max_z_deviation", "z deviation", 1e3, "mm", 2),
 )
-_RECORD = ("run_id", "case", "seed", "overrides", "scenario_sha256", "status", "task_time",
-           "peak_rss", "floors_missed")
+_RECORD = (
+    "run_id",
+    "case",
+    "seed",
+    "overrides",
+    "scenario_sha256",
+    "status",
+    "task_time",
+    "peak_rss",
+    "floors_missed",
+)
 
 
 def flatten_metrics(metrics: dict) -> dict:
@@ -85,9 +94,13 @@ def results_rows(study, results: dict[str, dict]) -> list[dict]:
         rss = r.get("peak_rss")
         row = dict(run_id=spec.run_id, case=spec.case, group=spec.group, seed=spec.seed)
         row.update({p: spec.overrides.get(p) for p in study.override_paths})
-        row.update(status=r["status"], floors_missed="; ".join(m.get("floors_missed", [])),
-                   error=r.get("error", ""), run_wall_time=r.get("task_time"),
-                   peak_rss_mb=None if rss is None else rss / 2 ** 20)
+        row.update(
+            status=r["status"],
+            floors_missed="; ".join(m.get("floors_missed", [])),
+            error=r.get("error", ""),
+            run_wall_time=r.get("task_time"),
+            peak_rss_mb=None if rss is None else rss / 2**20,
+        )
         row.update(flatten_metrics(m) if m else {})
         rows.append(row)
     return rows
@@ -121,21 +134,26 @@ def summary_markdown(study, results: dict[str, dict]) -> str:
     groups: dict[str, list] = {}
     for spec in study.runs:
         if spec.run_id in results:
-            groups.setdefault(spec.group or spec.case or "(grid)", []).append(
-                results[spec.run_id])
+            groups.setdefault(spec.group or spec.case or "(grid)", []).append(results[spec.run_id])
     head = ["case", "runs", "ok", "all floors met"] + [
-        f"{label} ({unit}) median / worst" for _, label, _, unit, _ in MAIN_FIGURES]
+        f"{label} ({unit}) median / worst" for _, label, _, unit, _ in MAIN_FIGURES
+    ]
     lines = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
     for case, rs in groups.items():
         ok = [r["metrics"] for r in rs if r["status"] == "ok"]
-        cells = [case, str(len(rs)), str(len(ok)),
-                 str(sum(1 for m in ok if not m.get("floors_missed")))]
+        cells = [
+            case,
+            str(len(rs)),
+            str(len(ok)),
+            str(sum(1 for m in ok if not m.get("floors_missed"))),
+        ]
         for key, _, scale, _, digits in MAIN_FIGURES:
-            v = [w for w in (run_figure(m, key, study.config.summary) for m in ok)
-                 if w is not None]
-            cells.append("—" if not v else
-                         f"{_fmt(statistics.median(v), scale, digits)} / "
-                         f"{_fmt(max(v), scale, digits)}")
+            v = [w for w in (run_figure(m, key, study.config.summary) for m in ok) if w is not None]
+            cells.append(
+                "—"
+                if not v
+                else f"{_fmt(statistics.median(v), scale, digits)} / {_fmt(max(v), scale, digits)}"
+            )
         lines.append("| " + " | ".join(cells) + " |")
     return "\n".join(lines) + "\n"
 
@@ -161,17 +179,26 @@ def write_summary_plot(study, results: dict[str, dict], path) -> None:
     (rows, those some run has); ● all floors met, ▲ some floor missed, ○ at the top of the panel:
     never reached (the figure's segment did not get there)."""
     import matplotlib
+
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
     specs = [s for s in study.runs if results.get(s.run_id, {}).get("status") == "ok"]
-    figures = {key: [run_figure(results[s.run_id]["metrics"], key, study.config.summary)
-                     for s in specs] for key, *_ in MAIN_FIGURES}
+    figures = {
+        key: [run_figure(results[s.run_id]["metrics"], key, study.config.summary) for s in specs]
+        for key, *_ in MAIN_FIGURES
+    }
     rows = [f for f in MAIN_FIGURES if any(v is not None for v in figures[f[0]])] or [
-        MAIN_FIGURES[0]]
+        MAIN_FIGURES[0]
+    ]
     params = _swept(study)[:6] or ["run"]
-    fig, axes = plt.subplots(len(rows), len(params), squeeze=False, sharey="row",
-                             figsize=(3.2 * len(params) + 1.2, 2.3 * len(rows) + 0.6))
+    fig, axes = plt.subplots(
+        len(rows),
+        len(params),
+        squeeze=False,
+        sharey="row",
+        figsize=(3.2 * len(params) + 1.2, 2.3 * len(rows) + 0.6),
+    )
     for col, p in enumerate(params):
         xs = _x_values(specs, p)
         ticks = sorted(set(xs), key=_sort_key)
@@ -180,7 +207,7 @@ def write_summary_plot(study, results: dict[str, dict], path) -> None:
             ax = axes[row][col]
             finite = [f * scale for f in figures[key] if f is not None and math.isfinite(f)]
             top = max(finite) * 1.15 if finite else 1.0
-            for s, x, f in zip(specs, xs, figures[key]):
+            for s, x, f in zip(specs, xs, figures[key], strict=False):
                 if f is None:
                     continue
                 met = not results[s.run_id]["metrics"].get("floors_missed")
@@ -188,23 +215,37 @@ def write_summary_plot(study, results: dict[str, dict], path) -> None:
                 if math.isinf(f):
                     ax.plot(xv, top, "o", mfc="none", color="tab:red")
                 else:
-                    ax.plot(xv, f * scale, "o" if met else "^",
-                            color="tab:green" if met else "tab:orange", alpha=0.8)
+                    ax.plot(
+                        xv,
+                        f * scale,
+                        "o" if met else "^",
+                        color="tab:green" if met else "tab:orange",
+                        alpha=0.8,
+                    )
             if not finite:
                 ax.set_yticks([top], ["not reached"], fontsize=7)
             if not numeric:
-                ax.set_xticks(range(len(ticks)), [str(t)[:24] for t in ticks], rotation=30,
-                              ha="right", fontsize=7)
+                ax.set_xticks(
+                    range(len(ticks)),
+                    [str(t)[:24] for t in ticks],
+                    rotation=30,
+                    ha="right",
+                    fontsize=7,
+                )
             if col == 0:
                 ax.set_ylabel(f"{label} ({unit})", fontsize=9)
             if row == len(rows) - 1:
                 ax.set_xlabel(p, fontsize=8)
             ax.grid(alpha=0.3)
-    n_bad = sum(1 for s in study.runs if results.get(s.run_id, {}).get("status") not in
-                (None, "ok"))
-    fig.suptitle(f"{study.path.name}: {len(specs)} runs "
-                 f"(● all floors met, ▲ a floor missed, ○ never reached)"
-                 + (f", {n_bad} failed or invalid" if n_bad else ""), fontsize=10)
+    n_bad = sum(
+        1 for s in study.runs if results.get(s.run_id, {}).get("status") not in (None, "ok")
+    )
+    fig.suptitle(
+        f"{study.path.name}: {len(specs)} runs "
+        f"(● all floors met, ▲ a floor missed, ○ never reached)"
+        + (f", {n_bad} failed or invalid" if n_bad else ""),
+        fontsize=10,
+    )
     fig.tight_layout()
     fig.savefig(path, dpi=110)
     plt.close(fig)
@@ -233,8 +274,10 @@ def _x_values(specs, p):
     if p == "run":
         return [s.run_id for s in specs]
     vals = [_value_at(yaml.safe_load(s.scenario_yaml), p) for s in specs]
-    return [v if isinstance(v, (int, float, str)) and not isinstance(v, bool) else json.dumps(v)
-            for v in vals]
+    return [
+        v if isinstance(v, (int, float, str)) and not isinstance(v, bool) else json.dumps(v)
+        for v in vals
+    ]
 
 
 def _sort_key(x):

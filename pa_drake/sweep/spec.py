@@ -122,6 +122,7 @@ class Study:
 # --------------------------------------------------------------------------------------------
 # Dotted paths
 
+
 def parse_path(path: str) -> list[str | int]:
     """``"segments[0].pattern.size"`` (or ``"segments.0.pattern.size"``) →
     ``["segments", 0, "pattern", "size"]``."""
@@ -170,23 +171,26 @@ def set_path(data: dict, path: str, value: Any) -> None:
     tp: Any = Scenario
     node: Any = data
     for k, step in enumerate(steps):
-        where = path if k == len(steps) - 1 else ".".join(str(s) for s in steps[:k + 1])
+        where = path if k == len(steps) - 1 else ".".join(str(s) for s in steps[: k + 1])
         last = k == len(steps) - 1
         tp = _unwrap_optional(tp)
         if isinstance(step, int):
             if typing.get_origin(tp) is not list:
                 raise ValueError(f"'{path}': {where!r} indexes a field that is not a list")
             if step >= len(node):
-                raise ValueError(f"'{path}': index {step} is beyond the base scenario's list "
-                                 f"of {len(node)}")
+                raise ValueError(
+                    f"'{path}': index {step} is beyond the base scenario's list of {len(node)}"
+                )
             tp = typing.get_args(tp)[0]
         else:
             if not dataclasses.is_dataclass(tp):
                 raise ValueError(f"'{path}': {step!r} is not a field (its parent is a value)")
             hints = typing.get_type_hints(tp)
             if step not in hints:
-                raise ValueError(f"'{path}': {step!r} is not a field of {tp.__name__} "
-                                 f"(fields: {', '.join(hints)})")
+                raise ValueError(
+                    f"'{path}': {step!r} is not a field of {tp.__name__} "
+                    f"(fields: {', '.join(hints)})"
+                )
             tp = hints[step]
             inner = _unwrap_optional(tp)
             if not last and node.get(step) is None and dataclasses.is_dataclass(inner):
@@ -199,6 +203,7 @@ def set_path(data: dict, path: str, value: Any) -> None:
 
 # --------------------------------------------------------------------------------------------
 # Loading the sweep file
+
 
 def _fail(where, message):
     raise ScenarioError(f"{where}: {message}")
@@ -254,31 +259,45 @@ def _config(raw, where) -> SweepConfig:
     if not isinstance(base, str) or not base:
         _fail(where, f"base = {base!r} is invalid: must be the path of a scenario file")
     duration = raw.get("duration")
-    if duration is not None and (isinstance(duration, bool) or not isinstance(
-            duration, (int, float)) or not (math.isfinite(duration) and duration > 0)):
+    if duration is not None and (
+        isinstance(duration, bool)
+        or not isinstance(duration, (int, float))
+        or not (math.isfinite(duration) and duration > 0)
+    ):
         _fail(where, f"duration = {duration!r} is invalid: must be a number > 0 (s)")
     cases = raw.get("cases") or []
     if not isinstance(cases, list):
         _fail(where, f"cases = {cases!r} is invalid: must be a list of override mappings")
     seeds = raw.get("seeds") or []
     if not isinstance(seeds, list) or not all(
-            isinstance(s, int) and not isinstance(s, bool) and s >= 0 for s in seeds):
+        isinstance(s, int) and not isinstance(s, bool) and s >= 0 for s in seeds
+    ):
         _fail(where, f"seeds = {seeds!r} is invalid: must be a list of integers >= 0")
     if len(set(seeds)) != len(seeds):
         _fail(where, f"seeds = {seeds!r} is invalid: a seed is listed twice")
     summary = raw.get("summary", "worst")
     if summary not in SUMMARY_MODES:
-        _fail(where, f"summary = {summary!r} is invalid: must be one of "
-              + ", ".join(repr(m) for m in SUMMARY_MODES))
-    return SweepConfig(base=base, duration=None if duration is None else float(duration),
-                       grid=_grid(raw.get("grid"), f"{where}: grid"),
-                       cases=[_case(c, f"{where}: cases[{i}]") for i, c in enumerate(cases)],
-                       seeds=list(seeds), summary=summary)
+        _fail(
+            where,
+            f"summary = {summary!r} is invalid: must be one of "
+            + ", ".join(repr(m) for m in SUMMARY_MODES),
+        )
+    return SweepConfig(
+        base=base,
+        duration=None if duration is None else float(duration),
+        grid=_grid(raw.get("grid"), f"{where}: grid"),
+        cases=[_case(c, f"{where}: cases[{i}]") for i, c in enumerate(cases)],
+        seeds=list(seeds),
+        summary=summary,
+    )
 
 
 def _points(grid: dict[str, list]) -> list[dict[str, Any]]:
     keys = list(grid)
-    return [dict(zip(keys, combo)) for combo in itertools.product(*(grid[k] for k in keys))]
+    return [
+        dict(zip(keys, combo, strict=False))
+        for combo in itertools.product(*(grid[k] for k in keys))
+    ]
 
 
 def _slug(text: str) -> str:
@@ -295,8 +314,9 @@ def _plan(cfg: SweepConfig) -> list[tuple[str, str, dict[str, Any]]]:
     return plan
 
 
-def resolve_run(base_data: dict, overrides: dict[str, Any], duration: float | None,
-                seed: int | None) -> dict:
+def resolve_run(
+    base_data: dict, overrides: dict[str, Any], duration: float | None, seed: int | None
+) -> dict:
     """The plain-data scenario of one run: the base with the overrides and the seed; a
     ``duration`` given here (``--duration``) wins over the base's and the overrides'."""
     data = json.loads(json.dumps(base_data))
@@ -347,14 +367,19 @@ def load_sweep(path: str | Path, duration: float | None = None) -> Study:
     except ScenarioError as e:
         if "flow mapping" not in str(e):
             raise
-        raise ScenarioError(f"{path}: not valid YAML (a key like segments[0].x inside {{...}} "
-                            f"must be quoted, or written segments.0.x): "
-                            f"{' '.join(str(e).split())}") from None
+        raise ScenarioError(
+            f"{path}: not valid YAML (a key like segments[0].x inside {{...}} "
+            f"must be quoted, or written segments.0.x): "
+            f"{' '.join(str(e).split())}"
+        ) from None
     try:
         raw = yaml_load_data(text)
     except Exception as e:
-        hint = (" (a key like segments[0].x inside {...} must be quoted, or written "
-                "segments.0.x)" if "flow mapping" in str(e) else "")
+        hint = (
+            " (a key like segments[0].x inside {...} must be quoted, or written segments.0.x)"
+            if "flow mapping" in str(e)
+            else ""
+        )
         first = " ".join(str(e).split())
         raise ScenarioError(f"{path}: not valid YAML{hint}: {first}") from None
     cfg = _config(raw, str(path))
@@ -366,8 +391,9 @@ def load_sweep(path: str | Path, duration: float | None = None) -> Study:
     seeds: list[int | None] = list(cfg.seeds) or [None]
     if len(plan) * len(seeds) > MAX_RUNS:
         _fail(path, f"{len(plan) * len(seeds)} runs is too many: at most {MAX_RUNS}")
-    sections = [("grid", cfg.grid)] + [(f"cases[{i}]", {**c.overrides, **c.grid})
-                                       for i, c in enumerate(cfg.cases)]
+    sections = [("grid", cfg.grid)] + [
+        (f"cases[{i}]", {**c.overrides, **c.grid}) for i, c in enumerate(cfg.cases)
+    ]
     for where, keys in sections:
         for key in keys:
             try:
@@ -376,7 +402,8 @@ def load_sweep(path: str | Path, duration: float | None = None) -> Study:
                 _fail(path, f"{where}: {e}")
     runs = []
     for i, ((case, group, overrides), seed) in enumerate(itertools.product(plan, seeds)):
-        run_id = "-".join(p for p in (f"{i:04d}", _slug(case),
-                                      "" if seed is None else f"s{seed}") if p)
+        run_id = "-".join(
+            p for p in (f"{i:04d}", _slug(case), "" if seed is None else f"s{seed}") if p
+        )
         runs.append(_spec(run_id, case, group, seed, overrides, base_data, duration, path))
     return Study(path=path, config=cfg, base=base, runs=runs)
