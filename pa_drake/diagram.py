@@ -20,7 +20,7 @@ The diagram is one loop at the control period ``task.time_step``::
 
 Wiping (a table and ``task.force_controlled_axis``, paper §3.2): zero stiffness along the surface
 normal, and ``F_h, tool_position ──► NormalForceController ──F_f──► controller.force_feedforward``
-(eqs 26–27); the role allocation sees only the in-plane components of F_h (a MatrixGain selects
+(eqs. (26)–(27)); the role allocation sees only the in-plane components of F_h (a MatrixGain selects
 them, force_dim = 2) and starts with the first demonstration, while the force law's approach
 brings the sponge onto the table. With ``table.drops`` the table is a PD-held body whose desired
 height follows the drops (a surface fault). With a ``faults`` block, a ForceSensorFault between
@@ -30,7 +30,9 @@ A SafetyMonitor (pa_drake.safety) reads the arm's state, the torque command and 
 position and velocity; on a breach of the arm's limits its latched ``safety_stop`` puts the
 controller into its safe fallback.
 
-Every feedback signal is a discrete state output, so the diagram has no algebraic loop.
+Plant, controller and tank together are the closed loop ṡ = H(s, F_h) of eq. (22), with the
+state s = (ṽ, x̃, p_t) and H of eq. (23). Every feedback signal is a discrete state output, so the
+diagram has no algebraic loop.
 """
 
 import dataclasses
@@ -59,7 +61,7 @@ from pa_drake.robot.sensor_faults import ForceSensorFault
 from pa_drake.safety import SafetyLimits, SafetyMonitor, report_signals
 from pa_drake.scenario import Scenario
 
-#: Cut-off of the low-pass filter on the differentiated tool velocity (the p̈ of eq 18) [Hz].
+#: Cut-off of the low-pass filter on the differentiated tool velocity (the p̈ of eq. (18)) [Hz].
 ACCELERATION_FILTER_HZ = 30.0
 #: Period of the signal loggers [s].
 LOG_PERIOD = 0.005
@@ -221,7 +223,7 @@ def build_simulation(
         )
         role_force = sensed_force
     else:
-        # Only the in-plane components of F_h count for eq (4) (§3.2); κ starts with the
+        # Only the in-plane components of F_h count for eq. (4) (§3.2); κ starts with the
         # person's first demonstration, after the approach.
         role = builder.AddNamedSystem(
             "role_allocation",
@@ -395,13 +397,13 @@ def _check_approach(scenario: Scenario, normal, p_home) -> None:
 
 
 def _add_force_control(builder, scenario: Scenario, world, controller, sensed_force, log) -> dict:
-    """The normal-force law (eqs 26–27), its logs, the contact ground truth and the table's
+    """The normal-force law (eqs. (26)–(27)), its logs, the contact ground truth and the table's
     motion (surface faults)."""
     task = scenario.task
     dt = task.time_step
     plant = world.plant
     # The normal axis has no stiffness; the impedance damps such an axis with d_p,min only. The
-    # force law tops it up to the paper's constant d_p (D_d = d_p I in eq 19).
+    # force law tops it up to the paper's constant d_p (D_d = d_p I in eq. (19)).
     imp = task.impedance
     normal_damping = max(0.0, imp.d_p - getattr(imp, "d_p_min", imp.d_p))
     force = builder.AddNamedSystem(

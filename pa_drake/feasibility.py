@@ -4,7 +4,7 @@
 a scenario that validates field by field but cannot run safely on the arm. Every figure is
 measured on the MultibodyPlant at the scenario's home pose:
 
-* **Reach.** The tool's orientation is held (eq 20), so the wrist centre (link_6's origin) is the
+* **Reach.** The tool's orientation is held (eq. (20)), so the wrist centre (link_6's origin) is the
   tool tip plus the constant offset it has at the home pose. Every point of every segment's
   intended curve (held axes at their home value) must put the wrist centre at a distance d from
   the shoulder (link_2's origin) with d_min ≤ d ≤ d_max, where, with the upper arm a = |A2A4|
@@ -18,7 +18,8 @@ measured on the MultibodyPlant at the scenario's home pose:
   segment's curve must be ≥ ``TABLE_CLEARANCE`` above the table (a table above the tool would
   start the arm inside it); with force control (wiping), the approach must reach the table from
   the home pose: 0 < gap ≤ travel_limit − travel_fade − 2 mm.
-* **Stability of the sampled loop**, eqs (19)–(21) linearised at the home pose at rest, with the
+* **Stability of the sampled loop**: the closed loop ṡ = H(s, F_h) of eq. (22), with H of
+  eq. (23) (the arm under eqs. (19)–(21)), linearised at the home pose at rest, with the
   springs at their largest (each translational axis at ``max_stiffness`` plus the person's k_h at
   the handle, the rotation at k_rot/2 per radian) and the damping at its largest (d_p, d_r,
   d_roll, D_n, and the person's d_h). The plant steps semi-implicitly, with the torque computed

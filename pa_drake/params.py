@@ -177,11 +177,11 @@ def check_vector(name: str, value, size: int) -> np.ndarray:
 
 @dataclasses.dataclass
 class OscillatorParams(Params):
-    """Adaptive frequency oscillators with Fourier series, eqs (1), (5)–(10)."""
+    """Adaptive frequency oscillators with Fourier series, eqs. (1), (5)–(10)."""
 
-    coupling: float = param(50.0, "a", "1/(m·s)", "coupling constant of eqs (5)-(6)", gt=0)
+    coupling: float = param(50.0, "a", "1/(m·s)", "coupling constant of eqs. (5)–(6)", gt=0)
     learning_rate: float = param(
-        1.0, "η", "1/s", "Fourier amplitude learning constant, eqs (9)-(10)", gt=0
+        1.0, "η", "1/s", "Fourier amplitude learning constant, eqs. (9)–(10)", gt=0
     )
     offset_learning_rate: float = param(
         0.3,
@@ -189,7 +189,7 @@ class OscillatorParams(Params):
         "1/s",
         "learning constant of the DC terms α_{i,0} (eq. (9) with c = 0) if "
         "offset_estimator = 'dc_law'",
-        source="chosen: eq (9) uses η for every c; a DC rate well below the task frequencies "
+        source="chosen: eq. (9) uses η for every c; a DC rate well below the task frequencies "
         "keeps the offset from absorbing the oscillation (measured: re-locking 2.4→1.8 rad/s "
         "took 14 s with η₀ = η = 1, 6 s with η₀ = 0.3)",
         gt=0,
@@ -198,9 +198,9 @@ class OscillatorParams(Params):
         "paper",
         "-",
         "-",
-        "form of the coupling in eqs (5), (6), (9), (10): 'paper' uses a e_i sin φ_i and η as "
-        "printed; 'normalized' uses ν ω_i r_i sin φ_i in eq (5), ν_ω ω_i² r_i sin φ_i in eq (6) "
-        "and η_n ω_i in eqs (9)-(10), with r_i = e_i/Â_i clipped to [-1, 1] and Â_i the "
+        "form of the coupling in eqs. (5), (6), (9), (10): 'paper' uses a e_i sin φ_i and η as "
+        "printed; 'normalized' uses ν ω_i r_i sin φ_i in eq. (5), ν_ω ω_i² r_i sin φ_i in eq. (6) "
+        "and η_n ω_i in eqs. (9)–(10), with r_i = e_i/Â_i clipped to [-1, 1] and Â_i the "
         "half-range (max − min)/2 of p_i over the last k_c periods",
         source="chosen by measurement: a e is in metres, so a·A ranges 1.5-6 rad/s "
         "over 3-12 cm tasks against ω of 0.8-3.5 rad/s; open loop (M = 1, midrange, ω(0) = 2) "
@@ -225,7 +225,7 @@ class OscillatorParams(Params):
         0.5,
         "ν_ω",
         "-",
-        "frequency adaptation of the normalized form, eq (6): "
+        "frequency adaptation of the normalized form, eq. (6): "
         "ω̇_i = −(1 − κ) ν_ω ω_i² r_i sin φ_i, per radian of phase and unit relative error",
         source="chosen: averaged over a period the phase error obeys ψ'' + (ν/2) ψ' + (ν_ω/2) ψ "
         "= 0 per radian of phase; ν_ω = ν/2 gives damping ratio 0.5 (the paper's a = 50 on a 5 "
@@ -256,11 +256,11 @@ class OscillatorParams(Params):
         "how the DC terms α_{i,0} are found: 'midrange' follows (max + min)/2 of p_i over the last "
         "k_c periods 2π/ω_i, 'mean' the mean of p_i with triangular weights over the last two "
         "periods, both through a filter "
-        "of time constant τ_c gated by 1 - κ; 'dc_law' learns them by eq (9) with c = 0 and rate "
+        "of time constant τ_c gated by 1 - κ; 'dc_law' learns them by eq. (9) with c = 0 and rate "
         "η₀",
         source="chosen by measurement (see README): neither 'midrange' nor 'mean' depends on the "
         "phase, so a task shown elsewhere cannot stall the phase through a lagging DC term; the "
-        "mean (triangular weights over two periods) is α_{i,0} of eq (8) also for an asymmetric "
+        "mean (triangular weights over two periods) is α_{i,0} of eq. (8) also for an asymmetric "
         "curve (24 %/20 % 2nd/3rd harmonics: midrange 9.2 mm off the mean), but it needs two "
         "periods where the midrange needs k_c, and open loop (normalized form) a 5 cm circle at "
         "2.4 rad/s took 23 s instead of 8.7 s to stay within 3 %",
@@ -287,9 +287,9 @@ class OscillatorParams(Params):
         "none",
         "-",
         "-",
-        "what eq (1) takes the minimum of: 'none' Ω = min ω_i as printed; 'period' Ω = min ω̄_i, "
+        "what eq. (1) takes the minimum of: 'none' Ω = min ω_i as printed; 'period' Ω = min ω̄_i, "
         "ω̄_i the mean of ω_i over its last period 2π/ω_i",
-        source="eq (1) as printed by default; 'period' (with coupling_form = 'normalized'): with "
+        source="eq. (1) as printed by default; 'period' (with coupling_form = 'normalized'): with "
         "M = 1 the harmonics of a shape stay in e_i and swing ω_i within each period about its "
         "mean, which a moving mean over one period removes (open loop, a closed curve with "
         "24 %/20 % 2nd/3rd harmonics: Ω within -3.0..0 % against -13..+4 % without), but Ω then "
@@ -297,7 +297,7 @@ class OscillatorParams(Params):
         "sims/free_space.yaml)",
         choices=("none", "period"),
     )
-    num_harmonics: int = param(1, "M", "-", "number of Fourier components in eq (8)", ge=1, le=10)
+    num_harmonics: int = param(1, "M", "-", "number of Fourier components in eq. (8)", ge=1, le=10)
     initial_frequency: float = param(
         2.0,
         "ω(0)",
@@ -310,8 +310,8 @@ class OscillatorParams(Params):
         0.5,
         "ω_min",
         "rad/s",
-        "lower clamp of each ω before Ω = min ω_i (eq 1)",
-        source="chosen (docs/design.md §2): keeps p̈/Ω² in eq (18) bounded after a shove",
+        "lower clamp of each ω before Ω = min ω_i (eq. (1))",
+        source="chosen (docs/design.md §2): keeps p̈/Ω² in eq. (18) bounded after a shove",
         gt=0,
     )
     max_frequency: float = param(
@@ -326,7 +326,7 @@ class OscillatorParams(Params):
         "coupling",
         "-",
         "-",
-        "where (1 - κ) gates the phase: 'literal' eq (5) gates the whole phase rate, "
+        "where (1 - κ) gates the phase: 'literal' eq. (5) gates the whole phase rate, "
         "'coupling' gates only the coupling term (docs/design.md §2)",
         source="chosen by measurement (see README)",
         choices=("coupling", "literal"),
@@ -353,13 +353,13 @@ class OscillatorParams(Params):
 
 @dataclasses.dataclass
 class DmpParams(Params):
-    """Periodic DMP on a common phase, learned by RLS, eqs (11)–(18)."""
+    """Periodic DMP on a common phase, learned by RLS, eqs. (11)–(18)."""
 
     num_basis: int = param(
         60,
         "N",
         "-",
-        "number of von Mises basis functions, eq (14)",
+        "number of von Mises basis functions, eq. (14)",
         source="chosen (Table 1: 30): the paper notes more basis functions resolve the common-"
         "clock approximation; with online RLS, narrower kernels also shorten the causal lag of "
         "each weight (measured on an 8 cm circle at 1.8 rad/s, λ = 0.9995: 4.0 mm RMS with 30, "
@@ -371,17 +371,17 @@ class DmpParams(Params):
         2.5,
         "h/N",
         "-",
-        "basis width h = (h/N)·N of eq (14)",
+        "basis width h = (h/N)·N of eq. (14)",
         source="chosen: h = 2.5 N, the usual choice for periodic DMPs (docs/design.md §3)",
         gt=0,
     )
-    alpha_y: float = param(20.0, "a_y", "-", "transformation-system gain, eqs (12), (18)", gt=0)
-    beta_y: float = param(5.0, "β_y", "-", "transformation-system gain, eqs (12), (18)", gt=0)
+    alpha_y: float = param(20.0, "a_y", "-", "transformation-system gain, eqs. (12), (18)", gt=0)
+    beta_y: float = param(5.0, "β_y", "-", "transformation-system gain, eqs. (12), (18)", gt=0)
     forgetting: float = param(
         0.9995,
         "λ",
         "-",
-        "RLS forgetting factor per reference period, eq (16), if forgetting_basis = 'sample'",
+        "RLS forgetting factor per reference period, eq. (16), if forgetting_basis = 'sample'",
         source="chosen (Table 1: 0.999): at 1 kHz, 0.999 forgets 97 % of a kernel's data between "
         "two passes of a 1.8 rad/s task, so each weight is re-learned from the leading half of "
         "its kernel and the DMP lags the demonstration (measured 45 ms, 6.4 mm RMS on an 8 cm "
@@ -402,7 +402,7 @@ class DmpParams(Params):
         "sample",
         "-",
         "-",
-        "what λ refers to in eq (16): 'sample' applies forgetting per sample of forgetting_period "
+        "what λ refers to in eq. (16): 'sample' applies forgetting per sample of forgetting_period "
         "s (the paper's per-sample λ); 'phase' applies forgetting_per_period per period 2π of "
         "the phase Φ, λ_dt = λ_Φ^(Ω dt / 2π)",
         source="chosen by measurement: 'sample' by default; a per-sample λ is a memory in "
@@ -419,7 +419,7 @@ class DmpParams(Params):
         0.27,
         "λ_Φ",
         "-",
-        "RLS forgetting factor per period of the phase Φ, eq (16), if forgetting_basis = 'phase'",
+        "RLS forgetting factor per period of the phase Φ, eq. (16), if forgetting_basis = 'phase'",
         source="chosen: the factor per period that λ = 0.9995 per ms gives at the paper's first "
         "task (2.4 rad/s), so that task keeps its memory (0.76 periods); open loop the DMP lags "
         "a demonstration by 1.3-1.6 % of its size with 0.5, 3.3-3.5 % with 0.2 and 4.3-5.2 % "
@@ -431,15 +431,15 @@ class DmpParams(Params):
         1.0,
         "P(0)",
         "-",
-        "initial RLS inverse covariance of every kernel, eq (16)",
+        "initial RLS inverse covariance of every kernel, eq. (16)",
         source="chosen (docs/design.md §3)",
         gt=0,
     )
-    amplitude: float = param(1.0, "r", "-", "amplitude control parameter of eq (12)", gt=0)
+    amplitude: float = param(1.0, "r", "-", "amplitude control parameter of eq. (12)", gt=0)
 
     @property
     def basis_width(self) -> float:
-        """h of eq (14)."""
+        """h of eq. (14)."""
         return self.basis_width_per_basis * self.num_basis
 
     def _validate_relations(self, owner):
@@ -452,14 +452,14 @@ class DmpParams(Params):
 
 @dataclasses.dataclass
 class RoleAllocationParams(Params):
-    """Automation level κ and variable stiffness, eqs (2)–(4)."""
+    """Automation level κ and variable stiffness, eqs. (2)–(4)."""
 
-    k_max: float = param(2500.0, "k_max", "N/m", "maximum translational stiffness, eq (2)", gt=0)
-    f_r: float = param(1.0, "f_r", "s", "scaling term of the rate, eq (4)", gt=0)
-    f_min: float = param(0.01, "f_min", "1/s", "rate at κ = 0, eq (4)", gt=0)
-    lambda_1: float = param(0.02, "λ₁", "m", "tracking-error scale of eq (4)", gt=0)
-    lambda_2: float = param(10.0, "λ₂", "N", "operator-force scale of eq (4)", gt=0)
-    initial_level: float = param(0.0, "κ(0)", "-", "initial automation level, eq (3)", ge=0, le=1)
+    k_max: float = param(2500.0, "k_max", "N/m", "maximum translational stiffness, eq. (2)", gt=0)
+    f_r: float = param(1.0, "f_r", "s", "scaling term of the rate, eq. (4)", gt=0)
+    f_min: float = param(0.01, "f_min", "1/s", "rate at κ = 0, eq. (4)", gt=0)
+    lambda_1: float = param(0.02, "λ₁", "m", "tracking-error scale of eq. (4)", gt=0)
+    lambda_2: float = param(10.0, "λ₂", "N", "operator-force scale of eq. (4)", gt=0)
+    initial_level: float = param(0.0, "κ(0)", "-", "initial automation level, eq. (3)", ge=0, le=1)
     force_hold_time: float = param(
         0.05,
         "-",
@@ -492,7 +492,7 @@ class RoleAllocationParams(Params):
 
 @dataclasses.dataclass
 class TankParams(Params):
-    """Energy tank of eqs (20)–(21) with the gates of docs/design.md §1."""
+    """Energy tank of eqs. (20)–(21) with the gates of docs/design.md §1."""
 
     capacity: float = param(10.0, "p̄_t", "J", "upper limit of the tank energy", gt=0)
     initial_energy: float = param(
@@ -535,19 +535,19 @@ class TankParams(Params):
 
 @dataclasses.dataclass
 class ForceControlParams(Params):
-    """PI normal-force law with feed-forward, eqs (26)–(27), and its safeguards
+    """PI normal-force law with feed-forward, eqs. (26)–(27), and its safeguards
     (:mod:`pa_drake.control.force`)."""
 
     set_point: float = param(
         10.0,
         "f_sp",
         "N",
-        "desired normal contact force, eq (27)",
+        "desired normal contact force, eq. (27)",
         source="paper §3.2; upper bound: < max_force, the feed-forward's saturation",
         ge=0,
     )
-    k_p: float = param(1.0, "k_P", "-", "proportional gain of eq (27)", source="paper §3.2", ge=0)
-    k_i: float = param(1.0, "k_I", "1/s", "integral gain of eq (27)", source="paper §3.2", ge=0)
+    k_p: float = param(1.0, "k_P", "-", "proportional gain of eq. (27)", source="paper §3.2", ge=0)
+    k_i: float = param(1.0, "k_I", "1/s", "integral gain of eq. (27)", source="paper §3.2", ge=0)
     integral_limit: float = param(
         10.0,
         "-",
@@ -650,7 +650,7 @@ class ImpedanceParams(Params):
         100.0,
         "k_rot",
         "N·m/rad",
-        "rotational stiffness on the quaternion error ε_e, eq (20) "
+        "rotational stiffness on the quaternion error ε_e, eq. (20) "
         "(torque −k_rot ε_e; k_rot/2 per radian for small angles)",
         source="paper §3; upper "
         "bound: the sampled loop (S1) at the home pose stable (pa_drake.feasibility), k_rot ≤ "
@@ -661,7 +661,7 @@ class ImpedanceParams(Params):
         100.0,
         "d_p",
         "N·s/m",
-        "translational damping on the error velocity, eqs (19), (21)",
+        "translational damping on the error velocity, eqs. (19), (21)",
         source="chosen: ζ = 0.53/0.53/0.34 at k_max with Λ at HOME_Q; the coupled damping "
         "rate stays ≤ 0.5/dt; upper bound: the sampled loop (S1) at the home pose stable "
         "(pa_drake.feasibility), d_p ≤ 558 with the other defaults",
@@ -675,7 +675,7 @@ class ImpedanceParams(Params):
         "with d = d_p,min + (d_p − d_p,min)·√(K/k_d), K its total stiffness",
         source="chosen: a constant d_p on ṗ − ṗ_d lets a DMP still learning drag a freely guided "
         "arm (measured: 0.45 m/s of ṗ_d after an intervention gave 60 N against the person); "
-        "the √K law keeps the damping ratio of eq (19) at stiff axes",
+        "the √K law keeps the damping ratio of eq. (19) at stiff axes",
         gt=0,
     )
     damping_reference_stiffness: float = param(

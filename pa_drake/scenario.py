@@ -17,7 +17,7 @@ Schema (all units SI: s, m, N, rad/s, J)::
       role_allocation: {...}        # RoleAllocationParams overrides
       tank: {...}                   # TankParams overrides
       impedance: {...}              # ImpedanceParams overrides
-      force_controlled_axis: z      # wiping: pressed on the table by eqs (26)-(27); "" = none
+      force_controlled_axis: z      # wiping: pressed on the table by eqs. (26)–(27); "" = none
       force_control: {...}          # ForceControlParams overrides
     table: {height: 0.19, normal: [0, 0, 1], drops: [{start: 30, depth: 0.02, duration: 3}]}
     faults:                         # optional sensor faults on the estimated F_h
@@ -421,7 +421,7 @@ class TaskConfig:
     tank: TankParams = dataclasses.field(default_factory=TankParams)
     impedance: ImpedanceParams = dataclasses.field(default_factory=ImpedanceParams)
     force_control: ForceControlParams = dataclasses.field(default_factory=ForceControlParams)
-    #: Axis pressed on the table by the force law of eqs (26)-(27) ("z" for wiping), "" for none.
+    #: Axis pressed on the table by the force law of eqs. (26)–(27) ("z" for wiping), "" for none.
     force_controlled_axis: str = ""
 
     def learned_axis_indices(self) -> list[int]:
@@ -454,7 +454,7 @@ MAX_DURATION = 1800.0
 MAX_SEGMENTS = 100
 #: Largest scenario file [bytes]: a hundred segments take ≈ 30 kB; 1 MB is far beyond any.
 MAX_FILE_BYTES = 1_000_000
-#: Bound on the oscillators' Fourier learning step η·dt·(M + 1) (eqs 9-10 by explicit Euler):
+#: Bound on the oscillators' Fourier learning step η·dt·(M + 1) (eqs. (9)–(10) by explicit Euler):
 #: the estimate p̂ moves by η dt (Σ_c cos² cφ + Σ_c sin² cφ) e ≤ η dt (M + 1) e per step, so at
 #: 1 the error e shrinks without overshoot and at 2 it diverges (η = 1e4 gave NaN).
 MAX_LEARNING_STEP = 1.0

@@ -1,10 +1,10 @@
-"""Normal-force control for wiping: the PI law with feed-forward of the paper's eqs (26)–(27).
+"""Normal-force control for wiping: the PI law with feed-forward of the paper's eqs. (26)–(27).
 
-Hybrid impedance/force control (paper §3.2): the Cartesian impedance (19) has zero stiffness along
-the surface normal n, and the feed-forward F_f enters the left side of (19):
+Hybrid impedance/force control (paper §3.2): the Cartesian impedance of eq. (19) has zero stiffness
+along the surface normal n, and the feed-forward F_f enters the left side of eq. (19):
 
-    F_f = F n                                                                            (26)
-    F   = f_sp + k_P (f_sp − f_n) + k_I ∫ (f_sp − f_n) dt                              (27)
+    F_f = F n                                                                        eq. (26)
+    F   = f_sp + k_P (f_sp − f_n) + k_I ∫ (f_sp − f_n) dt                          eq. (27)
 
 * n: the surface's outward unit normal (+z for a horizontal table), world frame.
 * f_n = n · F_h [N]: the normal reaction in the robot's force estimate F_h
@@ -14,13 +14,13 @@ the surface normal n, and the feed-forward F_f enters the left side of (19):
   applies −F_f at the tool tip, so F > 0 presses the tool into the surface with F newtons.
 * f_sp [N] the set-point (10 N), k_P = 1 [-], k_I = 1 [1/s] (paper §3.2).
 
-The normal axis keeps the damping of (19): in the paper D_d = d_p I is constant, so with K = 0
+The normal axis keeps the damping of eq. (19): in the paper D_d = d_p I is constant, so with K = 0
 along n the arm is still damped there with d_p. The project's impedance controller damps an
 axis without stiffness only with d_p,min (it scales the damping with the axis's stiffness, for
 free guidance), so this system adds ``normal_damping`` on the normal velocity v_n = n · ṗ:
 F_f = (F + d_n v_n) n, i.e. −d_n v_n n at the tool (the diagram sets d_n = d_p − d_p,min, making
 the total the paper's d_p). Damping only dissipates: the tank-based passivity argument of
-(24)–(25) is unchanged.
+eqs. (24)–(25) is unchanged.
 
 Sign of the error. The paper prints the error as (F_h^Z − f_sp). Read with F_h^Z = f_n, that
 law is a positive feedback: with k_P = 1 the net normal force on the arm is
@@ -122,7 +122,7 @@ def pi_force_step(
     leak_rate: float,
     max_force: float,
 ) -> tuple[float, float]:
-    """One tick of eq (27) with anti-windup; returns (F [N], new integral [N·s]).
+    """One tick of eq. (27) with anti-windup; returns (F [N], new integral [N·s]).
 
     In contact: I ← clip(I + dt (f_sp − f_n), ±integral_limit); out of contact:
     I ← I / (1 + leak_rate dt). F = f_sp + k_P (f_sp − f_n) + k_I I, saturated to ±max_force;
@@ -168,7 +168,7 @@ def travel_guard(
 
 
 class NormalForceController(LeafSystem):
-    """The PI normal-force law with feed-forward (eqs 26–27) and its safeguards.
+    """The PI normal-force law with feed-forward (eqs. (26)–(27)) and its safeguards.
 
     See the module docstring for the law, the sign convention, the safeguards and the ports.
     State groups (discrete, in the Context): ``integral`` (1), ``reference`` (1: n · p at the

@@ -1,7 +1,7 @@
-"""Variable-stiffness Cartesian impedance with an energy tank, paper §2.5 (eqs 19–25).
+"""Variable-stiffness Cartesian impedance with an energy tank, paper §2.5 (eqs. (19)–(25)).
 
 :class:`TankImpedanceController` realises, on the 7-DoF arm with gravity compensation, the
-Cartesian impedance (19) without inertia reshaping (desired inertia = the arm's Λ_x):
+Cartesian impedance of eq. (19) without inertia reshaping (desired inertia = the arm's Λ_x):
 
     τ = g(q) + Jᵀ [Λ ẍ_d − D_d ṽ − K_d x̃ − F_f] + τ_null,        τ saturated to the joint limits
 
@@ -9,27 +9,28 @@ Cartesian impedance (19) without inertia reshaping (desired inertia = the arm's 
   Λ = (J M⁻¹ Jᵀ)⁻¹; ṽ = J q̇ − [0; ṗ_d]; x̃ = [ε_e; p − p_d] with ε_e the vector part of
   Q ⊗ Q_d⁻¹ (sign chosen so that its scalar part is ≥ 0); ẍ_d = [0; p̈_d] (constant orientation,
   ω_d = 0, as in the paper).
-* K_d (eq 20): translation β_r K_v + K_f, with K_v = diag(variable_stiffness) routed through the
+* K_d (eq. (20)): translation β_r K_v + K_f, with K_v = diag(variable_stiffness) routed through the
   energy tank and K_f = diag(fixed_stiffness) an ordinary, conservative spring (e.g. Z held at
   k_max in the planar task); rotation k_rot on ε_e (torque −k_rot ε_e, i.e. k_rot/2 per radian
-  for small angles, with potential 2 k_rot (1 − |η̃|) = k_rot |Q − Q_d|² of eq 24).
+  for small angles, with potential 2 k_rot (1 − |η̃|) = k_rot |Q − Q_d|² of eq. (24)).
 * Engagement of the reference. Per translational axis s_i = √(K_i/k_d) ∈ [0, 1] (K_i = K_v,i +
   K_f,i, capped at k_d): the axis is damped with d_i = d_p,min + (d_p − d_p,min) s_i and driven
   along s_i ṗ_d, s_i p̈_d. A stiff axis (κ = 1) gets exactly the paper's law; an axis the person
   guides with zero stiffness (κ = 0) is "passively guided" as the paper's §2.1 says — gravity
   compensation and light damping — instead of being pushed along the velocity and acceleration
   of a DMP that is still learning (with the full reference, the arm followed the DMP's p̈_d, the
-  DMP learned the arm's acceleration back from eq 18, and a 1-2 Hz ripple sustained itself:
+  DMP learned the arm's acceleration back from eq. (18), and a 1-2 Hz ripple sustained itself:
   20-50 N against the person for 30 s after an intervention). Positive time-varying damping keeps
-  (25) with d_p/2 replaced by d_i/2, and the tank is charged with half the work the applied
+  eq. (25) with d_p/2 replaced by d_i/2, and the tank is charged with half the work the applied
   damping force actually took out (eq. (21); see "Energy tank" below). On rotation, d_r about
   the two axes normal to
   the tool axis and d_roll about it. The paper's D_d has one d_r; a single value cannot suit
   both the tilt inertia (≈ 0.13–0.21 kg·m² at the tool tip) and the roll inertia of joint 7
-  and the tool (5.5e-4 kg·m²) at a 1 ms period. D_d stays positive definite, so (25) holds with
+  and the tool (5.5e-4 kg·m²) at a 1 ms period. D_d stays positive definite, so eq. (25) holds with
   D_x = diag(d_p/2 I, D_r).
-* F_f (eqs 26–27): the ``force_feedforward`` input enters the left side of (19): the controller
-  applies −F_f at the tool tip; F_f = [0, 0, f] with f > 0 presses the tool down with f newtons.
+* F_f (eqs. (26)–(27)): the ``force_feedforward`` input enters the left side of eq. (19): the
+  controller applies −F_f at the tool tip; F_f = [0, 0, f] with f > 0 presses the tool down with f
+  newtons.
 * τ_null = −N D_n Nᵀ q̇ (+ N K_n (q_0 − q) if a posture spring is configured, off by default: it
   is not passive without a tank), N = I − Jᵀ J#ᵀ, J# = M⁻¹ Jᵀ Λ: dynamically consistent, so it
   produces no task acceleration, and q̇ᵀ τ_null = −|Nᵀ q̇|²_{D_n} ≤ 0 (passive null space).
@@ -44,13 +45,13 @@ Cartesian impedance (19) without inertia reshaping (desired inertia = the arm's 
   The null-space torque −S q̇ is passive for any N (S is positive semi-definite); a slightly old
   N only lets a little of that damping act on the task as well.
 
-Energy tank (eq 21, gates of :mod:`pa_drake.control.tank`): once per tick p_t pays the work that
+Energy tank (eq. (21), gates of :mod:`pa_drake.control.tank`): once per tick p_t pays the work that
 the variable spring β_r K_v p̃ applied over the last period actually did on the arm, F_s · Δp with
 Δp the measured tool displacement over that period, and receives half the work the damping force
 took out, F_d · Δp (realised-work booking, :func:`~pa_drake.control.tank.tank_step_work`: the
 force computed at tick k − 2 is the one that acted between the measurements k − 1 and k, so the
 two last applied forces are kept in the state); β_r scales K_v.  Booking the sampled power
-v = −p̃ᵀ K_v dp̃/dt instead (eq 21 evaluated at the measurement) left a discrete-time energy
+v = −p̃ᵀ K_v dp̃/dt instead (eq. (21) evaluated at the measurement) left a discrete-time energy
 source in the tank's low band (docs/robustness.md).
 
 Timing. The controller is discrete with period ``time_step`` (1 ms by default, the LWR's 1 kHz
@@ -72,7 +73,7 @@ the arm's limits, :mod:`pa_drake.safety`) selects the same fallback. With
 is reset.
 
 External force estimate. With ``estimate_external_force=True`` (as in the diagram) the tick
-also runs the estimate of :mod:`pa_drake.robot.force_estimate` (eqs 1–2 there): it evaluates
+also runs the estimate of :mod:`pa_drake.robot.force_estimate` ((E1)–(E2) there): it evaluates
 M and C v at the state it has just set in its scratch context, keeps them with the Jacobian,
 the gravity torque, v and the torque commanded over the period in one state group (the
 *sample*), and at the next tick forms F_h from that sample and the new velocity. The
@@ -131,9 +132,9 @@ class TankImpedanceController(LeafSystem):
         desired_position (3): p_d in world, m.
         desired_velocity (3): ṗ_d, m/s.
         desired_acceleration (3): p̈_d, m/s².
-        variable_stiffness (3): diagonal of K_v, N/m, routed through the tank (β_r, eq 20);
+        variable_stiffness (3): diagonal of K_v, N/m, routed through the tank (β_r, eq. (20));
             negative entries are treated as 0, entries above ``max_stiffness`` are clamped.
-        force_feedforward (3): F_f of eqs (26)–(27), N; zero if not connected.
+        force_feedforward (3): F_f of eqs. (26)–(27), N; zero if not connected.
         safety_stop (1): nonzero requests the safe fallback (a safety monitor's latched stop,
             :mod:`pa_drake.safety`); never stops if not connected.
 
@@ -181,7 +182,7 @@ class TankImpedanceController(LeafSystem):
                 plant's actuator effort limits.
             posture: q_0 of the optional null-space posture spring (default HOME_Q).
             estimate_external_force: also estimate F_h from the joint torques
-                (:mod:`pa_drake.robot.force_estimate`, eqs 1–2 there) and give it on the
+                (:mod:`pa_drake.robot.force_estimate`, (E1)–(E2) there) and give it on the
                 ``external_force`` and ``external_joint_torque`` outputs: the same estimate as
                 an :class:`~pa_drake.robot.force_estimate.ExternalForceEstimator` fed with this
                 controller's ``robot_state`` and ``joint_torque``, bit for bit, but reusing the
@@ -317,9 +318,9 @@ class TankImpedanceController(LeafSystem):
         memory[_M_BETA] = 1.0
         memory[_M_DAMPING : _M_DAMPING + 3] = self._d_p
         self._g_mem = self.DeclareDiscreteState(BasicVector(memory))
-        # Dynamics refreshed every `dynamics_update_ticks`: S = D_n N Nᵀ (49), Λ[:, 3:], the
-        # columns of Λ that multiply [0; p̈_d] (18), the gravity torque g(q) (7; the fallback
-        # holds it when the state itself is not finite), and N (49) if the posture spring is on.
+        # Dynamics refreshed every `dynamics_update_ticks`: S = D_n N Nᵀ (7×7), Λ[:, 3:], the
+        # columns of Λ that multiply [0; p̈_d] (6×3), the gravity torque g(q) (7-vector; the fallback
+        # holds it when the state itself is not finite), and N (7×7) if the posture spring is on.
         self._g_cache = self.DeclareDiscreteState(_CACHE_SIZE + (49 if self._k_null > 0.0 else 0))
 
         self.DeclareStateOutputPort("joint_torque", self._g_tau)
@@ -530,7 +531,7 @@ class TankImpedanceController(LeafSystem):
         sz = math.sqrt(min(1.0, (kvz + kfz) / k_d))
         d_min, d_span = self._d_p_min, self._d_p - self._d_p_min
         dpx, dpy, dpz = d_min + d_span * sx, d_min + d_span * sy, d_min + d_span * sz
-        # Translational error, tank power and the tank step (eqs 20-21).
+        # Translational error, tank power and the tank step (eqs. (20)–(21)).
         ex, ey, ez = px - pdx, py - pdy, pz - pdz
         ux, uy, uz = vx - sx * vdx, vy - sy * vdy, vz - sz * vdz
         energy = mem[_M_ENERGY]

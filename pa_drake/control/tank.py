@@ -8,13 +8,14 @@ Notation (scalars, SI units):
   spring absorbs energy, which the tank stores;
 * d_p |dp̃/dt|², the power dissipated by the translational damping (W).
 
-The tank evolves as (eq 21 with the signed power of docs/design.md §1)
+The tank evolves as (eq. (21) with the signed power of docs/design.md §1)
 
     dp_t/dt = ½ μ(p_t) d_p |dp̃/dt|² − β(p_t, v) v
 
-and the variable stiffness applied to the robot is β_r(p_t, v) K_v (eq 20). With the storage
-function (24) this gives V̇ = −ṽᵀ D_d ṽ + ½ d_p μ |dp̃/dt|² + (β_r − β) v + F_hᵀ ṽ, so passivity,
-inequality (25), holds whenever 0 ≤ μ ≤ 1 and (β_r − β) v ≤ 0. The gates chosen here:
+and the variable stiffness applied to the robot is β_r(p_t, v) K_v (eq. (20)). With the storage
+function of eq. (24) this gives V̇ = −ṽᵀ D_d ṽ + ½ d_p μ |dp̃/dt|² + (β_r − β) v + F_hᵀ ṽ, so
+passivity, the inequality of eq. (25), holds whenever 0 ≤ μ ≤ 1 and (β_r − β) v ≤ 0. The gates
+chosen here:
 
     rise(x; lo, hi) = 0 below lo, 1 above hi, ½ − ½ cos(π (x − lo)/(hi − lo)) between
     fall(x; lo, hi) = 1 − rise(x; lo, hi)
@@ -41,7 +42,7 @@ there the spring is also softened while it absorbs energy; above that band β_r 
 
 Discrete time: realised work (:func:`tank_step_work`).  The controller's force acts one
 tick after the measurement it was computed from, held over a period, so the sampled power of the
-measurement is not the power of the force that acts.  Booking the tank with it (eq 21 by
+measurement is not the power of the force that acts.  Booking the tank with it (eq. (21) by
 explicit Euler, the first version of this controller) leaves a
 discrete-time energy source exactly where the tank must hold: inside the low band, β_r depends on
 p_t, which the same spring power drives, and the delay term contains τ·rise'·β·(K_v p̃·u)² ≥ 0, a
@@ -52,21 +53,24 @@ did over the last period, F · Δp with Δp the measured tool displacement: the 
 spring work that reached the arm (stores it, gated by fall(p_t; p̄_t − δ_p, p̄_t), when the spring
 absorbed energy) and receives half the realised damping dissipation, gated by μ.  Summed over the
 run, the change of p_t plus the spring work on the arm is then ≤ ½ of the dissipation, with no
-sampling term, which is (25) in discrete time.  Bounds: an overdraft (more spring work in one
+sampling term, which is eq. (25) in discrete time.  Bounds: an overdraft (more spring work in one
 period than the tank held, possible only within a tick of the floor) empties the tank and sets
 β_r = 0 for that tick; an excess above p̄_t is discarded (dissipated, which is passive).
 
-These are plain functions of Python floats: on 3-vectors and scalars they are several times
-faster than numpy, and the controller calls them at 1 kHz.
+The functions are compiled kernels (:func:`pa_drake.jit.kernel`) on floats; the controller
+calls :func:`tank_step_work` once per tick.
 """
 
 import math
+from typing import NamedTuple
 
+from pa_drake.jit import kernel
 from pa_drake.params import TankParams
 
 __all__ = ["TankConstants", "fall", "rise", "tank_constants", "tank_step_work"]
 
 
+@kernel
 def rise(x: float, lo: float, hi: float) -> float:
     """Smooth step: 0 for x ≤ lo, 1 for x ≥ hi, a half cosine between (C¹ in x)."""
     if x <= lo:
@@ -76,38 +80,27 @@ def rise(x: float, lo: float, hi: float) -> float:
     return 0.5 - 0.5 * math.cos(math.pi * (x - lo) / (hi - lo))
 
 
+@kernel
 def fall(x: float, lo: float, hi: float) -> float:
     """1 − rise(x; lo, hi)."""
     return 1.0 - rise(x, lo, hi)
 
 
-class TankConstants(tuple):
-    """(capacity p̄_t, band δ_p, floor ε), unpacked once from :class:`TankParams`."""
+class TankConstants(NamedTuple):
+    """(capacity p̄_t, band δ_p, floor ε) in J, unpacked once from :class:`TankParams`."""
 
-    __slots__ = ()
-
-    def __new__(cls, capacity: float, band: float, floor: float):
-        return super().__new__(cls, (float(capacity), float(band), float(floor)))
-
-    @property
-    def capacity(self) -> float:
-        return self[0]
-
-    @property
-    def band(self) -> float:
-        return self[1]
-
-    @property
-    def floor(self) -> float:
-        return self[2]
+    capacity: float
+    band: float
+    floor: float
 
 
 def tank_constants(params: TankParams) -> TankConstants:
     """Validate ``params`` and return its constants for :func:`tank_step_work`."""
     params.validate()
-    return TankConstants(params.capacity, params.band, params.floor)
+    return TankConstants(float(params.capacity), float(params.band), float(params.floor))
 
 
+@kernel
 def tank_step_work(
     energy: float,
     spring_work: float,
@@ -120,15 +113,15 @@ def tank_step_work(
     ``spring_work`` is the work the applied variable spring did on the arm over the last period
     (J; > 0: it drove the arm and the tank pays it, < 0: it absorbed energy, which the tank stores
     gated by fall(p_t; p̄_t − δ_p, p̄_t)); ``dissipated`` is the work the damping force took out of
-    the arm over the same period (J, counted ≥ 0), half of which flows in, gated by μ (eq 21).
-    β_r = rise(p_t; ε, ε + δ_p) (eq 20) at the new level, capped so that the force computed now
+    the arm over the same period (J, counted ≥ 0), half of which flows in, gated by μ (eq. (21)).
+    β_r = rise(p_t; ε, ε + δ_p) (eq. (20)) at the new level, capped so that the force computed now
     cannot draw more than half of what is left: ``demand`` is the work the unscaled spring would
     do over one period at the sampled velocity (J, K_v p̃ · (−u) dt; ≤ 0 asks nothing), and
     β_r ≤ p_t / (2 demand) — two forces are always in flight (computed, not yet booked).  The new
     energy is within [0, p̄_t]: an overdraft (more spring work in one period than the tank held)
     empties the tank and sets β_r = 0 for this tick; an excess above p̄_t is discarded.
     """
-    capacity, band, floor = constants
+    capacity, band, floor = constants[0], constants[1], constants[2]
     upper = capacity - band
     if floor + band <= energy <= upper:
         mu = store = 1.0  # the gates are exactly 1 inside the band-free range

@@ -1,27 +1,27 @@
 """Periodic dynamic movement primitive on a common phase, learned online by recursive least squares.
 
-Equations (11)–(18) of the paper, for m task coordinates sharing one phase Φ:
+Eqs. (11)–(18) of the paper, for m task coordinates sharing one phase Φ:
 
-* (11) canonical system   Φ̇ = Ω,  Φ(0) = 0
-* (12) ż = Ω ( a_y (β_y (g − p_d) − z) + r Σ_j w_j Ψ_j(Φ) / Σ_j Ψ_j(Φ) )
-* (13) ṗ_d = Ω z
-* (14) Ψ_j(Φ) = exp( h (cos(Φ − c_j) − 1) ),  c_j = 2π (j − 1) / N,  h = (h/N) · N
-* (16) P_j ← P_j / (λ + Ψ_j P_j)     (eq 16 rearranged: no division by Ψ_j, which underflows)
-* (15), (17) w_j ← w_j + (1 − κ) Ψ_j P_j (f_d − w_j)   (P_j after its update, as in eq 15)
-* (18) f_d = p̈ / Ω² − a_y ( β_y (g − p) − ṗ / Ω )     from the measured p, ṗ, p̈
+* eq. (11) canonical system   Φ̇ = Ω,  Φ(0) = 0
+* eq. (12) ż = Ω ( a_y (β_y (g − p_d) − z) + r Σ_j w_j Ψ_j(Φ) / Σ_j Ψ_j(Φ) )
+* eq. (13) ṗ_d = Ω z
+* eq. (14) Ψ_j(Φ) = exp( h (cos(Φ − c_j) − 1) ),  c_j = 2π (j − 1) / N,  h = (h/N) · N
+* eq. (16) P_j ← P_j / (λ + Ψ_j P_j)     (eq. (16) rearranged: no division by Ψ_j, which underflows)
+* eqs. (15), (17) w_j ← w_j + (1 − κ) Ψ_j P_j (f_d − w_j)   (P_j after its update, as in eq. (15))
+* eq. (18) f_d = p̈ / Ω² − a_y ( β_y (g − p) − ṗ / Ω )     from the measured p, ṗ, p̈
 
-Since eq (16) does not depend on the coordinate i, one scalar P_j per kernel serves all m
-coordinates (docs/design.md §3).  Eq (16) is not gated by κ (as in the paper): P_j evolves with the
+Since eq. (16) does not depend on the coordinate i, one scalar P_j per kernel serves all m
+coordinates (docs/design.md §3).  Eq. (16) is not gated by κ (as in the paper): P_j evolves with the
 phase alone, never with the data or κ, also at κ = 1, so learning restarts with the same gains
 whenever κ falls again.
 
 Choices where the paper is silent:
 
 * Discretisation at ``time_step`` (t_k = k·dt, inputs sampled at t_k and held):
-  the transformation system (12)–(13) uses semi-implicit Euler (z first, then p_d with the new
-  z); the phase uses explicit Euler; the RLS pairs the sample f_d(t_k) with Ψ(Φ_k), i.e. the
-  phase at the same instant.
-* Forgetting in eq (16) (``DmpParams.forgetting_basis``):
+  the transformation system (eqs. (12)–(13)) is stepped by semi-implicit Euler (z first, then p_d
+  with the new z); the phase uses explicit Euler; the RLS pairs the sample f_d(t_k) with Ψ(Φ_k),
+  i.e. the phase at the same instant.
+* Forgetting in eq. (16) (``DmpParams.forgetting_basis``):
 
   - ``"phase"``: λ_Φ (``forgetting_per_period``) is the factor per period 2π of the
     phase, λ_dt = λ_Φ^(Ω dt / 2π) = exp(Ω dt ln λ_Φ / 2π) at each tick.  The memory is then
@@ -37,7 +37,7 @@ Choices where the paper is silent:
   demonstrated elsewhere (docs/design.md §3).
 * Outputs are stored in the state at the end of each update, so they depend on the discrete
   state only: ``desired_velocity`` = Ω z_{k+1} and ``desired_acceleration`` = Ω ż_{k+1}, with
-  ż_{k+1} from eq (12) evaluated at the new state (z, p_d, Φ, w at k + 1) and Ω, g held from t_k.
+  ż_{k+1} from eq. (12) evaluated at the new state (z, p_d, Φ, w at k + 1) and Ω, g held from t_k.
   To avoid a second basis evaluation per tick, Ψ(Φ) and the normalised forcing term are kept in
   the internal state group as well (they are functions of Φ and w, recomputed every update).
 * The robot starts where it is: p_d(0) is set with :meth:`PeriodicDmp.set_initial_position`
@@ -50,7 +50,7 @@ Choices where the paper is silent:
   acceleration outputs read 0.
 
 Units: p, p_d, g in metres; ṗ_d in m/s; p̈_d in m/s²; Ω in rad/s; Φ in rad; z in metres (the
-scaled velocity ṗ_d / Ω); w and f_d in metres (eq 18 divides accelerations by Ω²).
+scaled velocity ṗ_d / Ω); w and f_d in metres (eq. (18) divides accelerations by Ω²).
 
 Ports of :class:`PeriodicDmp` (outputs are state output ports):
 
@@ -90,19 +90,19 @@ _reduce = np.add.reduce
 
 
 def basis_centres(num_basis: int) -> np.ndarray:
-    """c_j = 2π (j − 1) / N, j = 1..N (eq 14) [rad]."""
+    """c_j = 2π (j − 1) / N, j = 1..N (eq. (14)) [rad]."""
     return TWO_PI * np.arange(num_basis) / num_basis
 
 
 def basis_functions(phase: float, centres: np.ndarray, width: float) -> np.ndarray:
-    """Ψ_j(Φ) = exp(h (cos(Φ − c_j) − 1)) of eq (14)."""
+    """Ψ_j(Φ) = exp(h (cos(Φ − c_j) − 1)) of eq. (14)."""
     return np.exp(width * (np.cos(phase - centres) - 1.0))
 
 
 def basis_coefficients(centres: np.ndarray, width: float) -> np.ndarray:
     """(3, N) matrix C with [cos Φ, sin Φ, 1] · C = h (cos(Φ − c_j) − 1) for all j.
 
-    Lets the exponent of eq (14) be formed by one small matrix product instead of a cosine per
+    Lets the exponent of eq. (14) be formed by one small matrix product instead of a cosine per
     kernel (used by :class:`PeriodicDmp`; identical to :func:`basis_functions` up to rounding).
     """
     return np.vstack(
@@ -111,12 +111,12 @@ def basis_coefficients(centres: np.ndarray, width: float) -> np.ndarray:
 
 
 def forcing_term(weights: np.ndarray, psi: np.ndarray) -> np.ndarray:
-    """Σ_j w_j Ψ_j / Σ_j Ψ_j of eq (12), for weights of shape (m, N) → (m,)."""
+    """Σ_j w_j Ψ_j / Σ_j Ψ_j of eq. (12), for weights of shape (m, N) → (m,)."""
     return weights.dot(psi) / psi.sum()
 
 
 def shape_target(p, pdot, pddot, anchor, frequency: float, alpha_y: float, beta_y: float):
-    """f_d = p̈/Ω² − a_y (β_y (g − p) − ṗ/Ω) of eq (18) (arrays or floats; Ω > 0)."""
+    """f_d = p̈/Ω² − a_y (β_y (g − p) − ṗ/Ω) of eq. (18) (arrays or floats; Ω > 0)."""
     return pddot / (frequency * frequency) - alpha_y * (beta_y * (anchor - p) - pdot / frequency)
 
 
@@ -128,16 +128,16 @@ def rls_update(
     gate: float,
     forgetting: float,
 ) -> None:
-    """One RLS step of eqs (15)–(17), in place.
+    """One RLS step of eqs. (15)–(17), in place.
 
     ``weights`` (m, N), ``covariance`` (N,) with one scalar P_j per kernel, ``psi`` (N,) the basis
-    at the phase of the sample, ``f_d`` (m,) the target of eq (18), ``gate`` = 1 − κ, and
-    ``forgetting`` the per-step λ.
+    at the phase of the sample, ``f_d`` (m,) the target of eq. (18), ``gate`` = 1 − κ
+    (eq. (17)), and ``forgetting`` the per-step λ.
     """
-    covariance /= forgetting + psi * covariance  # eq (16)
+    covariance /= forgetting + psi * covariance  # eq. (16)
     if gate > 0.0:
         gain = gate * psi * covariance  # (1 − κ) Ψ_j P_j
-        weights += gain * (np.reshape(f_d, (-1, 1)) - weights)  # eqs (15), (17)
+        weights += gain * (np.reshape(f_d, (-1, 1)) - weights)  # eqs. (15), (17)
 
 
 def transformation_step(
@@ -151,7 +151,7 @@ def transformation_step(
     beta_y: float,
     amplitude: float = 1.0,
 ):
-    """Semi-implicit Euler step of eqs (12)–(13); returns new (p_d, z) arrays."""
+    """Semi-implicit Euler step of eqs. (12)–(13); returns new (p_d, z) arrays."""
     zdot = frequency * (alpha_y * (beta_y * (anchor - p_d) - z) + amplitude * forcing)
     z_next = z + dt * zdot
     return p_d + dt * frequency * z_next, z_next
@@ -172,7 +172,7 @@ def _gate_from_level(kappa: float) -> float:
 
 
 class PeriodicDmp(LeafSystem):
-    """m periodic DMPs on one phase, learned online by RLS and gated by κ (eqs 11–18).
+    """m periodic DMPs on one phase, learned online by RLS and gated by κ (eqs. (11)–(18)).
 
     See the module docstring for the equations, the choices and the port list.
 
@@ -312,7 +312,7 @@ class PeriodicDmp(LeafSystem):
         return self._params
 
     def forgetting_per_step(self, frequency: float) -> float:
-        """λ_dt, the factor of eq (16) used at an update with Ω = ``frequency`` [rad/s]:
+        """λ_dt, the factor of eq. (16) used at an update with Ω = ``frequency`` [rad/s]:
         λ_Φ^(Ω dt / 2π) (``forgetting_basis = "phase"``) or λ^(dt / forgetting_period)."""
         if self._per_phase:
             return math.exp(frequency * self._lam_rate)
@@ -402,7 +402,7 @@ class PeriodicDmp(LeafSystem):
         pos = discrete_state.get_mutable_vector(g_pos)
         phase_vec = discrete_state.get_mutable_vector(g_phase)
 
-        # Transformation system, eqs (12)-(13): semi-implicit Euler with Ψ(Φ_k) and w_k.
+        # Transformation system, eqs. (12)–(13): semi-implicit Euler with Ψ(Φ_k) and w_k.
         wdt = dt * freq
         pd = [0.0] * m
         for i in axes:
@@ -411,15 +411,15 @@ class PeriodicDmp(LeafSystem):
             zi += wdt * (ay * (by * (g[i] - pdi) - zi) + r * zf[m + i])
             pd[i] = pdi + wdt * zi
             zf[i] = zi
-        # Canonical system, eq (11).
+        # Canonical system, eq. (11).
         phase = (phase_vec.GetAtIndex(0) + wdt) % TWO_PI
 
-        # RLS, eqs (15)-(17): the sample at t_k paired with Ψ(Φ_k).
+        # RLS, eqs. (15)–(17): the sample at t_k paired with Ψ(Φ_k).
         if self._per_phase:
             lam0[()] = math.exp(freq * self._lam_rate)
         _mul(psi, cov, tmp)
         _add(tmp, lam0, tmp)
-        _div(cov, tmp, cov)  # eq (16)
+        _div(cov, tmp, cov)  # eq. (16)
         weights = discrete_state.get_mutable_value(g_w).reshape(m, N)
         if gate > 0.0:
             pv = u_p.EvalBasicVector(context)
@@ -431,7 +431,7 @@ class PeriodicDmp(LeafSystem):
             for i in axes:
                 fdi = av.GetAtIndex(i) * inv_f2 - ay * (
                     by * (g[i] - pv.GetAtIndex(i)) - vv.GetAtIndex(i) * inv_f
-                )  # (18)
+                )  # eq. (18)
                 fd[i] = fdi
                 total += fdi
             if math.isfinite(total):
@@ -442,9 +442,9 @@ class PeriodicDmp(LeafSystem):
                     _mul(gain, gate0, gain)  # (1 − κ) Ψ_j P_j
                 _sub(fd_col, weights, diff)
                 _mul(diff, gain, diff)
-                _add(weights, diff, weights)  # eqs (15), (17)
+                _add(weights, diff, weights)  # eqs. (15), (17)
 
-        # Basis (eq 14) and forcing term at the new phase, for the outputs and the next step.
+        # Basis (eq. (14)) and forcing term at the new phase, for the outputs and the next step.
         trig[0] = math.cos(phase)
         trig[1] = math.sin(phase)
         _dot(trig, coef, psi)
@@ -460,7 +460,7 @@ class PeriodicDmp(LeafSystem):
             pdi = pd[i]
             pos.SetAtIndex(i, pdi)
             vel.SetAtIndex(i, freq * zi)
-            acc.SetAtIndex(i, ww * (ay * (by * (g[i] - pdi) - zi) + r * fi))  # Ω ż, eq (12)
+            acc.SetAtIndex(i, ww * (ay * (by * (g[i] - pdi) - zi) + r * fi))  # Ω ż, eq. (12)
             zf[m + i] = fi
         internal[: 2 * m] = zf
         phase_vec.SetAtIndex(0, phase)

@@ -1,10 +1,10 @@
 """Adaptive frequency oscillators with a Fourier series, gated by the automation level.
 
-Equations (1), (5)–(10) of the paper, one oscillator per learned task coordinate i = 1..m:
+Eqs. (1), (5)–(10) of the paper, one oscillator per learned task coordinate i = 1..m:
 
-* (5)  phase.  Two forms, chosen by ``OscillatorParams.gating``:
+* eq. (5)  phase.  Two forms, chosen by ``OscillatorParams.gating``:
 
-  - ``"literal"``   φ̇_i = (1 − κ) (ω_i − a e_i sin φ_i)              (eq 5 as printed)
+  - ``"literal"``   φ̇_i = (1 − κ) (ω_i − a e_i sin φ_i)              (eq. (5) as printed)
   - ``"coupling"``  φ̇_i = ω_i − (1 − κ) a e_i sin φ_i                 (default)
 
   With 0 < κ < 1 held, the literal form can only stay locked to a signal of frequency ω_true if
@@ -12,14 +12,15 @@ Equations (1), (5)–(10) of the paper, one oscillator per learned task coordina
   ω_true.  Since Ω = min ω_i drives the DMP, the inflated frequency makes the DMP outrun the
   operator while κ rises (docs/design.md §2); the coupling form is therefore the default.  At
   κ = 1 the literal form stops the phase, the coupling form lets it run at ω_i.
-* (6)  frequency  ω̇_i = −(1 − κ) a e_i sin φ_i  (both forms).
-* (7)  error      e_i = p_i − p̂_i.
-* (8)  estimate   p̂_i = Σ_{c=0..M} α_{i,c} cos(c φ_i) + β_{i,c} sin(c φ_i).
-* (9)  α̇_{i,c} = (1 − κ) η cos(c φ_i) e_i
-* (10) β̇_{i,c} = (1 − κ) η sin(c φ_i) e_i,  for c ≥ 2.  β_{i,1} is pinned to 0 (docs/design.md §2):
-  it fixes the phase reference of the fundamental, so the phase locks with α_{i,1} > 0, and makes
-  convergence robust over a wide range of initial ω.  (β_{i,0} multiplies sin 0 and is absent.)
-* (1)  Ω = min_i ω_i (``frequency_average = "none"``, default), or Ω = min_i ω̄_i
+* eq. (6)  frequency  ω̇_i = −(1 − κ) a e_i sin φ_i  (both forms).
+* eq. (7)  error      e_i = p_i − p̂_i.
+* eq. (8)  estimate   p̂_i = Σ_{c=0..M} α_{i,c} cos(c φ_i) + β_{i,c} sin(c φ_i).
+* eq. (9)  α̇_{i,c} = (1 − κ) η cos(c φ_i) e_i
+* eq. (10) β̇_{i,c} = (1 − κ) η sin(c φ_i) e_i,  for c ≥ 2.  β_{i,1} is pinned to 0
+  (docs/design.md §2): it fixes the phase reference of the fundamental, so the phase locks with
+  α_{i,1} > 0, and makes convergence robust over a wide range of initial ω.  (β_{i,0} multiplies
+  sin 0 and is absent.)
+* eq. (1)  Ω = min_i ω_i (``frequency_average = "none"``, default), or Ω = min_i ω̄_i
   (``"period"``), ω̄_i the mean of ω_i over its last period 2π/ω_i (block sums of the buffer
   below).  With M = 1 the harmonics of a shape stay in e_i and swing ω_i within every period
   about its mean; a moving mean over one period has zero gain at ω_i and all its harmonics.
@@ -31,9 +32,9 @@ with 1/ω.  ``"normalized"`` writes every law per radian of phase and per unit r
 r_i = clip(e_i / Â_i, −1, 1), Â_i = max((max − min)/2 of p_i over the last k_c periods,
 amplitude_floor):
 
-* (5)  φ̇_i = ω_i (1 − (1 − κ) ν r_i sin φ_i)                  (coupling gating)
-* (6)  ω̇_i = −(1 − κ) ν_ω ω_i² r_i sin φ_i,  i.e. d ln ω_i / dφ ≈ −(1 − κ) ν_ω r_i sin φ_i
-* (9), (10) with η = η_n ω_i.
+* eq. (5)  φ̇_i = ω_i (1 − (1 − κ) ν r_i sin φ_i)                  (coupling gating)
+* eq. (6)  ω̇_i = −(1 − κ) ν_ω ω_i² r_i sin φ_i,  i.e. d ln ω_i / dφ ≈ −(1 − κ) ν_ω r_i sin φ_i
+* eqs. (9), (10) with η = η_n ω_i.
 
 Averaged over a period for p = A cos θ (p̂ locked, ψ = φ − θ), the phase error obeys
 ψ'' + (ν/2) ψ' + (ν_ω/2) ψ = 0 in the phase variable: the same dynamics in periods for every
@@ -62,10 +63,10 @@ Choices where the paper is silent, and known behaviour:
   signal).  With the paper's a, η a 5 cm signal at 2.4-4 rad/s settles within 2 % in ≈ 9 s, at
   1.2 rad/s in ≈ 33 s, and at 0.8 rad/s it kept wandering by ±6 %; 10 cm at 0.8 rad/s settles
   in ≈ 35 s (tests/test_oscillators.py).
-* DC terms (``OscillatorParams.offset_estimator``).  ``"dc_law"`` learns α_{i,0} by eq (9) with
+* DC terms (``OscillatorParams.offset_estimator``).  ``"dc_law"`` learns α_{i,0} by eq. (9) with
   c = 0 at its own rate η₀.  That law reads the error through the phase: when a task is shown
   elsewhere (centre moved by d) the error holds a constant part d; once a d > ω the phase stalls
-  at sin φ* = ω/(a d), eq (6) then drags ω towards its clamp, and the stalled DC law converges
+  at sin φ* = ω/(a d), eq. (6) then drags ω towards its clamp, and the stalled DC law converges
   to mean(p) − α_{i,1} cos φ*, not to the centre, so the stall sustains itself.  The default
   ``"midrange"`` does not use the phase: c_i = (max + min)/2 of p_i over the last
   k_c · 2π/ω_i seconds, which is the centre of any periodic signal (the figure 8's x and y
@@ -77,7 +78,7 @@ Choices where the paper is silent, and known behaviour:
   the DMP anchor g = α_{·,0} keeps a continuous velocity).  The buffer records p at every κ;
   a non-finite p_i is left out of it (α_{i,0} keeps following the last centre).  ``"mean"``
   replaces the midrange by the mean of p_i with triangular weights over the last two periods
-  2π/ω_i (a one-period moving mean applied twice): α_{i,0} of eq (8) for any periodic signal,
+  2π/ω_i (a one-period moving mean applied twice): α_{i,0} of eq. (8) for any periodic signal,
   asymmetric ones included, where the midrange differs from it.
   Measured open-loop (paper form, a = 50, η = 1, ω(0) = 2 rad/s): time until Ω stays within
   3 % for 10 cm at 1.0 / 0.8 rad/s 8.9 / 9.1 s (DC law: 14.7 / 27.7 s), 5 cm at 2.4 rad/s
@@ -95,8 +96,8 @@ and depend on nothing else, so κ can be fed back without an algebraic loop):
 input ``measured_position``  m     p, the task coordinates to learn [m]
 input ``automation_level``   1     κ
 output ``frequencies``       m     ω_i, clamped to [min_frequency, max_frequency] [rad/s]
-output ``common_frequency``  1     Ω = min ω_i (eq 1) [rad/s]
-output ``position_estimate`` m     p̂ of eq (8) at the current state [m]
+output ``common_frequency``  1     Ω = min ω_i (eq. (1)) [rad/s]
+output ``position_estimate`` m     p̂ of eq. (8) at the current state [m]
 output ``offset``            m     the DC terms α_{i,0} [m]
 =========================== ====== =========================================================
 """
@@ -122,7 +123,7 @@ _BIG = 1e300  # "no sample yet" marker of a block's running max/min
 
 
 def fourier_estimate(phi: float, alpha: Sequence[float], beta: Sequence[float]) -> float:
-    """p̂ of eq (8) for one axis: Σ_{c=0..M} α_c cos(cφ) + β_c sin(cφ).
+    """p̂ of eq. (8) for one axis: Σ_{c=0..M} α_c cos(cφ) + β_c sin(cφ).
 
     ``alpha`` and ``beta`` have M + 1 entries (index c); ``beta[0]`` is ignored.
     """
@@ -153,16 +154,16 @@ def oscillator_axis_step(
     frequency_gain: float = 1.0,
     error_limit: float = math.inf,
 ):
-    """One explicit-Euler step of eqs (5)–(10) for one axis.
+    """One explicit-Euler step of eqs. (5)–(10) for one axis.
 
     ``gate`` is 1 − κ (already clipped to [0, 1]).  ``coupling`` is the gain k of the pull
-    k e sin φ in eq (5), and eq (6) is ω̇ = −gate · frequency_gain · k e sin φ: the paper's form
+    k e sin φ in eq. (5), and eq. (6) is ω̇ = −gate · frequency_gain · k e sin φ: the paper's form
     has k = a, frequency_gain = 1; the normalized form k = ν ω / Â, frequency_gain = (ν_ω / ν) ω,
     ``learning_rate`` η_n ω, and the error in the pull clipped to ±``error_limit`` = ±Â.
     ``alpha``/``beta`` hold α_{0..M}, β_{0..M} (β_0 unused, β_1 pinned to 0).  Returns
     ``(phi, omega, alpha, beta, error)`` after the step: φ wrapped to [0, 2π], ω clamped to
     [min_frequency, max_frequency], new lists for α and β, and the error e = p − p̂ evaluated
-    before the step (eq 7).
+    before the step (eq. (7)).
     """
     num_harmonics = len(alpha) - 1
     c1 = math.cos(phi)
@@ -183,22 +184,22 @@ def oscillator_axis_step(
     e_c = e if -error_limit < e < error_limit else math.copysign(error_limit, e)
     pull = coupling * e_c * s1  # a e sin φ
     if literal:
-        phi_rate = gate * (omega - pull)  # eq (5) as printed
+        phi_rate = gate * (omega - pull)  # eq. (5) as printed
     else:
         phi_rate = omega - gate * pull  # coupling-only gating
-    omega_next = omega - dt * gate * frequency_gain * pull  # eq (6)
+    omega_next = omega - dt * gate * frequency_gain * pull  # eq. (6)
     if omega_next < min_frequency:
         omega_next = min_frequency
     elif omega_next > max_frequency:
         omega_next = max_frequency
     phi_next = (phi + dt * phi_rate) % TWO_PI
     k = dt * gate * learning_rate * e
-    alpha_next = [alpha[c] + k * cos_c[c] for c in range(num_harmonics + 1)]  # eq (9)
-    if offset_learning_rate is not None:  # eq (9), c = 0
+    alpha_next = [alpha[c] + k * cos_c[c] for c in range(num_harmonics + 1)]  # eq. (9)
+    if offset_learning_rate is not None:  # eq. (9), c = 0
         alpha_next[0] = alpha[0] + dt * gate * offset_learning_rate * e
     beta_next = [0.0] * (num_harmonics + 1)
     for c in range(2, num_harmonics + 1):
-        beta_next[c] = beta[c] + k * sin_c[c]  # eq (10)
+        beta_next[c] = beta[c] + k * sin_c[c]  # eq. (10)
     return phi_next, omega_next, alpha_next, beta_next, e
 
 
@@ -217,7 +218,7 @@ def gate_from_level(kappa: float) -> float:
 
 
 class AdaptiveFrequencyOscillators(LeafSystem):
-    """m adaptive frequency oscillators with Fourier series, gated by κ (eqs 1, 5–10).
+    """m adaptive frequency oscillators with Fourier series, gated by κ (eqs. (1), (5)–(10)).
 
     See the module docstring for the equations, the choices and the port list.
 
@@ -497,8 +498,8 @@ class AdaptiveFrequencyOscillators(LeafSystem):
             eta0 = 0.0
         else:
             centre = None
-        # Gains per axis: the pull k_i e sin φ of eq (5), ω̇ = −gate g_i k_i e sin φ (eq 6) and
-        # the learning constant η_i of eqs (9)-(10).
+        # Gains per axis: the pull k_i e sin φ of eq. (5), ω̇ = −gate g_i k_i e sin φ (eq. (6)) and
+        # the learning constant η_i of eqs. (9)–(10).
         if self._normalized:
             nu, eta_n = self._nu, self._eta_n
             k_phi = [nu * w[i] / amp[i] for i in range(m)]

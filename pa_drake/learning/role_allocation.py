@@ -1,15 +1,15 @@
 """Role allocation: the automation level κ and the variable stiffness it sets.
 
-Equations (2)–(4) of the paper:
+Eqs. (2)–(4) of the paper:
 
-* (2) K_v = κ k_max I_m                                    (stiffness per learned axis) [N/m]
-* (3) κ̇ = max{κ_r, 0} at κ = 0,  κ_r for 0 < κ < 1,  min{κ_r, 0} at κ = 1,  κ(0) = initial_level
-* (4) κ_r = (κ / f_r + f_min) (1 − (‖F_h‖ / λ₂)³ − ‖p̃‖ / λ₁),   p̃ = p − p_d
+* eq. (2) K_v = κ k_max I_m                                    (stiffness per learned axis) [N/m]
+* eq. (3) κ̇ = max{κ_r, 0} at κ = 0,  κ_r for 0 < κ < 1,  min{κ_r, 0} at κ = 1,  κ(0) = initial_level
+* eq. (4) κ_r = (κ / f_r + f_min) (1 − (‖F_h‖ / λ₂)³ − ‖p̃‖ / λ₁),   p̃ = p − p_d
 
 Discretisation: explicit Euler at ``time_step``, κ_{k+1} = clip(κ_k + dt κ_r(κ_k, F_h(t_k),
-p̃(t_k)), 0, 1).  The clip is the discrete-time form of the saturation (3): it never lets κ leave
-[0, 1], lets κ leave a bound only when κ_r points inwards, and lands exactly on the bound when a
-step would cross it.  With ‖F_h‖ = ‖p̃‖ = 0 the continuous solution is
+p̃(t_k)), 0, 1).  The clip is the discrete-time form of the saturation in eq. (3): it never lets κ
+leave [0, 1], lets κ leave a bound only when κ_r points inwards, and lands exactly on the bound
+when a step would cross it.  With ‖F_h‖ = ‖p̃‖ = 0 the continuous solution is
 κ(t) = f_r f_min (e^{t/f_r} − 1), which reaches 1 at t = f_r ln(1 + 1/(f_r f_min)) (4.615 s with
 Table 1); explicit Euler at 1 ms reaches it at the 4618th tick, 4.618 s.
 
@@ -17,7 +17,7 @@ Non-finite inputs.  F_h is a sensor reading and may drop out for a sample or two
 packet, a NaN from the estimator); p and p_d come from the controller and the DMP.
 
 * A non-finite F_h sample is replaced by the last finite one for up to ``force_hold_time``
-  (default 50 ms): κ follows eq (4) with the held force, so an isolated bad sample changes
+  (default 50 ms): κ follows eq. (4) with the held force, so an isolated bad sample changes
   nothing (one NaN tick used to drop κ to 0 and cost the learned task, docs/robustness.md).
 * A longer run of non-finite F_h samples latches ``sensor_fault``: the force sensor is blind, the
   robot cannot feel a person push, so κ falls linearly from 1 to 0 in ``fault_fall_time``
@@ -29,7 +29,7 @@ packet, a NaN from the estimator); p and p_d come from the controller and the DM
   went blind for longer than the hold window is a broken sensor, as the controller's fallback
   latches on a non-finite input.
 * A non-finite tracking error (p or p_d) is treated as an infinitely large error, the limit of
-  eq (4): κ_r = −∞ and the clipped step gives κ = 0 at that tick (the controller, which reads
+  eq. (4): κ_r = −∞ and the clipped step gives κ = 0 at that tick (the controller, which reads
   the same p_d, falls back to gravity compensation anyway).
 
 κ, K_v and the learning level are therefore always finite and in [0, 1] (K_v in [0, k_max]).
@@ -44,7 +44,7 @@ input ``external_force``     force_dim   F_h [N] (only ‖F_h‖ is used)
 input ``measured_position``  m           p [m]
 input ``desired_position``   m           p_d [m]
 output ``automation_level``  1           κ ∈ [0, 1]
-output ``stiffness``         m           K_v = κ k_max on every axis [N/m] (eq 2)
+output ``stiffness``         m           K_v = κ k_max on every axis [N/m] (eq. (2))
 output ``learning_level``    1           κ as the learners must see it: κ, or 1 (learning
                                          frozen) while ``sensor_fault`` is latched
 output ``sensor_fault``      1           1.0 while the F_h sensor fault is latched, else 0.0
@@ -74,7 +74,7 @@ def automation_rate(
     lambda_1: float,
     lambda_2: float,
 ) -> float:
-    """κ_r of eq (4) [1/s]; −∞ for a non-finite force or error (maximal intervention)."""
+    """κ_r of eq. (4) [1/s]; −∞ for a non-finite force or error (maximal intervention)."""
     if not (math.isfinite(force_norm) and math.isfinite(error_norm)):
         return -math.inf
     x = force_norm / lambda_2
@@ -91,7 +91,7 @@ def automation_level_step(
     lambda_1: float,
     lambda_2: float,
 ) -> float:
-    """One explicit-Euler step of eqs (3)–(4), saturated to [0, 1]."""
+    """One explicit-Euler step of eqs. (3)–(4), saturated to [0, 1]."""
     nxt = kappa + dt * automation_rate(
         kappa, force_norm, error_norm, f_r, f_min, lambda_1, lambda_2
     )
@@ -118,7 +118,7 @@ def time_to_full_automation(f_r: float, f_min: float) -> float:
 
 
 class RoleAllocation(LeafSystem):
-    """Automation level κ (eqs 3–4) and the stiffness K_v = κ k_max it sets (eq 2).
+    """Automation level κ (eqs. (3)–(4)) and the stiffness K_v = κ k_max it sets (eq. (2)).
 
     ``num_axes`` is m, the dimension of the tracking error p − p_d (and of ``stiffness``);
     ``force_dim`` the dimension of ``external_force``.  Discrete state groups, written together
@@ -127,7 +127,7 @@ class RoleAllocation(LeafSystem):
     non-finite F_h samples (1).  See the module docstring for the equations, the fault handling
     and the port list.
 
-    ``start_time`` [s]: before it κ holds its initial level (eq 3 starts there), e.g. while the
+    ``start_time`` [s]: before it κ holds its initial level (eq. (3) starts there), e.g. while the
     wiping task's approach brings the sponge onto the table before the person's demonstration.
     """
 
@@ -214,7 +214,7 @@ class RoleAllocation(LeafSystem):
         return context.get_discrete_state(self._g_fault).GetAtIndex(0) != 0.0
 
     def clear_sensor_fault(self, context) -> None:
-        """Unlatch the sensor fault (a supervisor's reset): κ then follows eq (4) again from its
+        """Unlatch the sensor fault (a supervisor's reset): κ then follows eq. (4) again from its
         current value and the learners see κ."""
         context.get_mutable_discrete_state(self._g_fault).SetFromVector([0.0])
         context.get_mutable_discrete_state(self._g_bad).SetFromVector([0.0])

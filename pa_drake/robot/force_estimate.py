@@ -145,7 +145,7 @@ def memory_order(a) -> str:
 
 
 class ExternalForceEstimator(LeafSystem):
-    """Estimate F_h from joint measurements and commanded torques (eqs 1–2 above).
+    """Estimate F_h from joint measurements and commanded torques ((E1)–(E2) above).
 
     Discrete at ``time_step``. One period of delay: the estimate at step k describes the period
     [k−1, k].

@@ -15,7 +15,7 @@ benchmarks. It adds to a ``DiagramBuilder``
 
 and returns an :class:`ArmWorld` that names the parts the rest of the project uses.
 
-Actuation is the arm's joint torque (7); its effort limits are the joint torque limits of the
+Actuation is the arm's joint torque (7-vector); its effort limits are the joint torque limits of the
 fact sheet, and the controller saturates its command to the same limits.
 """
 
@@ -153,7 +153,7 @@ class ArmWorld:
         return self.plant.get_state_output_port(self.arm)
 
     def actuation_input_port(self):
-        """The arm's joint torque input (7)."""
+        """The arm's joint torque input (7-vector)."""
         return self.plant.get_actuation_input_port(self.arm)
 
 
