@@ -6,6 +6,7 @@ one local worker, two, and an existing scheduler; their metrics must agree to th
 
 import csv
 import json
+import re
 from pathlib import Path
 
 import pytest
@@ -13,7 +14,13 @@ import pytest
 from pa_drake.cli import main
 from pa_drake.scenario import ScenarioError
 from pa_drake.sweep import load_sweep, run_study
-from pa_drake.sweep.spec import canonical_path, parse_path, resolve_run, set_path
+from pa_drake.sweep.spec import (
+    canonical_path,
+    parse_path,
+    parse_setting,
+    resolve_run,
+    set_path,
+)
 
 SIMS = Path(__file__).resolve().parents[1] / "sims"
 
@@ -92,6 +99,37 @@ seeds: [0, 3]
     assert all(not r.error for r in study.runs)
     assert "seed: 3" in study.runs[1].scenario_yaml
     assert len({r.scenario_sha256 for r in study.runs}) == len(study.runs)
+
+
+def test_only_and_set_select_runs_and_change_the_base(tmp_path):
+    f = _write(
+        tmp_path,
+        TINY
+        + """
+cases:
+  - {name: slow big, group: big, segments.0.pattern.frequency: 0.8}
+  - {name: dc, task.oscillators.offset_estimator: dc_law}
+""",
+    )
+    whole = load_sweep(f)
+    study = load_sweep(f, only="big|^0005", settings={"task.oscillators.offset_estimator": "mean"})
+    # Run ids are those of the whole study (results resume); the case's own value wins.
+    assert [r.run_id for r in study.runs] == ["0004-slow-big", "0005-dc"]
+    assert [r.run_id for r in whole.runs][4:] == ["0004-slow-big", "0005-dc"]
+    assert "offset_estimator: mean" in study.runs[0].scenario_yaml
+    assert "offset_estimator: dc_law" in study.runs[1].scenario_yaml
+    assert parse_setting("task.dmp.num_basis=80") == ("task.dmp.num_basis", 80)
+    assert parse_setting("duration=1.5e1") == ("duration", 15.0)
+    for kwargs, message in [
+        ({"only": "zzz"}, "--only 'zzz' matches no run"),
+        ({"only": "("}, "is not a regular expression"),
+        ({"settings": {"task.oscillators.nope": 1}}, "'nope' is not a field"),
+        ({"settings": {"task.oscillators.gating": "x"}}, "task.oscillators.gating = 'x'"),
+    ]:
+        with pytest.raises(ScenarioError, match=re.escape(message)):
+            load_sweep(f, **kwargs)
+    with pytest.raises(ScenarioError, match="expected PATH=VALUE"):
+        parse_setting("task.dmp.num_basis")
 
 
 def test_a_duration_keeps_the_segments_that_start_within_it(tmp_path):

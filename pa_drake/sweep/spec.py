@@ -351,10 +351,19 @@ def _spec(run_id, case, group, seed, overrides, base_data, duration, where) -> R
     return spec
 
 
-def load_sweep(path: str | Path, duration: float | None = None) -> Study:
+def load_sweep(
+    path: str | Path,
+    duration: float | None = None,
+    only: str | None = None,
+    settings: dict[str, Any] | None = None,
+) -> Study:
     """Load a sweep file, its base scenario and every run (checked before anything runs).
 
-    ``duration`` (``pa-drake sweep --duration``) overrides every run's duration. Raises
+    ``duration`` (``pa-drake sweep --duration``) overrides every run's duration. ``only``
+    (``--only``), a regular expression, keeps the runs whose case name, group or run id it
+    matches (run ids stay those of the whole study, so results resume). ``settings``
+    (``--set PATH=VALUE``) are dotted paths set in the base scenario before the cases' own
+    values. Raises
     :class:`ScenarioError` naming the file and the field for a malformed file, a base scenario
     that does not load, or a dotted path that is not in the schema.
     """
@@ -387,6 +396,18 @@ def load_sweep(path: str | Path, duration: float | None = None) -> Study:
     base_data = dataclasses.asdict(base)
     if cfg.duration is not None:
         base_data["duration"] = cfg.duration
+    for key, value in (settings or {}).items():
+        try:
+            set_path(base_data, key, value)
+        except ValueError as e:
+            _fail(path, f"--set {key}: {e}")
+    if settings:
+        try:
+            checked = resolve_run(base_data, {}, duration, None)
+            load_scenario_text(yaml.safe_dump(checked, sort_keys=False), f"{path}: --set")
+        except ScenarioError as e:
+            raise ScenarioError(str(e)) from None
+    pattern = _only_pattern(path, only)
     plan = _plan(cfg)
     seeds: list[int | None] = list(cfg.seeds) or [None]
     if len(plan) * len(seeds) > MAX_RUNS:
@@ -405,5 +426,27 @@ def load_sweep(path: str | Path, duration: float | None = None) -> Study:
         run_id = "-".join(
             p for p in (f"{i:04d}", _slug(case), "" if seed is None else f"s{seed}") if p
         )
+        if pattern is not None and not any(pattern.search(x) for x in (case, group, run_id)):
+            continue
         runs.append(_spec(run_id, case, group, seed, overrides, base_data, duration, path))
+    if not runs:
+        _fail(path, f"--only {only!r} matches no run (case names, groups, run ids)")
     return Study(path=path, config=cfg, base=base, runs=runs)
+
+
+def parse_setting(text: str) -> tuple[str, Any]:
+    """``PATH=VALUE`` of ``pa-drake sweep --set`` → (path, value); VALUE is read as YAML."""
+    key, sep, value = text.partition("=")
+    if not sep or not key.strip():
+        raise ScenarioError(f"--set {text!r}: expected PATH=VALUE, e.g. task.dmp.num_basis=80")
+    data = yaml_load_data(strict_yaml_text(f"value: {value}\n", f"--set {key.strip()}"))
+    return key.strip(), data["value"]
+
+
+def _only_pattern(path, only: str | None) -> re.Pattern | None:
+    if only is None:
+        return None
+    try:
+        return re.compile(only)
+    except re.error as e:
+        _fail(path, f"--only {only!r} is not a regular expression: {e}")
