@@ -122,9 +122,11 @@ def _cmd_sweep(args) -> int:
 
     from pa_drake.scenario import ScenarioError
     from pa_drake.sweep import load_sweep, run_study
+    from pa_drake.sweep.spec import parse_setting
 
     try:
-        study = load_sweep(args.sweep, duration=args.duration)
+        settings = dict(parse_setting(t) for t in args.set or [])
+        study = load_sweep(args.sweep, duration=args.duration, only=args.only, settings=settings)
     except ScenarioError as e:
         print(f"error: {e}", file=sys.stderr)
         return 2
@@ -338,6 +340,19 @@ def build_parser() -> argparse.ArgumentParser:
         type=_positive_float,
         default=None,
         help="simulate only this many seconds in every run",
+    )
+    wp.add_argument(
+        "--only",
+        default=None,
+        metavar="REGEX",
+        help="run only the runs whose case name, group or run id matches REGEX",
+    )
+    wp.add_argument(
+        "--set",
+        action="append",
+        metavar="PATH=VALUE",
+        help="set a scenario field in the base of every run (repeatable), "
+        "e.g. --set task.dmp.num_basis=80; a case's own value wins",
     )
     wp.add_argument("--keep-signals", action="store_true", help="also write each run's signals.npz")
     wp.add_argument("--quiet", action="store_true", help="no progress display")
