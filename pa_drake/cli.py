@@ -4,28 +4,20 @@ import argparse
 import sys
 
 
-def _cmd_params(args) -> int:
+def _cmd_params(args: argparse.Namespace) -> int:
+    """Exit 0: the table printed; 2: the filter matches no system and no parameter."""
     from pa_drake import params as p
-    from pa_drake import scenario as s
 
-    rows = []
-    for cls in (
-        p.RoleAllocationParams,
-        p.OscillatorParams,
-        p.DmpParams,
-        p.TankParams,
-        p.ImpedanceParams,
-        p.ForceControlParams,
-        s.OperatorParams,
-    ):
-        rows.extend(cls.doc_rows())
-    print("| parameter | symbol | default | unit | valid range | what it does | source |")
-    print("|---|---|---|---|---|---|---|")
-    for r in rows:
+    rows = p.select_rows(args.filter)
+    if not rows:
+        systems = ", ".join(p.parameter_systems())
         print(
-            f"| `{r['name']}` | {r['symbol']} | {r['default']} | {r['unit']} | {r['range']} "
-            f"| {r['doc']} | {r['source']} |"
+            f"pa-drake params: {args.filter!r} matches no system and no parameter name; "
+            f"systems: {systems}",
+            file=sys.stderr,
         )
+        return 2
+    print(p.markdown_table(rows) if args.markdown else p.text_table(rows))
     return 0
 
 
@@ -265,7 +257,26 @@ def build_parser() -> argparse.ArgumentParser:
         "--debug", action="store_true", help="show the traceback of an unexpected error"
     )
     sub = parser.add_subparsers(dest="command")
-    sp = sub.add_parser("params", help="print every parameter with its symbol, default and range")
+    sp = sub.add_parser(
+        "params",
+        help="print the parameters with their symbol, default, unit and range",
+        description="Print the parameters of the method with their symbol, default, unit and "
+        "valid range; --markdown adds what each does and where its default comes from "
+        "(the table of docs/parameters.md).",
+    )
+    sp.add_argument(
+        "filter",
+        nargs="?",
+        default=None,
+        metavar="FILTER",
+        help="only this system (role_allocation, oscillators, dmp, tank, impedance, "
+        "force_control, operator) or the parameters whose name contains FILTER (any case)",
+    )
+    sp.add_argument(
+        "--markdown",
+        action="store_true",
+        help="print the Markdown table of docs/parameters.md (with descriptions and sources)",
+    )
     sp.set_defaults(func=_cmd_params)
     rp = sub.add_parser("run", help="simulate a scenario and write metrics, signals and plots")
     rp.add_argument("scenario", help="scenario YAML file (e.g. sims/free_space.yaml)")

@@ -6,7 +6,8 @@ source of truth for
 
 * validation: :meth:`Params.validate` raises :class:`ParameterError` naming the field, the value and
   the valid range;
-* documentation: ``pa-drake params`` prints the table of docs/parameters.md.
+* documentation: ``pa-drake params`` prints them as a table (``--markdown``: the table of
+  docs/parameters.md).
 
 The dataclasses load from YAML with ``pydrake.common.yaml.yaml_load_typed`` (unknown keys and wrong
 types are rejected there); call :meth:`Params.validate` afterwards for the ranges.
@@ -17,6 +18,7 @@ Periodic Movements".
 
 import dataclasses
 import math
+import textwrap
 from typing import Any
 
 import numpy as np
@@ -762,3 +764,99 @@ class ImpedanceParams(Params):
         source="chosen: a non-finite signal means a broken upstream system",
         choices=("latch", "resume"),
     )
+
+
+# --------------------------------------------------------------------------------------------
+# The parameter table of ``pa-drake params``
+# --------------------------------------------------------------------------------------------
+
+
+def parameter_systems() -> dict[str, type[Params]]:
+    """The documented parameter sets by their scenario key (``task.<key>``, ``operator``)."""
+    from pa_drake.scenario import OperatorParams  # scenario.py imports this module
+
+    return {
+        "role_allocation": RoleAllocationParams,
+        "oscillators": OscillatorParams,
+        "dmp": DmpParams,
+        "tank": TankParams,
+        "impedance": ImpedanceParams,
+        "force_control": ForceControlParams,
+        "operator": OperatorParams,
+    }
+
+
+def select_rows(pattern: str | None = None) -> list[dict]:
+    """:meth:`Params.doc_rows` of every system, each with its ``system`` key and ``field`` name.
+
+    With ``pattern``, only the rows whose system key or field name contains it, ignoring case
+    (``-`` and spaces read as ``_``, so ``force-control`` names the system ``force_control``).
+    An empty list means nothing matched.
+    """
+    key = None if pattern is None else pattern.strip().lower().replace("-", "_").replace(" ", "_")
+    rows = []
+    for system, cls in parameter_systems().items():
+        for row in cls.doc_rows():
+            field = row["name"].split(".", 1)[1]
+            if key is None or key in system or key in field.lower():
+                rows.append(dict(row, system=system, field=field))
+    return rows
+
+
+def markdown_table(rows: list[dict]) -> str:
+    """The rows as the Markdown table of docs/parameters.md."""
+    lines = [
+        "| parameter | symbol | default | unit | valid range | what it does | source |",
+        "|---|---|---|---|---|---|---|",
+    ]
+    for r in rows:
+        lines.append(
+            f"| `{r['name']}` | {r['symbol']} | {r['default']} | {r['unit']} | {r['range']} "
+            f"| {r['doc']} | {r['source']} |"
+        )
+    return "\n".join(lines)
+
+
+#: Columns of :func:`text_table`: (row key, heading); the last one wraps to fit the width.
+TEXT_COLUMNS = (
+    ("system", "system"),
+    ("field", "parameter"),
+    ("symbol", "symbol"),
+    ("default", "default"),
+    ("unit", "unit"),
+    ("range", "valid range"),
+)
+
+
+def _clip(text: str, width: int) -> str:
+    return text if len(text) <= width else text[: max(width - 1, 0)] + "…"
+
+
+def text_table(rows: list[dict], width: int = 100) -> str:
+    """The rows as an aligned plain-text table at most ``width`` characters wide.
+
+    Every column is as wide as its longest entry; the valid range takes what is left (at least
+    12 characters) and wraps onto continuation lines; a column that still does not fit is cut
+    with "…". The description and source of each parameter are in ``--markdown``.
+    """
+    gap = "  "
+    cells = [[str(r[k]) for k, _ in TEXT_COLUMNS] for r in rows]
+    heads = [h for _, h in TEXT_COLUMNS]
+    widths = [max([len(h)] + [len(c[i]) for c in cells]) for i, h in enumerate(heads)]
+    fixed = sum(widths[:-1]) + len(gap) * (len(widths) - 1)
+    last = max(12, width - fixed)
+    if fixed + last > width:  # even the fixed columns are too wide: cut the widest of them
+        excess = fixed + last - width
+        i = max(range(len(widths) - 1), key=lambda k: widths[k])
+        widths[i] = max(len(heads[i]), widths[i] - excess)
+    widths[-1] = min(widths[-1], last)
+
+    def line(values: list[str]) -> str:
+        return gap.join(_clip(v, w).ljust(w) for v, w in zip(values, widths, strict=True)).rstrip()
+
+    out = [line(heads), line(["-" * w for w in widths])]
+    for c in cells:
+        wrapped = textwrap.wrap(c[-1], widths[-1], break_on_hyphens=False) or [""]
+        out.append(line(c[:-1] + [wrapped[0]]))
+        out.extend(line([""] * (len(c) - 1) + [w]) for w in wrapped[1:])
+    return "\n".join(out)

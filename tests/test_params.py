@@ -194,3 +194,115 @@ def test_other_constructor_arguments():
         PeriodicDmp(3, initial_position=[0.0, 0.0])
     with pytest.raises(TypeError, match="DmpParams"):
         PeriodicDmp(3, OscillatorParams())
+
+
+# ------------------------------------------------------------------------------------------
+# pa-drake params [FILTER] [--markdown]
+# ------------------------------------------------------------------------------------------
+
+
+def _documented_fields(cls):
+    return [f.name for f in dataclasses.fields(cls) if "symbol" in f.metadata]
+
+
+def _params(capsys, *argv):
+    from pa_drake.cli import main
+
+    code = main(["params", *argv])
+    out, err = capsys.readouterr()
+    return code, out, err
+
+
+def _table_rows(out):
+    """(system, parameter) of each row of the text table (continuation lines start blank)."""
+    body = out.splitlines()[2:]
+    return [tuple(line.split()[:2]) for line in body if line and not line[0].isspace()]
+
+
+def test_params_table_lists_every_documented_field_once_within_100_columns(capsys):
+    from pa_drake.params import parameter_systems
+
+    code, out, err = _params(capsys)
+    assert code == 0 and err == ""
+    assert max(len(line) for line in out.splitlines()) <= 100
+    expected = [
+        (system, name)
+        for system, cls in parameter_systems().items()
+        for name in _documented_fields(cls)
+    ]
+    assert _table_rows(out) == expected
+    assert out.splitlines()[0].split() == [
+        "system",
+        "parameter",
+        "symbol",
+        "default",
+        "unit",
+        "valid",
+        "range",
+    ]
+
+
+@pytest.mark.parametrize("name", ["dmp", "DMP", "Oscillators", "impedance", "force-control"])
+def test_params_filter_by_system_any_case(capsys, name):
+    from pa_drake.params import parameter_systems
+
+    system = name.lower().replace("-", "_")
+    code, out, _ = _params(capsys, name)
+    assert code == 0
+    rows = _table_rows(out)
+    assert {s for s, _ in rows} == {system}
+    assert [p for _, p in rows] == _documented_fields(parameter_systems()[system])
+
+
+def test_params_filter_by_name_substring(capsys):
+    code, out, _ = _params(capsys, "Damping")
+    assert code == 0
+    rows = _table_rows(out)
+    assert ("operator", "damping") in rows
+    assert ("impedance", "fallback_damping_rate") in rows
+    assert all("damping" in p for _, p in rows)
+
+
+def test_params_row_shows_symbol_default_unit_and_range(capsys):
+    code, out, _ = _params(capsys, "k_max")
+    assert code == 0
+    (row,) = [line for line in out.splitlines() if line.startswith("role_allocation")]
+    assert row.split() == ["role_allocation", "k_max", "k_max", "2500.0", "N/m", ">", "0"]
+
+
+def test_params_long_range_wraps_inside_its_column(capsys):
+    from pa_drake.params import select_rows, text_table
+
+    text = text_table(select_rows("offset_estimator"), width=60)
+    lines = text.splitlines()
+    assert max(len(line) for line in lines) <= 60
+    column = lines[0].index("valid range")
+    body = lines[2:]
+    assert len(body) > 1 and all(line[:column].strip() == "" for line in body[1:])
+    joined = " ".join(line[column:].strip() for line in body)
+    assert joined == "one of 'mean', 'midrange', 'dc_law'"
+
+
+@pytest.mark.parametrize("pattern", ["nosuchthing", "dmpx"])
+def test_params_unknown_filter_is_one_line_with_the_systems(capsys, pattern):
+    from pa_drake.params import parameter_systems
+
+    code, out, err = _params(capsys, pattern)
+    assert code == 2 and out == ""
+    assert len(err.splitlines()) == 1
+    assert repr(pattern) in err
+    assert all(system in err for system in parameter_systems())
+
+
+def test_params_markdown_has_a_row_per_field_with_doc_and_source(capsys):
+    from pa_drake.params import DmpParams
+
+    code, out, _ = _params(capsys, "dmp", "--markdown")
+    assert code == 0
+    lines = out.splitlines()
+    assert lines[0].startswith("| parameter | symbol | default | unit | valid range |")
+    rows = [line for line in lines if line.startswith("| `")]
+    assert [r.split("`")[1] for r in rows] == [
+        f"DmpParams.{n}" for n in _documented_fields(DmpParams)
+    ]
+    assert all(r.count(" | ") == 6 for r in rows)

@@ -22,12 +22,13 @@ def test_ci_runs_the_readme_test_command():
 def test_parameter_table_matches_the_code():
     out = io.StringIO()
     with redirect_stdout(out):
-        assert main(["params"]) == 0
+        assert main(["params", "--markdown"]) == 0
     rows = [line for line in out.getvalue().splitlines() if line.startswith("| `")]
     assert len(rows) > 40
     missing = [r for r in rows if r not in PARAMETERS]
-    assert not missing, "docs/parameters.md is stale; paste `pa-drake params`:\n" + "\n".join(
-        missing[:5]
+    assert not missing, (
+        "docs/parameters.md is stale; paste `pa-drake params --markdown`:\n"
+        + "\n".join(missing[:5])
     )
 
 
