@@ -299,6 +299,38 @@ class OscillatorParams(Params):
         "sims/free_space.yaml)",
         choices=("none", "period"),
     )
+    basic_frequency: str = param(
+        "min",
+        "-",
+        "-",
+        "how Ω is formed from the ω_i: 'min' Ω = min ω_i (eq. (1)); 'harmonic' the largest "
+        "min ω_i / k (k = 1..harmonic_max_divisor) of which every ω_i is a whole multiple",
+        source="eq. (1) assumes the slowest coordinate holds one task period; on a 2:3 "
+        "Lissajous curve no coordinate does (x at 2Ω, y at 3Ω) and eq. (1) returns 2Ω, a period "
+        "in which the curve does not close; 'harmonic' returns min ω_i itself whenever the "
+        "ratios are whole (circles, ellipses, figure 8s)",
+        choices=("min", "harmonic"),
+    )
+    harmonic_max_divisor: int = param(
+        3,
+        "k_max",
+        "-",
+        "largest divisor k of min ω_i tried by basic_frequency = 'harmonic'",
+        source="chosen: k ≤ 3 covers 1:2, 2:3, 1:3 and 3:4 curves; a larger k fits any ratio "
+        "within the tolerance",
+        ge=1,
+        le=6,
+    )
+    harmonic_tolerance: float = param(
+        0.05,
+        "ε_h",
+        "-",
+        "relative tolerance of a whole ratio: |ω_i − n_i Ω| ≤ ε_h ω_i",
+        source="chosen: above the oscillators' ripple on a locked curve with harmonics, below "
+        "the 1/k_max² spacing of the candidate ratios",
+        gt=0,
+        lt=0.2,
+    )
     num_harmonics: int = param(1, "M", "-", "number of Fourier components in eq. (8)", ge=1, le=10)
     initial_frequency: float = param(
         2.0,
@@ -335,6 +367,13 @@ class OscillatorParams(Params):
     )
 
     def _validate_relations(self, owner):
+        if isinstance(self.harmonic_max_divisor, float) and not (
+            self.harmonic_max_divisor.is_integer()
+        ):
+            raise ParameterError(
+                f"{owner}.harmonic_max_divisor = {self.harmonic_max_divisor!r} is invalid: "
+                f"must be a whole number >= 1 and <= 6"
+            )
         if isinstance(self.num_harmonics, float) and not self.num_harmonics.is_integer():
             raise ParameterError(
                 f"{owner}.num_harmonics = {self.num_harmonics!r} is invalid: "

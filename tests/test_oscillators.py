@@ -15,6 +15,7 @@ for why slow signals are slower); the normalized form is tested at the end of th
   (0.8 rad/s) and 21 s (1.0 rad/s).  Each window below starts with a margin of ≥ 5 s.
 """
 
+import dataclasses
 import math
 
 import numpy as np
@@ -451,3 +452,34 @@ def test_period_mean_removes_the_harmonic_ripple_from_the_common_frequency():
     common = log_c.FindLog(sim.get_context()).data()[0, tail]
     assert np.max(np.abs(w / 1.5 - 1.0)) > 0.03  # the ripple is there
     assert np.max(np.abs(common / 1.5 - 1.0)) < 0.01  # and gone from Ω
+
+
+def test_basic_divisor_finds_the_fundamental_of_whole_ratios():
+    from pa_drake.learning.oscillators import basic_divisor
+
+    assert basic_divisor([2.4, 2.4], 3, 0.05, 0.5) == 1  # circle
+    assert basic_divisor([1.1, 2.2], 3, 0.05, 0.5) == 1  # figure 8: eq. (1)
+    assert basic_divisor([2.0, 3.0], 3, 0.05, 0.5) == 2  # 2:3 Lissajous: Ω = 1
+    assert basic_divisor([3.0, 4.0], 3, 0.05, 0.5) == 3  # 3:4
+    assert basic_divisor([2.0, 3.04], 3, 0.05, 0.5) == 2  # within the tolerance
+    assert basic_divisor([2.0, 2.4], 3, 0.05, 0.5) == 1  # 6:5: no whole ratio for k ≤ 3
+    assert basic_divisor([0.8, 1.2], 3, 0.05, 0.5) == 1  # Ω = 0.4 would be below ω_min
+
+
+@pytest.mark.parametrize("basic", ["min", "harmonic"])
+def test_lissajous_2_3_basic_frequency(basic):
+    # x at 2Ω, y at 3Ω with Ω = 0.9 rad/s: eq. (1) returns 2Ω (a period in which the curve does
+    # not close); the harmonic form returns Ω once it has held for one of its periods.
+    w = 0.9
+    params = dataclasses.replace(NORMALIZED, basic_frequency=basic)
+    rig = Rig([2 * w, 3 * w], [0.04, 0.04], [0.5, 0.0], params=params).run(40.0)
+    expected = w if basic == "harmonic" else 2 * w
+    assert worst_relative_error(rig, "common_frequency", expected, 30.0, 40.0) < 0.03
+
+
+def test_harmonic_basic_frequency_keeps_eq_1_on_a_figure_8():
+    w = 1.1
+    params = dataclasses.replace(PAPER, basic_frequency="harmonic")
+    rig = Rig([w, 2 * w], [0.10, 0.05], [0.5, 0.2], params=params).run(25.0)
+    base = Rig([w, 2 * w], [0.10, 0.05], [0.5, 0.2]).run(25.0)
+    np.testing.assert_array_equal(rig.log("common_frequency")[1], base.log("common_frequency")[1])

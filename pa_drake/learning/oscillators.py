@@ -24,6 +24,11 @@ Eqs. (1), (5)–(10) of the paper, one oscillator per learned task coordinate i 
   (``"period"``), ω̄_i the mean of ω_i over its last period 2π/ω_i (block sums of the buffer
   below).  With M = 1 the harmonics of a shape stay in e_i and swing ω_i within every period
   about its mean; a moving mean over one period has zero gain at ω_i and all its harmonics.
+  With ``basic_frequency = "harmonic"`` the minimum is divided by the smallest k ≤ k_max for
+  which every ω_i is a whole multiple of min ω_i / k (:func:`basic_divisor`): eq. (1) assumes the
+  slowest coordinate holds one task period, which is false for a 2:3 Lissajous curve (x at 2Ω,
+  y at 3Ω: eq. (1) returns 2Ω).  A new k is taken once it has held for one period of the Ω it
+  gives; k = 1 whenever the ratios are whole, so circles and figure 8s keep eq. (1).
 
 Coupling form (``OscillatorParams.coupling_form``).  ``"paper"`` (default) uses a e_i sin φ_i
 and η as written above.  In it the pull a e is in metres, so the phase loop's gain a·A/2 (A the
@@ -96,7 +101,7 @@ and depend on nothing else, so κ can be fed back without an algebraic loop):
 input ``measured_position``  m     p, the task coordinates to learn [m]
 input ``automation_level``   1     κ
 output ``frequencies``       m     ω_i, clamped to [min_frequency, max_frequency] [rad/s]
-output ``common_frequency``  1     Ω = min ω_i (eq. (1)) [rad/s]
+output ``common_frequency``  1     Ω, the basic frequency (eq. (1)) [rad/s]
 output ``position_estimate`` m     p̂ of eq. (8) at the current state [m]
 output ``offset``            m     the DC terms α_{i,0} [m]
 =========================== ====== =========================================================
@@ -108,6 +113,7 @@ import math
 from collections.abc import Sequence
 
 import numpy as np
+from pydrake.common.containers import namedview
 from pydrake.systems.framework import LeafSystem
 
 from pa_drake.params import OscillatorParams, check_count, check_time_step, check_vector
@@ -115,6 +121,8 @@ from pa_drake.params import OscillatorParams, check_count, check_time_step, chec
 TWO_PI = 2.0 * math.pi
 MIDRANGE_BLOCK = 0.02  # s, block length of the midrange buffer (max/min kept per block)
 _BIG = 1e300  # "no sample yet" marker of a block's running max/min
+#: The ``basic_divisor`` state: k of Ω = min ω_i / k, the candidate k and how long it has held [s].
+_Divisor = namedview("BasicDivisor", ["divisor", "pending", "held"])
 
 
 # ------------------------------------------------------------------------------------------
@@ -203,6 +211,23 @@ def oscillator_axis_step(
     return phi_next, omega_next, alpha_next, beta_next, e
 
 
+def basic_divisor(
+    freqs: Sequence[float], max_divisor: int, tolerance: float, min_frequency: float
+) -> int:
+    """The smallest k in 1..max_divisor for which every ω_i is a whole multiple n_i ≥ 1 of
+    Ω_k = min ω_i / k within |ω_i − n_i Ω_k| ≤ tolerance · ω_i, with Ω_k ≥ min_frequency;
+    1 (eq. (1)) if none is.  Ω = min ω_i / k is then the basic frequency: the lowest
+    frequency whose period holds one period of every coordinate."""
+    w_min = min(freqs)
+    for k in range(1, max_divisor + 1):
+        cand = w_min / k
+        if cand < min_frequency:
+            break
+        if all(abs(w - max(round(w / cand), 1) * cand) <= tolerance * w for w in freqs):
+            return k
+    return 1
+
+
 def gate_from_level(kappa: float) -> float:
     """1 − κ with κ clipped to [0, 1]; a non-finite κ gives 0 (learning off)."""
     if kappa <= 0.0:
@@ -256,6 +281,7 @@ class AdaptiveFrequencyOscillators(LeafSystem):
         self._midrange = self._centre_mode != "dc_law"  # centre from the buffer
         self._normalized = params.coupling_form == "normalized"
         self._averaged = params.frequency_average == "period"
+        self._harmonic = params.basic_frequency == "harmonic"
         self._buffered = self._midrange or self._normalized or self._averaged  # buffer runs
         self._nu = float(params.normalized_coupling)
         self._eta_n = float(params.normalized_learning_rate)
@@ -289,10 +315,11 @@ class AdaptiveFrequencyOscillators(LeafSystem):
             ("internal", internal0),
             ("midrange_filter", self._filter0(offset0)),
             ("midrange_blocks", self._blocks0(offset0)),
+            ("basic_divisor", np.array([1.0, 1.0, 0.0])),
         ):
             index = self.DeclareDiscreteState(value)
             self._groups[name] = int(index)
-            if name not in ("internal", "midrange_filter", "midrange_blocks"):
+            if name not in ("internal", "midrange_filter", "midrange_blocks", "basic_divisor"):
                 self.DeclareStateOutputPort(name, index)
         self._g_w = self._groups["frequencies"]
         self._g_W = self._groups["common_frequency"]
@@ -301,6 +328,7 @@ class AdaptiveFrequencyOscillators(LeafSystem):
         self._g_int = self._groups["internal"]
         self._g_mf = self._groups["midrange_filter"]
         self._g_mb = self._groups["midrange_blocks"]
+        self._g_div = self._groups["basic_divisor"]
         self.DeclarePeriodicDiscreteUpdateEvent(self._dt, 0.0, self._update)
 
     # -- inspection -------------------------------------------------------------------------
@@ -475,6 +503,25 @@ class AdaptiveFrequencyOscillators(LeafSystem):
         fv[:] = f
         return f[k : k + m], f[ka : ka + m], f[kb : kb + m]
 
+    def _divisor_step(self, discrete_state, freqs, w_min) -> float:
+        """The divisor k of Ω = min ω_i / k (``basic_frequency = "harmonic"``): the
+        :func:`basic_divisor` of ``freqs`` becomes k once it has been the same for one period
+        2π k / min ω_i of the basic frequency it gives (a ratio swept through 3/2 while the
+        oscillators converge does not switch it)."""
+        d = discrete_state.get_mutable_vector(self._g_div)
+        view = _Divisor(d.get_mutable_value())
+        p = self._params
+        k = basic_divisor(freqs, int(p.harmonic_max_divisor), p.harmonic_tolerance, self._wmin)
+        if k == view.divisor:
+            view.held = 0.0
+        elif k == view.pending:
+            view.held += self._dt
+            if view.held >= TWO_PI * k / w_min:
+                view.divisor, view.held = float(k), 0.0
+        else:
+            view.pending, view.held = float(k), 0.0
+        return view.divisor
+
     # -- update -----------------------------------------------------------------------------
     def _update(self, context, discrete_state):
         # The DiscreteValues handed to the handler start as a copy of the current state.
@@ -585,4 +632,7 @@ class AdaptiveFrequencyOscillators(LeafSystem):
             x[:] = s
         if self._averaged:
             common = min(wbar)  # Ω = min ω̄_i
+        if self._harmonic:
+            freqs = wbar if self._averaged else [w[i] for i in range(m)]
+            common /= self._divisor_step(discrete_state, freqs, common)
         discrete_state.get_mutable_vector(self._g_W)[0] = common
