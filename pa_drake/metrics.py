@@ -130,7 +130,7 @@ def segment_metrics(scenario: Scenario, signals: dict) -> list[dict]:
             entry["autonomous_duration"] = stop - release
             entry["learned_frequency"] = float(w_omega[0])
             entry["frequency_drift"] = float(abs(w_omega[-1] - w_omega[0]) / w_omega[0])
-            curve = path.closed_curve(2048)[:, ax]
+            curve = path.closed_curve(2048, tau=release - start)[:, ax]
             d = curve_distance(pos[win][:, ax], curve)
             entry["autonomous_path_rms"] = float(np.sqrt(np.mean(d * d)))
             entry["min_automation_after_release"] = float(kappa[win].min())

@@ -165,8 +165,12 @@ class IntendedPath:
         self.axes = PLANES[pattern.plane]
         self.var = _Variability(pattern)
         self._center = tuple(float(c) for c in self.center)
+        self._drift = tuple(float(c) for c in pattern.center_drift)
         plain = (
-            pattern.frequency_jitter <= 0 and pattern.amplitude_jitter <= 0 and pattern.tremor <= 0
+            pattern.frequency_jitter <= 0
+            and pattern.amplitude_jitter <= 0
+            and pattern.tremor <= 0
+            and not any(self._drift)
         )
         self._fast = _fast_point(pattern, self._center, self.axes) if plain else None
 
@@ -182,7 +186,7 @@ class IntendedPath:
         if p.tremor > 0:
             u += p.tremor * self.var.value(self.var.tremor_u, tau)
             v += p.tremor * self.var.value(self.var.tremor_v, tau)
-        x = list(self._center)
+        x = [c + d * tau for c, d in zip(self._center, self._drift, strict=True)]
         a0, a1 = self.axes
         x[a0] += u
         x[a1] += v
@@ -209,9 +213,10 @@ class IntendedPath:
         """Central difference of :meth:`position` (exact to O(h²·ω³·size))."""
         return np.array(self.point_velocity(tau, h))
 
-    def closed_curve(self, num: int = 720) -> np.ndarray:
-        """The nominal shape (no variability) sampled over one period, (num, 3)."""
-        pts = np.tile(self.center, (num, 1))
+    def closed_curve(self, num: int = 720, tau: float = 0.0) -> np.ndarray:
+        """The nominal shape (no variability) sampled over one period, (num, 3), about the
+        centre at ``tau`` s into the segment (it moves with ``center_drift``)."""
+        pts = np.tile(self.center + tau * np.asarray(self._drift), (num, 1))
         for i, th in enumerate(np.linspace(0, 2 * np.pi, num, endpoint=False)):
             u, v = _shape_uv(self.pattern, th)
             pts[i, self.axes[0]] += u

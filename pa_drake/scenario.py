@@ -130,11 +130,20 @@ class PatternConfig(Params):
         0.0, "-", "m", "RMS of the hand's 8-12 Hz tremor", source="scenario", ge=0, le=0.01
     )
     seed: int = param(0, "-", "-", "seed of the variability", source="scenario", ge=0)
+    #: Velocity [m/s] at which the centre of the person's movement drifts from the segment's
+    #: start (e.g. [3.3e-4, 0, 0]: 1 cm over 30 s); at most 0.01 m/s.
+    center_drift: list[float] = dataclasses.field(default_factory=lambda: [0.0, 0.0, 0.0])
 
     def _validate_relations(self, owner):
         if len(self.center) != 3 or not all(math.isfinite(c) for c in self.center):
             raise ParameterError(
                 f"{owner}.center = {self.center!r} is invalid: must be three finite numbers (m)"
+            )
+        d = self.center_drift
+        if len(d) != 3 or not all(math.isfinite(c) for c in d) or math.hypot(*d) > 0.01:
+            raise ParameterError(
+                f"{owner}.center_drift = {d!r} is invalid: must be three finite numbers (m/s) "
+                "of norm at most 0.01 m/s"
             )
         if len(self.size) != 2 or not all(math.isfinite(s) and 0 < s <= 0.5 for s in self.size):
             raise ParameterError(

@@ -4,6 +4,7 @@ import numpy as np
 import pytest
 
 from pa_drake.operator import IntendedPath
+from pa_drake.params import ParameterError
 from pa_drake.scenario import PatternConfig
 
 
@@ -90,3 +91,21 @@ def test_specialised_plain_path_is_the_general_formula_bit_for_bit(shape, plane)
     for t in np.linspace(0.0, 30.0, 301):
         assert fast.point(t) == general.point(t)
         assert fast.point_velocity(t) == general.point_velocity(t)
+
+
+def test_centre_drift_moves_the_whole_path_at_its_velocity():
+    drift = [4e-4, -2e-4, 1e-4]
+    still = IntendedPath(PatternConfig(shape="figure8", frequency=1.3))
+    moving = IntendedPath(PatternConfig(shape="figure8", frequency=1.3, center_drift=drift))
+    for tau in (0.0, 3.7, 41.0):
+        np.testing.assert_allclose(
+            np.subtract(moving.point(tau), still.point(tau)), np.multiply(drift, tau), atol=1e-15
+        )
+        np.testing.assert_allclose(
+            moving.closed_curve(64, tau=tau) - still.closed_curve(64),
+            np.tile(np.multiply(drift, tau), (64, 1)),
+            atol=1e-15,
+        )
+    np.testing.assert_allclose(moving.velocity(2.0) - still.velocity(2.0), drift, atol=1e-9)
+    with pytest.raises(ParameterError, match=r"center_drift = \[0.02, 0.0, 0.0\] is invalid"):
+        PatternConfig(center_drift=[0.02, 0.0, 0.0]).validate()

@@ -11,7 +11,8 @@
 #   half the x frequency)
 # 4 interventions after a taught 5 cm circle at 2.4 rad/s: centre moved 0-15 cm, frequency
 #   x0.5-x1.7, shape changed, each at three intervention times
-# 5 the person: rhythm jitter 10 %, amplitude jitter 15 %, tremor 2 mm, three seeds each
+# 5 the person: rhythm jitter 10 %, amplitude jitter 15 %, tremor 2 mm, the centre drifting
+#   1 cm over the demonstration (0.4 mm/s), three seeds each
 # 6 wiping (the table 12 mm below the tool, pressed with 10 N): families 1-3 on the table
 base: taught_task.yaml
 cases:
@@ -434,6 +435,12 @@ cases:
     segments.0.pattern.frequency_jitter: 0.1
     segments.0.pattern.amplitude_jitter: 0.15
     segments.0.pattern.tremor: 0.002
+  - name: "5 person centre drift 1 cm"
+    group: "5 the person"
+    duration: 45.0
+    grid: {segments.0.pattern.seed: [0, 1, 2]}
+    segments.0.pattern.center_drift: [2.8e-4, 2.8e-4, 0.0]
+    segments.0.pattern.frequency_jitter: 0.05
   - name: "6 wiping circle 3 cm 1.2 rad/s"
     group: "6 wiping"
     task.force_controlled_axis: "z"
