@@ -19,7 +19,8 @@ Periodic Movements".
 import dataclasses
 import math
 import textwrap
-from typing import Any
+from collections.abc import Mapping
+from typing import Any, ClassVar, Self
 
 import numpy as np
 
@@ -59,7 +60,7 @@ def param(
     return dataclasses.field(default=default, metadata=meta)
 
 
-def _range_text(meta: dict) -> str:
+def _range_text(meta: Mapping[str, Any]) -> str:
     if meta["choices"] is not None:
         return "one of " + ", ".join(repr(c) for c in meta["choices"])
     lo = hi = None
@@ -75,7 +76,7 @@ def _range_text(meta: dict) -> str:
     return " and ".join(parts) if parts else "any finite value"
 
 
-def _check_value(owner: str, name: str, value: Any, meta: dict) -> None:
+def _check_value(owner: str, name: str, value: Any, meta: Mapping[str, Any]) -> None:
     where = f"{owner}.{name}"
     if meta["choices"] is not None:
         if value not in meta["choices"]:
@@ -100,7 +101,11 @@ def _check_value(owner: str, name: str, value: Any, meta: dict) -> None:
 class Params:
     """Mixin: range validation and documentation rows from the field metadata."""
 
-    def validate(self, owner: str | None = None):
+    # Set by @dataclasses.dataclass on every subclass; declared so that type checkers accept
+    # dataclasses.fields(self).
+    __dataclass_fields__: ClassVar[dict[str, dataclasses.Field[Any]]]
+
+    def validate(self, owner: str | None = None) -> Self:
         """Raise :class:`ParameterError` for the first out-of-range field; return ``self``."""
         owner = owner or type(self).__name__
         for f in dataclasses.fields(self):
@@ -142,14 +147,14 @@ class Params:
 # --------------------------------------------------------------------------------------------
 
 
-def check_count(name: str, value) -> int:
+def check_count(name: str, value: Any) -> int:
     """An integer ≥ 1 (e.g. a number of axes), or ValueError naming ``name`` and the value."""
     if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < 1:
         raise ValueError(f"{name} = {value!r} is invalid: must be an integer >= 1")
     return int(value)
 
 
-def check_time_step(value) -> float:
+def check_time_step(value: Any) -> float:
     """A finite period > 0 [s], or ValueError naming the value."""
     if (
         isinstance(value, bool)
@@ -161,7 +166,7 @@ def check_time_step(value) -> float:
     return float(value)
 
 
-def check_vector(name: str, value, size: int) -> np.ndarray:
+def check_vector(name: str, value: Any, size: int) -> np.ndarray:
     """``size`` finite numbers as a float array, or ValueError naming ``name`` and the value."""
     try:
         v = np.asarray(value, dtype=float).reshape(-1)

@@ -138,6 +138,9 @@ def plot_wiping(scenario: Scenario, sig: dict, metrics: dict, path: Path) -> Pat
     """The wiping task in the layout of Fig. 4: p and p_d per learned axis, Ω, κ, the in-plane
     F_h (friction shows there once the person lets go), the normal force against its set-point,
     and the path on the table."""
+    if scenario.table is None:
+        raise ValueError("plot_wiping: the scenario has no table")
+    table = scenario.table
     t = sig["time"]
     axes_idx = [int(a) for a in sig["learned_axes"]]
     force_axis = scenario.task.force_axis_index()
@@ -172,7 +175,7 @@ def plot_wiping(scenario: Scenario, sig: dict, metrics: dict, path: Path) -> Pat
     ax.set_ylabel(f"({next(letters)}) in-plane F_h [N]")
     ax.legend(loc="upper right", fontsize=7, ncol=2)
     ax = axs[len(axes_idx) + 3]
-    normal = np.asarray(scenario.table.unit_normal())
+    normal = np.asarray(table.unit_normal())
     ax.plot(t, sig["normal_force"][:, 0], lw=0.9, label="f_n estimated (F_h along n)")
     ax.plot(
         t, sig["surface_contact_force"] @ normal, lw=0.7, alpha=0.7, label="contact force (plant)"
@@ -211,6 +214,7 @@ def plot_wiping(scenario: Scenario, sig: dict, metrics: dict, path: Path) -> Pat
 
 
 def write_plots(scenario: Scenario, sig: dict, metrics: dict, out_dir: Path) -> list[Path]:
+    """Write time_series.png, paths.png and, for a force-controlled task, wiping.png."""
     out_dir = Path(out_dir)
     files = [
         plot_time_series(scenario, sig, out_dir / "time_series.png"),

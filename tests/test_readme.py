@@ -19,6 +19,21 @@ def test_ci_runs_the_readme_test_command():
     assert command in README
 
 
+def test_ci_lints_formats_and_type_checks_before_the_tests():
+    ci = (ROOT / ".ci" / "run").read_text()
+    command = next(line for line in ci.splitlines() if line.startswith("python3.12 -m venv"))
+    steps = [s.strip() for s in command.split("&&")]
+    checks = [
+        ".venv/bin/ruff check .",
+        ".venv/bin/ruff format --check .",
+        ".venv/bin/mypy pa_drake",
+    ]
+    assert all(c in steps for c in checks)
+    tests = steps.index(".venv/bin/python -m pytest -q")
+    assert all(steps.index(c) < tests for c in checks)
+    assert "set -euo pipefail" in ci  # a failed step fails CI
+
+
 def test_parameter_table_matches_the_code():
     out = io.StringIO()
     with redirect_stdout(out):
