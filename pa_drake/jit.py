@@ -55,7 +55,7 @@ class _CompileNotice(event.Listener):
         pass
 
 
-event.install_listener("numba:compile", _CompileNotice())
+event.register("numba:compile", _CompileNotice())
 
 
 def kernel(function):

@@ -74,12 +74,14 @@ import math
 import numpy as np
 from pydrake.systems.framework import BasicVector, LeafSystem
 
+from pa_drake.jit import kernel
 from pa_drake.params import ForceControlParams
 
 __all__ = [
     "NormalForceController",
     "SurfaceContactForce",
     "fade",
+    "normal_force_law",
     "pi_force_step",
     "set_point_at",
     "travel_guard",
@@ -87,10 +89,11 @@ __all__ = [
 
 
 # ------------------------------------------------------------------------------------------
-# Numerical core (plain floats)
+# Kernels (compiled, pa_drake.jit: floats and 3-vectors)
 # ------------------------------------------------------------------------------------------
 
 
+@kernel
 def fade(x: float, lo: float, hi: float) -> float:
     """1 for x ≤ lo, 0 for x ≥ hi, a half cosine between."""
     if x <= lo:
@@ -100,6 +103,7 @@ def fade(x: float, lo: float, hi: float) -> float:
     return 0.5 + 0.5 * math.cos(math.pi * (x - lo) / (hi - lo))
 
 
+@kernel
 def set_point_at(t: float, set_point: float, ramp_time: float) -> float:
     """f_sp(t): a smooth step from 0 at t = 0 to ``set_point`` at ``ramp_time`` [N]."""
     if ramp_time <= 0.0 or t >= ramp_time:
@@ -110,6 +114,7 @@ def set_point_at(t: float, set_point: float, ramp_time: float) -> float:
     return set_point * r * r * (3.0 - 2.0 * r)
 
 
+@kernel
 def pi_force_step(
     integral: float,
     normal_force: float,
@@ -150,6 +155,7 @@ def pi_force_step(
     return force, new
 
 
+@kernel
 def travel_guard(
     force: float, travel: float, travel_limit: float, travel_fade: float, guard_stiffness: float
 ) -> float:
@@ -160,6 +166,38 @@ def travel_guard(
     if travel > travel_limit:
         force -= guard_stiffness * (travel - travel_limit)
     return force
+
+
+@kernel
+def normal_force_law(external_force, position, velocity, normal, t, integral, reference, law):
+    """One tick of eqs. (26)–(27) with the safeguards, on F_h, p, ṗ and n (3-vectors, world).
+
+    ``integral`` [N·s] and ``reference`` [m, NaN before the first tick] are the state at the
+    last tick; ``law`` the constants (f_sp, ramp time, dt, k_P, k_I, contact threshold,
+    integral limit, leak rate, max force, travel limit, travel fade, guard stiffness, d_n).
+    Returns (finite, f_n, f_sp, F + d_n v_n, new integral, new reference, in contact, travel):
+    F_f = (F + d_n v_n) n. With a non-finite input ``finite`` is False and only f_sp is
+    meaningful.
+    """
+    (f_set, ramp, dt, k_p, k_i, threshold, i_limit, leak, f_max, t_limit, t_fade, k_guard, d_n) = (
+        law
+    )
+    nx, ny, nz = normal[0], normal[1], normal[2]
+    f_n = nx * external_force[0] + ny * external_force[1] + nz * external_force[2]
+    height = nx * position[0] + ny * position[1] + nz * position[2]
+    v_n = nx * velocity[0] + ny * velocity[1] + nz * velocity[2]
+    f_sp = set_point_at(t, f_set, ramp)
+    if not (math.isfinite(f_n) and math.isfinite(height) and math.isfinite(v_n)):
+        return False, f_n, f_sp, 0.0, integral, reference, False, 0.0
+    in_contact = f_n >= threshold
+    if in_contact or not math.isfinite(reference):
+        reference = height
+    travel = reference - height
+    force, integral = pi_force_step(
+        integral, f_n, f_sp, dt, k_p, k_i, in_contact, i_limit, leak, f_max
+    )
+    force = travel_guard(force, travel, t_limit, t_fade, k_guard) + d_n * v_n
+    return True, f_n, f_sp, force, integral, reference, in_contact, travel
 
 
 # ------------------------------------------------------------------------------------------
@@ -226,6 +264,22 @@ class NormalForceController(LeafSystem):
         self._travel_limit = float(p.travel_limit)
         self._travel_fade = float(p.travel_fade)
         self._k_guard = float(p.guard_stiffness)
+        self._law = (
+            self._fsp,
+            self._ramp,
+            self._dt,
+            self._kp,
+            self._ki,
+            self._threshold,
+            self._ilim,
+            self._leak,
+            self._fmax,
+            self._travel_limit,
+            self._travel_fade,
+            self._k_guard,
+            self._d_n,
+        )
+        self._normal = np.array(self._n)
 
         self._u_force = self.DeclareVectorInputPort("external_force", 3)
         self._u_pos = self.DeclareVectorInputPort("tool_position", 3)
@@ -270,49 +324,29 @@ class NormalForceController(LeafSystem):
         context.get_mutable_discrete_state(self._g_int).SetFromVector([value])
 
     def _update(self, context, discrete_state):
-        fx, fy, fz = self._u_force.Eval(context).tolist()
-        px, py, pz = self._u_pos.Eval(context).tolist()
-        vx, vy, vz = self._u_vel.Eval(context).tolist()
-        nx, ny, nz = self._n
-        f_n = nx * fx + ny * fy + nz * fz
-        height = nx * px + ny * py + nz * pz
-        v_n = nx * vx + ny * vy + nz * vz
-        f_sp = set_point_at(context.get_time(), self._fsp, self._ramp)
-        ff = discrete_state.get_mutable_vector(self._g_ff)
-        if not (math.isfinite(f_n) and math.isfinite(height) and math.isfinite(v_n)):
-            ff.SetFromVector((0.0, 0.0, 0.0))
-            discrete_state.get_mutable_vector(self._g_contact).SetAtIndex(0, 0.0)
-            discrete_state.get_mutable_vector(self._g_sp).SetAtIndex(0, f_sp)
+        finite, f_n, f_sp, force, integral, reference, in_contact, travel = normal_force_law(
+            self._u_force.Eval(context),
+            self._u_pos.Eval(context),
+            self._u_vel.Eval(context),
+            self._normal,
+            context.get_time(),
+            context.get_discrete_state(self._g_int).GetAtIndex(0),
+            context.get_discrete_state(self._g_ref).GetAtIndex(0),
+            self._law,
+        )
+        ds = discrete_state
+        ds.get_mutable_vector(self._g_sp).SetAtIndex(0, f_sp)
+        if not finite:
+            ds.get_mutable_vector(self._g_ff).SetFromVector((0.0, 0.0, 0.0))
+            ds.get_mutable_vector(self._g_contact).SetAtIndex(0, 0.0)
             return
-        integral = context.get_discrete_state(self._g_int).GetAtIndex(0)
-        reference = context.get_discrete_state(self._g_ref).GetAtIndex(0)
-        in_contact = f_n >= self._threshold
-        if in_contact or not math.isfinite(reference):
-            reference = height
-        travel = reference - height
-        force, integral = pi_force_step(
-            integral,
-            f_n,
-            f_sp,
-            self._dt,
-            self._kp,
-            self._ki,
-            in_contact,
-            self._ilim,
-            self._leak,
-            self._fmax,
-        )
-        force = (
-            travel_guard(force, travel, self._travel_limit, self._travel_fade, self._k_guard)
-            + self._d_n * v_n
-        )
-        ff.SetFromVector((force * nx, force * ny, force * nz))
-        discrete_state.get_mutable_vector(self._g_int).SetAtIndex(0, integral)
-        discrete_state.get_mutable_vector(self._g_ref).SetAtIndex(0, reference)
-        discrete_state.get_mutable_vector(self._g_fn).SetAtIndex(0, f_n)
-        discrete_state.get_mutable_vector(self._g_sp).SetAtIndex(0, f_sp)
-        discrete_state.get_mutable_vector(self._g_contact).SetAtIndex(0, 1.0 if in_contact else 0.0)
-        discrete_state.get_mutable_vector(self._g_travel).SetAtIndex(0, travel)
+        nx, ny, nz = self._n
+        ds.get_mutable_vector(self._g_ff).SetFromVector((force * nx, force * ny, force * nz))
+        ds.get_mutable_vector(self._g_int).SetAtIndex(0, integral)
+        ds.get_mutable_vector(self._g_ref).SetAtIndex(0, reference)
+        ds.get_mutable_vector(self._g_fn).SetAtIndex(0, f_n)
+        ds.get_mutable_vector(self._g_contact).SetAtIndex(0, 1.0 if in_contact else 0.0)
+        ds.get_mutable_vector(self._g_travel).SetAtIndex(0, travel)
 
 
 class SurfaceContactForce(LeafSystem):
