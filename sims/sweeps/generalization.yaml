@@ -6,6 +6,7 @@
 #   pa-drake sweep sims/sweeps/generalization.yaml --out out/generalization
 #
 # 1 circles and ellipses: extent 1-15 cm (aspect 1-3) x 0.6-4 rad/s, in the xy, xz and yz planes
+#   (a plane without x or y holds that axis where the tool is: the centre lies on it)
 # 2 closed Fourier curves with 2nd and 3rd harmonics up to 40 % of the first, skewed, asymmetric
 # 3 figure 8s and 2:3 Lissajous curves, 4-12 cm, 0.8-2 rad/s (the Lissajous basic frequency is
 #   half the x frequency)
@@ -198,6 +199,7 @@ cases:
     task.learned_axes: ["y", "z"]
     segments.0.pattern.shape: "circle"
     segments.0.pattern.plane: "yz"
+    segments.0.pattern.center: [0.549, 0.0, 0.202]  # x held where the tool is
     segments.0.pattern.size: [0.04, 0.04]
     segments.0.pattern.frequency: 1.0
   - name: "1 circle yz 3 rad/s"
@@ -206,6 +208,7 @@ cases:
     task.learned_axes: ["y", "z"]
     segments.0.pattern.shape: "circle"
     segments.0.pattern.plane: "yz"
+    segments.0.pattern.center: [0.549, 0.0, 0.202]  # x held where the tool is
     segments.0.pattern.size: [0.04, 0.04]
     segments.0.pattern.frequency: 3.0
   - name: "1 ellipse yz 1 rad/s"
@@ -214,6 +217,7 @@ cases:
     task.learned_axes: ["y", "z"]
     segments.0.pattern.shape: "ellipse"
     segments.0.pattern.plane: "yz"
+    segments.0.pattern.center: [0.549, 0.0, 0.202]  # x held where the tool is
     segments.0.pattern.size: [0.05, 0.025]
     segments.0.pattern.frequency: 1.0
   - name: "1 ellipse yz 3 rad/s"
@@ -222,6 +226,7 @@ cases:
     task.learned_axes: ["y", "z"]
     segments.0.pattern.shape: "ellipse"
     segments.0.pattern.plane: "yz"
+    segments.0.pattern.center: [0.549, 0.0, 0.202]  # x held where the tool is
     segments.0.pattern.size: [0.05, 0.025]
     segments.0.pattern.frequency: 3.0
   - name: "2 fourier 2nd 20% 1 rad/s"
