@@ -24,6 +24,7 @@ import sys
 import threading
 import time
 from pathlib import Path
+from typing import Any, TextIO
 
 import numpy as np
 from pydrake.systems.framework import EventStatus
@@ -169,7 +170,7 @@ def simulate(
     return sim, collect_signals(sim), wall_time
 
 
-def json_default(x):
+def json_default(x: Any) -> Any:
     """numpy scalars and arrays as JSON values (``json.dumps(..., default=json_default)``)."""
     if isinstance(x, (np.floating, np.integer)):
         return x.item()
@@ -182,7 +183,7 @@ def _now() -> str:
     return datetime.datetime.now(datetime.UTC).isoformat(timespec="seconds")
 
 
-def prepare_output(out_dir, force: bool = False) -> Path:
+def prepare_output(out_dir: str | Path, force: bool = False) -> Path:
     """Create ``out_dir`` if needed and check, before anything is simulated, that it is a
     writable folder that holds no other run's files (:data:`RUN_FILES`), unless ``force``
     (then those files are removed when the new ones are in place). Raise :class:`OutputError`."""
@@ -246,8 +247,8 @@ def run_record(
 
 def run_scenario(
     scenario: Scenario,
-    out_dir,
-    progress=True,
+    out_dir: str | Path,
+    progress: bool = True,
     meshcat=None,
     plots=True,
     *,
@@ -276,7 +277,7 @@ def run_scenario(
 
 
 def write_outputs(
-    out: Path, scenario: Scenario, signals: dict, metrics: dict, meshcat=None, plots=True
+    out: Path, scenario: Scenario, signals: dict, metrics: dict, meshcat=None, plots: bool = True
 ) -> list:
     """Write every file into a staging folder inside ``out``, then rename each into place,
     ``metrics.json`` last; files of an earlier run that this one does not write are removed.
@@ -315,7 +316,7 @@ def write_outputs(
     return [out / name for name in names]
 
 
-def print_summary(result: RunResult, stream=None):
+def print_summary(result: RunResult, stream: TextIO | None = None) -> None:
     stream = stream or sys.stdout
     stream.write(summary_text(result.metrics) + "\n")
     for f in result.files:

@@ -37,7 +37,7 @@ import math
 
 import numpy as np
 from pydrake.common.value import AbstractValue
-from pydrake.systems.framework import EventStatus, LeafSystem
+from pydrake.systems.framework import Context, EventStatus, LeafSystem
 
 from pa_drake.robot.plant import POSITION_LIMITS, TORQUE_LIMITS, VELOCITY_LIMITS
 
@@ -189,11 +189,11 @@ class SafetyMonitor(LeafSystem):
 
     # Reading a context ----------------------------------------------------------------------
 
-    def stopped(self, context) -> bool:
+    def stopped(self, context: Context) -> bool:
         """Whether the stop is latched in this (the monitor's) context."""
         return context.get_discrete_state(self._g_stop).GetAtIndex(0) != 0.0
 
-    def report(self, context) -> dict:
+    def report(self, context: Context) -> dict:
         """The monitor's figures in this context: ``stopped``, ``events`` (list of dicts),
         ``torque_saturation_time`` (s), ``peak_joint_speed`` (7, rad/s), ``joint_speed_limit``
         (7, rad/s), ``peak_joint_speed_ratio`` (largest peak/limit), ``peak_tool_speed`` (m/s)

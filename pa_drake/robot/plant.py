@@ -52,6 +52,7 @@ from pydrake.multibody.tree import (
     RigidBody,
     SpatialInertia,
 )
+from pydrake.systems.framework import Context, DiagramBuilder, InputPort, OutputPort
 
 #: Folder of the project's robot models: the package ``pa_drake.models`` (the repository's
 #: ``models/`` folder, installed as package data).
@@ -148,17 +149,17 @@ class ArmWorld:
     def num_joints(self) -> int:
         return NUM_JOINTS
 
-    def state_output_port(self):
+    def state_output_port(self) -> OutputPort:
         """The arm's state output (14: q, v), the controller's ``robot_state``."""
         return self.plant.get_state_output_port(self.arm)
 
-    def actuation_input_port(self):
+    def actuation_input_port(self) -> InputPort:
         """The arm's joint torque input (7-vector)."""
         return self.plant.get_actuation_input_port(self.arm)
 
 
 def add_arm_world(
-    builder,
+    builder: DiagramBuilder,
     time_step: float = 1e-3,
     table_height: float | None = None,
     *,
@@ -307,7 +308,7 @@ def _declare_collision_filters(plant, scene_graph, arm, tool, table_geometry):
     manager.Apply(declaration)
 
 
-def set_home_pose(arm_world: ArmWorld, plant_context, q: np.ndarray | None = None) -> None:
+def set_home_pose(arm_world: ArmWorld, plant_context: Context, q: np.ndarray | None = None) -> None:
     """Put the arm at ``q`` (default HOME_Q) at rest in ``plant_context``."""
     plant = arm_world.plant
     plant.SetPositions(plant_context, arm_world.arm, HOME_Q if q is None else np.asarray(q))
@@ -321,7 +322,7 @@ def set_default_home_pose(arm_world: ArmWorld, q: np.ndarray | None = None) -> N
         arm_world.plant.GetJointByName(name, arm_world.arm).set_default_angle(float(qi))
 
 
-def tool_pose(arm_world: ArmWorld, plant_context) -> RigidTransform:
+def tool_pose(arm_world: ArmWorld, plant_context: Context) -> RigidTransform:
     """World pose of the ``tool_tip`` frame."""
     return arm_world.tool_frame.CalcPoseInWorld(plant_context)
 

@@ -17,10 +17,11 @@ import io
 import json
 import math
 import statistics
+from pathlib import Path
 
 import yaml
 
-from pa_drake.sweep.spec import parse_path
+from pa_drake.sweep.spec import Study, parse_path
 
 #: Per-run figures of the summary: (key, label, unit scale, unit, digits).
 MAIN_FIGURES = (
@@ -83,7 +84,7 @@ def _cell(value) -> str:
     return str(value)
 
 
-def results_rows(study, results: dict[str, dict]) -> list[dict]:
+def results_rows(study: Study, results: dict[str, dict]) -> list[dict]:
     """One row per planned run (in plan order), for the runs that have a result."""
     rows = []
     for spec in study.runs:
@@ -128,7 +129,7 @@ def _fmt(value, scale, digits):
     return f"{value * scale:.{digits}f}"
 
 
-def summary_markdown(study, results: dict[str, dict]) -> str:
+def summary_markdown(study: Study, results: dict[str, dict]) -> str:
     """Per group (per case where cases have no group): runs, passes, and the median and worst
     of each main figure."""
     groups: dict[str, list] = {}
@@ -174,7 +175,7 @@ def _swept(study) -> list[str]:
     return out
 
 
-def write_summary_plot(study, results: dict[str, dict], path) -> None:
+def write_summary_plot(study: Study, results: dict[str, dict], path: str | Path) -> None:
     """Each swept parameter (columns, its value in each run's scenario) against the main figures
     (rows, those some run has); ● all floors met, ▲ some floor missed, ○ at the top of the panel:
     never reached (the figure's segment did not get there)."""
