@@ -38,8 +38,9 @@ diagram has no algebraic loop.
 import dataclasses
 
 import numpy as np
+from pydrake.math import RigidTransform
 from pydrake.systems.analysis import Simulator
-from pydrake.systems.framework import DiagramBuilder
+from pydrake.systems.framework import Context, DiagramBuilder
 from pydrake.systems.primitives import (
     AffineSystem,
     DiscreteDerivative,
@@ -56,7 +57,7 @@ from pa_drake.learning.dmp import PeriodicDmp
 from pa_drake.learning.oscillators import AdaptiveFrequencyOscillators
 from pa_drake.learning.role_allocation import RoleAllocation
 from pa_drake.operator import SimulatedOperator
-from pa_drake.robot.plant import TABLE_VISUAL_CENTER_XY, add_arm_world
+from pa_drake.robot.plant import TABLE_VISUAL_CENTER_XY, ArmWorld, add_arm_world
 from pa_drake.robot.sensor_faults import ForceSensorFault
 from pa_drake.safety import SafetyLimits, SafetyMonitor, report_signals
 from pa_drake.scenario import Scenario
@@ -88,7 +89,7 @@ class Simulation:
         self.simulator = sim
         return sim
 
-    def set_initial_conditions(self, root_context) -> None:
+    def set_initial_conditions(self, root_context: Context) -> None:
         """Home pose; oscillator DC terms and DMP output start at the measured position."""
         world = self.world
         plant_ctx = world.plant.GetMyMutableContextFromRoot(root_context)
@@ -105,7 +106,7 @@ class Simulation:
             ctrl.set_initial_state(ctrl.GetMyMutableContextFromRoot(root_context), plant_ctx)
 
 
-def tool_pose_at(world, q):
+def tool_pose_at(world: ArmWorld, q: np.ndarray) -> RigidTransform:
     """Forward kinematics of the tool tip at joint positions q (a RigidTransform)."""
     ctx = world.plant.CreateDefaultContext()
     world.plant.SetPositions(ctx, world.arm, q)

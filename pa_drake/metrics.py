@@ -39,7 +39,7 @@ import numpy as np
 
 from pa_drake.operator import IntendedPath
 from pa_drake.safety import safety_metrics, safety_summary
-from pa_drake.scenario import PLANES, Scenario
+from pa_drake.scenario import PLANES, PatternConfig, Scenario
 
 AUTOMATED = 0.99
 YIELDED = 0.1
@@ -300,7 +300,7 @@ TASK_FLOORS = dict(
 )
 
 
-def pattern_extent(pattern) -> float:
+def pattern_extent(pattern: PatternConfig) -> float:
     """Largest extent of the intended closed curve along either axis of its plane [m]."""
     curve = IntendedPath(pattern).closed_curve(2048)[:, PLANES[pattern.plane]]
     return float(np.ptp(curve, axis=0).max())

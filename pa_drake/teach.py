@@ -38,6 +38,7 @@ import math
 import sys
 import time
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
 from pydrake.common.value import AbstractValue, Value
@@ -62,6 +63,11 @@ from pa_drake.scenario import (
     TaskConfig,
     validate_scenario,
 )
+
+if TYPE_CHECKING:  # annotations only; pa_drake.diagram is imported where it is used
+    from pydrake.geometry import Meshcat
+
+    from pa_drake.diagram import Simulation
 
 #: Stiffness of the mouse's spring on the handle [N/m]: 10 N for a 5 cm drag.
 HAND_SPRING = 200.0
@@ -413,7 +419,7 @@ class TeachControls(LeafSystem):
 # --------------------------------------------------------------------------------------------
 
 
-def add_controls(meshcat) -> None:
+def add_controls(meshcat: Meshcat) -> None:
     """The session's buttons and sliders on the live page (kept if already there)."""
     buttons = set(meshcat.GetButtonNames())
     for label, key in BUTTONS.values():
@@ -498,7 +504,7 @@ def _tip_to_handle(world, q) -> np.ndarray:
     return p_handle - world.tool_frame.CalcPoseInWorld(ctx).translation()
 
 
-def build_teach_simulation(scenario: Scenario, meshcat):
+def build_teach_simulation(scenario: Scenario, meshcat: Meshcat) -> Simulation:
     """The teach diagram of a scenario's task (its segments are not used)."""
     from pa_drake.diagram import build_simulation
 
@@ -599,7 +605,7 @@ def recorded_segments(signals: dict, plane: str, periods: float = 3.0) -> list[S
     return segments
 
 
-def slice_signals(sim, signals: dict, start: float, end: float) -> dict:
+def slice_signals(sim: Simulation, signals: dict, start: float, end: float) -> dict:
     """The logged signals between ``start`` and ``end`` [s], times counted from ``start``."""
     t = signals["time"]
     keep = (t >= start - 1e-9) & (t <= end + 1e-9)
@@ -611,7 +617,12 @@ def slice_signals(sim, signals: dict, start: float, end: float) -> dict:
 
 
 def write_recording(
-    sim, signals: dict, out_dir, meshcat=None, wall_time: float = 0.0, plots: bool = True
+    sim: Simulation,
+    signals: dict,
+    out_dir: str | Path,
+    meshcat: Meshcat | None = None,
+    wall_time: float = 0.0,
+    plots: bool = True,
 ) -> dict:
     """Write a recording as ``pa-drake run`` writes a run: ``metrics.json``, ``signals.npz``,
     the plots and (with a ``meshcat`` holding the recording) ``replay.html``; return the

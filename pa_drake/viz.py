@@ -36,6 +36,7 @@ from __future__ import annotations
 import dataclasses
 import itertools
 import math
+from collections.abc import Callable, Iterable
 from pathlib import Path
 
 import numpy as np
@@ -884,14 +885,16 @@ def resolve_host(host: str, timeout: float = HOST_RESOLVE_TIMEOUT) -> list[str]:
     return sorted({info[4][0] for info in result["infos"]})
 
 
-def is_local(addresses) -> bool:
+def is_local(addresses: Iterable[str]) -> bool:
     """Whether every address is a loopback one (only this machine can connect)."""
     import ipaddress
 
     return all(ipaddress.ip_address(a.split("%")[0]).is_loopback for a in addresses)
 
 
-def start_meshcat(host: str = "localhost", port: int | None = None, warn=None) -> Meshcat:
+def start_meshcat(
+    host: str = "localhost", port: int | None = None, warn: Callable[[str], None] | None = None
+) -> Meshcat:
     """A Meshcat server on ``host`` (localhost by default, not every network interface) and
     ``port`` (None: the first free port from 7000).
 
@@ -944,7 +947,7 @@ _SEEK_SCRIPT = """
 """
 
 
-def write_replay(meshcat: Meshcat, path) -> Path:
+def write_replay(meshcat: Meshcat, path: str | Path) -> Path:
     """Write Meshcat's current scene and recording as one self-contained HTML page.
 
     Call after ``StopRecording()``/``PublishRecording()``. The page needs no server and no
