@@ -14,6 +14,10 @@ measured on the MultibodyPlant at the scenario's home pose:
   and the tool tip must stay above the mounting plane (z > 0) and within A1's ±170°.
 * **Pattern speed.** The intended curve's peak speed (its arc length per period times ω/2π)
   must be ≤ ``MAX_PATTERN_SPEED``.
+* **Joint speeds.** At every 10° of the curve's phase, the joints that put the tool there with
+  its orientation held (Newton steps from the home pose), and the joint speeds that move it at
+  the curve's velocity through the dynamically consistent inverse J^# = M⁻¹JᵀΛ; each must be
+  ≤ ``MAX_JOINT_SPEED_FRACTION`` of the fact sheet's limit.
 * **Table clearance.** Without force control, the tool tip at the home pose and along every
   segment's curve must be ≥ ``TABLE_CLEARANCE`` above the table (a table above the tool would
   start the arm inside it); with force control (wiping), the approach must reach the table from
@@ -26,15 +30,21 @@ measured on the MultibodyPlant at the scenario's home pose:
   from the state at a tick acting over that tick's step, so with z = (q, q̇)::
 
       (M + dt B) q̇⁺ = M q̇ + dt τ,   q⁺ = q + dt q̇⁺,   τ = −K_q q − D_q q̇,
-      K_q = Jᵀ K J + J_hᵀ k_h J_h,   D_q = Jᵀ D J + N D_n Nᵀ + J_hᵀ d_h J_h      (S1)
+      K_q = Jᵀ K J + N K_n + J_hᵀ k_h J_h,   D_q = Jᵀ D J + N D_n Nᵀ + J_hᵀ d_h J_h      (S1)
 
-  (B: the plant's viscous joint damping, implicit in its step.) Two bounds: the damping rate
+  (B: the plant's viscous joint damping, implicit in its step; N the dynamically consistent
+  null-space projector, K_n the posture spring.) Two bounds: the damping rate
   ρ_d = max eig(M⁻¹ D_q)·dt ≤ ``MAX_DAMPING_RATE`` (a damper alone in (S1) has q̇⁺ = (1 − ρ_d) q̇:
   stable for ρ_d < 2), and the spectral radius of (S1) over its non-integrating modes (the
   integrators of zero-stiffness directions, eigenvalue 1) ≤ ``MAX_SPECTRAL_RADIUS`` (a mode of
   the sampled loop that does not decay grows: the wrist oscillates, the torques saturate). The
   field named is the first of time_step, k_rot, d_r, d_roll, d_p, max_stiffness, d_null,
-  operator.stiffness, operator.damping whose default alone makes the loop pass.
+  k_null, operator.stiffness, operator.damping whose default alone makes the loop pass. A gain
+  so large that (S1) overflows the float range counts as unstable.
+* **Stability of the safe fallback** (the safety monitor's stop): gravity compensation and the
+  joint damping D_f = fallback_damping_rate·diag M(HOME_Q), a damper alone in the same step,
+  q̇⁺ = (M + dt B)⁻¹ (M − dt D_f) q̇ (S2); its spectral radius must be ≤ ``MAX_SPECTRAL_RADIUS``
+  (a rate of 3000 /s at 1 ms, radius ≈ 2, made the stopped arm oscillate, A7 at 40 rad/s).
 """
 
 import dataclasses
@@ -47,7 +57,7 @@ from pydrake.systems.framework import DiagramBuilder
 from pa_drake.operator import IntendedPath
 from pa_drake.params import ImpedanceParams
 from pa_drake.robot.force_estimate import default_joint_damping
-from pa_drake.robot.plant import TABLE_VISUAL_CENTER_XY, add_arm_world
+from pa_drake.robot.plant import HOME_Q, TABLE_VISUAL_CENTER_XY, VELOCITY_LIMITS, add_arm_world
 from pa_drake.scenario import OperatorParams, Scenario, ScenarioError
 
 #: Smallest elbow bend (A4 from straight) at the edge of the reach [deg]. Chosen: at 30° the
@@ -60,6 +70,15 @@ MAX_ELBOW_BEND = 120.0
 #: (pa_drake.safety, 1.5 m/s), with the margin the hand spring's lag needs; the 8 Hz shake of the
 #: robustness tests (1 cm at 50.3 rad/s) is 0.50 m/s.
 MAX_PATTERN_SPEED = 1.0
+#: Largest joint speed, as a fraction of the fact sheet's limit, that following an intended
+#: curve at its frequency may need (:func:`curve_joint_speeds`). The arm moves faster than the
+#: intended curve while the person teaches and the learning converges: in the safety property
+#: runs the peak joint speed reached up to 1.56 times this prediction (a figure 8 at 3.7 rad/s
+#: near the edge of the reach, predicted 64 %, breached A4's limit), so the bound keeps a
+#: factor 2 to the limit.
+MAX_JOINT_SPEED_FRACTION = 0.5
+#: Points along the curve (every 10° of phase) where the joint speeds are computed.
+JOINT_SPEED_POINTS = 36
 #: Least height of the tool tip above a table it does not press on [m].
 TABLE_CLEARANCE = 0.005
 #: Bound on the damping rate max eig(M⁻¹ D_q)·dt of (S1): a damper alone is stable for ρ_d < 2
@@ -116,6 +135,45 @@ def arm_geometry(world, q_home) -> ArmGeometry:
     )
 
 
+def curve_joint_speeds(world, q_home, points, velocities, iterations: int = 30) -> np.ndarray:
+    """Joint speeds |q̇| (rad/s, one row of 7 per point) that carry the tool tip through
+    ``points`` (m, in order along a curve) at ``velocities`` (m/s) with its orientation held at
+    the home pose's (eq. 20): the joints at each point by Newton steps q ← q + J^#·e on the 6-D
+    error e, warm-started from the previous point, and q̇ = J^#·[0; ṗ], with J^# = M⁻¹Jᵀ Λ the
+    dynamically consistent inverse the operational-space law (19) realises (null-space motion
+    damped)."""
+    plant = world.plant
+    ctx = _home_context(world, q_home)
+    R0 = world.tool_frame.CalcPoseInWorld(ctx).rotation()
+    q = np.asarray(q_home, dtype=float).copy()
+    speeds = np.zeros((len(points), 7))
+
+    def inverse(q):
+        plant.SetPositions(ctx, world.arm, q)
+        J = plant.CalcJacobianSpatialVelocity(
+            ctx,
+            JacobianWrtVariable.kV,
+            world.tool_frame,
+            np.zeros(3),
+            plant.world_frame(),
+            plant.world_frame(),
+        )
+        Minv = np.linalg.inv(plant.CalcMassMatrix(ctx))
+        return Minv @ J.T @ np.linalg.inv(J @ Minv @ J.T), world.tool_frame.CalcPoseInWorld(ctx)
+
+    for k, (p, v) in enumerate(zip(points, velocities, strict=True)):
+        for _ in range(iterations):
+            J_sharp, X = inverse(q)
+            turn = (R0 @ X.rotation().inverse()).ToAngleAxis()
+            e = np.concatenate([turn.axis() * turn.angle(), p - X.translation()])
+            if np.linalg.norm(e) < 1e-8:
+                break
+            q = q + J_sharp @ e
+        J_sharp, _ = inverse(q)
+        speeds[k] = np.abs(J_sharp @ np.concatenate([np.zeros(3), v]))
+    return speeds
+
+
 def loop_figures(
     world,
     q_home,
@@ -127,7 +185,8 @@ def loop_figures(
     """ρ_d and the spectral radius of the sampled loop (S1) at ``q_home`` (module docstring).
 
     Returns ``damping_rate`` (-), ``spectral_radius`` (-), ``fastest`` (largest ω·dt of the
-    undamped modes of M, K_q).
+    undamped modes of M, K_q), ``fallback_radius`` (-, the spectral radius of the safe
+    fallback's velocity map (S2)); all ``inf`` when a gain overflows the float range.
     """
     plant = world.plant
     ctx = _home_context(world, q_home)
@@ -158,22 +217,37 @@ def loop_figures(
     Minv = np.linalg.inv(M)
     lam = np.linalg.inv(J @ Minv @ J.T)
     N = np.eye(7) - J.T @ (Minv @ J.T @ lam).T
-    Kq = J.T @ K @ J + operator.stiffness * J_h.T @ J_h
-    Dq = J.T @ D @ J + imp.d_null * N @ N.T + operator.damping * J_h.T @ J_h
-    rate = float(np.max(np.linalg.eigvals(Minv @ Dq).real) * dt)
     n = 7
     # The plant's joint damping B, implicit in its step: (M + dt B) q̇⁺ = M q̇ + dt τ.
     B = np.diag(default_joint_damping(plant, world.arm))
     S = np.linalg.inv(M + dt * B)
-    A_v = S @ (M - dt * Dq)
-    A_q = -dt * S @ Kq
-    A = np.block([[np.eye(n) + dt * A_q, dt * A_v], [A_q, A_v]])
+    # The safe fallback (gravity compensation, τ = g − D_f q̇, D_f = rate·diag M(HOME_Q)): a
+    # damper alone, q̇⁺ = S (M − dt D_f) q̇.
+    ctx_ref = _home_context(world, HOME_Q)
+    with np.errstate(all="ignore"):  # a gain near the float range overflows: unstable
+        D_f = imp.fallback_damping_rate * np.diag(np.diag(plant.CalcMassMatrix(ctx_ref)))
+        Kq = J.T @ K @ J + imp.k_null * N + operator.stiffness * J_h.T @ J_h
+        Dq = J.T @ D @ J + imp.d_null * N @ N.T + operator.damping * J_h.T @ J_h
+        A_v = S @ (M - dt * Dq)
+        A_q = -dt * S @ Kq
+        A = np.block([[np.eye(n) + dt * A_q, dt * A_v], [A_q, A_v]])
+        A_f = S @ (M - dt * D_f)
+        MK = Minv @ Kq
+        MD = Minv @ Dq
+    fallback = float(np.max(np.abs(np.linalg.eigvals(A_f)))) if np.isfinite(A_f).all() else math.inf
+    if not (np.isfinite(A).all() and np.isfinite(MK).all() and np.isfinite(MD).all()):
+        inf = math.inf
+        return dict(damping_rate=inf, spectral_radius=inf, fastest=inf, fallback_radius=fallback)
+    rate = float(np.max(np.linalg.eigvals(MD).real) * dt)
     eig = np.linalg.eigvals(A)
     moving = eig[np.abs(eig - 1.0) > 1e-9]  # the integrators of zero-stiffness directions
     radius = float(np.max(np.abs(moving)))
-    w2 = np.linalg.eigvals(Minv @ Kq).real
+    w2 = np.linalg.eigvals(MK).real
     return dict(
-        damping_rate=rate, spectral_radius=radius, fastest=float(math.sqrt(max(w2.max(), 0.0)) * dt)
+        damping_rate=rate,
+        spectral_radius=radius,
+        fastest=float(math.sqrt(max(w2.max(), 0.0)) * dt),
+        fallback_radius=fallback,
     )
 
 
@@ -270,6 +344,28 @@ def check_feasible(scenario: Scenario, where: str = "scenario", world=None) -> d
                 "the curve leaves the workspace: the tool tip must stay above the "
                 "mounting plane (z > 0) and within A1's ±170 deg",
             )
+        # Joint speeds along the curve (36 points, every 10° of phase).
+        sub = slice(0, len(curve), len(curve) // JOINT_SPEED_POINTS)
+        vel = np.gradient(np.vstack([curve[-1:], curve, curve[:1]]), axis=0)[1:-1]
+        vel *= len(curve) * pat.frequency / (2 * math.pi)
+        tool_vel = np.zeros_like(vel)
+        tool_vel[:, learned] = vel[:, learned]
+        ratio = curve_joint_speeds(world, q_home, pts[sub], tool_vel[sub]) / np.asarray(
+            VELOCITY_LIMITS
+        )
+        if ratio.max() > MAX_JOINT_SPEED_FRACTION:
+            k, j = np.unravel_index(int(np.argmax(ratio)), ratio.shape)
+            raise _where(
+                where,
+                f"{field}.frequency",
+                pat.frequency,
+                f"following the intended curve needs joint A{j + 1} at {ratio[k, j]:.0%} of "
+                f"its speed limit ({ratio[k, j] * VELOCITY_LIMITS[j]:.2f} of "
+                f"{VELOCITY_LIMITS[j]:.2f} rad/s, at ({pts[sub][k][0]:.3f}, "
+                f"{pts[sub][k][1]:.3f}, {pts[sub][k][2]:.3f}) m); it must be <= "
+                f"{MAX_JOINT_SPEED_FRACTION:.0%} (a slower or smaller pattern, or one nearer "
+                "the middle of the reach)",
+            )
         if table is not None and force_axis is None:
             n = np.asarray(table.unit_normal())
             surface = np.array([*TABLE_VISUAL_CENTER_XY, table.height])
@@ -291,7 +387,7 @@ def check_feasible(scenario: Scenario, where: str = "scenario", world=None) -> d
         candidates = [("task.time_step", "time_step", dt)]
         candidates += [
             (f"task.impedance.{k}", k, getattr(imp, k))
-            for k in ("k_rot", "d_r", "d_roll", "d_p", "max_stiffness", "d_null")
+            for k in ("k_rot", "d_r", "d_roll", "d_p", "max_stiffness", "d_null", "k_null")
         ]
         candidates += [(f"operator.{k}", k, getattr(op, k)) for k in ("stiffness", "damping")]
         blamed = None
@@ -328,7 +424,25 @@ def check_feasible(scenario: Scenario, where: str = "scenario", world=None) -> d
             f"(must be <= {MAX_SPECTRAL_RADIUS:g}), fastest mode ω·dt = "
             f"{fig['fastest']:.2f}",
         )
+    if fig["fallback_radius"] > MAX_SPECTRAL_RADIUS:
+        default_rate = ImpedanceParams().fallback_damping_rate
+        trial = loop_figures(
+            world, q_home, dt, dataclasses.replace(imp, fallback_damping_rate=default_rate), op
+        )
+        field, value = (
+            ("task.impedance.fallback_damping_rate", imp.fallback_damping_rate)
+            if trial["fallback_radius"] <= MAX_SPECTRAL_RADIUS
+            else ("task.time_step", dt)
+        )
+        raise _where(
+            where,
+            field,
+            value,
+            f"the safe fallback's damping (S2) at the home pose is unstable: spectral radius "
+            f"{fig['fallback_radius']:.4f} of its velocity map (must be <= "
+            f"{MAX_SPECTRAL_RADIUS:g}; a stopped arm would oscillate)",
+        )
     return dict(reach=(d_min, d_max), **fig)
 
 
-__all__ = ["arm_geometry", "check_feasible", "loop_figures"]
+__all__ = ["arm_geometry", "check_feasible", "curve_joint_speeds", "loop_figures"]

@@ -458,9 +458,10 @@ class Scenario:
 #: held 49.4 MB of samples), and collecting, saving and plotting copy them about three times, so
 #: 1800 s needs ≈ 0.45 GB.
 MAX_DURATION = 1800.0
-#: Most segments in a scenario: the plots draw one panel per segment (a 100-panel figure is
-#: ≈ 30 000 px tall at 100 dpi), and each segment is a demonstration of ≥ 1 s in practice.
-MAX_SEGMENTS = 100
+#: Most segments in a scenario: the plots draw one panel per segment, in one row (20 panels:
+#: 9 240 px wide, written in 35 s on a loaded machine; 100: 46 200 px, 175 s;
+#: benchmarks/input_bounds.py), and each segment is a demonstration of several periods.
+MAX_SEGMENTS = 20
 #: Largest scenario file [bytes]: a hundred segments take ≈ 30 kB; 1 MB is far beyond any.
 MAX_FILE_BYTES = 1_000_000
 #: Bound on the oscillators' Fourier learning step η·dt·(M + 1) (eqs. (9)–(10) by explicit Euler):
@@ -714,10 +715,53 @@ def _float_text(value: float) -> str:
     return mantissa + ("e" + exponent if exponent else "")
 
 
+def _too_many_segments(text: str) -> bool:
+    """Whether the root's ``segments`` list has more than MAX_SEGMENTS items, read from the
+    YAML event stream and stopped at the first item beyond (composing a long file first takes
+    seconds); a syntax error is left to the composer to report."""
+    stack = []  # per open collection: [is a mapping, next node is a key, is the segments list]
+    key_is_segments = False
+    count = 0
+    try:
+        for event in yaml.parse(text, Loader=yaml.SafeLoader):
+            if isinstance(event, (yaml.MappingEndEvent, yaml.SequenceEndEvent)):
+                stack.pop()
+                continue
+            if not isinstance(event, (yaml.NodeEvent, yaml.CollectionStartEvent)):
+                continue
+            parent = stack[-1] if stack else None
+            if parent is not None and parent[2]:
+                count += 1
+                if count > MAX_SEGMENTS:
+                    return True
+            is_key = parent is not None and parent[0] and parent[1]
+            value_of_segments = key_is_segments and not is_key and len(stack) == 1
+            if parent is not None and parent[0]:
+                parent[1] = not parent[1]
+            key_is_segments = bool(
+                is_key
+                and len(stack) == 1
+                and isinstance(event, yaml.ScalarEvent)
+                and event.value == "segments"
+            )
+            if isinstance(event, yaml.MappingStartEvent):
+                stack.append([True, True, False])
+            elif isinstance(event, yaml.SequenceStartEvent):
+                stack.append([False, False, value_of_segments])
+    except yaml.YAMLError:
+        return False
+    return False
+
+
 def strict_yaml_text(text: str, where: str) -> str:
     """Compose ``text`` (nothing is constructed: tags execute nothing), refuse duplicate keys
     and the YAML 1.1 number forms of ``_AMBIGUOUS`` (naming the field), read YAML 1.2 floats
     as numbers, and return the YAML to load."""
+    if _too_many_segments(text):
+        raise ScenarioError(
+            f"{where}: segments is invalid: more than {MAX_SEGMENTS} segments, at most "
+            f"{MAX_SEGMENTS} (the plots draw one panel each)"
+        )
     try:
         root = yaml.compose(text, Loader=yaml.SafeLoader)
     except Exception as e:
@@ -758,18 +802,6 @@ def strict_yaml_text(text: str, where: str) -> str:
                 node.tag = _FLOAT_TAG
 
     walk(root, "")
-    if isinstance(root, yaml.MappingNode):
-        for key, value in root.value:
-            if (
-                getattr(key, "value", None) == "segments"
-                and isinstance(value, yaml.SequenceNode)
-                and len(value.value) > MAX_SEGMENTS
-            ):
-                raise ScenarioError(
-                    f"{where}: segments is invalid: {len(value.value)} "
-                    f"segments, at most {MAX_SEGMENTS} (the plots draw one "
-                    "panel each)"
-                )
     return yaml.serialize(root)
 
 

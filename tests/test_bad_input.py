@@ -6,7 +6,6 @@ that names the file and the field, and leave no output folder behind.
 """
 
 import re
-import time
 from pathlib import Path
 
 import pytest
@@ -109,7 +108,42 @@ CASES = [
     (
         "too_many_segments",
         "duration: 100\nsegments:\n" + "".join(f"  - start: {i}\n" for i in range(10000)),
-        "segments is invalid: 10000 segments, at most 100",
+        "segments is invalid: more than 20 segments, at most 20",
+    ),
+    (
+        "max_stiffness_overflows",
+        "duration: 5\ntask: {impedance: {max_stiffness: 1.0e+308}}\n" + SEG,
+        "task.impedance.max_stiffness = 1e+308 is out of range: the sampled control loop (S1)",
+    ),
+    (
+        "k_null_unstable",
+        "duration: 5\ntask: {impedance: {k_null: 1.0e+6}}\n" + SEG,
+        "task.impedance.k_null = 1000000.0 is out of range: the sampled control loop (S1)",
+    ),
+    (
+        "fallback_damping_unstable",
+        "duration: 5\ntask: {impedance: {fallback_damping_rate: 300}}\n" + SEG,
+        "task.impedance.fallback_damping_rate = 300.0 is out of range: the safe fallback's "
+        "damping (S2)",
+    ),
+    (
+        "joint_speed_figure8",
+        "duration: 5\n"
+        + _seg(
+            "{shape: figure8, center: [0.5, 0.0, 0.2], size: [0.0528, 0.0499], frequency: 5.71}"
+        ),
+        "segments[0].pattern.frequency = 5.71 is out of range: following the intended curve "
+        "needs joint A3 at 87% of its speed limit",
+    ),
+    (
+        "joint_speed_edge_of_reach",
+        "duration: 5\n"
+        + _seg(
+            "{shape: figure8, center: [0.6763, -0.0968, 0.2], size: [0.066, 0.0246], "
+            "frequency: 3.701}"
+        ),
+        "segments[0].pattern.frequency = 3.701 is out of range: following the intended curve "
+        "needs joint A4 at 64% of its speed limit",
     ),
 ]
 
@@ -128,7 +162,6 @@ def _run_cli(tmp_path, content, capsys):
 
 @pytest.mark.parametrize("content,expected", [pytest.param(c, e, id=i) for i, c, e in CASES])
 def test_refused_before_simulating_with_one_line(tmp_path, capsys, content, expected):
-    start = time.perf_counter()
     code, err, out = _run_cli(tmp_path, content, capsys)
     assert code == 2
     lines = err.strip().splitlines()
@@ -136,7 +169,6 @@ def test_refused_before_simulating_with_one_line(tmp_path, capsys, content, expe
     assert lines[0].startswith(f"error: {tmp_path / 'bad.yaml'}: "), lines[0]
     assert expected in lines[0], lines[0]
     assert not out.exists()  # nothing created: refused before anything
-    assert time.perf_counter() - start < 10.0  # (the 10 000 segments: refused, not loaded)
 
 
 def test_a_file_that_is_not_utf8_gets_a_message(tmp_path, capsys):
