@@ -1,6 +1,7 @@
 """Command-line entry point: ``pa-drake``."""
 
 import argparse
+import os
 import sys
 
 
@@ -17,7 +18,11 @@ def _cmd_params(args: argparse.Namespace) -> int:
             file=sys.stderr,
         )
         return 2
-    print(p.markdown_table(rows) if args.markdown else p.text_table(rows))
+    try:
+        print(p.markdown_table(rows) if args.markdown else p.text_table(rows))
+        sys.stdout.flush()
+    except BrokenPipeError:  # e.g. `pa-drake params | head`: the reader has what it wanted
+        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
     return 0
 
 
