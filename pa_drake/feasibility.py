@@ -138,9 +138,9 @@ def arm_geometry(world, q_home) -> ArmGeometry:
 def curve_joint_speeds(world, q_home, points, velocities, iterations: int = 30) -> np.ndarray:
     """Joint speeds |q̇| (rad/s, one row of 7 per point) that carry the tool tip through
     ``points`` (m, in order along a curve) at ``velocities`` (m/s) with its orientation held at
-    the home pose's (eq. 20): the joints at each point by Newton steps q ← q + J^#·e on the 6-D
+    the home pose's (eq. (20)): the joints at each point by Newton steps q ← q + J^#·e on the 6-D
     error e, warm-started from the previous point, and q̇ = J^#·[0; ṗ], with J^# = M⁻¹Jᵀ Λ the
-    dynamically consistent inverse the operational-space law (19) realises (null-space motion
+    dynamically consistent inverse the operational-space law of eq. (19) realises (null-space motion
     damped)."""
     plant = world.plant
     ctx = _home_context(world, q_home)
