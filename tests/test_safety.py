@@ -146,3 +146,30 @@ def test_an_unstable_gain_trips_the_monitor_and_the_fallback_stops_the_arm():
     assert (v[t > first["time"] + 0.1] < 0.5 * VELOCITY_LIMITS).all()
     assert np.linalg.norm(s["tool_velocity"][t > first["time"] + 0.1], axis=1).max() < 0.5
     assert np.isfinite(s["robot_state"]).all()
+
+
+@pytest.mark.parametrize("rate,holds", [(150.0, True), (300.0, False)])
+def test_the_fallback_holds_the_arm_where_its_bound_s2_says(rate, holds):
+    """(S2) (pa_drake.feasibility): the fallback's damping map has spectral radius < 1 at
+    150 /s and > 1 at 300 /s (1 ms). Stopped by a breach forced within 20 ms (a DMP amplitude
+    of 1e7 flings p_d), the arm in the fallback then has its torques saturated for a few ticks
+    at 150 /s and for most of the remaining 1.5 s at 300 /s (it chatters)."""
+    from pa_drake.feasibility import loop_figures
+    from pa_drake.params import ImpedanceParams
+    from pa_drake.robot.plant import HOME_Q, add_arm_world
+    from pa_drake.scenario import OperatorParams
+
+    world = add_arm_world(DiagramBuilder())
+    radius = loop_figures(
+        world, HOME_Q, DT, ImpedanceParams(fallback_damping_rate=rate), OperatorParams()
+    )["fallback_radius"]
+    assert (radius < 1.0) == holds
+    text = (
+        "duration: 1.5\ntask: {dmp: {amplitude: 1.0e+7}, "
+        f"impedance: {{fallback_damping_rate: {rate}}}}}\nsegments:\n  - start: 0\n"
+    )
+    sim, s, _ = simulate(load_scenario_text(text, "s2"), progress=False, stop_after_breach=None)
+    m = safety_metrics(s)
+    assert sim.status == "failed" and m["safety_events"][0]["time"] < 0.02
+    saturated = m["safety"]["torque_saturation_time"]
+    assert saturated < 0.05 if holds else saturated > 1.0
