@@ -41,6 +41,11 @@ measured on the MultibodyPlant at the scenario's home pose:
   field named is the first of time_step, k_rot, d_r, d_roll, d_p, max_stiffness, d_null,
   k_null, operator.stiffness, operator.damping whose default alone makes the loop pass. A gain
   so large that (S1) overflows the float range counts as unstable.
+* **Stability of the DMP's step**: the semi-implicit Euler step of eqs. (12)-(13) about the
+  anchor, e = p_d − g, with h = Ω dt at the largest Ω the oscillators allow (max_frequency),
+  z⁺ = (1 − hα_y) z − hα_yβ_y e, e⁺ = e + h z⁺ (S3); its spectral radius ≤
+  ``MAX_SPECTRAL_RADIUS``. The curves above are scaled about their centre by the DMP's amplitude
+  r, which scales the reproduced path (eq. 12).
 * **Stability of the safe fallback** (the safety monitor's stop): gravity compensation and the
   joint damping D_f = fallback_damping_rate·diag M(HOME_Q), a damper alone in the same step,
   q̇⁺ = (M + dt B)⁻¹ (M − dt D_f) q̇ (S2); its spectral radius must be ≤ ``MAX_SPECTRAL_RADIUS``
@@ -55,7 +60,7 @@ from pydrake.multibody.tree import JacobianWrtVariable
 from pydrake.systems.framework import DiagramBuilder
 
 from pa_drake.operator import IntendedPath
-from pa_drake.params import ImpedanceParams
+from pa_drake.params import DmpParams, ImpedanceParams, OscillatorParams
 from pa_drake.robot.force_estimate import default_joint_damping
 from pa_drake.robot.plant import HOME_Q, TABLE_VISUAL_CENTER_XY, VELOCITY_LIMITS, add_arm_world
 from pa_drake.scenario import OperatorParams, Scenario, ScenarioError
@@ -251,6 +256,22 @@ def loop_figures(
     )
 
 
+def dmp_step_radius(alpha_y: float, beta_y: float, frequency: float, dt: float) -> float:
+    """Spectral radius of the DMP's semi-implicit Euler step of eqs. (12)-(13) about its anchor,
+    with h = Ω·dt: z⁺ = (1 − hα_y) z − hα_yβ_y e, e⁺ = e + h z⁺ (S3)."""
+    h = frequency * dt
+    with np.errstate(all="ignore"):
+        A = np.array(
+            [
+                [1.0 - h * h * alpha_y * beta_y, h * (1.0 - h * alpha_y)],
+                [-h * alpha_y * beta_y, 1.0 - h * alpha_y],
+            ]
+        )
+    if not np.isfinite(A).all():
+        return math.inf
+    return float(np.max(np.abs(np.linalg.eigvals(A))))
+
+
 def _loop_ok(fig) -> bool:
     return fig["damping_rate"] <= MAX_DAMPING_RATE and fig["spectral_radius"] <= MAX_SPECTRAL_RADIUS
 
@@ -305,80 +326,93 @@ def check_feasible(scenario: Scenario, where: str = "scenario", world=None) -> d
                     "travel_fade, less 2 mm for the sponge to feel the contact)",
                 )
 
-    for i, seg in enumerate(scenario.segments):
-        pat = seg.pattern
-        curve = IntendedPath(pat).closed_curve(720)
-        pts = np.tile(geo.tip, (len(curve), 1))
-        pts[:, learned] = curve[:, learned]
-        step = np.linalg.norm(np.diff(np.vstack([curve, curve[:1]]), axis=0), axis=1)
-        speed = float(step.max() * len(curve) * pat.frequency / (2 * math.pi))
-        field = f"segments[{i}].pattern"
-        if speed > MAX_PATTERN_SPEED:
-            raise _where(
-                where,
-                f"{field}.frequency",
-                pat.frequency,
-                f"the intended curve's peak speed is {speed:.2f} m/s (size × "
-                f"frequency); it must be <= {MAX_PATTERN_SPEED:g} m/s",
-            )
-        wrist = pts + geo.wrist_from_tip
-        d = np.linalg.norm(wrist - geo.shoulder, axis=1)
-        azimuth = np.degrees(np.abs(np.arctan2(pts[:, 1], pts[:, 0])))
-        worst = int(np.argmax(np.maximum(d - d_max, d_min - d)))
-        if d.max() > d_max or d.min() < d_min:
-            p = pts[worst]
-            raise _where(
-                where,
-                f"{field}.center",
-                pat.center,
-                f"the curve reaches ({p[0]:.3f}, {p[1]:.3f}, {p[2]:.3f}) m, where the "
-                f"wrist would be {d[worst]:.3f} m from the shoulder; the arm reaches "
-                f"{d_min:.3f}-{d_max:.3f} m (elbow bent {MIN_ELBOW_BEND:g}-"
-                f"{MAX_ELBOW_BEND:g} deg)",
-            )
-        if pts[:, 2].min() <= 0.0 or azimuth.max() > 170.0:
-            raise _where(
-                where,
-                f"{field}.center",
-                pat.center,
-                "the curve leaves the workspace: the tool tip must stay above the "
-                "mounting plane (z > 0) and within A1's ±170 deg",
-            )
-        # Joint speeds along the curve (36 points, every 10° of phase).
-        sub = slice(0, len(curve), len(curve) // JOINT_SPEED_POINTS)
-        vel = np.gradient(np.vstack([curve[-1:], curve, curve[:1]]), axis=0)[1:-1]
-        vel *= len(curve) * pat.frequency / (2 * math.pi)
-        tool_vel = np.zeros_like(vel)
-        tool_vel[:, learned] = vel[:, learned]
-        ratio = curve_joint_speeds(world, q_home, pts[sub], tool_vel[sub]) / np.asarray(
-            VELOCITY_LIMITS
-        )
-        if ratio.max() > MAX_JOINT_SPEED_FRACTION:
-            k, j = np.unravel_index(int(np.argmax(ratio)), ratio.shape)
-            raise _where(
-                where,
-                f"{field}.frequency",
-                pat.frequency,
-                f"following the intended curve needs joint A{j + 1} at {ratio[k, j]:.0%} of "
-                f"its speed limit ({ratio[k, j] * VELOCITY_LIMITS[j]:.2f} of "
-                f"{VELOCITY_LIMITS[j]:.2f} rad/s, at ({pts[sub][k][0]:.3f}, "
-                f"{pts[sub][k][1]:.3f}, {pts[sub][k][2]:.3f}) m); it must be <= "
-                f"{MAX_JOINT_SPEED_FRACTION:.0%} (a slower or smaller pattern, or one nearer "
-                "the middle of the reach)",
-            )
-        if table is not None and force_axis is None:
-            n = np.asarray(table.unit_normal())
-            surface = np.array([*TABLE_VISUAL_CENTER_XY, table.height])
-            low = float(((pts - surface) @ n).min())
-            if low < TABLE_CLEARANCE:
-                raise _where(
-                    where,
+    # The DMP reproduces the taught curve scaled by its amplitude r about the anchor (eq. 12):
+    # with r != 1 the curves are checked as taught, then as reproduced.
+    r = task.dmp.amplitude
+    blame = None
+
+    def fail(field, value, reason):
+        if blame is not None:
+            field, value = blame
+            reason = f"the DMP reproduces each curve scaled by its amplitude r (eq. 12): {reason}"
+        return _where(where, field, value, reason)
+
+    for scale in (1.0,) if r == 1.0 else (1.0, r):
+        blame = None if scale == 1.0 else ("task.dmp.amplitude", r)
+        for i, seg in enumerate(scenario.segments):
+            pat = seg.pattern
+            curve = IntendedPath(pat).closed_curve(720)
+            if scale != 1.0:
+                with np.errstate(all="ignore"):
+                    curve = np.asarray(pat.center) + scale * (curve - np.asarray(pat.center))
+                if not np.isfinite(curve).all():
+                    raise fail("", None, "the scaled curve overflows the float range")
+            pts = np.tile(geo.tip, (len(curve), 1))
+            pts[:, learned] = curve[:, learned]
+            step = np.linalg.norm(np.diff(np.vstack([curve, curve[:1]]), axis=0), axis=1)
+            speed = float(step.max() * len(curve) * pat.frequency / (2 * math.pi))
+            field = f"segments[{i}].pattern"
+            if speed > MAX_PATTERN_SPEED:
+                raise fail(
+                    f"{field}.frequency",
+                    pat.frequency,
+                    f"the intended curve's peak speed is {speed:.2f} m/s (size × "
+                    f"frequency); it must be <= {MAX_PATTERN_SPEED:g} m/s",
+                )
+            wrist = pts + geo.wrist_from_tip
+            d = np.linalg.norm(wrist - geo.shoulder, axis=1)
+            azimuth = np.degrees(np.abs(np.arctan2(pts[:, 1], pts[:, 0])))
+            worst = int(np.argmax(np.maximum(d - d_max, d_min - d)))
+            if d.max() > d_max or d.min() < d_min:
+                p = pts[worst]
+                raise fail(
                     f"{field}.center",
                     pat.center,
-                    f"the curve passes {-low * 1e3:.1f} mm into the table (held axes "
-                    f"at the home pose); it must stay >= {TABLE_CLEARANCE * 1e3:g} mm "
-                    "above it",
+                    f"the curve reaches ({p[0]:.3f}, {p[1]:.3f}, {p[2]:.3f}) m, where the "
+                    f"wrist would be {d[worst]:.3f} m from the shoulder; the arm reaches "
+                    f"{d_min:.3f}-{d_max:.3f} m (elbow bent {MIN_ELBOW_BEND:g}-"
+                    f"{MAX_ELBOW_BEND:g} deg)",
                 )
+            if pts[:, 2].min() <= 0.0 or azimuth.max() > 170.0:
+                raise fail(
+                    f"{field}.center",
+                    pat.center,
+                    "the curve leaves the workspace: the tool tip must stay above the "
+                    "mounting plane (z > 0) and within A1's ±170 deg",
+                )
+            # Joint speeds along the curve (36 points, every 10° of phase).
+            sub = slice(0, len(curve), len(curve) // JOINT_SPEED_POINTS)
+            vel = np.gradient(np.vstack([curve[-1:], curve, curve[:1]]), axis=0)[1:-1]
+            vel *= len(curve) * pat.frequency / (2 * math.pi)
+            tool_vel = np.zeros_like(vel)
+            tool_vel[:, learned] = vel[:, learned]
+            ratio = curve_joint_speeds(world, q_home, pts[sub], tool_vel[sub]) / np.asarray(
+                VELOCITY_LIMITS
+            )
+            if ratio.max() > MAX_JOINT_SPEED_FRACTION:
+                k, j = np.unravel_index(int(np.argmax(ratio)), ratio.shape)
+                raise fail(
+                    f"{field}.frequency",
+                    pat.frequency,
+                    f"following the intended curve needs joint A{j + 1} at {ratio[k, j]:.0%} of "
+                    f"its speed limit ({ratio[k, j] * VELOCITY_LIMITS[j]:.2f} of "
+                    f"{VELOCITY_LIMITS[j]:.2f} rad/s, at ({pts[sub][k][0]:.3f}, "
+                    f"{pts[sub][k][1]:.3f}, {pts[sub][k][2]:.3f}) m); it must be <= "
+                    f"{MAX_JOINT_SPEED_FRACTION:.0%} (a slower or smaller pattern, or one nearer "
+                    "the middle of the reach)",
+                )
+            if table is not None and force_axis is None:
+                n = np.asarray(table.unit_normal())
+                surface = np.array([*TABLE_VISUAL_CENTER_XY, table.height])
+                low = float(((pts - surface) @ n).min())
+                if low < TABLE_CLEARANCE:
+                    raise fail(
+                        f"{field}.center",
+                        pat.center,
+                        f"the curve passes {-low * 1e3:.1f} mm into the table (held axes "
+                        f"at the home pose); it must stay >= {TABLE_CLEARANCE * 1e3:g} mm "
+                        "above it",
+                    )
 
     imp, op = task.impedance, scenario.operator
     fig = loop_figures(world, q_home, dt, imp, op)
@@ -442,7 +476,28 @@ def check_feasible(scenario: Scenario, where: str = "scenario", world=None) -> d
             f"{fig['fallback_radius']:.4f} of its velocity map (must be <= "
             f"{MAX_SPECTRAL_RADIUS:g}; a stopped arm would oscillate)",
         )
-    return dict(reach=(d_min, d_max), **fig)
+    dmp, osc = task.dmp, task.oscillators
+    radius = dmp_step_radius(dmp.alpha_y, dmp.beta_y, osc.max_frequency, dt)
+    if radius > MAX_SPECTRAL_RADIUS:
+        current = dict(alpha_y=dmp.alpha_y, beta_y=dmp.beta_y, frequency=osc.max_frequency)
+        field, value = "task.time_step", dt
+        for name, key, default in (
+            ("task.dmp.alpha_y", "alpha_y", DmpParams().alpha_y),
+            ("task.dmp.beta_y", "beta_y", DmpParams().beta_y),
+            ("task.oscillators.max_frequency", "frequency", OscillatorParams().max_frequency),
+        ):
+            if dmp_step_radius(dt=dt, **{**current, key: default}) <= MAX_SPECTRAL_RADIUS:
+                field, value = name, current[key]
+                break
+        raise _where(
+            where,
+            field,
+            value,
+            f"the DMP's integration step (S3) diverges at the largest frequency the oscillators "
+            f"allow (max_frequency = {osc.max_frequency:g} rad/s): spectral radius {radius:.4f} "
+            f"(must be <= {MAX_SPECTRAL_RADIUS:g})",
+        )
+    return dict(reach=(d_min, d_max), dmp_radius=radius, **fig)
 
 
 __all__ = ["arm_geometry", "check_feasible", "curve_joint_speeds", "loop_figures"]

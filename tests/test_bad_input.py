@@ -127,6 +127,23 @@ CASES = [
         "damping (S2)",
     ),
     (
+        "dmp_alpha_y_diverges",
+        "duration: 5\ntask: {dmp: {alpha_y: 1.0e+7}}\n" + SEG,
+        "task.dmp.alpha_y = 10000000.0 is out of range: the DMP's integration step (S3) diverges",
+    ),
+    (
+        "dmp_max_frequency_diverges",
+        "duration: 5\ntask: {oscillators: {max_frequency: 1.0e+7}}\n" + SEG,
+        "task.oscillators.max_frequency = 10000000.0 is out of range: the DMP's integration step "
+        "(S3) diverges",
+    ),
+    (
+        "dmp_amplitude_too_large",
+        "duration: 5\ntask: {dmp: {amplitude: 1.0e+7}}\n" + SEG,
+        "task.dmp.amplitude = 10000000.0 is out of range: the DMP reproduces each curve scaled "
+        "by its amplitude r (eq. 12)",
+    ),
+    (
         "joint_speed_figure8",
         "duration: 5\n"
         + _seg(
@@ -246,3 +263,23 @@ def test_docs_table_lists_every_case():
     section = doc.split("### Inputs that cannot work", 1)[1]
     for case_id, _, _ in CASES:
         assert re.search(rf"`{case_id}`", section), case_id
+
+
+@pytest.mark.parametrize("frequency,decays", [(50.0, True), (100.0, False)])
+def test_the_dmp_step_bound_s3_is_where_its_euler_step_diverges(frequency, decays):
+    """(S3) against the DMP's own step (pa_drake.learning.dmp.transformation_step, no forcing):
+    α_y = 20, β_y = 5 at 1 ms, radius 0.75 at Ω = 50 rad/s and 1.62 at 100; an offset from the
+    anchor decays in the first case and grows in the second."""
+    import numpy as np
+
+    from pa_drake.feasibility import dmp_step_radius
+    from pa_drake.learning.dmp import transformation_step
+
+    radius = dmp_step_radius(20.0, 5.0, frequency, 1e-3)
+    assert (radius < 1.0) == decays
+    p, z = np.array([0.01]), np.zeros(1)
+    for _ in range(200):
+        p, z = transformation_step(p, z, 0.0, 0.0, frequency, 1e-3, 20.0, 5.0)
+    grown = float(np.hypot(p[0], z[0]) / 0.01)
+    assert grown < 1e-3 if decays else grown > 1e3
+    assert grown ** (1 / 200) == pytest.approx(radius, rel=0.05)
