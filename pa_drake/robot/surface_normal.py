@@ -1,0 +1,317 @@
+"""Online estimate of the outward normal of the surface the tool wipes, from what the robot senses.
+
+The paper (§3.2) assumes the surface's orientation is known. This module estimates it from two
+signals the robot has anyway: the contact force f (world frame, the force the surface exerts on
+the tool, e.g. the joint-torque estimate of :mod:`pa_drake.robot.force_estimate`) and the
+tool-tip velocity v (world frame). The equations are this module's own, numbered (N1)–(N6).
+
+Force path. The surface pushes along its outward normal n with f_n > 0 and drags the tool with
+Coulomb friction opposite the sliding velocity, f = f_n n − μ f_n v/‖v‖. Removing the part of f
+along v̂ = v/‖v‖ leaves the normal part::
+
+    (N1)  f_⊥ = f − (f · v̂) v̂,    n_F = f_⊥ / ‖f_⊥‖,
+          c_F = s(‖f_⊥‖ / f_ref) · s(‖v‖ / v_ref),    s(x) = x² / (1 + x²)
+
+The estimate is unbiased while v̂ is the sliding direction. At a stroke reversal v → 0: the
+measured v̂ is then dominated by the velocity noise, the friction (still μ f_n, up to
+arctan μ ≈ 17°–27° of tilt for μ = 0.3–0.5) is no longer removed, and n_F leans towards the
+friction force. The factor s(‖v‖/v_ref) of the confidence c_F takes the force path out of the
+combination there (c_F = ½ at ‖v‖ = v_ref, ≈ 0 below v_ref / 3).
+
+Motion path (Karayiannidis, Smith, Viña, Kragic, "Online contact point estimation for
+uncalibrated tool use", IEEE ICRA 2014; their adaptive law L̇ = −βL + v vᵀ, ṅ = −γ(I − n nᵀ)L n
+drives n to the minimiser of nᵀ L n): in contact the tool never moves along n, so n is the
+direction of least motion, the eigenvector of the smallest eigenvalue of a forgetting-weighted
+second moment of the in-contact velocities::
+
+    (N2)  Σ_k = λ Σ_{k−1} + (1 − λ) v_k v_kᵀ,    λ = exp(−Δt / T_m)
+    (N3)  Σ = Σᵢ λᵢ eᵢ eᵢᵀ (λ₁ ≤ λ₂ ≤ λ₃, numpy.linalg.eigh),    n_M = ± e₁,
+          ρ = λ₁ / λ₂,    c_M = max(0, 1 − ρ / ρ_max)
+
+A straight stroke moves along one direction only: λ₂ is then, like λ₁, the velocity noise, e₁
+is any direction perpendicular to the stroke, and a tilt about the stroke's axis is invisible.
+That rank deficiency is detected by the eigenvalue ratio ρ: c_M = 0 whenever the second
+in-plane direction carries less than 1/ρ_max times the variance of the out-of-plane motion.
+
+Combination, sign and filter. The sign of n_M is chosen so that f · n_M > 0 (the surface pushes
+the tool, it never pulls: n points out of the surface, towards the tool); n_F has that sign by
+construction::
+
+    (N4)  n_raw = (c_F n_F + c_M n_M) / ‖c_F n_F + c_M n_M‖,    c = 1 − (1 − c_F)(1 − c_M)
+    (N5)  n_k = normalise(n_{k−1} + a_k (n_raw − n_{k−1})),    a_k = c Δt / (τ + Δt)
+    (N6)  ĉ_k = ĉ_{k−1} + Δt / (τ + Δt) · (c − ĉ_{k−1})
+
+(N5) is a first-order filter of time constant τ / c on the unit sphere: it follows n_raw with τ
+when both paths are confident and holds the estimate when neither is. Before the first contact
+the estimate is the initial guess (the robot's ``force_controlled_axis``) with ĉ = 0.
+
+Contact. With the ``in_contact`` input connected, the tool is in contact while that flag is
+> ½; unconnected, while f · n_{k−1} ≥ ``contact_threshold``. Out of contact nothing is updated
+(Σ, n and ĉ hold). A sample with a non-finite input changes nothing either: the last estimate
+is held.
+
+Ports of :class:`SurfaceNormalEstimator` (world frame; all outputs are state outputs, one
+period of delay, so a controller that reads them forms no algebraic loop):
+
+========================= ==== ===================================================================
+input  ``contact_force``    3   f, the force the surface exerts on the tool [N]
+input  ``tool_velocity``    3   v, the tool tip's velocity [m/s]
+input  ``in_contact``       1   optional: 1 in contact, 0 not [-]
+output ``normal``           3   n_k of (N5), unit vector out of the surface [-]
+output ``confidence``       1   ĉ_k of (N6), in [0, 1] [-]
+output ``force_normal``     3   n_F of (N1) at the last in-contact sample [-]
+output ``motion_normal``    3   n_M of (N3) at the last in-contact sample [-]
+output ``weights``          2   [c_F, c_M] of (N1), (N3) at that sample [-]
+========================= ==== ===================================================================
+"""
+
+import dataclasses
+import math
+from typing import Any
+
+import numpy as np
+from pydrake.common.containers import namedview
+from pydrake.systems.framework import BasicVector, LeafSystem
+
+from pa_drake.params import Params, check_time_step, param
+
+__all__ = [
+    "SurfaceNormalEstimator",
+    "SurfaceNormalParams",
+    "combine",
+    "force_normal",
+    "motion_normal",
+    "second_moment_step",
+]
+
+#: The scalar memory of the estimator (``namedview`` fields).
+SCALAR_FIELDS = ["confidence", "force_weight", "motion_weight"]
+_Scalars = namedview("SurfaceNormalScalars", SCALAR_FIELDS)
+#: Below this λ₂ [m²/s²] the second moment has no in-plane spread at all: c_M = 0.
+_TINY_MOMENT = 1e-12
+
+
+@dataclasses.dataclass
+class SurfaceNormalParams(Params):
+    """Constants of the surface-normal estimate, (N1)–(N6) of the module docstring."""
+
+    filter_time_constant: float = param(
+        0.4,
+        "τ",
+        "s",
+        "time constant of the first-order filter on the normal (N5) and its confidence (N6)",
+        source="chosen: a 30° initial error below 2° in ≈ 1.1 s; the filtered force noise "
+        "(0.3 N on 10 N) < 0.1°",
+        gt=0,
+        le=60,
+    )
+    motion_memory: float = param(
+        0.5,
+        "T_m",
+        "s",
+        "forgetting time of the velocities' second moment (N2)",
+        source="chosen: ≈ 1 rad of a 2 rad/s wiping pattern, and an old plane forgotten "
+        "(to 5 %) 1.5 s after a tilt",
+        gt=0,
+        le=60,
+    )
+    reference_speed: float = param(
+        0.01,
+        "v_ref",
+        "m/s",
+        "tool speed at which the force path's confidence is halved (N1)",
+        source="chosen: ≈ 3× the velocity noise (3 mm/s), ≈ 10 % of the wiping speed",
+        gt=0,
+    )
+    reference_force: float = param(
+        2.0,
+        "f_ref",
+        "N",
+        "normal force at which the force path's confidence is halved (N1)",
+        source="chosen: 20 % of f_sp = 10 N, ≈ 7× the force noise (0.3 N)",
+        gt=0,
+    )
+    rank_ratio: float = param(
+        0.1,
+        "ρ_max",
+        "-",
+        "eigenvalue ratio λ₁/λ₂ at and above which the motion path is rank deficient (N3)",
+        source="chosen: a straight stroke gives ρ ≈ 0.5–1 (noise on both), a circle or an "
+        "ellipse ≈ 0.01",
+        gt=0,
+        le=1,
+    )
+    contact_threshold: float = param(
+        2.0,
+        "-",
+        "N",
+        "f · n at and above which the tool counts as in contact (without the in_contact input)",
+        source="chosen: the force law's contact_threshold (20 % of f_sp)",
+        gt=0,
+    )
+
+
+def force_normal(
+    force: np.ndarray, velocity: np.ndarray, reference_force: float, reference_speed: float
+) -> tuple[np.ndarray, float]:
+    """(N1): the contact force with its friction part along v̂ removed, normalised, and its
+    confidence c_F in [0, 1). ``force`` [N], ``velocity`` [m/s] (3-vectors, world); references
+    f_ref [N], v_ref [m/s]. A zero f_⊥ gives n_F = 0 with c_F = 0."""
+    speed2 = float(velocity @ velocity)
+    f_perp = force - float(force @ velocity) / speed2 * velocity if speed2 > 0.0 else force
+    size = math.sqrt(float(f_perp @ f_perp))
+    if size == 0.0:
+        return np.zeros(3), 0.0
+    x_f = (size / reference_force) ** 2
+    x_v = speed2 / reference_speed**2
+    return f_perp / size, x_f / (1.0 + x_f) * x_v / (1.0 + x_v)
+
+
+def second_moment_step(moment: np.ndarray, velocity: np.ndarray, forget: float) -> np.ndarray:
+    """(N2): Σ ← λ Σ + (1 − λ) v vᵀ with λ = ``forget`` (3×3 [m²/s²], v [m/s])."""
+    return forget * moment + (1.0 - forget) * np.outer(velocity, velocity)
+
+
+def motion_normal(
+    moment: np.ndarray, force: np.ndarray, rank_ratio: float
+) -> tuple[np.ndarray, float]:
+    """(N3): the direction of least motion of Σ (3×3), signed so that f · n_M ≥ 0, and its
+    confidence c_M = max(0, 1 − (λ₁/λ₂)/ρ_max) (0 when λ₂ ≈ 0: no in-plane spread)."""
+    values, vectors = np.linalg.eigh(moment)
+    n_m = vectors[:, 0]
+    if force @ n_m < 0.0:
+        n_m = -n_m
+    if values[1] <= _TINY_MOMENT:
+        return n_m, 0.0
+    return n_m, max(0.0, 1.0 - max(values[0], 0.0) / values[1] / rank_ratio)
+
+
+def combine(
+    n_force: np.ndarray, c_force: float, n_motion: np.ndarray, c_motion: float
+) -> tuple[np.ndarray | None, float]:
+    """(N4): the confidence-weighted direction n_raw (None when both weights are 0) and the
+    combined confidence c = 1 − (1 − c_F)(1 − c_M)."""
+    m = c_force * n_force + c_motion * n_motion
+    size = math.sqrt(float(m @ m))
+    c = 1.0 - (1.0 - c_force) * (1.0 - c_motion)
+    return (m / size if size > 0.0 else None), c
+
+
+class SurfaceNormalEstimator(LeafSystem):
+    """The surface's outward unit normal from the contact force and the tool velocity,
+    (N1)–(N6) of the module docstring (which lists the ports).
+
+    Discrete at ``time_step`` (the control period). State groups (discrete, in the Context):
+    ``normal`` (3), ``force_normal`` (3), ``motion_normal`` (3), ``moment`` (9: Σ of (N2), row
+    by row) and ``scalars`` (:data:`SCALAR_FIELDS`: ĉ, c_F, c_M).
+    """
+
+    def __init__(
+        self,
+        initial_normal=(0.0, 0.0, 1.0),
+        params: SurfaceNormalParams | None = None,
+        time_step: float = 1e-3,
+    ):
+        """
+        Args:
+            initial_normal: the guess held until the first contact, world frame (normalised
+                here; the robot's ``force_controlled_axis``).
+            params: the estimate's constants (default :class:`SurfaceNormalParams`).
+            time_step: update period Δt [s].
+        """
+        super().__init__()
+        self._dt = check_time_step(time_step)
+        guess = np.asarray(initial_normal, dtype=float).reshape(-1)
+        norm = float(np.linalg.norm(guess)) if guess.size == 3 else math.nan
+        if not (math.isfinite(norm) and norm > 1e-9):
+            raise ValueError(
+                f"initial_normal = {initial_normal!r} is invalid: must be three finite numbers, "
+                "not all zero (the guessed outward normal)"
+            )
+        self._guess = guess / norm
+        p = (params or SurfaceNormalParams()).validate("surface_normal")
+        self._params = p
+        self._forget = math.exp(-self._dt / p.motion_memory)
+        self._alpha = self._dt / (p.filter_time_constant + self._dt)
+
+        self._u_force = self.DeclareVectorInputPort("contact_force", 3)
+        self._u_vel = self.DeclareVectorInputPort("tool_velocity", 3)
+        self._u_contact = self.DeclareVectorInputPort("in_contact", 1)
+        self._g_normal = self.DeclareDiscreteState(BasicVector(self._guess))
+        self._g_force = self.DeclareDiscreteState(BasicVector(self._guess))
+        self._g_motion = self.DeclareDiscreteState(BasicVector(self._guess))
+        self._g_moment = self.DeclareDiscreteState(9)
+        self._g_scalars = self.DeclareDiscreteState(len(SCALAR_FIELDS))
+        self.DeclareStateOutputPort("normal", self._g_normal)
+        self.DeclareVectorOutputPort(
+            "confidence",
+            1,
+            self._calc_confidence,
+            prerequisites_of_calc={self.discrete_state_ticket(self._g_scalars)},
+        )
+        self.DeclareStateOutputPort("force_normal", self._g_force)
+        self.DeclareStateOutputPort("motion_normal", self._g_motion)
+        self.DeclareVectorOutputPort(
+            "weights",
+            2,
+            self._calc_weights,
+            prerequisites_of_calc={self.discrete_state_ticket(self._g_scalars)},
+        )
+        self.DeclarePeriodicDiscreteUpdateEvent(self._dt, 0.0, self._update)
+
+    @property
+    def params(self) -> SurfaceNormalParams:
+        return self._params
+
+    @property
+    def time_step(self) -> float:
+        return self._dt
+
+    @property
+    def initial_normal(self) -> np.ndarray:
+        return self._guess.copy()
+
+    def _scalars(self, context) -> Any:
+        return _Scalars(context.get_discrete_state(self._g_scalars).get_value())
+
+    def _calc_confidence(self, context, output) -> None:
+        output.SetAtIndex(0, self._scalars(context).confidence)
+
+    def _calc_weights(self, context, output) -> None:
+        s = self._scalars(context)
+        output.SetFromVector([s.force_weight, s.motion_weight])
+
+    def _update(self, context, discrete_state) -> None:
+        p = self._params
+        f = np.asarray(self._u_force.Eval(context), dtype=float)
+        v = np.asarray(self._u_vel.Eval(context), dtype=float)
+        n = context.get_discrete_state(self._g_normal).get_value()
+        flag = (
+            float(np.asarray(self._u_contact.Eval(context))[0])
+            if self._u_contact.HasValue(context)
+            else None
+        )
+        # One sum: NaN or ±inf in any entry (or an overflow) makes it non-finite.
+        if not math.isfinite(float(f.sum() + v.sum()) + (flag or 0.0)):
+            return  # hold the last estimate
+        in_contact = flag > 0.5 if flag is not None else f @ n >= p.contact_threshold
+        if not in_contact:
+            return
+        moment = second_moment_step(
+            context.get_discrete_state(self._g_moment).get_value().reshape(3, 3), v, self._forget
+        )
+        n_f, c_f = force_normal(f, v, p.reference_force, p.reference_speed)
+        n_m, c_m = motion_normal(moment, f, p.rank_ratio)
+        n_raw, c = combine(n_f, c_f, n_m, c_m)
+        if n_raw is not None:
+            step = n + c * self._alpha * (n_raw - n)
+            n = step / math.sqrt(float(step @ step))
+        scalars: Any = _Scalars(discrete_state.get_mutable_value(self._g_scalars))
+        scalars.confidence += self._alpha * (c - scalars.confidence)
+        scalars.force_weight = c_f
+        scalars.motion_weight = c_m
+        discrete_state.set_value(self._g_moment, moment.reshape(-1))
+        discrete_state.set_value(self._g_normal, n)
+        if c_f > 0.0:
+            discrete_state.set_value(self._g_force, n_f)
+        discrete_state.set_value(self._g_motion, n_m)

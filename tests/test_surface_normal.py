@@ -1,0 +1,161 @@
+"""The surface-normal estimate (pa_drake.robot.surface_normal) against known planes.
+
+A synthetic contact (benchmarks/surface_normal.py: a flat table of known orientation, a pattern
+drawn in its plane, 10 N normal force, Coulomb friction μ = 0.4 opposite the sliding velocity,
+0.3 N force noise, 3 mm/s velocity noise) feeds the estimator in a Drake Simulator; the initial
+guess is +z. The floors: within 2° of the true normal within 3 s of the first contact for circles
+and ellipses, 6 s for a straight stroke, 3 s after a 10° tilt.
+"""
+
+import importlib.util
+import math
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+from pydrake.systems.analysis import Simulator
+from pydrake.systems.framework import DiagramBuilder
+from pydrake.systems.primitives import ConstantVectorSource
+
+from pa_drake.params import ParameterError
+from pa_drake.robot.surface_normal import SurfaceNormalEstimator, SurfaceNormalParams
+
+_PATH = Path(__file__).resolve().parents[1] / "benchmarks" / "surface_normal.py"
+_SPEC = importlib.util.spec_from_file_location("surface_normal_bench", _PATH)
+assert _SPEC is not None and _SPEC.loader is not None
+bench = importlib.util.module_from_spec(_SPEC)
+sys.modules[_SPEC.name] = bench
+_SPEC.loader.exec_module(bench)
+Case = bench.Case
+
+TILTS = (0.0, 10.0, 20.0, 30.0)
+
+
+def true_normal(axis: str, deg: float) -> np.ndarray:
+    return bench.rotation(axis, math.radians(deg))[:, 2]
+
+
+@pytest.mark.parametrize("axis", ["x", "y"])
+@pytest.mark.parametrize("tilt", TILTS)
+@pytest.mark.parametrize(("shape", "size"), [("circle", (0.05, 0.05)), ("ellipse", (0.06, 0.03))])
+def test_closed_patterns_converge_within_3_s(shape, size, axis, tilt):
+    case = Case(shape=shape, size=size, tilt_axis=axis, tilt_deg=tilt, duration=5.0)
+    run = bench.simulate(case)
+    assert run.settle_time(case.contact_start) <= 3.0
+    # The end of the run: the estimate is the plane's normal (not only within 2°).
+    assert np.degrees(np.arccos(run.normal[-1] @ true_normal(axis, tilt))) < 0.5
+    assert np.allclose(np.linalg.norm(run.normal, axis=1), 1.0)
+    late = run.times > case.contact_start + 2.0
+    assert np.all(run.confidence[late] > 0.9)  # both paths see a closed pattern
+    assert np.all((run.confidence >= 0.0) & (run.confidence <= 1.0))
+
+
+@pytest.mark.parametrize("stroke_axis", [0, 1])
+def test_straight_stroke_converges_within_6_s_through_the_force_path(stroke_axis):
+    """The motion path is rank deficient on a straight stroke (c_M = 0) and the force path
+    alone brings the estimate to the plane's normal, the stroke along the tilt axis included."""
+    case = Case(shape="line", size=(0.06, 0.0), tilt_deg=20.0, stroke_axis=stroke_axis)
+    case.duration = 7.0
+    run = bench.simulate(case)
+    assert run.settle_time(case.contact_start) <= 6.0
+    in_contact = run.times > case.contact_start + 0.5
+    assert np.all(run.weights[in_contact, 1] == 0.0)  # ρ = λ₁/λ₂ ≥ ρ_max: no motion path
+    # At the reversals the raw force estimate is far off (friction not removed), the combined
+    # estimate not: the confidence c_F has taken the force path out there.
+    raw = np.degrees(np.arccos(np.clip(np.sum(run.force_normal * run.truth, axis=1), -1, 1)))
+    assert raw[in_contact].max() > 10.0
+    assert run.worst_after(case.contact_start + 6.0) < 2.0
+
+
+def test_a_stroke_along_the_tilt_axis_is_invisible_to_the_motion_path():
+    """The direction of least motion of a stroke along x on a plane tilted about x is any
+    direction in the y-z plane: with the force path switched off (f_ref unreachable) the
+    estimate stays at the initial guess, 20° off."""
+    case = Case(shape="line", size=(0.06, 0.0), tilt_deg=20.0, stroke_axis=0, duration=4.0)
+    run = bench.simulate(case, SurfaceNormalParams(reference_force=1e6))
+    assert run.error_deg[-1] == pytest.approx(20.0, abs=0.5)
+    # On a circle the same motion path alone finds the normal.
+    circle = Case(shape="circle", tilt_deg=20.0, duration=4.0)
+    run = bench.simulate(circle, SurfaceNormalParams(reference_force=1e6))
+    assert run.settle_time(circle.contact_start) <= 3.0
+
+
+@pytest.mark.parametrize(
+    ("shape", "size", "axis"), [("circle", (0.05, 0.05), "x"), ("ellipse", (0.06, 0.03), "y")]
+)
+def test_a_10_degree_tilt_is_followed_within_3_s(shape, size, axis):
+    case = Case(shape=shape, size=size, tilt_axis=axis, tilt_deg=10.0, duration=9.0)
+    case.step_start, case.step_deg = 5.0, 10.0
+    run = bench.simulate(case)
+    before = run.times < case.step_start
+    assert run.error_deg[before][-1] < 0.5  # converged on the first plane
+    assert run.error_deg[run.times > case.step_start].max() > 5.0  # the step was felt
+    assert run.settle_time(case.step_start) <= 3.0
+    assert np.degrees(np.arccos(run.normal[-1] @ true_normal(axis, 20.0))) < 0.5
+
+
+def test_nan_inputs_hold_the_last_estimate():
+    case = Case(shape="circle", tilt_deg=20.0, duration=5.0, nan_times=((3.0, 3.5),))
+    run = bench.simulate(case)
+    assert np.all(np.isfinite(run.normal)) and np.all(np.isfinite(run.confidence))
+    window = (run.times > 3.0 + 1e-9) & (run.times <= 3.5 + 1e-9)
+    held = run.normal[window]
+    assert np.array_equal(held, np.broadcast_to(held[0], held.shape))
+    assert np.all(run.confidence[window] == run.confidence[window][0])
+    assert run.settle_time(case.contact_start) <= 3.0  # and on after the NaN samples
+
+
+def test_the_initial_guess_holds_until_the_first_contact():
+    case = Case(shape="circle", tilt_deg=30.0, contact_start=1.0, duration=1.5)
+    run = bench.simulate(case)
+    before = run.times <= case.contact_start
+    assert np.array_equal(run.normal[before], np.tile([0.0, 0.0, 1.0], (before.sum(), 1)))
+    assert np.all(run.confidence[before] == 0.0)
+    assert run.error_deg[-1] < 30.0 - 5.0  # it moves once in contact
+
+
+def test_the_in_contact_flag_gates_the_update():
+    """Connected, the flag decides contact: 0 holds the guess whatever the force says, 1 gives
+    the same convergence as the force-based detection."""
+    case = Case(shape="circle", tilt_deg=20.0, duration=4.0)
+    off = bench.simulate(case, contact_flag=ConstantVectorSource([0.0]))
+    assert np.all(off.normal == np.array([0.0, 0.0, 1.0]))
+    on = bench.simulate(case, contact_flag=ConstantVectorSource([1.0]))
+    assert on.settle_time(case.contact_start) <= 3.0
+
+
+def test_the_sign_points_out_of_the_surface():
+    """A table whose outward normal points down (a ceiling, −z tilted 20°): the force pushes the
+    tool down, and the estimate, starting from the guess −z, ends on that downward normal."""
+    builder = DiagramBuilder()
+    n_true = -true_normal("x", 20.0)
+    e1 = np.array([1.0, 0.0, 0.0])
+    est = builder.AddSystem(SurfaceNormalEstimator((0.0, 0.0, -1.0)))
+    force = builder.AddSystem(ConstantVectorSource(10.0 * n_true - 4.0 * e1))
+    velocity = builder.AddSystem(ConstantVectorSource(0.1 * e1))
+    builder.Connect(force.get_output_port(), est.GetInputPort("contact_force"))
+    builder.Connect(velocity.get_output_port(), est.GetInputPort("tool_velocity"))
+    simulator = Simulator(builder.Build())
+    simulator.AdvanceTo(3.0)
+    ctx = est.GetMyContextFromRoot(simulator.get_context())
+    n = est.GetOutputPort("normal").Eval(ctx)
+    assert np.degrees(np.arccos(np.clip(n @ n_true, -1, 1))) < 0.5
+
+
+@pytest.mark.parametrize(
+    ("kwargs", "field"),
+    [
+        (dict(initial_normal=(0.0, 0.0, 0.0)), "initial_normal"),
+        (dict(initial_normal=(0.0, math.nan, 1.0)), "initial_normal"),
+        (dict(initial_normal=(0.0, 1.0)), "initial_normal"),
+        (dict(time_step=0.0), "time_step"),
+        (dict(params=SurfaceNormalParams(filter_time_constant=-1.0)), "filter_time_constant"),
+        (dict(params=SurfaceNormalParams(rank_ratio=1.5)), "rank_ratio"),
+        (dict(params=SurfaceNormalParams(motion_memory=math.inf)), "motion_memory"),
+    ],
+)
+def test_bad_constructor_input_names_the_field(kwargs, field):
+    with pytest.raises((ValueError, ParameterError), match=field) as info:
+        SurfaceNormalEstimator(**kwargs)
+    assert "\n" not in str(info.value)
