@@ -16,6 +16,7 @@ import dataclasses
 import datetime
 import hashlib
 import json
+import logging
 import math
 import os
 import shutil
@@ -83,6 +84,18 @@ class _Interrupt:
         return False
 
 
+class _DeformableContactNote(logging.Filter):
+    """Drops Drake's note, on building a scene with a table, that half spaces take no part in
+    deformable contact: no deformable body is simulated, and a run's stderr holds only its own
+    lines (a failure is one line)."""
+
+    def filter(self, record):
+        return not record.getMessage().startswith("Rigid (non-deformable) half spaces")
+
+
+_DRAKE_NOTE = _DeformableContactNote()
+
+
 def simulate(
     scenario: Scenario,
     progress=True,
@@ -98,6 +111,7 @@ def simulate(
     ``stop_after_breach`` s (None: to the end).
     """
     stream = stream or sys.stderr
+    logging.getLogger("drake").addFilter(_DRAKE_NOTE)  # once: a filter is added only once
     sim = build_simulation(scenario, meshcat=meshcat)
     simulator = sim.make_simulator()
     ctx = simulator.get_context()

@@ -167,3 +167,28 @@ def test_bad_options_exit_2(tmp_path, option, capsys):
     with pytest.raises(SystemExit) as e:
         main(["run", str(_scenario(tmp_path)), *option])
     assert e.value.code == 2
+
+
+def test_a_wiping_run_writes_nothing_else_on_stderr(tmp_path):
+    """A scene with a table makes Drake note that half spaces take no part in deformable
+    contact; that note is not the run's, so a run's stderr (and a failure's one line) holds
+    only pa-drake's own lines. Run as a user would, in a process of its own."""
+    import subprocess
+    import sys
+
+    path = tmp_path / "w.yaml"
+    path.write_text(
+        "duration: 0.2\ntask: {force_controlled_axis: z}\ntable: {height: 0.19}\n"
+        "segments:\n  - start: 0\n    pattern: {shape: ellipse, center: [0.55, 0.0, 0.184], "
+        "size: [0.06, 0.03]}\n"
+    )
+    proc = subprocess.run(
+        [sys.executable, "-m", "pa_drake.cli", "run", str(path), "--out", str(tmp_path / "o")]
+        + ["--quiet"],
+        capture_output=True,
+        text=True,
+        env={**os.environ, "MPLBACKEND": "Agg"},
+        timeout=300,
+    )
+    assert proc.returncode == 0, proc.stderr
+    assert proc.stderr == ""
