@@ -258,6 +258,10 @@ def build_simulation(
     builder.Connect(role_force, role.GetInputPort("external_force"))
     builder.Connect(select_p.get_output_port(), role.GetInputPort("measured_position"))
     builder.Connect(dmp.GetOutputPort("desired_position"), role.GetInputPort("desired_position"))
+    if task.role_allocation.rise_gate == "lock":
+        builder.Connect(
+            oscillators.GetOutputPort("lock_quality"), role.GetInputPort("lock_quality")
+        )
 
     # Embed the learned axes into 3-D controller references; held axes keep their home value.
     embed_p = builder.AddNamedSystem(
@@ -323,6 +327,7 @@ def build_simulation(
     log("sensor_fault", role.GetOutputPort("sensor_fault"))
     log("frequencies", oscillators.GetOutputPort("frequencies"))
     log("common_frequency", oscillators.GetOutputPort("common_frequency"))
+    log("lock_quality", oscillators.GetOutputPort("lock_quality"))
     log("offset", oscillators.GetOutputPort("offset"))
     log("phase", dmp.GetOutputPort("phase"))
     log("external_force", estimate)

@@ -247,6 +247,25 @@ class OscillatorParams(Params):
         source="chosen: η_n ω(0) = 1/s, Table 1's η at the initial frequency",
         gt=0,
     )
+    lock_residual: float = param(
+        0.25,
+        "ρ₀",
+        "-",
+        "lock quality: the RMS fit error e_i over a period, relative to Â_i, at which q starts "
+        "to fall (q = 0 at 2ρ₀)",
+        source="chosen: above the residual M = 1 leaves on a curve with 40 % harmonics "
+        "(≈ 0.25), far below that of an oscillator that has not locked (1/√2 for a sinusoid)",
+        gt=0,
+    )
+    lock_mismatch: float = param(
+        0.03,
+        "μ₀",
+        "-",
+        "lock quality: the mean coupling pull over a period relative to ω_i (how far ω_i is from "
+        "the rate the phase actually runs at) at which q starts to fall (q = 0 at 2μ₀)",
+        source="chosen: the 3 % frequency floor of the generalisation suite",
+        gt=0,
+    )
     amplitude_floor: float = param(
         0.001,
         "Â_min",
@@ -517,6 +536,18 @@ class RoleAllocationParams(Params):
         "most 50 ms, against the 0.3 s over which a grasp builds up",
         ge=0,
         le=1,
+    )
+    rise_gate: str = param(
+        "none",
+        "-",
+        "-",
+        "'none': eq. (4) as printed; 'lock': eq. (4)'s rise is multiplied by the oscillators' "
+        "lock quality q ∈ [0, 1], so κ rises no faster than the task's frequency and shape are "
+        "learned (κ falls as in eq. (4))",
+        source="chosen (docs/design.md §8): eq. (4) reads only ‖F_h‖ and ‖p̃‖ against absolute "
+        "λ₁, λ₂; on a task of a few centimetres both stay small while the oscillators are still "
+        "far from the task's frequency, and κ reaches 1 in 6 s with Ω 38-66 % off",
+        choices=("none", "lock"),
     )
     fault_fall_time: float = param(
         0.5,

@@ -483,3 +483,20 @@ def test_harmonic_basic_frequency_keeps_eq_1_on_a_figure_8():
     rig = Rig([w, 2 * w], [0.10, 0.05], [0.5, 0.2], params=params).run(25.0)
     base = Rig([w, 2 * w], [0.10, 0.05], [0.5, 0.2]).run(25.0)
     np.testing.assert_array_equal(rig.log("common_frequency")[1], base.log("common_frequency")[1])
+
+
+def test_lock_quality_rises_once_the_oscillator_has_locked():
+    # A 5 cm sinusoid at 2.4 rad/s locks within 10 s (paper form): q is 0 while ω(0) = 2 is
+    # 17 % off, and 1 once the phase runs at ω (mean pull < μ₀ ω) and the fit has closed.
+    rig = Rig([2.4], [0.05], [0.5]).run(1.0)
+    port = rig.osc.GetOutputPort("lock_quality")
+    assert port.Eval(rig.context())[0] == 0.0
+    rig.run(15.0)
+    assert port.Eval(rig.context())[0] == 1.0
+
+
+def test_lock_quality_stays_zero_on_a_signal_the_oscillator_cannot_follow():
+    # 3 mm at 12 rad/s with ω clamped to [0.5, 3]: the oscillator never locks, whatever κ does.
+    params = dataclasses.replace(PAPER, max_frequency=3.0)
+    rig = Rig([12.0], [0.003], [0.5], params=params).run(20.0)
+    assert rig.osc.GetOutputPort("lock_quality").Eval(rig.context())[0] == 0.0

@@ -348,3 +348,25 @@ def test_set_automation_level():
     np.testing.assert_array_equal(system.GetOutputPort("stiffness").Eval(ctx), [750.0, 750.0])
     with pytest.raises(ValueError, match="kappa"):
         system.set_automation_level(ctx, math.nan)
+
+
+@pytest.mark.parametrize("q", [0.0, 0.5, 1.0])
+def test_the_lock_gate_scales_the_rise_and_never_the_fall(q):
+    params = RoleAllocationParams(rise_gate="lock", f_r=1e6)  # κ̇ ≈ f_min: a straight line
+    system, sim = make(params)
+    system.GetInputPort("lock_quality").FixValue(sim.get_mutable_context(), [q])
+    sim.AdvanceTo(2.0)
+    assert kappa_of(system, sim) == pytest.approx(q * params.f_min * 2.0, rel=1e-3, abs=1e-12)
+    # A push above λ₂ makes κ_r negative: κ falls at the same rate whatever q is.
+    system.set_automation_level(sim.get_mutable_context(), 0.5)
+    system.GetInputPort("external_force").FixValue(sim.get_mutable_context(), [20.0, 0.0, 0.0])
+    sim.AdvanceTo(2.1)
+    rate = (0.5 / 1e6 + params.f_min) * (1.0 - 8.0)
+    assert kappa_of(system, sim) == pytest.approx(0.5 + 0.1 * rate, rel=1e-3)
+
+
+def test_a_non_finite_lock_quality_stops_the_rise():
+    system, sim = make(RoleAllocationParams(rise_gate="lock"))
+    system.GetInputPort("lock_quality").FixValue(sim.get_mutable_context(), [math.nan])
+    sim.AdvanceTo(1.0)
+    assert kappa_of(system, sim) == 0.0

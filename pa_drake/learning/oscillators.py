@@ -104,6 +104,8 @@ output ``frequencies``       m     ω_i, clamped to [min_frequency, max_frequenc
 output ``common_frequency``  1     Ω, the basic frequency (eq. (1)) [rad/s]
 output ``position_estimate`` m     p̂ of eq. (8) at the current state [m]
 output ``offset``            m     the DC terms α_{i,0} [m]
+output ``lock_quality``      1     q ∈ [0, 1]: 1 once every oscillator has locked on its
+                                   coordinate with ω_i at the phase's rate (``_lock_step``)
 =========================== ====== =========================================================
 """
 
@@ -316,10 +318,18 @@ class AdaptiveFrequencyOscillators(LeafSystem):
             ("midrange_filter", self._filter0(offset0)),
             ("midrange_blocks", self._blocks0(offset0)),
             ("basic_divisor", np.array([1.0, 1.0, 0.0])),
+            ("lock", np.zeros(2 * m)),
+            ("lock_quality", np.zeros(1)),
         ):
             index = self.DeclareDiscreteState(value)
             self._groups[name] = int(index)
-            if name not in ("internal", "midrange_filter", "midrange_blocks", "basic_divisor"):
+            if name not in (
+                "internal",
+                "midrange_filter",
+                "midrange_blocks",
+                "basic_divisor",
+                "lock",
+            ):
                 self.DeclareStateOutputPort(name, index)
         self._g_w = self._groups["frequencies"]
         self._g_W = self._groups["common_frequency"]
@@ -329,6 +339,10 @@ class AdaptiveFrequencyOscillators(LeafSystem):
         self._g_mf = self._groups["midrange_filter"]
         self._g_mb = self._groups["midrange_blocks"]
         self._g_div = self._groups["basic_divisor"]
+        self._g_lock = self._groups["lock"]
+        self._g_q = self._groups["lock_quality"]
+        self._rho0 = float(params.lock_residual)
+        self._mu0 = float(params.lock_mismatch)
         self.DeclarePeriodicDiscreteUpdateEvent(self._dt, 0.0, self._update)
 
     # -- inspection -------------------------------------------------------------------------
@@ -503,6 +517,31 @@ class AdaptiveFrequencyOscillators(LeafSystem):
         fv[:] = f
         return f[k : k + m], f[ka : ka + m], f[kb : kb + m]
 
+    def _lock_step(self, discrete_state, w, pulls, errs, amp) -> None:
+        """Lock quality q (``lock_quality``): per axis, a one-period mean (first order, time
+        constant 2π/ω_i) of the coupling's pull relative to ω_i, μ_i = ⟨k e sin φ⟩/ω_i (how far
+        ω_i is from the rate the phase runs at), and of e_i², whose root over Â_i is the fit's
+        relative residual ρ_i; q = min_i clip(2 − max(ρ_i/ρ₀, |μ_i|/μ₀), 0, 1): 1 once every
+        oscillator has locked and its ω_i matches, 0 while one has not (read by the role
+        allocation's ``rise_gate``).  ρ_i is 0 without the Â buffer (``dc_law`` centre)."""
+        m, dt = self._m, self._dt
+        lk = discrete_state.get_mutable_value(self._g_lock)
+        v = lk.tolist()
+        q = 1.0
+        for i in range(m):
+            wi = w[i]
+            r = dt * wi / TWO_PI
+            v[i] += r * (pulls[i] / wi - v[i])
+            v[m + i] += r * (errs[i] * errs[i] - v[m + i])
+            rho = math.sqrt(v[m + i]) / amp[i] if amp is not None else 0.0
+            qi = 2.0 - max(rho / self._rho0, abs(v[i]) / self._mu0)
+            if not qi >= 0.0:  # also a NaN
+                qi = 0.0
+            if qi < q:
+                q = qi
+        lk[:] = v
+        discrete_state.get_mutable_vector(self._g_q)[0] = q
+
     def _divisor_step(self, discrete_state, freqs, w_min) -> float:
         """The divisor k of Ω = min ω_i / k (``basic_frequency = "harmonic"``): the
         :func:`basic_divisor` of ``freqs`` becomes k once it has been the same for one period
@@ -558,6 +597,8 @@ class AdaptiveFrequencyOscillators(LeafSystem):
             g_om = [1.0] * m
             etas = [eta] * m
             e_lim = [math.inf] * m
+        pulls = [0.0] * m
+        errs = [0.0] * m
         if M == 1:
             # Specialised M = 1 (the paper's choice): same equations, no lists.
             for i in range(m):
@@ -573,6 +614,7 @@ class AdaptiveFrequencyOscillators(LeafSystem):
                 lim = e_lim[i]
                 e_c = e if -lim < e < lim else math.copysign(lim, e)
                 pull = k_phi[i] * e_c * s1
+                pulls[i], errs[i] = pull, e
                 if literal:
                     phi = phi + dt * (gate * (omega - pull))
                 else:
@@ -600,9 +642,11 @@ class AdaptiveFrequencyOscillators(LeafSystem):
             ia = m
             ib = m + m * M
             for i in range(m):
+                e_lim_i = e_lim[i]
                 alpha = [off[i], *s[ia + i * M : ia + (i + 1) * M]]
+                sin_old = math.sin(s[i])
                 beta = [0.0, *s[ib + i * M : ib + (i + 1) * M]]
-                phi, omega, alpha, beta, _ = oscillator_axis_step(
+                phi, omega, alpha, beta, e = oscillator_axis_step(
                     s[i],
                     w[i],
                     alpha,
@@ -619,6 +663,8 @@ class AdaptiveFrequencyOscillators(LeafSystem):
                     g_om[i],
                     e_lim[i],
                 )
+                e_c = e if -e_lim_i < e < e_lim_i else math.copysign(e_lim_i, e)
+                pulls[i], errs[i] = k_phi[i] * e_c * sin_old, e
                 s[i] = phi
                 s[ia + i * M : ia + (i + 1) * M] = alpha[1:]
                 s[ib + i * M : ib + (i + 1) * M] = beta[1:]
@@ -632,6 +678,7 @@ class AdaptiveFrequencyOscillators(LeafSystem):
             x[:] = s
         if self._averaged:
             common = min(wbar)  # Ω = min ω̄_i
+        self._lock_step(discrete_state, w, pulls, errs, amp)
         if self._harmonic:
             freqs = wbar if self._averaged else [w[i] for i in range(m)]
             common /= self._divisor_step(discrete_state, freqs, common)

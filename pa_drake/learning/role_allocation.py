@@ -43,6 +43,8 @@ learning systems forms no algebraic loop):
 input ``external_force``     force_dim   F_h [N] (only ‖F_h‖ is used)
 input ``measured_position``  m           p [m]
 input ``desired_position``   m           p_d [m]
+input ``lock_quality``       1           q ∈ [0, 1], only with ``rise_gate = "lock"``: eq. (4)'s
+                                         rise is multiplied by q (the oscillators' output)
 output ``automation_level``  1           κ ∈ [0, 1]
 output ``stiffness``         m           K_v = κ k_max on every axis [N/m] (eq. (2))
 output ``learning_level``    1           κ as the learners must see it: κ, or 1 (learning
@@ -90,11 +92,15 @@ def automation_level_step(
     f_min: float,
     lambda_1: float,
     lambda_2: float,
+    rise_gate: float = 1.0,
 ) -> float:
-    """One explicit-Euler step of eqs. (3)–(4), saturated to [0, 1]."""
-    nxt = kappa + dt * automation_rate(
-        kappa, force_norm, error_norm, f_r, f_min, lambda_1, lambda_2
-    )
+    """One explicit-Euler step of eqs. (3)–(4), saturated to [0, 1]; a positive rate is
+    multiplied by ``rise_gate`` ∈ [0, 1] (the oscillators' lock quality, with
+    ``RoleAllocationParams.rise_gate = "lock"``)."""
+    rate = automation_rate(kappa, force_norm, error_norm, f_r, f_min, lambda_1, lambda_2)
+    if rate > 0.0:
+        rate *= rise_gate
+    nxt = kappa + dt * rate
     if nxt >= 1.0:
         return 1.0
     if nxt > 0.0:
@@ -164,6 +170,9 @@ class RoleAllocation(LeafSystem):
         self._u_force = self.DeclareVectorInputPort("external_force", nf)
         self._u_p = self.DeclareVectorInputPort("measured_position", m)
         self._u_pd = self.DeclareVectorInputPort("desired_position", m)
+        self._u_lock = (
+            self.DeclareVectorInputPort("lock_quality", 1) if params.rise_gate == "lock" else None
+        )
         k0 = float(params.initial_level)
         i_kappa = self.DeclareDiscreteState(np.array([k0]))
         i_stiff = self.DeclareDiscreteState(np.full(m, k0 * self._kmax))
@@ -259,6 +268,10 @@ class RoleAllocation(LeafSystem):
                 ei = p[i] - pd[i]
                 s += ei * ei
             error_norm = math.sqrt(s)
+            gate = 1.0
+            if self._u_lock is not None:
+                q = self._u_lock.EvalBasicVector(context)[0]
+                gate = q if 0.0 <= q <= 1.0 else (1.0 if q > 1.0 else 0.0)  # NaN: no rise
             kappa = automation_level_step(
                 kvec[0],
                 force_norm,
@@ -268,6 +281,7 @@ class RoleAllocation(LeafSystem):
                 self._f_min,
                 self._l1,
                 self._l2,
+                gate,
             )
             learning = kappa
         kvec[0] = kappa
