@@ -11,7 +11,10 @@ Simulator (:func:`simulate`); the initial guess is +z (the robot's ``force_contr
 
 Prints a markdown table: per case, the time from the first contact (or from the start of a tilt)
 after which the angle between the estimate and the true normal stays below 2°, the largest angle
-after that, the final angle, and the mean weights of the two paths; then the cost of one update.
+after the floor (3 s, 6 s for a straight stroke), the final angle, the largest angle of the force
+path's own n_F and the mean weights c_F, c_M of the two paths (from 1 s after the clock starts);
+then a sensitivity table (one condition changed per row; not with ``--quick``) and the cost of
+one discrete update.
 
 Usage: ``.venv/bin/python benchmarks/surface_normal.py [--quick]``
 """
@@ -235,6 +238,33 @@ def cases(quick: bool = False) -> list[Row]:
     return rows
 
 
+def variations() -> list[Row]:
+    """Rows of the sensitivity table: one condition changed from the main table's cases."""
+    circle = dict(shape="circle", tilt_deg=30.0)
+    line = dict(shape="line", size=(0.06, 0.0), tilt_deg=20.0, duration=9.0)
+    rows = []
+    for label, base, floor in (
+        ("circle 30° about x", circle, 3.0),
+        ("line 20° along x", line, 6.0),
+    ):
+        for change, extra, params in (
+            ("μ = 0.5", dict(mu=0.5), None),
+            ("force noise 1 N", dict(force_noise=1.0), None),
+            ("velocity noise 10 mm/s", dict(velocity_noise=0.01), None),
+            (
+                "velocity noise 10 mm/s, v_ref = 0.03 m/s",
+                dict(velocity_noise=0.01),
+                SurfaceNormalParams(reference_speed=0.03),
+            ),
+            ("1 rad/s", dict(frequency=1.0), None),
+        ):
+            case = Case(**{**base, **extra})
+            rows.append(Row(f"{label}, {change}", case, case.contact_start, floor, params))
+    small = Case(shape="ellipse", size=(0.02, 0.01), tilt_deg=30.0)
+    rows.append(Row("ellipse 2 × 1 cm, 30° about x", small, small.contact_start, 3.0))
+    return rows
+
+
 def update_cost_us(repeats: int = 2000) -> float:
     """Median cost of one discrete update of the estimator, in contact [µs]."""
     est = SurfaceNormalEstimator()
@@ -262,19 +292,27 @@ def main() -> None:
     )
     print("|---|---|---|---|---|---|---|---|---|")
     for row in cases(args.quick):
-        case, since = row.case, row.since
-        run = simulate(case, row.params)
-        settle = run.settle_time(since)
-        worst = run.worst_after(since + row.floor)
-        window = run.times >= since + 1.0
+        run = simulate(row.case, row.params)
+        settle = run.settle_time(row.since)
+        worst = run.worst_after(row.since + row.floor)
+        window = run.times >= row.since + 1.0
         c_f, c_m = run.weights[window].mean(axis=0)
         cos = np.clip(np.einsum("ki,ki->k", run.force_normal, run.truth), -1.0, 1.0)
         force_worst = float(np.degrees(np.arccos(cos[window])).max())
-        start = "first contact" if since == case.contact_start else "tilt start"
+        start = "first contact" if row.since == row.case.contact_start else "tilt start"
         print(
             f"| {row.label} | {start} | {settle:.2f} | {row.floor:g} | {worst:.2f} | "
             f"{run.error_deg[-1]:.2f} | {force_worst:.1f} | {c_f:.2f} | {c_m:.2f} |"
         )
+    if not args.quick:
+        print("\n| variation | to 2° [s] | floor [s] | largest after the floor [°] |")
+        print("|---|---|---|---|")
+        for row in variations():
+            run = simulate(row.case, row.params)
+            print(
+                f"| {row.label} | {run.settle_time(row.since):.2f} | {row.floor:g} | "
+                f"{run.worst_after(row.since + row.floor):.2f} |"
+            )
     print(f"\nOne update in contact: {update_cost_us():.0f} µs (median)")
 
 

@@ -136,8 +136,8 @@ class SurfaceNormalParams(Params):
         "ρ_max",
         "-",
         "eigenvalue ratio λ₁/λ₂ at and above which the motion path is rank deficient (N3)",
-        source="chosen: a straight stroke gives ρ ≈ 0.5–1 (noise on both), a circle or an "
-        "ellipse ≈ 0.01",
+        source="chosen: a straight stroke gives ρ = 0.85–1.0 (noise on both), a circle or an "
+        "ellipse ≤ 0.011",
         gt=0,
         le=1,
     )
