@@ -458,9 +458,9 @@ class Scenario:
 #: held 49.4 MB of samples), and collecting, saving and plotting copy them about three times, so
 #: 1800 s needs ≈ 0.45 GB.
 MAX_DURATION = 1800.0
-#: Most segments in a scenario: the plots draw one panel per segment, in one row (20 panels:
-#: 9 240 px wide, written in 35 s on a loaded machine; 100: 46 200 px, 175 s;
-#: benchmarks/input_bounds.py), and each segment is a demonstration of several periods.
+#: Most segments in a scenario: the plots draw one panel per segment, in one row (20 panels
+#: are 9 240 px wide at 110 dpi, 100 would be 46 200 px; the time to draw them grows with the
+#: panels: docs/robustness.md), and each segment is a demonstration of several periods.
 MAX_SEGMENTS = 20
 #: Largest scenario file [bytes]: a hundred segments take ≈ 30 kB; 1 MB is far beyond any.
 MAX_FILE_BYTES = 1_000_000
