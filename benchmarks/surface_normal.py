@@ -37,12 +37,12 @@ LOG_PERIOD = 0.01
 STICTION_SPEED = 1e-3
 
 
-def rotation(axis: str, angle: float) -> np.ndarray:
-    """The rotation by ``angle`` [rad] about world axis ``axis`` ('x' or 'y')."""
-    c, s = math.cos(angle), math.sin(angle)
-    if axis == "x":
-        return np.array([[1.0, 0.0, 0.0], [0.0, c, -s], [0.0, s, c]])
-    return np.array([[c, 0.0, s], [0.0, 1.0, 0.0], [-s, 0.0, c]])
+def rotation(axis, angle: float) -> np.ndarray:
+    """The rotation by ``angle`` [rad] about ``axis``: 'x', 'y', 'z' or a 3-vector (world)."""
+    k = np.eye(3)["xyz".index(axis)] if isinstance(axis, str) else np.asarray(axis, dtype=float)
+    k = k / np.linalg.norm(k)
+    cross = np.array([[0.0, -k[2], k[1]], [k[2], 0.0, -k[0]], [-k[1], k[0], 0.0]])
+    return np.eye(3) + math.sin(angle) * cross + (1.0 - math.cos(angle)) * cross @ cross
 
 
 @dataclasses.dataclass
@@ -50,7 +50,7 @@ class Case:
     """One synthetic run: the table, the pattern in its plane and the sensing noise."""
 
     shape: str = "circle"  # circle | ellipse | line
-    tilt_axis: str = "x"
+    tilt_axis: str | tuple[float, float, float] = "x"  # a world axis or a 3-vector
     tilt_deg: float = 20.0
     size: tuple[float, float] = (0.05, 0.05)  # radius / semi-axes / stroke half-length [m]
     frequency: float = 2.0  # [rad/s]

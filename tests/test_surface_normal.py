@@ -14,6 +14,8 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.primitives import ConstantVectorSource
@@ -32,7 +34,7 @@ Case = bench.Case
 TILTS = (0.0, 10.0, 20.0, 30.0)
 
 
-def true_normal(axis: str, deg: float) -> np.ndarray:
+def true_normal(axis, deg: float) -> np.ndarray:
     return bench.rotation(axis, math.radians(deg))[:, 2]
 
 
@@ -93,6 +95,24 @@ def test_a_10_degree_tilt_is_followed_within_3_s(shape, size, axis):
     assert run.error_deg[run.times > case.step_start].max() > 5.0  # the step was felt
     assert run.settle_time(case.step_start) <= 3.0
     assert np.degrees(np.arccos(run.normal[-1] @ true_normal(axis, 20.0))) < 0.5
+
+
+@settings(max_examples=4, deadline=None)
+@given(
+    azimuth=st.floats(0.0, 2.0 * math.pi),
+    tilt=st.floats(0.0, 35.0),
+    mu=st.floats(0.3, 0.5),
+    seed=st.integers(0, 1000),
+)
+def test_any_tilted_plane_is_found_within_3_s(azimuth, tilt, mu, seed):
+    """A plane tilted about any horizontal axis, an ellipse in it with a random friction
+    coefficient and noise seed: the same floor as about x and y."""
+    axis = (math.cos(azimuth), math.sin(azimuth), 0.0)
+    case = Case(shape="ellipse", size=(0.06, 0.03), tilt_axis=axis, tilt_deg=tilt, mu=mu)
+    case.seed, case.duration = seed, 4.5
+    run = bench.simulate(case)
+    assert run.settle_time(case.contact_start) <= 3.0
+    assert np.degrees(np.arccos(run.normal[-1] @ true_normal(axis, tilt))) < 0.5
 
 
 def test_nan_inputs_hold_the_last_estimate():

@@ -16,7 +16,7 @@ The estimate is unbiased while v̂ is the sliding direction. At a stroke reversa
 measured v̂ is then dominated by the velocity noise, the friction (still μ f_n, up to
 arctan μ ≈ 17°–27° of tilt for μ = 0.3–0.5) is no longer removed, and n_F leans towards the
 friction force. The factor s(‖v‖/v_ref) of the confidence c_F takes the force path out of the
-combination there (c_F = ½ at ‖v‖ = v_ref, ≈ 0 below v_ref / 3).
+combination there (the speed factor is ½ at ‖v‖ = v_ref, 0.1 at v_ref / 3).
 
 Motion path (Karayiannidis, Smith, Viña, Kragic, "Online contact point estimation for
 uncalibrated tool use", IEEE ICRA 2014; their adaptive law L̇ = −βL + v vᵀ, ṅ = −γ(I − n nᵀ)L n
