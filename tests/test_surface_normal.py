@@ -143,6 +143,9 @@ def test_the_in_contact_flag_gates_the_update():
     assert np.all(off.normal == np.array([0.0, 0.0, 1.0]))
     on = bench.simulate(case, contact_flag=ConstantVectorSource([1.0]))
     assert on.settle_time(case.contact_start) <= 3.0
+    nan = bench.simulate(case, contact_flag=ConstantVectorSource([math.nan]))
+    assert np.all(nan.normal == np.array([0.0, 0.0, 1.0]))  # a NaN flag is a held sample
+    assert np.all(nan.confidence == 0.0)
 
 
 def test_the_sign_points_out_of_the_surface():
