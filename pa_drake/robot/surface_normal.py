@@ -15,8 +15,10 @@ along v̂ = v/‖v‖ leaves the normal part::
 The estimate is unbiased while v̂ is the sliding direction. At a stroke reversal v → 0: the
 measured v̂ is then dominated by the velocity noise, the friction (still μ f_n, up to
 arctan μ ≈ 17°–27° of tilt for μ = 0.3–0.5) is no longer removed, and n_F leans towards the
-friction force. The factor s(‖v‖/v_ref) of the confidence c_F takes the force path out of the
-combination there (the speed factor is ½ at ‖v‖ = v_ref, 0.1 at v_ref / 3).
+friction force; where the noisy v̂ points out of the plane it also takes part of the normal
+reaction away, and n_F can be tens of degrees off. The factor s(‖v‖/v_ref) of the confidence
+c_F takes the force path out of the combination there (the speed factor is ½ at ‖v‖ = v_ref,
+0.1 at v_ref / 3).
 
 Motion path (Karayiannidis, Smith, Viña, Kragic, "Online contact point estimation for
 uncalibrated tool use", IEEE ICRA 2014; their adaptive law L̇ = −βL + v vᵀ, ṅ = −γ(I − n nᵀ)L n
