@@ -5,6 +5,9 @@ Prints one JSON line per case (``--log``) and the counts; exits 1 on a counter-e
 
     nice .venv/bin/python benchmarks/property_runs.py --cases 200 --seed 1 --duration 1 \\
         --log results/property_runs.jsonl
+
+Breaches that build up (a joint reaching its speed limit as the learning converges) show only in
+longer cases: ``--seed 2 --duration 4`` found two within its first 5 cases (docs/robustness.md).
 """
 
 import argparse
