@@ -13,6 +13,13 @@ Prints
   the full inverse dynamics, M(q) v̇ + C v − τ_g: a model-based controller like this one, which
   also evaluates M). The target ratio is read against the lighter ``JointStiffnessController``.
 
+* the Drake queries per tick (calls into the plant, the tool frame and the input ports),
+  counted over the same ticks;
+* the compile cost of the kernels (:mod:`pa_drake.jit`): a fresh process with an empty
+  ``NUMBA_CACHE_DIR`` builds the controller (with the F_h estimate) and the force law and runs
+  their first ticks, then a second process does the same with the cache filled; the
+  difference is the compile time (target ≤ 10 s on an idle machine).
+
 Targets: tick ≤ 80 µs median; ratio ≤ 3.0. Other processes sharing the CPU make the figures
 noisy (a burst that falls on one run of a pair moves that pair's ratio by 10-20 %); each
 measurement is repeated, and the ratio is given as the median of the per-repeat ratios, as the
@@ -20,12 +27,18 @@ ratio of the median wall times and as the ratio of the fastest runs of each side
 ever adds time).
 
 Usage: ``.venv/bin/python benchmarks/controller_tick.py [--seconds 20] [--ticks 5000]
-[--repeats 5]``
+[--repeats 5] [--no-compile]``
 """
 
 import argparse
+import collections
+import os
 import statistics
+import subprocess
+import sys
+import tempfile
 import time
+from pathlib import Path
 
 import numpy as np
 from pydrake.multibody.plant import MultibodyPlant
@@ -39,6 +52,107 @@ from pa_drake.params import ImpedanceParams
 from pa_drake.robot import HOME_Q, add_arm_world, home_tool_pose, set_home_pose
 
 K_MAX = 2500.0
+ROOT = Path(__file__).resolve().parents[1]
+
+
+class _Counting:
+    """Stands for a Drake object and counts the calls made through it."""
+
+    def __init__(self, target, counts, prefix):
+        self._target, self._counts, self._prefix = target, counts, prefix
+
+    def __getattr__(self, name):
+        attribute = getattr(self._target, name)
+        if not callable(attribute):
+            return attribute
+
+        def call(*args, **kwargs):
+            self._counts[f"{self._prefix}.{name}"] += 1
+            args = [a._target if isinstance(a, _Counting) else a for a in args]
+            return attribute(*args, **kwargs)
+
+        return call
+
+
+def queries_per_tick(n_ticks: int = 2000, estimate: bool = True) -> dict[str, float]:
+    """Calls into the plant, the tool frame and the input ports per controller tick (the
+    dynamics refresh included, averaged), with the F_h estimate on as in the diagram."""
+    world = add_arm_world(DiagramBuilder())
+    controller = TankImpedanceController(world, estimate_external_force=estimate)
+    context = controller.CreateDefaultContext()
+    for name, value in [
+        ("desired_position", home_tool_pose(world).translation()),
+        ("desired_velocity", np.zeros(3)),
+        ("desired_acceleration", np.zeros(3)),
+        ("variable_stiffness", np.full(3, K_MAX)),
+    ]:
+        controller.GetInputPort(name).FixValue(context, value)
+    state_port = controller.GetInputPort("robot_state")
+    counts = collections.Counter()
+    controller._plant = _Counting(controller._plant, counts, "plant")
+    controller._frame = _Counting(controller._frame, counts, "frame")
+    for attribute in [a for a in vars(controller) if a.startswith("_in_")]:
+        setattr(controller, attribute, _Counting(getattr(controller, attribute), counts, "port"))
+    rng = np.random.default_rng(0)
+    dt = controller.time_step
+    for k in range(n_ticks + 1):
+        if k == 1:
+            counts.clear()  # the first tick has no estimate yet
+        context.SetTime(k * dt)
+        x = np.concatenate((HOME_Q + 0.01 * rng.standard_normal(7), 0.1 * rng.standard_normal(7)))
+        state_port.FixValue(context, x)
+        context.SetDiscreteState(controller.EvalUniquePeriodicDiscreteUpdate(context))
+    return {name: count / n_ticks for name, count in sorted(counts.items())}
+
+
+_FIRST_TICKS = """
+import time
+t0 = time.perf_counter()
+import numpy as np
+from pydrake.systems.framework import DiagramBuilder
+from pa_drake.control import TankImpedanceController
+from pa_drake.control.force import NormalForceController
+from pa_drake.robot import add_arm_world, home_tool_pose
+t1 = time.perf_counter()
+world = add_arm_world(DiagramBuilder())
+for system, inputs in [
+    (TankImpedanceController(world, estimate_external_force=True), [
+        ("robot_state", np.concatenate((world.plant.GetPositions(
+            world.plant.CreateDefaultContext()), np.zeros(7)))),
+        ("desired_position", home_tool_pose(world).translation()),
+        ("desired_velocity", np.zeros(3)), ("desired_acceleration", np.ones(3)),
+        ("variable_stiffness", np.full(3, 2500.0))]),
+    (NormalForceController(), [("external_force", np.ones(3)), ("tool_position", np.zeros(3)),
+                               ("tool_velocity", np.zeros(3))]),
+]:
+    context = system.CreateDefaultContext()
+    for name, value in inputs:
+        system.GetInputPort(name).FixValue(context, value)
+    for k in range(3):
+        context.SetTime(k * 1e-3)
+        context.SetDiscreteState(system.EvalUniquePeriodicDiscreteUpdate(context))
+print(t1 - t0, time.perf_counter() - t1, time.process_time())
+"""
+
+
+def compile_seconds() -> tuple[tuple[float, float, float], tuple[float, float, float]]:
+    """(import s, first ticks s, process CPU s) with an empty kernel cache, then with the cache
+    filled (wall times; the CPU time is what an idle machine would take)."""
+    with tempfile.TemporaryDirectory() as cache:
+        env = {**os.environ, "NUMBA_CACHE_DIR": cache}
+        env.pop("NUMBA_DISABLE_JIT", None)
+        runs = []
+        for _ in range(2):
+            out = subprocess.run(
+                [sys.executable, "-c", _FIRST_TICKS],
+                capture_output=True,
+                text=True,
+                env=env,
+                cwd=ROOT,
+                check=True,
+            )
+            runs.append([float(x) for x in out.stdout.split()])
+    return tuple(runs[0]), tuple(runs[1])
 
 
 def tick_cost(n_ticks: int, seed: int = 0) -> tuple[float, float, float, float]:
@@ -154,7 +268,22 @@ def main():
     parser.add_argument("--seconds", type=float, default=20.0)
     parser.add_argument("--ticks", type=int, default=5000)
     parser.add_argument("--repeats", type=int, default=5)
+    parser.add_argument("--no-compile", action="store_true", help="skip the compile-cost row")
     args = parser.parse_args()
+
+    if not args.no_compile:
+        (cold_import, cold_ticks, cold_cpu), (warm_import, warm_ticks, warm_cpu) = compile_seconds()
+        print("kernels: first process with an empty cache, then with the cache filled, s")
+        print(
+            f"  import {cold_import:.2f} / {warm_import:.2f}, first ticks {cold_ticks:.2f} / "
+            f"{warm_ticks:.2f}: compile {cold_import + cold_ticks - warm_import - warm_ticks:.2f}"
+            f" s wall, {cold_cpu - warm_cpu:.2f} s CPU (target <= 10 s idle)"
+        )
+    queries = queries_per_tick()
+    print("Drake queries per tick (F_h estimate on, dynamics refresh averaged in)")
+    for name, per_tick in queries.items():
+        print(f"  {name:48s} {per_tick:6.2f}")
+    print(f"  {'total':48s} {sum(queries.values()):6.2f}")
 
     ticks = [tick_cost(args.ticks, seed) for seed in range(args.repeats)]
     medians = [t[0] for t in ticks]

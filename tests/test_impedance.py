@@ -1,6 +1,7 @@
 """The tank impedance controller (paper §2.5) on the simulated arm, checked against physics."""
 
 import math
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -359,16 +360,43 @@ def test_passivity_under_random_operator_and_stiffness_steps(case):
 
 
 def test_passivity_check_detects_an_ungated_spring(monkeypatch):
-    """The same energy balance fails for a controller that ignores the tank (β_r ≡ 1)."""
-    from pa_drake.control import impedance
+    """The same energy balance fails for a controller that ignores the tank (β_r ≡ 1).
 
-    original = impedance.tank_step_work
+    The law's tank booking is replaced by one that always gives β_r = 1; that takes the law as
+    plain Python (``NUMBA_DISABLE_JIT=1``, where a kernel calls what its module names at the
+    time), so the test runs itself in a process with the JIT off."""
+    import os
+    import subprocess
+    import sys
+
+    if os.environ.get("NUMBA_DISABLE_JIT") != "1":
+        here = Path(__file__).resolve()
+        result = subprocess.run(
+            [
+                sys.executable,
+                "-m",
+                "pytest",
+                "-q",
+                "-p",
+                "no:cacheprovider",
+                f"{here}::test_passivity_check_detects_an_ungated_spring",
+            ],
+            capture_output=True,
+            text=True,
+            env={**os.environ, "NUMBA_DISABLE_JIT": "1"},
+            cwd=here.parents[1],
+        )
+        assert result.returncode == 0, result.stdout[-3000:] + result.stderr[-3000:]
+        return
+    from pa_drake.control import law
+
+    original = law.tank_step_work
 
     def ungated(*args):
         energy, _ = original(*args)
         return energy, 1.0
 
-    monkeypatch.setattr(impedance, "tank_step_work", ungated)
+    monkeypatch.setattr(law, "tank_step_work", ungated)
     tank = TankParams(capacity=1.0, initial_energy=0.3, band=0.1, floor=0.02)
     loop = build_loop(
         stiffness=_stiffness_schedule, force=_operator_force(1), tank=tank, params=CONSTANT_DAMPING

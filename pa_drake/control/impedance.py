@@ -81,27 +81,33 @@ the gravity torque, v and the torque commanded over the period in one state grou
 the same signals, bit for bit, without a second LeafSystem repeating the Jacobian, gravity and
 mass-matrix queries.
 
-A private plant context,
-made once in the constructor, is the scratch space for the queries; it holds no controller
-memory (all of that is in the Context).
+The law is computed by the kernels of :mod:`pa_drake.control.law` and
+:func:`pa_drake.control.tank.tank_step_work`; this system makes the Drake queries the law needs
+(per tick: the state set in the scratch context, the Jacobian, the gravity torque and the tool
+pose; every ``dynamics_update_ticks`` ticks M and one saddle-point inverse; with the estimate,
+M and C v at every tick) and keeps the law's memory, with names
+(:data:`pa_drake.control.law.MEMORY_FIELDS`, :data:`ImpedanceMemory`), and the refreshed
+dynamics in its discrete state. A private plant context, made once in the constructor, is the
+scratch space for the queries; it holds no controller memory (all of that is in the Context).
 """
 
 import math
 
 import numpy as np
+from pydrake.common.containers import namedview
 from pydrake.common.eigen_geometry import Quaternion
 from pydrake.math import RotationMatrix
 from pydrake.math import inv as _inv
 from pydrake.multibody.tree import JacobianWrtVariable
 from pydrake.systems.framework import BasicVector, EventStatus, LeafSystem
 
-from pa_drake.control.tank import tank_constants, tank_step_work
+from pa_drake.control.law import GAINS_FIELDS, MEMORY_FIELDS, impedance_law
+from pa_drake.control.tank import tank_constants
 from pa_drake.params import ImpedanceParams, TankParams
 from pa_drake.robot.force_estimate import (
     default_joint_damping,
     estimate_step,
     filter_coefficient,
-    memory_order,
     pack_sample,
     sample_size,
 )
@@ -111,17 +117,16 @@ __all__ = ["TankImpedanceController"]
 # Tiny Tikhonov term: Λ = (J M⁻¹ Jᵀ + εI)⁻¹ (the eigenvalues of J M⁻¹ Jᵀ are ≈ 0.1–2000 at the
 # home pose): invisible in regular poses, keeps Λ finite exactly at a singularity.
 _LAMBDA_REGULARIZATION = 1e-9
-# Layout of the dynamics cache: S (7×7), Λ[:, 3:] (6×3), g(q) (7), and N (7×7) only with the
-# posture spring.
-_CACHE_SIZE = 49 + 18 + 7
-_LAMBDA = slice(49, 67)
-_GRAVITY = slice(67, 74)
-_NULL = slice(74, 123)
 # Returned by every event handler (EventStatus is copied into Drake by value).
 _SUCCEEDED = EventStatus.Succeeded()
-# Layout of the memory group (see the constructor).
-_M_POS, _M_ENERGY, _M_FALLBACK, _M_BETA, _M_DAMPING, _M_REFRESH = 12, 15, 16, 17, 18, 21
-_MEMORY_SIZE = 22
+#: The law's memory with names (pa_drake.control.law.MEMORY_FIELDS).
+ImpedanceMemory = namedview("ImpedanceMemory", MEMORY_FIELDS)
+_FORCE_FIELDS = [f for f in MEMORY_FIELDS if "force" in f]
+_FALLBACK = MEMORY_FIELDS.index("fallback")
+_ENERGY = MEMORY_FIELDS.index("energy")
+_BETA = MEMORY_FIELDS.index("beta")
+_REFRESH = MEMORY_FIELDS.index("refresh_in")
+_DAMPING_X, _DAMPING_Y, _DAMPING_Z = (MEMORY_FIELDS.index(f"damping_{c}") for c in "xyz")
 
 
 class TankImpedanceController(LeafSystem):
@@ -207,7 +212,14 @@ class TankImpedanceController(LeafSystem):
         if not time_step > 0:
             raise ValueError(f"time_step = {time_step!r} must be > 0")
         self._dt = float(time_step)
-        n = NUM_JOINTS
+        n = (
+            plant.num_velocities()
+            if model_instance is None
+            else plant.num_velocities(model_instance)
+        )
+        if n != NUM_JOINTS:
+            raise ValueError(f"the arm must have {NUM_JOINTS} joints, the model has {n}")
+        self._n = n
 
         # The arm's coordinates inside the plant.
         if plant.num_positions() == n and plant.num_velocities() == n:
@@ -215,12 +227,12 @@ class TankImpedanceController(LeafSystem):
             self._vsel = None
         else:
             if model_instance is None:
-                raise ValueError("the plant has more than the arm's 7 DoF: give model_instance")
+                raise ValueError(f"the plant has more than the arm's {n} DoF: give model_instance")
             if (
                 plant.num_positions(model_instance) != n
                 or plant.num_velocities(model_instance) != n
             ):
-                raise ValueError("the model instance must have 7 positions and 7 velocities")
+                raise ValueError(f"the model instance must have {n} positions and velocities")
             self._full = False
             starts = []
             for j in plant.GetJointIndices(model_instance):
@@ -279,9 +291,23 @@ class TankImpedanceController(LeafSystem):
         self._decimation = int(p.dynamics_update_ticks)
         self._tank = tank_constants(self._tank_params)
         self._zero3 = np.zeros(3)
+        gains = dict(
+            max_stiffness=self._k_cap,
+            reference_stiffness=self._k_d,
+            d_p_min=self._d_p_min,
+            d_p=self._d_p,
+            k_rot=self._k_rot,
+            d_r=self._d_r,
+            d_roll=self._d_roll,
+            k_null=self._k_null,
+            time_step=self._dt,
+        )
+        self._gains = np.array([gains[name] for name in GAINS_FIELDS])
+        self._kf = np.array(self._fixed_stiffness)
+        self._qd_array = np.array(self._qd)
         # Scratch matrix [[M, Jᵀ], [J, −εI]] (overwritten each tick, holds no memory).
-        self._kkt = np.zeros((2 * n - 1, 2 * n - 1))
-        self._kkt[n:, n:] = -_LAMBDA_REGULARIZATION * np.eye(n - 1)
+        self._kkt = np.zeros((n + 6, n + 6))
+        self._kkt[n:, n:] = -_LAMBDA_REGULARIZATION * np.eye(6)
 
         # Ports.
         self._in_state = self.DeclareVectorInputPort("robot_state", 2 * n)
@@ -302,26 +328,22 @@ class TankImpedanceController(LeafSystem):
         self._g_vel = self.DeclareDiscreteState(3)
         self._g_fallback = self.DeclareDiscreteState(1)
         self._g_damping = self.DeclareDiscreteState(BasicVector([self._d_p] * 3))
-        # The controller's memory, read once per tick (the tick reads none of the output
-        # groups above but joint_torque, which the force estimate needs): entries 0–11 the
-        # variable-spring and damping forces on the arm computed at the last two ticks,
-        # [F_s(k−1), F_s(k−2), F_d(k−1), F_d(k−2)] (4 × 3; F(k−2) is the one that acted over the
-        # last period, and the tank books its work over the displacement of the error
-        # coordinates over that period, Δp − s ṗ_d dt), then copies of the outputs the tick
-        # needs: the tool position at the last tick (_M_POS), p_t (_M_ENERGY), the fallback flag
-        # (_M_FALLBACK), β_r (_M_BETA) and the translational damping (_M_DAMPING); last, the
-        # number of ticks left before the dynamics cache is refreshed (_M_REFRESH, 0: at the
-        # next tick). The tick rewrites tank_energy, stiffness_scale and translational_damping
-        # only when their value changed (a discrete update starts from a copy of the state).
-        memory = np.zeros(_MEMORY_SIZE)
-        memory[_M_ENERGY] = self._tank_params.initial_energy
-        memory[_M_BETA] = 1.0
-        memory[_M_DAMPING : _M_DAMPING + 3] = self._d_p
-        self._g_mem = self.DeclareDiscreteState(BasicVector(memory))
-        # Dynamics refreshed every `dynamics_update_ticks`: S = D_n N Nᵀ (7×7), Λ[:, 3:], the
-        # columns of Λ that multiply [0; p̈_d] (6×3), the gravity torque g(q) (7-vector; the fallback
-        # holds it when the state itself is not finite), and N (7×7) if the posture spring is on.
-        self._g_cache = self.DeclareDiscreteState(_CACHE_SIZE + (49 if self._k_null > 0.0 else 0))
+        # The law's memory (pa_drake.control.law.MEMORY_FIELDS), read once per tick (the tick
+        # reads none of the output groups above but joint_torque, which the force estimate
+        # needs): the tick rewrites tank_energy, stiffness_scale and translational_damping only
+        # when their value changed (a discrete update starts from a copy of the state).
+        memory = ImpedanceMemory(np.zeros(len(MEMORY_FIELDS)))
+        memory.energy = self._tank_params.initial_energy
+        memory.beta = 1.0
+        memory.damping_x = memory.damping_y = memory.damping_z = self._d_p
+        self._g_mem = self.DeclareDiscreteState(BasicVector(memory[:]))
+        # Dynamics refreshed every `dynamics_update_ticks`: S = D_n N Nᵀ (n×n), the columns of
+        # Λ that multiply [0; p̈_d] (6×3), the gravity torque g(q) (n; the fallback holds it
+        # when the state itself is not finite), and N (n×n) if the posture spring is on.
+        self._g_null_damping = self.DeclareDiscreteState(n * n)
+        self._g_lambda = self.DeclareDiscreteState(18)
+        self._g_holding = self.DeclareDiscreteState(n)
+        self._g_null = self.DeclareDiscreteState(n * n if self._k_null > 0.0 else 1)
 
         self.DeclareStateOutputPort("joint_torque", self._g_tau)
         self.DeclareStateOutputPort("tank_energy", self._g_energy)
@@ -332,7 +354,7 @@ class TankImpedanceController(LeafSystem):
         self.DeclareStateOutputPort("translational_damping", self._g_damping)
 
         # External force estimate (pa_drake.robot.force_estimate): the sample of the last period
-        # [M, C v, τ_g, J, v, τ_cmd, valid] (packed by pack_sample), f (3) and τ_ext (7).
+        # [M, C v, τ_g, J, v, τ_cmd, valid] (packed by pack_sample), f (3) and τ_ext (n).
         self._estimate = bool(estimate_external_force)
         if self._estimate:
             if not (force_cutoff_frequency > 0 and math.isfinite(force_cutoff_frequency)):
@@ -345,12 +367,9 @@ class TankImpedanceController(LeafSystem):
                 joint_damping = default_joint_damping(plant, model_instance, self._vsel)
             self._est_damping = np.asarray(joint_damping, dtype=float).reshape(n).copy()
             # How Drake lays out M and J here (flattened and restored in the same order).
-            self._m_order = memory_order(m_home)
-            self._j_order = memory_order(self._jacobian())
             self._g_sample = self.DeclareDiscreteState(sample_size(n))
             self._g_force = self.DeclareDiscreteState(3)
             self._g_tau_ext = self.DeclareDiscreteState(n)
-            self._sample_flag = sample_size(n) - 1
             self.DeclareStateOutputPort("external_force", self._g_force)
             self.DeclareStateOutputPort("external_joint_torque", self._g_tau_ext)
 
@@ -444,8 +463,9 @@ class TankImpedanceController(LeafSystem):
 
     def _tick(self, context, ds, integrate=True):
         """The periodic update (``integrate``: advance the tank; False at initialization)."""
-        # Hot path (1 kHz): few calls into Drake and numpy; the 3-vector maths in Python floats.
-        # (3-vectors entry by entry: cheaper than exporting a numpy view of each.)
+        # The inputs (3-vectors entry by entry: cheaper than a numpy view of each), the Drake
+        # queries the law needs, then one call of the law (pa_drake.control.law), which writes
+        # the torque, the tool velocity and the memory into the new state.
         x = self._in_state.EvalBasicVector(context).value()
         u = self._in_pd.EvalBasicVector(context)
         pdx, pdy, pdz = u.GetAtIndex(0), u.GetAtIndex(1), u.GetAtIndex(2)
@@ -462,26 +482,12 @@ class TankImpedanceController(LeafSystem):
             ffx = ffy = ffz = 0.0
         # One sum: finite iff every entry is (inf − inf and nan stay non-finite).
         state_sum = sum(x.tolist())
-        total = (
-            state_sum
-            + pdx
-            + pdy
-            + pdz
-            + vdx
-            + vdy
-            + vdz
-            + adx
-            + ady
-            + adz
-            + kvx
-            + kvy
-            + kvz
-            + ffx
-            + ffy
-            + ffz
-        )
-        mem = context.get_discrete_state(self._g_mem).value().tolist()
-        in_fallback = mem[_M_FALLBACK] != 0.0
+        total = state_sum + (pdx + pdy + pdz) + (vdx + vdy + vdz) + (adx + ady + adz)
+        total += (kvx + kvy + kvz) + (ffx + ffy + ffz)
+        # The new state starts as a copy of the current one: the memory is read from it and
+        # rewritten in place.
+        mem = ds.get_mutable_value(self._g_mem)
+        in_fallback = mem[_FALLBACK] != 0.0
         estimate = self._estimate and integrate
         if estimate:
             self._estimate_force(context, ds, x, math.isfinite(state_sum))
@@ -509,153 +515,78 @@ class TankImpedanceController(LeafSystem):
             g = plant.CalcGravityGeneralizedForces(pc)[self._vsel]
         X = self._frame.CalcPoseInWorld(pc)
         p = X.translation()
-        px, py, pz = p.tolist()
-        # The quaternion entry by entry (its wxyz() vector would be one more array copy).
-        Q = X.rotation().ToQuaternion()
-        qw, qx, qy, qz = Q.w(), Q.x(), Q.y(), Q.z()
 
-        qdot = x[7:]
-        V = J.dot(qdot)
-        wx, wy, wz, vx, vy, vz = V.tolist()
-        kcap = self._k_cap
-        kvx = 0.0 if kvx < 0.0 else (kcap if kvx > kcap else kvx)
-        kvy = 0.0 if kvy < 0.0 else (kcap if kvy > kcap else kvy)
-        kvz = 0.0 if kvz < 0.0 else (kcap if kvz > kcap else kvz)
-
-        # Per-axis engagement s = √(K/k_d) ∈ [0, 1] of the reference: it schedules the damping
-        # and scales the reference velocity and acceleration the arm is driven along.
-        kfx, kfy, kfz = self._fixed_stiffness
-        k_d = self._k_d
-        sx = math.sqrt(min(1.0, (kvx + kfx) / k_d))
-        sy = math.sqrt(min(1.0, (kvy + kfy) / k_d))
-        sz = math.sqrt(min(1.0, (kvz + kfz) / k_d))
-        d_min, d_span = self._d_p_min, self._d_p - self._d_p_min
-        dpx, dpy, dpz = d_min + d_span * sx, d_min + d_span * sy, d_min + d_span * sz
-        # Translational error, tank power and the tank step (eqs. (20)–(21)).
-        ex, ey, ez = px - pdx, py - pdy, pz - pdz
-        ux, uy, uz = vx - sx * vdx, vy - sy * vdy, vz - sz * vdz
-        energy = mem[_M_ENERGY]
-        # Displacement of the error coordinates over the last period: the arm's, less the
-        # reference's as the controller is told it moves (s ṗ_d, as in u = v − s ṗ_d).
-        dt = self._dt
-        dx = px - mem[_M_POS] - sx * vdx * dt
-        dy = py - mem[_M_POS + 1] - sy * vdy * dt
-        dz = pz - mem[_M_POS + 2] - sz * vdz * dt
-        new_energy, beta_r = tank_step_work(
-            energy,
-            mem[3] * dx + mem[4] * dy + mem[5] * dz,
-            -(mem[9] * dx + mem[10] * dy + mem[11] * dz),
-            self._tank,
-            -(kvx * ex * ux + kvy * ey * uy + kvz * ez * uz) * self._dt,
-        )
-        if not integrate:
-            new_energy = energy
-        fx = -dpx * ux - (beta_r * kvx + kfx) * ex - ffx
-        fy = -dpy * uy - (beta_r * kvy + kfy) * ey - ffy
-        fz = -dpz * uz - (beta_r * kvz + kfz) * ez - ffz
-
-        # Orientation: Q~ = Q ⊗ Q_d⁻¹ (world-frame error, paired with ω in world), its vector
-        # part ε_e with the sign that makes the scalar part ≥ 0.
-        dw, dx, dy, dz = self._qd
-        ew = qw * dw + qx * dx + qy * dy + qz * dz
-        ex_ = dw * qx - qw * dx - (qy * dz - qz * dy)
-        ey_ = dw * qy - qw * dy - (qz * dx - qx * dz)
-        ez_ = dw * qz - qw * dz - (qx * dy - qy * dx)
-        if ew < 0.0:
-            ex_, ey_, ez_ = -ex_, -ey_, -ez_
-        # Tool axis (z of the tool frame) in world, for the roll/tilt split of the damping.
-        ax = 2.0 * (qx * qz + qw * qy)
-        ay = 2.0 * (qy * qz - qw * qx)
-        az = 1.0 - 2.0 * (qx * qx + qy * qy)
-        d_r = self._d_r
-        roll = (self._d_roll - d_r) * (ax * wx + ay * wy + az * wz)
-        k_rot = self._k_rot
-
-        # Dynamics: M, Λ and the dynamically consistent null space, refreshed every
-        # `dynamics_update_ticks` ticks and kept in the cache group of the discrete state.
-        # The estimate needs M at every tick (and C v): both at this state.
+        # Dynamics: S, Λ and N, refreshed every `dynamics_update_ticks` ticks and kept in their
+        # state groups. The estimate needs M at every tick (and C v): both at this state.
         M = self._mass_matrix() if estimate else None
-        refresh_in = mem[_M_REFRESH]
+        refresh_in = mem[_REFRESH]
         if refresh_in <= 0.0 or not integrate:
-            cache = self._dynamics(J, g, M)
-            ds.set_value(self._g_cache, cache)
+            null_damping, lam, null_space = self._refresh_dynamics(ds, J, g, M)
             refresh_in = self._decimation
         else:
-            cache = context.get_discrete_state(self._g_cache).value()
-        wrench = np.array(
-            (
-                -k_rot * ex_ - d_r * wx - roll * ax,
-                -k_rot * ey_ - d_r * wy - roll * ay,
-                -k_rot * ez_ - d_r * wz - roll * az,
-                fx,
-                fy,
-                fz,
+            null_damping = ds.get_mutable_value(self._g_null_damping)
+            lam = ds.get_mutable_value(self._g_lambda) if adx or ady or adz else null_damping
+            null_space = ds.get_mutable_value(self._g_null) if self._k_null > 0.0 else lam
+        torque = ds.get_mutable_value(self._g_tau)
+        if estimate:  # the sample of this period (τ: the one applied over it), for the next tick
+            pack_sample(
+                M,
+                self._bias(),
+                g,
+                J,
+                x[self._n :],
+                torque,
+                ds.get_mutable_value(self._g_sample),
             )
+        energy, beta = mem[_ENERGY], mem[_BETA]
+        d_x, d_y, d_z = mem[_DAMPING_X], mem[_DAMPING_Y], mem[_DAMPING_Z]
+        new_energy, new_beta, new_dx, new_dy, new_dz = impedance_law(
+            J,
+            x,
+            g,
+            p,
+            X.rotation().ToQuaternion().wxyz(),
+            pdx,
+            pdy,
+            pdz,
+            vdx,
+            vdy,
+            vdz,
+            adx,
+            ady,
+            adz,
+            kvx,
+            kvy,
+            kvz,
+            ffx,
+            ffy,
+            ffz,
+            mem,
+            torque,
+            ds.get_mutable_value(self._g_vel),
+            lam,
+            null_damping,
+            null_space,
+            self._posture,
+            self._tau_max,
+            self._kf,
+            self._qd_array,
+            self._gains,
+            self._tank,
+            integrate,
+            refresh_in,
         )
-        if adx != 0.0 or ady != 0.0 or adz != 0.0:  # + Λ [0; s p̈_d]
-            wrench += cache[_LAMBDA].reshape(6, 3).dot(np.array((sx * adx, sy * ady, sz * adz)))
-        tau = wrench.dot(J)  # Jᵀ w
-        tau -= cache[:49].reshape(7, 7).dot(qdot)  # τ_null = −N D_n Nᵀ q̇
-        if self._k_null > 0.0:  # + N K_n (q_0 − q)
-            tau += cache[_NULL].reshape(7, 7).dot(self._k_null * (self._posture - x[:7]))
-        tau -= g
-        np.minimum(np.maximum(tau, self._tau_min, out=tau), self._tau_max, out=tau)
-
-        if estimate:  # the sample of this period, for the next tick's estimate
-            ds.set_value(
-                self._g_sample,
-                pack_sample(
-                    M,
-                    self._bias(),
-                    g,
-                    J,
-                    qdot,
-                    context.get_discrete_state(self._g_tau).value(),
-                    self._m_order,
-                    self._j_order,
-                ),
-            )
-        ds.set_value(self._g_tau, tau)
-        ds.set_value(
-            self._g_mem,
-            np.array(
-                (
-                    -beta_r * kvx * ex,
-                    -beta_r * kvy * ey,
-                    -beta_r * kvz * ez,
-                    mem[0],
-                    mem[1],
-                    mem[2],
-                    -dpx * ux,
-                    -dpy * uy,
-                    -dpz * uz,
-                    mem[6],
-                    mem[7],
-                    mem[8],
-                    px,
-                    py,
-                    pz,
-                    new_energy,
-                    0.0,
-                    beta_r,
-                    dpx,
-                    dpy,
-                    dpz,
-                    refresh_in - 1.0,
-                )
-            ),
-        )
+        # The output groups that are copies of the memory: rewritten when they changed.
         if new_energy != energy:
             ds.get_mutable_vector(self._g_energy).SetAtIndex(0, new_energy)
-        if beta_r != mem[_M_BETA]:
-            ds.get_mutable_vector(self._g_beta).SetAtIndex(0, beta_r)
+        if new_beta != beta:
+            ds.get_mutable_vector(self._g_beta).SetAtIndex(0, new_beta)
         ds.set_value(self._g_pos, p)
-        ds.set_value(self._g_vel, V[3:])
-        if dpx != mem[_M_DAMPING] or dpy != mem[_M_DAMPING + 1] or dpz != mem[_M_DAMPING + 2]:
+        if new_dx != d_x or new_dy != d_y or new_dz != d_z:
             damping = ds.get_mutable_vector(self._g_damping)
-            damping.SetAtIndex(0, dpx)
-            damping.SetAtIndex(1, dpy)
-            damping.SetAtIndex(2, dpz)
+            damping.SetAtIndex(0, new_dx)
+            damping.SetAtIndex(1, new_dy)
+            damping.SetAtIndex(2, new_dz)
         if in_fallback:
             ds.get_mutable_vector(self._g_fallback).SetAtIndex(0, 0.0)
         return _SUCCEEDED
@@ -666,49 +597,54 @@ class TankImpedanceController(LeafSystem):
         non-finite state, or on the first tick."""
         sample = context.get_discrete_state(self._g_sample).value()
         if sample[-1] > 0.0 and finite:
-            f_prev = context.get_discrete_state(self._g_force)
             tau_ext, f = estimate_step(
                 sample,
-                x[7:],
+                x[self._n :],
                 self._est_damping,
                 self._dt,
-                (f_prev.GetAtIndex(0), f_prev.GetAtIndex(1), f_prev.GetAtIndex(2)),
+                context.get_discrete_state(self._g_force).value(),
                 self._est_alpha,
-                self._m_order,
-                self._j_order,
             )
             ds.set_value(self._g_tau_ext, tau_ext)
-            out = ds.get_mutable_vector(self._g_force)
-            out.SetAtIndex(0, f[0])
-            out.SetAtIndex(1, f[1])
-            out.SetAtIndex(2, f[2])
+            ds.set_value(self._g_force, f)
 
-    def _dynamics(self, J, g, M=None):
-        """[S = D_n N Nᵀ, Λ[:, 3:], g(q)] (and N with the posture spring) at the configuration
-        in the scratch context (``J`` its Jacobian, ``g`` Drake's gravity generalized force
-        τ_g = −g(q), ``M`` its mass matrix if already evaluated).
+    def _refresh_dynamics(self, ds, J, g, M=None):
+        """S = D_n N Nᵀ, Λ[:, 3:] and N at the configuration in the scratch context (``J`` its
+        Jacobian, ``g`` Drake's gravity generalized force τ_g = −g(q), ``M`` its mass matrix if
+        already evaluated), written to their state groups with g(q); returns (S, Λ[:, 3:], N)
+        flattened (N: the group's content when the posture spring is off).
 
         One inverse of the saddle-point matrix [[M, Jᵀ], [J, −εI]]: its top-left block is
         P = M⁻¹ − J# J M⁻¹ = Nᵀ M⁻¹, so N = M P, and its bottom-right block is −Λ.
         """
+        n = self._n
         if M is None:
             M = self._mass_matrix()
         kkt = self._kkt
-        kkt[:7, :7] = M
-        kkt[:7, 7:] = J.T
-        kkt[7:, :7] = J
+        kkt[:n, :n] = M
+        kkt[:n, n:] = J.T
+        kkt[n:, :n] = J
         inverse = _inv(kkt)
-        N = M.dot(inverse[:7, :7])
-        parts = [(self._d_null * N).dot(N.T).ravel(), (-inverse[7:, 10:]).ravel(), -g]
+        N = M.dot(inverse[:n, :n])
+        null_damping = (self._d_null * N).dot(N.T).ravel()
+        lam = (-inverse[n:, n + 3 :]).ravel()
+        ds.set_value(self._g_null_damping, null_damping)
+        ds.set_value(self._g_lambda, lam)
+        ds.set_value(self._g_holding, -g)
         if self._k_null > 0.0:
-            parts.append(N.ravel())
-        return np.concatenate(parts)
+            null_space = N.ravel()
+            ds.set_value(self._g_null, null_space)
+        else:
+            null_space = ds.get_mutable_value(self._g_null)
+        return null_damping, lam, null_space
 
     def _fallback(self, context, ds, x, mem, estimate=False):
         """Gravity compensation plus joint damping; never lets a non-finite value through."""
-        q = x[:7]
+        n = self._n
+        memory = ImpedanceMemory(mem)  # the new state's memory, rewritten in place
+        q = x[:n]
         if math.isfinite(q.sum()):
-            v = x[7:]
+            v = x[n:]
             v = np.where(np.isfinite(v), v, 0.0)
             pc = self._plant_context
             xv = np.concatenate((q, v))
@@ -718,9 +654,7 @@ class TankImpedanceController(LeafSystem):
                 self._plant.SetPositionsAndVelocities(pc, self._instance, xv)
             gravity = self._gravity_torque()
             tau = gravity - self._fallback_damping * v
-            cache = context.get_discrete_state(self._g_cache).value().copy()
-            cache[_GRAVITY] = gravity
-            ds.set_value(self._g_cache, cache)
+            ds.set_value(self._g_holding, gravity)
             X = self._frame.CalcPoseInWorld(pc)
             J = self._plant.CalcJacobianTranslationalVelocity(
                 pc, JacobianWrtVariable.kV, self._frame, self._zero3, self._world, self._world
@@ -729,34 +663,30 @@ class TankImpedanceController(LeafSystem):
                 J = J[:, self._vsel]
             p = X.translation()
             ds.get_mutable_vector(self._g_pos).SetFromVector(p)
-            mem[_M_POS : _M_POS + 3] = p.tolist()
+            memory.tool_position_x, memory.tool_position_y, memory.tool_position_z = p.tolist()
             ds.get_mutable_vector(self._g_vel).SetFromVector(J @ v)
         else:
             # No usable configuration: hold the gravity torque of the last finite state.
-            tau = context.get_discrete_state(self._g_cache).value()[_GRAVITY]
+            tau = context.get_discrete_state(self._g_holding).value()
         if estimate:
             # The estimate's sample of this period (as an ExternalForceEstimator would keep it).
             if math.isfinite(x.sum()):
-                ds.set_value(
-                    self._g_sample,
-                    pack_sample(
-                        self._mass_matrix(),
-                        self._bias(),
-                        -gravity,
-                        self._jacobian(),
-                        v,
-                        context.get_discrete_state(self._g_tau).value(),
-                        self._m_order,
-                        self._j_order,
-                    ),
+                pack_sample(
+                    self._mass_matrix(),
+                    self._bias(),
+                    -gravity,
+                    self._jacobian(),
+                    v,
+                    context.get_discrete_state(self._g_tau).value(),
+                    ds.get_mutable_value(self._g_sample),
                 )
             else:
-                ds.get_mutable_vector(self._g_sample).SetAtIndex(self._sample_flag, 0.0)
+                ds.get_mutable_value(self._g_sample)[-1] = 0.0
         tau = np.clip(tau, self._tau_min, self._tau_max)
         ds.get_mutable_vector(self._g_tau).SetFromVector(tau)
         ds.get_mutable_vector(self._g_beta).SetAtIndex(0, 0.0)
         ds.get_mutable_vector(self._g_fallback).SetAtIndex(0, 1.0)
-        mem[:12] = [0.0] * 12  # no impedance force acts
-        mem[_M_FALLBACK], mem[_M_BETA] = 1.0, 0.0
-        mem[_M_REFRESH] = 0.0  # on resuming, the dynamics are refreshed at once
-        ds.set_value(self._g_mem, np.array(mem))
+        for name in _FORCE_FIELDS:  # no impedance force acts
+            setattr(memory, name, 0.0)
+        memory.fallback, memory.beta = 1.0, 0.0
+        memory.refresh_in = 0.0  # on resuming, the dynamics are refreshed at once

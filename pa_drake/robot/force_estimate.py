@@ -18,10 +18,11 @@ and a first-order low-pass filter with cut-off ``cutoff_frequency`` on f, standi
 of a torque-sensor estimate. The translational part f is the paper's F_h (operator plus contact
 forces: during wiping the surface's friction shows in its in-plane components, as in Fig. 4e).
 
-Numerical core: :func:`external_joint_torque` (E1), :func:`cartesian_force` (E2),
-:func:`low_pass` and :func:`estimate_step`, which runs the three on the *sample* of the previous
-period — [M, C v, τ_g, J at q[k−1], v[k−1], τ_cmd[k−1]], packed into one vector by
-:func:`pack_sample` — and the velocity v[k] now. Two Drake systems use it:
+Kernels (compiled, :mod:`pa_drake.jit`): :func:`external_joint_torque` (E1),
+:func:`cartesian_force` (E2), :func:`low_pass` and :func:`estimate_step`, which runs the three on
+the *sample* of the previous period — [M, C v, τ_g, J at q[k−1], v[k−1], τ_cmd[k−1]], packed
+into one vector by :func:`pack_sample` — and the velocity v[k] now. Two Drake systems use it, in
+the same way (each tick: the estimate from the last sample, then the sample of this tick):
 
 * :class:`ExternalForceEstimator`, a LeafSystem on its own (robot state and commanded torque in,
   F_h out), which evaluates M, C v, τ_g and J itself in a private plant context;
@@ -31,20 +32,13 @@ period — [M, C v, τ_g, J at q[k−1], v[k−1], τ_cmd[k−1]], packed into o
   queries (the diagram uses this one).
 """
 
-import functools
 import math
 
 import numpy as np
 from pydrake.multibody.tree import JacobianWrtVariable, JointIndex
 from pydrake.systems.framework import LeafSystem
 
-try:  # The gufuncs behind np.linalg.solve: the same LAPACK call without its Python wrapper.
-    from numpy.linalg import _umath_linalg as _lapack
-
-    def _solve(a, b):
-        return _lapack.solve1(a, b, signature="dd->d")
-except (ImportError, AttributeError):  # pragma: no cover
-    _solve = np.linalg.solve
+from pa_drake.jit import kernel
 
 __all__ = [
     "ExternalForceEstimator",
@@ -54,35 +48,78 @@ __all__ = [
     "external_joint_torque",
     "filter_coefficient",
     "low_pass",
-    "memory_order",
     "pack_sample",
     "sample_size",
 ]
 
+#: ρ of (E2), the damping of the least-squares inverse.
+RHO = 1e-3
 
+
+@kernel
 def external_joint_torque(M, bias, gravity, tau_cmd, damping, v_prev, v_now, dt):
-    """(E1): the external joint torque over one control period [N·m]."""
-    return M.dot((v_now - v_prev) / dt) + bias - gravity - tau_cmd + damping * v_now
+    """(E1): the external joint torque over one control period [N·m] (n-vector); M (n×n),
+    C v, τ_g, τ_cmd, D, v[k−1], v[k] n-vectors, Δt in s."""
+    n = v_now.shape[0]
+    tau = np.empty(n)
+    for i in range(n):
+        acc = 0.0
+        for j in range(n):
+            acc += M[i, j] * ((v_now[j] - v_prev[j]) / dt)
+        tau[i] = acc + bias[i] - gravity[i] - tau_cmd[i] + damping[i] * v_now[i]
+    return tau
 
 
-def cartesian_force(J, tau_ext, rho=1e-3):
-    """(E2): damped least-squares wrench [n; f] with Jᵀ [n; f] ≈ τ_ext."""
-    A = J.dot(J.T)
-    A += _damping_matrix(A.shape[0], rho)  # ρ² on the diagonal (+ 0 elsewhere: exact)
-    return _solve(A, J.dot(tau_ext))
+@kernel
+def cartesian_force(J, tau_ext, rho=RHO):
+    """(E2): the damped least-squares wrench [n; f] (6-vector, N·m and N) with Jᵀ [n; f] ≈
+    τ_ext, from (J Jᵀ + ρ² I) F = J τ_ext solved by Cholesky (J: 6×n)."""
+    rows, n = J.shape
+    A = np.empty((rows, rows))
+    b = np.empty(rows)
+    for i in range(rows):
+        acc = 0.0
+        for k in range(n):
+            acc += J[i, k] * tau_ext[k]
+        b[i] = acc
+        for j in range(i + 1):
+            acc = 0.0
+            for k in range(n):
+                acc += J[i, k] * J[j, k]
+            A[i, j] = acc
+        A[i, i] += rho * rho
+    # A = L Lᵀ (lower triangle of A overwritten by L), then L y = b, Lᵀ F = y.
+    for j in range(rows):
+        d = A[j, j]
+        for k in range(j):
+            d -= A[j, k] * A[j, k]
+        d = math.sqrt(d)
+        A[j, j] = d
+        for i in range(j + 1, rows):
+            acc = A[i, j]
+            for k in range(j):
+                acc -= A[i, k] * A[j, k]
+            A[i, j] = acc / d
+    for i in range(rows):
+        acc = b[i]
+        for k in range(i):
+            acc -= A[i, k] * b[k]
+        b[i] = acc / A[i, i]
+    for i in range(rows - 1, -1, -1):
+        acc = b[i]
+        for k in range(i + 1, rows):
+            acc -= A[k, i] * b[k]
+        b[i] = acc / A[i, i]
+    return b
 
 
-@functools.lru_cache(maxsize=8)
-def _damping_matrix(n: int, rho: float) -> np.ndarray:
-    m = np.zeros((n, n))
-    m.flat[:: n + 1] = rho * rho
-    m.flags.writeable = False
-    return m
-
-
+@kernel
 def low_pass(previous, sample, alpha):
-    """First-order low-pass step y ← y + α (x − y) on sequences of floats (a new list)."""
-    return [y + alpha * (x - y) for y, x in zip(previous, sample, strict=False)]
+    """First-order low-pass step y ← y + α (x − y), elementwise (a new array)."""
+    out = np.empty(previous.shape[0])
+    for i in range(previous.shape[0]):
+        out[i] = previous[i] + alpha * (sample[i] - previous[i])
+    return out
 
 
 def filter_coefficient(time_step: float, cutoff_frequency: float) -> float:
@@ -113,35 +150,52 @@ def sample_size(n: int) -> int:
     return n * n + 10 * n + 1
 
 
-def pack_sample(M, bias, gravity, J, v, tau_cmd, m_order="F", j_order="F") -> np.ndarray:
-    """One vector [M, C v, τ_g, J, v, τ_cmd, 1] (M and J flattened in their memory order
-    ``m_order``/``j_order``, so that :func:`estimate_step` computes with the very same arrays)."""
-    return np.concatenate((M.ravel(m_order), bias, gravity, J.ravel(j_order), v, tau_cmd, (1.0,)))
+@kernel
+def pack_sample(M, bias, gravity, J, v, tau_cmd, out):
+    """Write the sample [M, C v, τ_g, J, v, τ_cmd, 1] into ``out`` (M and J row by row)."""
+    n = v.shape[0]
+    k = 0
+    for i in range(n):
+        for j in range(n):
+            out[k] = M[i, j]
+            k += 1
+    for i in range(n):
+        out[k + i] = bias[i]
+        out[k + n + i] = gravity[i]
+    k += 2 * n
+    for i in range(6):
+        for j in range(n):
+            out[k] = J[i, j]
+            k += 1
+    for i in range(n):
+        out[k + i] = v[i]
+        out[k + n + i] = tau_cmd[i]
+    out[k + 2 * n] = 1.0
 
 
-def estimate_step(sample, v_now, damping, dt, force_prev, alpha, m_order="F", j_order="F"):
+@kernel
+def estimate_step(sample, v_now, damping, dt, force_prev, alpha):
     """(E1)–(E2) and the low-pass filter over one period: ``sample`` from :func:`pack_sample`
-    at k−1, ``v_now`` = v[k], ``force_prev`` the filtered f at k−1 (3 floats).
+    at k−1, ``v_now`` = v[k], ``force_prev`` the filtered f at k−1 (3-vector, N).
 
-    Returns (τ_ext (n), filtered f as a list of 3 floats).
+    Returns (τ_ext (n-vector, N·m), the filtered f (3-vector, N)).
     """
-    n = len(v_now)
+    n = v_now.shape[0]
     a = n * n
-    M = sample[:a].reshape((n, n), order=m_order)
-    bias = sample[a : a + n]
-    gravity = sample[a + n : a + 2 * n]
-    J = sample[a + 2 * n : a + 8 * n].reshape((6, n), order=j_order)
-    v_prev = sample[a + 8 * n : a + 9 * n]
-    tau_cmd = sample[a + 9 * n : a + 10 * n]
-    tau_ext = external_joint_torque(M, bias, gravity, tau_cmd, damping, v_prev, v_now, dt)
-    f = cartesian_force(J, tau_ext)[3:].tolist()
-    return tau_ext, low_pass(force_prev, f, alpha)
-
-
-def memory_order(a) -> str:
-    """ "F" for a column-major (Fortran-ordered) matrix, else "C": how to flatten it for
-    :func:`pack_sample`."""
-    return "F" if a.flags.f_contiguous and not a.flags.c_contiguous else "C"
+    M = sample[:a].copy().reshape((n, n))
+    J = sample[a + 2 * n : a + 8 * n].copy().reshape((6, n))
+    tau_ext = external_joint_torque(
+        M,
+        sample[a : a + n],
+        sample[a + n : a + 2 * n],
+        sample[a + 9 * n : a + 10 * n],
+        damping,
+        sample[a + 8 * n : a + 9 * n],
+        v_now,
+        dt,
+    )
+    wrench = cartesian_force(J, tau_ext, RHO)
+    return tau_ext, low_pass(force_prev, wrench[3:], alpha)
 
 
 class ExternalForceEstimator(LeafSystem):
@@ -209,9 +263,9 @@ class ExternalForceEstimator(LeafSystem):
 
         self._state_in = self.DeclareVectorInputPort("robot_state", 2 * n)
         self._tau_in = self.DeclareVectorInputPort("joint_torque", n)
-        # State groups: memory [q_prev (n), v_prev (n), tau_prev (n), started (1)], τ_ext (n)
-        # and f (3); the outputs are state output ports (no Python call to evaluate them).
-        self._g_memory = self.DeclareDiscreteState(3 * n + 1)
+        # State groups: the sample of the last tick (pack_sample), τ_ext (n) and f (3); the
+        # outputs are state output ports (no Python call to evaluate them).
+        self._g_sample = self.DeclareDiscreteState(sample_size(n))
         self._g_tau_ext = self.DeclareDiscreteState(n)
         self._g_force = self.DeclareDiscreteState(3)
         self.DeclarePeriodicDiscreteUpdateEvent(time_step, 0.0, self._update)
@@ -222,32 +276,32 @@ class ExternalForceEstimator(LeafSystem):
         # The DiscreteValues handed to the handler start as a copy of the current state: the
         # previous sample is read from it before it is overwritten in place.
         n = self._n
-        s = discrete_state.get_mutable_value(self._g_memory)
+        sample = discrete_state.get_mutable_value(self._g_sample)
         x = self._state_in.Eval(context)
         tau = self._tau_in.Eval(context)
-        finite = bool(np.isfinite(x).all() and np.isfinite(tau).all())
-        if s[-1] > 0 and finite:
-            plant, pc = self._plant, self._plant_context
-            if self._full:
-                plant.SetPositionsAndVelocities(pc, s[: 2 * n])
-            else:
-                plant.SetPositionsAndVelocities(pc, self._arm, s[: 2 * n])
-            M = plant.CalcMassMatrix(pc)
-            bias = plant.CalcBiasTerm(pc)
-            grav = plant.CalcGravityGeneralizedForces(pc)
-            J = plant.CalcJacobianSpatialVelocity(
-                pc, JacobianWrtVariable.kV, self._frame, self._zero3, self._world, self._world
-            )
-            if not self._full:
-                M, bias, grav = M[self._vsel_ix], bias[self._vsel], grav[self._vsel]
-                J = J[:, self._vsel]
-            tau_ext = external_joint_torque(
-                M, bias, grav, s[2 * n : 3 * n], self._damping, s[n : 2 * n], x[n:], self._dt
-            )
-            f = cartesian_force(J, tau_ext)[3:].tolist()
+        if not np.isfinite(x).all():
+            sample[-1] = 0.0
+            return
+        if sample[-1] > 0.0:
+            force = discrete_state.get_mutable_value(self._g_force)
+            tau_ext, f = estimate_step(sample, x[n:], self._damping, self._dt, force, self._alpha)
             discrete_state.get_mutable_value(self._g_tau_ext)[:] = tau_ext
-            f_prev = discrete_state.get_mutable_vector(self._g_force)
-            f_prev.SetFromVector(low_pass(f_prev.value().tolist(), f, self._alpha))
-        s[: 2 * n] = x
-        s[2 * n : 3 * n] = tau
-        s[-1] = 1.0 if finite else 0.0
+            force[:] = f
+        if not np.isfinite(tau).all():
+            sample[-1] = 0.0
+            return
+        plant, pc = self._plant, self._plant_context
+        if self._full:
+            plant.SetPositionsAndVelocities(pc, x)
+        else:
+            plant.SetPositionsAndVelocities(pc, self._arm, x)
+        M = plant.CalcMassMatrix(pc)
+        bias = plant.CalcBiasTerm(pc)
+        grav = plant.CalcGravityGeneralizedForces(pc)
+        J = plant.CalcJacobianSpatialVelocity(
+            pc, JacobianWrtVariable.kV, self._frame, self._zero3, self._world, self._world
+        )
+        if not self._full:
+            M, bias, grav = M[self._vsel_ix], bias[self._vsel], grav[self._vsel]
+            J = J[:, self._vsel]
+        pack_sample(M, bias, grav, J, x[n:], tau, sample)

@@ -1,0 +1,263 @@
+"""The tank-based Cartesian impedance law of paper §2.5 as compiled kernels (eqs. (19)–(21)).
+
+:class:`~pa_drake.control.impedance.TankImpedanceController` makes the Drake queries (pose,
+Jacobian, gravity, and the dynamics it refreshes every few ticks) and calls, once per tick:
+
+:func:`impedance_law`: the engagement of the reference per axis (:func:`engagement`), the work
+the forces applied over the last period did on the arm and the tank booking with it
+(:func:`pa_drake.control.tank.tank_step_work`, eqs. (20)–(21)), the wrench of eq. (19) (with
+:func:`orientation_error`) and the joint torque Jᵀ w − N D_n Nᵀ q̇ (+ N K_n (q_0 − q)) − τ_g,
+saturated; and the law's memory for the next tick.
+
+The functions are kernels of :mod:`pa_drake.jit` on arrays and floats (SI units); the same
+code runs as plain Python under ``NUMBA_DISABLE_JIT=1``.
+
+The law's memory is one vector, entry by entry :data:`MEMORY_FIELDS`: the variable-spring and
+damping forces on the arm computed at the last two ticks (F(k−2) is the one that acted over the
+last period, the tank books its work), the tool position at the last tick, p_t, the fallback
+flag, β_r, the translational damping per axis, and the number of ticks left before the
+dynamics are refreshed (0: at the next tick).
+"""
+
+import math
+
+import numpy as np
+
+from pa_drake.control.tank import tank_step_work
+from pa_drake.jit import kernel
+
+__all__ = [
+    "GAINS_FIELDS",
+    "MEMORY_FIELDS",
+    "engagement",
+    "impedance_law",
+    "orientation_error",
+    "tool_axis",
+]
+
+
+def _xyz(name: str) -> tuple[str, str, str]:
+    return (f"{name}_x", f"{name}_y", f"{name}_z")
+
+
+#: Names of the memory's entries, in order (``namedview`` fields).
+MEMORY_FIELDS = (
+    *_xyz("spring_force"),  # β_r K_v (p_d − p), computed at the last tick, N
+    *_xyz("spring_force_before"),  # the same, one tick earlier (acted over the last period)
+    *_xyz("damping_force"),  # −d u, computed at the last tick, N
+    *_xyz("damping_force_before"),
+    *_xyz("tool_position"),  # p at the last tick, m
+    "energy",  # p_t, J
+    "fallback",  # 1 while the safe fallback is in force
+    "beta",  # β_r at the last tick
+    *_xyz("damping"),  # d per axis at the last tick, N·s/m
+    "refresh_in",  # ticks before the dynamics are refreshed
+)
+_SPRING = MEMORY_FIELDS.index("spring_force_x")
+_SPRING_BEFORE = MEMORY_FIELDS.index("spring_force_before_x")
+_DAMPING_FORCE = MEMORY_FIELDS.index("damping_force_x")
+_DAMPING_FORCE_BEFORE = MEMORY_FIELDS.index("damping_force_before_x")
+_POSITION = MEMORY_FIELDS.index("tool_position_x")
+_ENERGY = MEMORY_FIELDS.index("energy")
+_FALLBACK = MEMORY_FIELDS.index("fallback")
+_BETA = MEMORY_FIELDS.index("beta")
+_DAMPING = MEMORY_FIELDS.index("damping_x")
+_REFRESH = MEMORY_FIELDS.index("refresh_in")
+
+#: Names of the law's constants in the ``gains`` vector, in order.
+GAINS_FIELDS = (
+    "max_stiffness",  # cap of K_v, N/m
+    "reference_stiffness",  # k_d of the engagement s = √(K/k_d), N/m
+    "d_p_min",  # damping of a disengaged axis, N·s/m
+    "d_p",  # damping of an engaged axis, N·s/m
+    "k_rot",  # rotational stiffness on ε_e, N·m
+    "d_r",  # tilt damping, N·m·s/rad
+    "d_roll",  # roll damping about the tool axis, N·m·s/rad
+    "k_null",  # posture stiffness, N·m/rad (0: off)
+    "time_step",  # s
+)
+_K_CAP, _K_REF, _D_MIN, _D_P, _K_ROT, _D_R, _D_ROLL, _K_NULL, _DT = range(len(GAINS_FIELDS))
+
+
+@kernel
+def engagement(stiffness, reference_stiffness):
+    """s = √(min(1, K / k_d)) ∈ [0, 1] of one axis with stiffness K [N/m]: how much of the
+    reference's velocity and acceleration the axis is driven along, and where its damping lies
+    between d_p,min and d_p."""
+    return math.sqrt(min(1.0, stiffness / reference_stiffness))
+
+
+@kernel
+def orientation_error(q, q_d):
+    """ε_e, the vector part of Q ⊗ Q_d⁻¹ with the sign that makes its scalar part ≥ 0 (eq. (19));
+    ``q`` and ``q_d`` unit quaternions (w, x, y, z). Returns a 3-vector (world frame)."""
+    qw, qx, qy, qz = q[0], q[1], q[2], q[3]
+    dw, dx, dy, dz = q_d[0], q_d[1], q_d[2], q_d[3]
+    ew = qw * dw + qx * dx + qy * dy + qz * dz
+    ex = dw * qx - qw * dx - (qy * dz - qz * dy)
+    ey = dw * qy - qw * dy - (qz * dx - qx * dz)
+    ez = dw * qz - qw * dz - (qx * dy - qy * dx)
+    if ew < 0.0:
+        return np.array((-ex, -ey, -ez))
+    return np.array((ex, ey, ez))
+
+
+@kernel
+def tool_axis(q):
+    """The tool's z axis in world for the orientation ``q`` = (w, x, y, z) (3-vector)."""
+    qw, qx, qy, qz = q[0], q[1], q[2], q[3]
+    return np.array(
+        (
+            2.0 * (qx * qz + qw * qy),
+            2.0 * (qy * qz - qw * qx),
+            1.0 - 2.0 * (qx * qx + qy * qy),
+        )
+    )
+
+
+@kernel
+def impedance_law(
+    J,
+    x,
+    gravity,
+    position,
+    quaternion,
+    pdx,
+    pdy,
+    pdz,
+    vdx,
+    vdy,
+    vdz,
+    adx,
+    ady,
+    adz,
+    kvx,
+    kvy,
+    kvz,
+    ffx,
+    ffy,
+    ffz,
+    memory,
+    torque,
+    velocity,
+    lam,
+    null_damping,
+    null_space,
+    posture,
+    torque_limit,
+    k_fixed,
+    q_d,
+    gains,
+    tank,
+    integrate,
+    refresh_in,
+):
+    """One tick of the tank-based impedance law (eqs. (19)–(21)); writes ``torque``,
+    ``velocity`` and ``memory`` in place.
+
+    Per translational axis i: K_v,i clamped to [0, max_stiffness], s_i = √(min(1, K_i / k_d))
+    with K_i = K_v,i + K_f,i, d_i = d_p,min + (d_p − d_p,min) s_i, e_i = p_i − p_d,i,
+    u_i = ṗ_i − s_i ṗ_d,i. The tank (:func:`pa_drake.control.tank.tank_step_work`) books the
+    work F(k−2) · (Δp − s ṗ_d Δt) of the spring force (paid) and of the damping force (half of
+    it stored), with the demand −K_v e · u Δt, and gives β_r; with ``integrate`` False (the
+    initialization) p_t is kept. Then the wrench
+    w = [−k_rot ε_e − D_r ω; −d u − (β_r K_v + K_f) e − F_f] (+ Λ[:, 3:] s p̈_d when p̈_d ≠ 0),
+    D_r = d_r I + (d_roll − d_r) a aᵀ with a the tool axis, and
+    τ = Jᵀ w − S q̇ (+ N K_n (q_0 − q)) − τ_g, saturated to ±``torque_limit``.
+
+    Arguments: ``J`` (6×n, rows [ω; v]) the tool tip's Jacobian; ``x`` = [q; q̇] (2n);
+    ``gravity`` τ_g, Drake's gravity generalized force (n); ``position`` p and ``quaternion``
+    Q = (w, x, y, z) of the tool tip; p_d, ṗ_d, p̈_d, K_v and F_f (eqs. (26)–(27)) per axis
+    (floats, m, m/s, m/s², N/m, N); ``memory`` the law's memory (:data:`MEMORY_FIELDS`);
+    ``torque`` (n) and ``velocity`` (3, ṗ) written here; ``lam`` Λ[:, 3:] (6×3), ``null_damping``
+    S = D_n N Nᵀ and ``null_space`` N (n×n; read only with k_null > 0), flattened row by row;
+    ``posture`` q_0; ``torque_limit`` (n, N·m); ``k_fixed`` K_f (3, N/m); ``q_d`` Q_d;
+    ``gains`` (:data:`GAINS_FIELDS`); ``tank`` (p̄_t, δ_p, ε); ``refresh_in`` the ticks before
+    the next dynamics refresh.
+
+    Returns (p_t, β_r, d_x, d_y, d_z) after this tick.
+    """
+    n = x.shape[0] // 2
+    k_cap, k_ref = gains[_K_CAP], gains[_K_REF]
+    d_min, d_span, dt = gains[_D_MIN], gains[_D_P] - gains[_D_MIN], gains[_DT]
+    p_d = (pdx, pdy, pdz)
+    v_d = (vdx, vdy, vdz)
+    a_d = (adx, ady, adz)
+    k_in = (kvx, kvy, kvz)
+    f_f = (ffx, ffy, ffz)
+    V = np.empty(6)
+    for i in range(6):
+        acc = 0.0
+        for j in range(n):
+            acc += J[i, j] * x[n + j]
+        V[i] = acc
+    kv = np.empty(3)
+    s = np.empty(3)
+    d = np.empty(3)
+    e = np.empty(3)
+    u = np.empty(3)
+    spring_work = 0.0
+    dissipated = 0.0
+    demand = 0.0
+    for i in range(3):
+        k = k_in[i]
+        k = 0.0 if k < 0.0 else (k_cap if k > k_cap else k)
+        kv[i] = k
+        s[i] = engagement(k + k_fixed[i], k_ref)
+        d[i] = d_min + d_span * s[i]
+        e[i] = position[i] - p_d[i]
+        u[i] = V[3 + i] - s[i] * v_d[i]
+        # Displacement of the error coordinates over the last period: the arm's, less the
+        # reference's as the law is told it moves (s ṗ_d, as in u).
+        step = position[i] - memory[_POSITION + i] - s[i] * v_d[i] * dt
+        spring_work += memory[_SPRING_BEFORE + i] * step
+        dissipated += memory[_DAMPING_FORCE_BEFORE + i] * step
+        demand += k * e[i] * u[i]
+    energy = memory[_ENERGY]
+    new_energy, beta = tank_step_work(energy, spring_work, -dissipated, tank, -demand * dt)
+    if not integrate:
+        new_energy = energy
+
+    eps = orientation_error(quaternion, q_d)
+    axis = tool_axis(quaternion)
+    k_rot, d_r = gains[_K_ROT], gains[_D_R]
+    roll = (gains[_D_ROLL] - d_r) * (axis[0] * V[0] + axis[1] * V[1] + axis[2] * V[2])
+    w = np.empty(6)
+    for i in range(3):
+        w[i] = -k_rot * eps[i] - d_r * V[i] - roll * axis[i]
+        w[3 + i] = -d[i] * u[i] - (beta * kv[i] + k_fixed[i]) * e[i] - f_f[i]
+    if adx != 0.0 or ady != 0.0 or adz != 0.0:  # + Λ [0; s p̈_d]
+        a0, a1, a2 = s[0] * a_d[0], s[1] * a_d[1], s[2] * a_d[2]
+        for i in range(6):
+            w[i] += lam[3 * i] * a0 + lam[3 * i + 1] * a1 + lam[3 * i + 2] * a2
+    k_null = gains[_K_NULL]
+    for j in range(n):
+        acc = 0.0
+        for i in range(6):
+            acc += w[i] * J[i, j]
+        damp = 0.0
+        for k in range(n):
+            damp += null_damping[j * n + k] * x[n + k]
+        t = acc - damp
+        if k_null > 0.0:
+            spring = 0.0
+            for k in range(n):
+                spring += null_space[j * n + k] * (k_null * (posture[k] - x[k]))
+            t += spring
+        t -= gravity[j]
+        limit = torque_limit[j]
+        torque[j] = min(max(t, -limit), limit)
+
+    for i in range(3):
+        velocity[i] = V[3 + i]
+        memory[_SPRING_BEFORE + i] = memory[_SPRING + i]
+        memory[_SPRING + i] = -beta * kv[i] * e[i]
+        memory[_DAMPING_FORCE_BEFORE + i] = memory[_DAMPING_FORCE + i]
+        memory[_DAMPING_FORCE + i] = -d[i] * u[i]
+        memory[_DAMPING + i] = d[i]
+        memory[_POSITION + i] = position[i]
+    memory[_ENERGY] = new_energy
+    memory[_FALLBACK] = 0.0
+    memory[_BETA] = beta
+    memory[_REFRESH] = refresh_in - 1.0
+    return new_energy, beta, d[0], d[1], d[2]
