@@ -22,6 +22,9 @@ measured on the MultibodyPlant at the scenario's home pose:
   segment's curve must be ≥ ``TABLE_CLEARANCE`` above the table (a table above the tool would
   start the arm inside it); with force control (wiping), the approach must reach the table from
   the home pose: 0 < gap ≤ travel_limit − travel_fade − 2 mm.
+* **Sponge compression.** With force control the set-point, held, compresses the sponge by
+  f_sp·d_max/(E·A) (:func:`sponge_stiffness`, from its geometry and hydroelastic modulus); that
+  must be ≤ ``MAX_SPONGE_COMPRESSION`` of its core d_max.
 * **Stability of the sampled loop**: the closed loop ṡ = H(s, F_h) of eq. (22), with H of
   eq. (23) (the arm under eqs. (19)–(21)), linearised at the home pose at rest, with the
   springs at their largest (each translational axis at ``max_stiffness`` plus the person's k_h at
@@ -84,6 +87,11 @@ MAX_PATTERN_SPEED = 1.0
 MAX_JOINT_SPEED_FRACTION = 0.5
 #: Points along the curve (every 10° of phase) where the joint speeds are computed.
 JOINT_SPEED_POINTS = 36
+#: Largest static compression of the sponge at the force set-point, as a fraction of its core
+#: d_max (:func:`sponge_stiffness`; 31 % at the default 10 N). Measured: 10 N held the tool
+#: 4.4 mm into the table (the field predicts 4.7 mm); 29 N with no ramp (91 %) drove it 20 mm in,
+#: past the safety monitor's workspace limit, within 1 s.
+MAX_SPONGE_COMPRESSION = 0.5
 #: Least height of the tool tip above a table it does not press on [m].
 TABLE_CLEARANCE = 0.005
 #: Bound on the damping rate max eig(M⁻¹ D_q)·dt of (S1): a damper alone is stable for ρ_d < 2
@@ -256,6 +264,21 @@ def loop_figures(
     )
 
 
+def sponge_stiffness(world) -> tuple[float, float]:
+    """(E·A/d_max in N/m, d_max in m) of the sponge pressed flat on a table: Drake's pressure
+    field of a compliant hydroelastic box is p = E·d/d_max (d: depth inside the box, d_max: half
+    its smallest size), so a face of area A pressed by δ carries F = E·A·δ/d_max, up to δ = d_max
+    (the box compressed to its core)."""
+    inspector = world.scene_graph.model_inspector()
+    box = inspector.GetShape(world.sponge_geometry)
+    modulus = inspector.GetProximityProperties(world.sponge_geometry).GetProperty(
+        "hydroelastic", "hydroelastic_modulus"
+    )
+    sizes = sorted((box.width(), box.depth(), box.height()))
+    d_max = sizes[0] / 2.0
+    return float(modulus * sizes[1] * sizes[2] / d_max), float(d_max)
+
+
 def dmp_step_radius(alpha_y: float, beta_y: float, frequency: float, dt: float) -> float:
     """Spectral radius of the DMP's semi-implicit Euler step of eqs. (12)-(13) about its anchor,
     with h = Ω·dt: z⁺ = (1 − hα_y) z − hα_yβ_y e, e⁺ = e + h z⁺ (S3)."""
@@ -312,6 +335,19 @@ def check_feasible(scenario: Scenario, where: str = "scenario", world=None) -> d
                 )
         else:
             fc = task.force_control
+            k_sponge, core = sponge_stiffness(world)
+            compression = fc.set_point / k_sponge / core
+            if compression > MAX_SPONGE_COMPRESSION:
+                raise _where(
+                    where,
+                    "task.force_control.set_point",
+                    fc.set_point,
+                    f"held at the set-point the sponge would be compressed by "
+                    f"{fc.set_point / k_sponge * 1e3:.1f} mm, {compression:.0%} of its "
+                    f"{core * 1e3:g} mm core (E·A/d_max = {k_sponge:.0f} N/m); it must be "
+                    f"<= {MAX_SPONGE_COMPRESSION:.0%}, a set-point <= "
+                    f"{MAX_SPONGE_COMPRESSION * k_sponge * core:.1f} N",
+                )
             reach = fc.travel_limit - fc.travel_fade - 0.002
             if not 0.0 < gap <= reach:
                 raise _where(
@@ -500,4 +536,11 @@ def check_feasible(scenario: Scenario, where: str = "scenario", world=None) -> d
     return dict(reach=(d_min, d_max), dmp_radius=radius, **fig)
 
 
-__all__ = ["arm_geometry", "check_feasible", "curve_joint_speeds", "loop_figures"]
+__all__ = [
+    "arm_geometry",
+    "check_feasible",
+    "curve_joint_speeds",
+    "dmp_step_radius",
+    "loop_figures",
+    "sponge_stiffness",
+]

@@ -83,6 +83,15 @@ CASES = [
         "task.force_control.set_point = 500.0 is out of range: must be < max_force = 30.0",
     ),
     (
+        "wiping_set_point_crushes_the_sponge",
+        "duration: 5\ntask: {force_controlled_axis: z,"
+        " force_control: {set_point: 29, ramp_time: 0}}"
+        "\ntable: {height: 0.19}\n"
+        + _seg("{shape: ellipse, center: [0.55, 0.0, 0.184], size: [0.06, 0.03]}"),
+        "task.force_control.set_point = 29.0 is out of range: held at the set-point the sponge "
+        "would be compressed by 13.6 mm, 91% of its 15 mm core",
+    ),
+    (
         "learning_rate_diverges",
         "duration: 5\ntask: {oscillators: {learning_rate: 1e4}}\n" + SEG,
         "task.oscillators.learning_rate = 10000.0 is out of range: the learning step",
@@ -283,3 +292,28 @@ def test_the_dmp_step_bound_s3_is_where_its_euler_step_diverges(frequency, decay
     grown = float(np.hypot(p[0], z[0]) / 0.01)
     assert grown < 1e-3 if decays else grown > 1e3
     assert grown ** (1 / 200) == pytest.approx(radius, rel=0.05)
+
+
+def test_the_sponge_field_predicts_how_far_the_tool_presses_into_the_table():
+    """sponge_stiffness (E·A/d_max of the hydroelastic box) against the plant's contact in the
+    default wiping run: once the set-point is reached, the measured contact force over the
+    tool tip's depth below the table top is that stiffness within 10 %."""
+    import numpy as np
+
+    from pa_drake.feasibility import sponge_stiffness
+    from pa_drake.run import simulate
+
+    text = "duration: 3.0\ntask: {force_controlled_axis: z}\ntable: {height: 0.19}\n" + _seg(
+        "{shape: ellipse, center: [0.55, 0.0, 0.184], size: [0.06, 0.03]}"
+    )
+    scenario = load_scenario_text(text, "wiping")
+    from pydrake.systems.framework import DiagramBuilder
+
+    k, core = sponge_stiffness(add_arm_world(DiagramBuilder()))
+    assert core == pytest.approx(0.015)  # the 3 cm thick sponge of models/sponge_tool.sdf
+    _, s, _ = simulate(scenario, progress=False)
+    late = s["time"] > 2.5
+    depth = 0.19 - s["tool_position"][late, 2]
+    force = s["surface_contact_force"][late, 2]
+    assert depth.min() > 0.002
+    assert float(np.median(force / depth)) == pytest.approx(k, rel=0.1)
