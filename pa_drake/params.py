@@ -300,6 +300,18 @@ class OscillatorParams(Params):
         source="chosen: > 1 so that the window holds a full period while ω_i is up to 20 % high",
         gt=0,
     )
+    centre_window: str = param(
+        "omega",
+        "-",
+        "-",
+        "what the centre and amplitude windows are periods of: 'omega' 2π/ω_i; 'locked' 2π/ω_i "
+        "at the last tick the axis was locked (its lock quality ≥ 1/2; ω(0) until then)",
+        source="chosen (docs/design.md §8): a window of periods of the ω it helps to find grows "
+        "as a lagging centre pulls ω_i down, which keeps the centre lagging; measured, ω_x on its "
+        "clamp after the 5 cm approach to a 1 cm circle, Ω = 0.71 against 1.8 rad/s after a task "
+        "moved 15 cm",
+        choices=("omega", "locked"),
+    )
     midrange_time_constant: float = param(
         0.3,
         "τ_c",

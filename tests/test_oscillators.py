@@ -500,3 +500,41 @@ def test_lock_quality_stays_zero_on_a_signal_the_oscillator_cannot_follow():
     params = dataclasses.replace(PAPER, max_frequency=3.0)
     rig = Rig([12.0], [0.003], [0.5], params=params).run(20.0)
     assert rig.osc.GetOutputPort("lock_quality").Eval(rig.context())[0] == 0.0
+
+
+def _after_an_approach(params, w=2.4, amplitude=0.025, approach=0.05, t_end=40.0):
+    """The hand moves `approach` m along x over 2 s, then draws a circle there: the time from
+    which Ω stays within 3 % of w (None if it does not by t_end)."""
+    from pydrake.systems.primitives import TrajectorySource
+    from pydrake.trajectories import PiecewisePolynomial
+
+    b = DiagramBuilder()
+    sine = b.AddSystem(Sine([amplitude] * 2, [w] * 2, [math.pi / 2, 0.0]))
+    knots = np.array([[0.55, 0.55 - approach / 2, 0.55 - approach], [0.0, 0.0, 0.0]])
+    ramp = b.AddSystem(TrajectorySource(PiecewisePolynomial.FirstOrderHold([0, 1, 2], knots)))
+    adder = b.AddSystem(Adder(2, 2))
+    b.Connect(sine.get_output_port(0), adder.get_input_port(0))
+    b.Connect(ramp.get_output_port(), adder.get_input_port(1))
+    kappa = b.AddSystem(ConstantVectorSource([0.0]))
+    osc = b.AddSystem(AdaptiveFrequencyOscillators(2, params, DT))
+    b.Connect(adder.get_output_port(), osc.GetInputPort("measured_position"))
+    b.Connect(kappa.get_output_port(), osc.GetInputPort("automation_level"))
+    log = LogVectorOutput(osc.GetOutputPort("common_frequency"), b, 0.05)
+    sim = Simulator(b.Build())
+    osc.set_initial_offset(
+        osc.GetMyMutableContextFromRoot(sim.get_mutable_context()), [0.55 + amplitude, 0.0]
+    )
+    sim.AdvanceTo(t_end)
+    data = log.FindLog(sim.get_context())
+    ok = np.abs(data.data()[0] - w) / w < 0.03
+    times = data.sample_times()
+    return next((times[k] for k in range(len(ok)) if ok[k:].all()), None)
+
+
+def test_a_window_held_at_the_locked_frequency_recovers_from_the_approach():
+    # The 5 cm approach leaves a constant error that pulls ω down while the centre lags; with
+    # windows of 2π/ω the window grows as ω falls. Held at the last locked ω it does not.
+    held = _after_an_approach(dataclasses.replace(PAPER, centre_window="locked"))
+    free = _after_an_approach(PAPER)
+    assert held is not None and held < 25.0
+    assert free is None or free > 35.0

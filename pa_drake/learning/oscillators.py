@@ -318,7 +318,12 @@ class AdaptiveFrequencyOscillators(LeafSystem):
             ("midrange_filter", self._filter0(offset0)),
             ("midrange_blocks", self._blocks0(offset0)),
             ("basic_divisor", np.array([1.0, 1.0, 0.0])),
-            ("lock", np.zeros(2 * m)),
+            (
+                "lock",
+                np.concatenate(
+                    [np.zeros(2 * m), np.full(m, float(params.initial_frequency)), np.zeros(m)]
+                ),
+            ),
             ("lock_quality", np.zeros(1)),
         ):
             index = self.DeclareDiscreteState(value)
@@ -343,6 +348,7 @@ class AdaptiveFrequencyOscillators(LeafSystem):
         self._g_q = self._groups["lock_quality"]
         self._rho0 = float(params.lock_residual)
         self._mu0 = float(params.lock_mismatch)
+        self._locked_window = params.centre_window == "locked"
         self.DeclarePeriodicDiscreteUpdateEvent(self._dt, 0.0, self._update)
 
     # -- inspection -------------------------------------------------------------------------
@@ -436,10 +442,11 @@ class AdaptiveFrequencyOscillators(LeafSystem):
         context.get_mutable_discrete_state(self._g_mf).SetFromVector(self._filter0(offset))
         context.get_mutable_discrete_state(self._g_mb).SetFromVector(self._blocks0(offset))
 
-    def _midrange_step(self, discrete_state, p, w, rate_c):
+    def _midrange_step(self, discrete_state, p, w, rate_c, w_win):
         """Advance the buffer by one tick (``w``: the ω_i before this tick's update) and the two
         filter stages (``rate_c`` per stage).  At the end of each block, c_i (the mean of p_i
-        over the last period 2π/ω_i, or the midrange over the last k_c periods) and
+        over the last period 2π/ω_i, or the midrange over the last k_c periods; ω_i of the
+        windows is ``w_win``: ω_i, or with ``centre_window = "locked"`` its last locked value) and
         Â_i = max((max − min)/2 over the last k_c periods, Â_min) are recomputed.  Returns
         (second filter stage, which the centres α_{i,0} follow; Â), as lists of m floats.  The
         filter group is read and written once, as a list (cheaper than entry-wise numpy access
@@ -478,7 +485,7 @@ class AdaptiveFrequencyOscillators(LeafSystem):
             f[3 * m] = 0.0
             f[3 * m + 1] = j
             for i in range(m):
-                periods = TWO_PI / w[i] / self._block
+                periods = TWO_PI / w_win[i] / self._block
                 n1 = min(max(round(periods), 1), (nb_all - 1) // 2)
                 idx1 = (j - 1 - np.arange(n1)) % nb_all
                 f[kb + i] = buf[i, 4, idx1].sum() / (n1 * self._block_steps)
@@ -523,7 +530,8 @@ class AdaptiveFrequencyOscillators(LeafSystem):
         ω_i is from the rate the phase runs at), and of e_i², whose root over Â_i is the fit's
         relative residual ρ_i; q = min_i clip(2 − max(ρ_i/ρ₀, |μ_i|/μ₀), 0, 1): 1 once every
         oscillator has locked and its ω_i matches, 0 while one has not (read by the role
-        allocation's ``rise_gate``).  ρ_i is 0 without the Â buffer (``dc_law`` centre)."""
+        allocation's ``rise_gate``), and 0 until the means hold one period.  ρ_i is 0 without
+        the Â buffer (``dc_law`` centre)."""
         m, dt = self._m, self._dt
         lk = discrete_state.get_mutable_value(self._g_lock)
         v = lk.tolist()
@@ -535,8 +543,13 @@ class AdaptiveFrequencyOscillators(LeafSystem):
             v[m + i] += r * (errs[i] * errs[i] - v[m + i])
             rho = math.sqrt(v[m + i]) / amp[i] if amp is not None else 0.0
             qi = 2.0 - max(rho / self._rho0, abs(v[i]) / self._mu0)
+            if v[3 * m + i] < TWO_PI:  # the means hold less than one period yet
+                v[3 * m + i] += dt * wi
+                qi = 0.0
             if not qi >= 0.0:  # also a NaN
                 qi = 0.0
+            if qi >= 0.5:
+                v[2 * m + i] = wi  # the centre window's frequency (centre_window = "locked")
             if qi < q:
                 q = qi
         lk[:] = v
@@ -579,7 +592,9 @@ class AdaptiveFrequencyOscillators(LeafSystem):
         centre = amp = wbar = None
         if self._buffered:
             rate_c = min(1.0, 2.0 * dt * gate / self._tau_c)
-            centre, amp, wbar = self._midrange_step(discrete_state, p, w, rate_c)
+            lk = discrete_state.get_value(self._g_lock)
+            w_win = lk[2 * m :].tolist() if self._locked_window else [w[i] for i in range(m)]
+            centre, amp, wbar = self._midrange_step(discrete_state, p, w, rate_c, w_win)
         if self._midrange:
             eta0 = 0.0
         else:
