@@ -96,6 +96,28 @@ class _DeformableContactNote(logging.Filter):
 _DRAKE_NOTE = _DeformableContactNote()
 
 
+class _Deferred:
+    """Ctrl-C (SIGINT) while the block runs is taken when it ends (KeyboardInterrupt then).
+    Only in the main thread (signal handlers cannot be set elsewhere)."""
+
+    def __enter__(self):
+        self.caught = False
+        self._previous = None
+        if threading.current_thread() is threading.main_thread():
+            self._previous = signal.signal(signal.SIGINT, self._handle)
+        return self
+
+    def _handle(self, signum, frame):
+        self.caught = True
+
+    def __exit__(self, *exc):
+        if self._previous is not None:
+            signal.signal(signal.SIGINT, self._previous)
+        if self.caught and exc[0] is None:
+            raise KeyboardInterrupt
+        return False
+
+
 def simulate(
     scenario: Scenario,
     progress=True,
@@ -318,11 +340,12 @@ def write_outputs(
             f.flush()
             os.fsync(f.fileno())
         names.append("metrics.json")
-        for name in names:
-            os.replace(stage / name, out / name)
-        for name in RUN_FILES:
-            if name not in names and (out / name).exists():
-                (out / name).unlink()
+        with _Deferred():  # the folder holds one run's files: all the new ones or the old ones
+            for name in names:
+                os.replace(stage / name, out / name)
+            for name in RUN_FILES:
+                if name not in names and (out / name).exists():
+                    (out / name).unlink()
     except OSError as e:
         raise OutputError(f"{out}: cannot write the results: {e.strerror or e}") from None
     finally:

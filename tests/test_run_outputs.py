@@ -192,3 +192,30 @@ def test_a_wiping_run_writes_nothing_else_on_stderr(tmp_path):
     )
     assert proc.returncode == 0, proc.stderr
     assert proc.stderr == ""
+
+
+def test_ctrl_c_while_the_files_are_renamed_leaves_one_runs_files(tmp_path, capsys, monkeypatch):
+    """Ctrl-C between two renames of the new files into a folder of an older run: the renames
+    finish first (the folder holds the new run's files, none of the old one's), then the
+    command stops as interrupted."""
+    import pa_drake.run
+
+    path = _scenario(tmp_path, duration=0.2)
+    out = tmp_path / "out"
+    out.mkdir()
+    (out / "replay.html").write_text("an older run's")
+    real = os.replace
+    calls = []
+
+    def replace(src, dst):
+        calls.append(dst)
+        if len(calls) == 1:
+            os.kill(os.getpid(), signal.SIGINT)
+        real(src, dst)
+
+    monkeypatch.setattr(pa_drake.run.os, "replace", replace)
+    code, _, err = _run([path, "--out", out, "--force"], capsys)
+    assert code == 130, err
+    assert len(calls) >= 2  # every file renamed after the Ctrl-C of the first rename
+    assert (out / "metrics.json").exists() and not (out / "replay.html").exists()
+    assert json.loads((out / "metrics.json").read_text())["run"]["status"] == "complete"
