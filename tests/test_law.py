@@ -286,9 +286,7 @@ def test_compiled_kernels_are_their_python_source():
         (
             normal_force_law,
             (
-                rng.normal(size=3),
-                rng.normal(size=3),
-                rng.normal(size=3),
+                *rng.normal(size=9),
                 np.array([0.0, 0.0, 1.0]),
                 0.5,
                 0.1,

@@ -169,8 +169,9 @@ def travel_guard(
 
 
 @kernel
-def normal_force_law(external_force, position, velocity, normal, t, integral, reference, law):
-    """One tick of eqs. (26)–(27) with the safeguards, on F_h, p, ṗ and n (3-vectors, world).
+def normal_force_law(fx, fy, fz, px, py, pz, vx, vy, vz, normal, t, integral, reference, law):
+    """One tick of eqs. (26)–(27) with the safeguards, on F_h [N], p [m], ṗ [m/s] (entry by
+    entry) and n (3-vector), world frame.
 
     ``integral`` [N·s] and ``reference`` [m, NaN before the first tick] are the state at the
     last tick; ``law`` the constants (f_sp, ramp time, dt, k_P, k_I, contact threshold,
@@ -183,9 +184,9 @@ def normal_force_law(external_force, position, velocity, normal, t, integral, re
         law
     )
     nx, ny, nz = normal[0], normal[1], normal[2]
-    f_n = nx * external_force[0] + ny * external_force[1] + nz * external_force[2]
-    height = nx * position[0] + ny * position[1] + nz * position[2]
-    v_n = nx * velocity[0] + ny * velocity[1] + nz * velocity[2]
+    f_n = nx * fx + ny * fy + nz * fz
+    height = nx * px + ny * py + nz * pz
+    v_n = nx * vx + ny * vy + nz * vz
     f_sp = set_point_at(t, f_set, ramp)
     if not (math.isfinite(f_n) and math.isfinite(height) and math.isfinite(v_n)):
         return False, f_n, f_sp, 0.0, integral, reference, False, 0.0
@@ -324,10 +325,20 @@ class NormalForceController(LeafSystem):
         context.get_mutable_discrete_state(self._g_int).SetFromVector([value])
 
     def _update(self, context, discrete_state):
+        # 3-vectors entry by entry: cheaper than a numpy copy of each.
+        f = self._u_force.EvalBasicVector(context)
+        p = self._u_pos.EvalBasicVector(context)
+        v = self._u_vel.EvalBasicVector(context)
         finite, f_n, f_sp, force, integral, reference, in_contact, travel = normal_force_law(
-            self._u_force.Eval(context),
-            self._u_pos.Eval(context),
-            self._u_vel.Eval(context),
+            f.GetAtIndex(0),
+            f.GetAtIndex(1),
+            f.GetAtIndex(2),
+            p.GetAtIndex(0),
+            p.GetAtIndex(1),
+            p.GetAtIndex(2),
+            v.GetAtIndex(0),
+            v.GetAtIndex(1),
+            v.GetAtIndex(2),
             self._normal,
             context.get_time(),
             context.get_discrete_state(self._g_int).GetAtIndex(0),
