@@ -19,9 +19,10 @@ measured on the MultibodyPlant at the scenario's home pose:
   the curve's velocity through the dynamically consistent inverse J^# = M⁻¹JᵀΛ; each must be
   ≤ ``MAX_JOINT_SPEED_FRACTION`` of the fact sheet's limit.
 * **Table clearance.** Without force control, the tool tip at the home pose and along every
-  segment's curve must be ≥ ``TABLE_CLEARANCE`` above the table (a table above the tool would
-  start the arm inside it); with force control (wiping), the approach must reach the table from
-  the home pose: 0 < gap ≤ travel_limit − travel_fade − 2 mm.
+  segment's curve (its held axes moved by the person's pull: the hand spring in series with the
+  held axis's, up to the hand's force limit) must be ≥ ``TABLE_CLEARANCE`` above the table
+  (a table above the tool would start the arm inside it); with force control (wiping), the
+  approach must reach the table from the home pose: 0 < gap ≤ travel_limit − travel_fade − 2 mm.
 * **Sponge compression.** With force control the set-point, held, compresses the sponge by
   f_sp·d_max/(E·A) (:func:`sponge_stiffness`, from its geometry and hydroelastic modulus); that
   must be ≤ ``MAX_SPONGE_COMPRESSION`` of its core d_max.
@@ -92,7 +93,8 @@ JOINT_SPEED_POINTS = 36
 #: 4.4 mm into the table (the field predicts 4.7 mm); 29 N with no ramp (91 %) drove it 20 mm in,
 #: past the safety monitor's workspace limit, within 1 s.
 MAX_SPONGE_COMPRESSION = 0.5
-#: Least height of the tool tip above a table it does not press on [m].
+#: Least height of the tool tip above a table it does not press on [m]. Chosen: a margin of a
+#: few millimetres over the held axes' position once moved by the person's pull.
 TABLE_CLEARANCE = 0.005
 #: Bound on the damping rate max eig(M⁻¹ D_q)·dt of (S1): a damper alone is stable for ρ_d < 2
 #: (0.55 at the defaults, the person's d_h included).
@@ -440,14 +442,28 @@ def check_feasible(scenario: Scenario, where: str = "scenario", world=None) -> d
             if table is not None and force_axis is None:
                 n = np.asarray(table.unit_normal())
                 surface = np.array([*TABLE_VISUAL_CENTER_XY, table.height])
-                low = float(((pts - surface) @ n).min())
+                # The person's hand follows the whole curve (held axes at the centre's value)
+                # and pulls the tool off its held home value: the hand spring k_h against
+                # the held axis's spring k_held = min(k_max, max_stiffness), in series, the
+                # pull capped at the hand's force_limit.
+                held = [k for k in range(3) if k not in learned]
+                k_held = min(task.role_allocation.k_max, task.impedance.max_stiffness)
+                op = scenario.operator
+                offset = np.zeros(3)
+                offset[held] = np.asarray(pat.center)[held] - geo.tip[held]
+                gap = float(np.linalg.norm(offset))
+                if gap > 0.0:
+                    series = op.stiffness * k_held / (op.stiffness + k_held)
+                    offset *= min(series * gap, op.force_limit) / k_held / gap
+                low = float(((pts + offset - surface) @ n).min())
                 if low < TABLE_CLEARANCE:
                     raise fail(
                         f"{field}.center",
                         pat.center,
                         f"the curve passes {-low * 1e3:.1f} mm into the table (held axes "
-                        f"at the home pose); it must stay >= {TABLE_CLEARANCE * 1e3:g} mm "
-                        "above it",
+                        f"at the home pose, moved {np.linalg.norm(offset) * 1e3:.1f} mm by the "
+                        f"person's pull towards the centre); it must stay >= "
+                        f"{TABLE_CLEARANCE * 1e3:g} mm above it",
                     )
 
     imp, op = task.impedance, scenario.operator

@@ -68,6 +68,12 @@ CASES = [
         "table top",
     ),
     (
+        "table_under_the_persons_pull",
+        "duration: 5\ntable: {height: 0.19}\n" + _seg("{center: [0.55, 0.0, 0.1]}"),
+        "segments[0].pattern.center = [0.55, 0.0, 0.1] is out of range: the curve passes 11.7 mm "
+        "into the table (held axes at the home pose, moved 24.0 mm by the person's pull",
+    ),
+    (
         "wiping_table_out_of_reach",
         "duration: 5\ntask: {force_controlled_axis: z}\ntable: {height: 0.1}\n"
         + _seg("{shape: ellipse, center: [0.55, 0.0, 0.1], size: [0.06, 0.03]}"),
