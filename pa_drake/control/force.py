@@ -72,7 +72,7 @@ output ``travel``            1   travel into the surface beyond the last contact
 import math
 
 import numpy as np
-from pydrake.systems.framework import BasicVector, LeafSystem
+from pydrake.systems.framework import BasicVector, Context, LeafSystem
 
 from pa_drake.jit import kernel
 from pa_drake.params import ForceControlParams
@@ -169,7 +169,22 @@ def travel_guard(
 
 
 @kernel
-def normal_force_law(fx, fy, fz, px, py, pz, vx, vy, vz, normal, t, integral, reference, law):
+def normal_force_law(
+    fx: float,
+    fy: float,
+    fz: float,
+    px: float,
+    py: float,
+    pz: float,
+    vx: float,
+    vy: float,
+    vz: float,
+    normal: np.ndarray,
+    t: float,
+    integral: float,
+    reference: float,
+    law: tuple[float, ...],
+) -> tuple[bool, float, float, float, float, float, bool, float]:
     """One tick of eqs. (26)–(27) with the safeguards, on F_h [N], p [m], ṗ [m/s] (entry by
     entry) and n (3-vector), world frame.
 
@@ -316,7 +331,7 @@ class NormalForceController(LeafSystem):
     def normal_damping(self) -> float:
         return self._d_n
 
-    def set_integral(self, context, value: float) -> None:
+    def set_integral(self, context: Context, value: float) -> None:
         """Set ∫ (f_sp − f_n) dt in ``context`` (clipped to the bound)."""
         value = float(value)
         if not math.isfinite(value):

@@ -23,7 +23,7 @@ import math
 
 import numpy as np
 
-from pa_drake.control.tank import tank_step_work
+from pa_drake.control.tank import TankConstants, tank_step_work
 from pa_drake.jit import kernel
 
 __all__ = [
@@ -80,7 +80,7 @@ _K_CAP, _K_REF, _D_MIN, _D_P, _K_ROT, _D_R, _D_ROLL, _K_NULL, _DT = range(len(GA
 
 
 @kernel
-def engagement(stiffness, reference_stiffness):
+def engagement(stiffness: float, reference_stiffness: float) -> float:
     """s = √(min(1, K / k_d)) ∈ [0, 1] of one axis with stiffness K [N/m]: how much of the
     reference's velocity and acceleration the axis is driven along, and where its damping lies
     between d_p,min and d_p."""
@@ -88,7 +88,7 @@ def engagement(stiffness, reference_stiffness):
 
 
 @kernel
-def orientation_error(q, q_d):
+def orientation_error(q: np.ndarray, q_d: np.ndarray) -> np.ndarray:
     """ε_e, the vector part of Q ⊗ Q_d⁻¹ with the sign that makes its scalar part ≥ 0 (eq. (19));
     ``q`` and ``q_d`` unit quaternions (w, x, y, z). Returns a 3-vector (world frame)."""
     qw, qx, qy, qz = q[0], q[1], q[2], q[3]
@@ -103,7 +103,7 @@ def orientation_error(q, q_d):
 
 
 @kernel
-def tool_axis(q):
+def tool_axis(q: np.ndarray) -> np.ndarray:
     """The tool's z axis in world for the orientation ``q`` = (w, x, y, z) (3-vector)."""
     qw, qx, qy, qz = q[0], q[1], q[2], q[3]
     return np.array(
@@ -117,41 +117,41 @@ def tool_axis(q):
 
 @kernel
 def impedance_law(
-    J,
-    x,
-    gravity,
-    position,
-    quaternion,
-    pdx,
-    pdy,
-    pdz,
-    vdx,
-    vdy,
-    vdz,
-    adx,
-    ady,
-    adz,
-    kvx,
-    kvy,
-    kvz,
-    ffx,
-    ffy,
-    ffz,
-    memory,
-    torque,
-    velocity,
-    lam,
-    null_damping,
-    null_space,
-    posture,
-    torque_limit,
-    k_fixed,
-    q_d,
-    gains,
-    tank,
-    integrate,
-    refresh_in,
-):
+    J: np.ndarray,
+    x: np.ndarray,
+    gravity: np.ndarray,
+    position: np.ndarray,
+    quaternion: np.ndarray,
+    pdx: float,
+    pdy: float,
+    pdz: float,
+    vdx: float,
+    vdy: float,
+    vdz: float,
+    adx: float,
+    ady: float,
+    adz: float,
+    kvx: float,
+    kvy: float,
+    kvz: float,
+    ffx: float,
+    ffy: float,
+    ffz: float,
+    memory: np.ndarray,
+    torque: np.ndarray,
+    velocity: np.ndarray,
+    lam: np.ndarray,
+    null_damping: np.ndarray,
+    null_space: np.ndarray,
+    posture: np.ndarray,
+    torque_limit: np.ndarray,
+    k_fixed: np.ndarray,
+    q_d: np.ndarray,
+    gains: np.ndarray,
+    tank: TankConstants,
+    integrate: bool,
+    refresh_in: float,
+) -> tuple[float, float, float, float, float]:
     """One tick of the tank-based impedance law (eqs. (19)–(21)); writes ``torque``,
     ``velocity`` and ``memory`` in place.
 
