@@ -35,7 +35,8 @@ the same way (each tick: the estimate from the last sample, then the sample of t
 import math
 
 import numpy as np
-from pydrake.multibody.tree import JacobianWrtVariable, JointIndex
+from pydrake.multibody.plant import MultibodyPlant
+from pydrake.multibody.tree import JacobianWrtVariable, JointIndex, ModelInstanceIndex
 from pydrake.systems.framework import LeafSystem
 
 from pa_drake.jit import kernel
@@ -57,7 +58,16 @@ RHO = 1e-3
 
 
 @kernel
-def external_joint_torque(M, bias, gravity, tau_cmd, damping, v_prev, v_now, dt):
+def external_joint_torque(
+    M: np.ndarray,
+    bias: np.ndarray,
+    gravity: np.ndarray,
+    tau_cmd: np.ndarray,
+    damping: np.ndarray,
+    v_prev: np.ndarray,
+    v_now: np.ndarray,
+    dt: float,
+) -> np.ndarray:
     """(E1): the external joint torque over one control period [N·m] (n-vector); M (n×n),
     C v, τ_g, τ_cmd, D, v[k−1], v[k] n-vectors, Δt in s."""
     n = v_now.shape[0]
@@ -71,7 +81,7 @@ def external_joint_torque(M, bias, gravity, tau_cmd, damping, v_prev, v_now, dt)
 
 
 @kernel
-def cartesian_force(J, tau_ext, rho=RHO):
+def cartesian_force(J: np.ndarray, tau_ext: np.ndarray, rho: float = RHO) -> np.ndarray:
     """(E2): the damped least-squares wrench [n; f] (6-vector, N·m and N) with Jᵀ [n; f] ≈
     τ_ext, from (J Jᵀ + ρ² I) F = J τ_ext solved by Cholesky (J: 6×n)."""
     rows, n = J.shape
@@ -114,7 +124,7 @@ def cartesian_force(J, tau_ext, rho=RHO):
 
 
 @kernel
-def low_pass(previous, sample, alpha):
+def low_pass(previous: np.ndarray, sample: np.ndarray, alpha: float) -> np.ndarray:
     """First-order low-pass step y ← y + α (x − y), elementwise (a new array)."""
     out = np.empty(previous.shape[0])
     for i in range(previous.shape[0]):
@@ -127,7 +137,11 @@ def filter_coefficient(time_step: float, cutoff_frequency: float) -> float:
     return time_step / (time_step + 1.0 / (2 * math.pi * cutoff_frequency))
 
 
-def default_joint_damping(plant, arm_instance, velocity_indices=None) -> np.ndarray:
+def default_joint_damping(
+    plant: MultibodyPlant,
+    arm_instance: ModelInstanceIndex | None,
+    velocity_indices: np.ndarray | None = None,
+) -> np.ndarray:
     """The viscous damping D of the arm's joints (the plant's default joint damping), ordered as
     the arm's velocities (``velocity_indices`` selects them from the plant's when the plant has
     more than the arm)."""
@@ -151,7 +165,15 @@ def sample_size(n: int) -> int:
 
 
 @kernel
-def pack_sample(M, bias, gravity, J, v, tau_cmd, out):
+def pack_sample(
+    M: np.ndarray,
+    bias: np.ndarray,
+    gravity: np.ndarray,
+    J: np.ndarray,
+    v: np.ndarray,
+    tau_cmd: np.ndarray,
+    out: np.ndarray,
+) -> None:
     """Write the sample [M, C v, τ_g, J, v, τ_cmd, 1] into ``out`` (M and J row by row)."""
     n = v.shape[0]
     k = 0
@@ -174,7 +196,14 @@ def pack_sample(M, bias, gravity, J, v, tau_cmd, out):
 
 
 @kernel
-def estimate_step(sample, v_now, damping, dt, force_prev, alpha):
+def estimate_step(
+    sample: np.ndarray,
+    v_now: np.ndarray,
+    damping: np.ndarray,
+    dt: float,
+    force_prev: np.ndarray,
+    alpha: float,
+) -> tuple[np.ndarray, np.ndarray]:
     """(E1)–(E2) and the low-pass filter over one period: ``sample`` from :func:`pack_sample`
     at k−1, ``v_now`` = v[k], ``force_prev`` the filtered f at k−1 (3-vector, N).
 
