@@ -74,7 +74,8 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from pydrake.systems.framework import LeafSystem
+import numpy.typing as npt
+from pydrake.systems.framework import Context, LeafSystem
 
 from pa_drake.params import DmpParams, check_count, check_time_step, check_vector
 
@@ -115,7 +116,15 @@ def forcing_term(weights: np.ndarray, psi: np.ndarray) -> np.ndarray:
     return weights.dot(psi) / psi.sum()
 
 
-def shape_target(p, pdot, pddot, anchor, frequency: float, alpha_y: float, beta_y: float):
+def shape_target(
+    p: np.ndarray | float,
+    pdot: np.ndarray | float,
+    pddot: np.ndarray | float,
+    anchor: np.ndarray | float,
+    frequency: float,
+    alpha_y: float,
+    beta_y: float,
+) -> np.ndarray | float:
     """f_d = p̈/Ω² − a_y (β_y (g − p) − ṗ/Ω) of eq. (18) (arrays or floats; Ω > 0)."""
     return pddot / (frequency * frequency) - alpha_y * (beta_y * (anchor - p) - pdot / frequency)
 
@@ -143,14 +152,14 @@ def rls_update(
 def transformation_step(
     p_d: np.ndarray,
     z: np.ndarray,
-    anchor,
-    forcing,
+    anchor: np.ndarray | float,
+    forcing: np.ndarray | float,
     frequency: float,
     dt: float,
     alpha_y: float,
     beta_y: float,
     amplitude: float = 1.0,
-):
+) -> tuple[np.ndarray, np.ndarray]:
     """Semi-implicit Euler step of eqs. (12)–(13); returns new (p_d, z) arrays."""
     zdot = frequency * (alpha_y * (beta_y * (anchor - p_d) - z) + amplitude * forcing)
     z_next = z + dt * zdot
@@ -330,17 +339,17 @@ class PeriodicDmp(LeafSystem):
         """Index of the discrete state group ``name`` (see the class docstring)."""
         return self._groups[name]
 
-    def weights(self, context) -> np.ndarray:
+    def weights(self, context: Context) -> np.ndarray:
         """w as an (m, N) array (a copy)."""
         return context.get_discrete_state(self._g_w).value().reshape(self._m, self._N).copy()
 
-    def covariance(self, context) -> np.ndarray:
+    def covariance(self, context: Context) -> np.ndarray:
         """P_j, j = 1..N (a copy)."""
         m, N = self._m, self._N
         return context.get_discrete_state(self._g_int).value()[2 * m : 2 * m + N].copy()
 
     # -- initial conditions -----------------------------------------------------------------
-    def set_initial_position(self, context, p0) -> None:
+    def set_initial_position(self, context: Context, p0: npt.ArrayLike) -> None:
         """p_d(0) = p0 [m] in ``context`` (the robot starts where it is); z, ṗ_d, p̈_d are 0."""
         p0 = check_vector("p0", p0, self._m)
         context.get_mutable_discrete_state(self._g_pos).SetFromVector(p0)

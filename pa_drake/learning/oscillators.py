@@ -115,8 +115,9 @@ import math
 from collections.abc import Sequence
 
 import numpy as np
+import numpy.typing as npt
 from pydrake.common.containers import namedview
-from pydrake.systems.framework import LeafSystem
+from pydrake.systems.framework import Context, LeafSystem
 
 from pa_drake.params import OscillatorParams, check_count, check_time_step, check_vector
 
@@ -163,7 +164,7 @@ def oscillator_axis_step(
     offset_learning_rate: float | None = None,
     frequency_gain: float = 1.0,
     error_limit: float = math.inf,
-):
+) -> tuple[float, float, list[float], list[float], float]:
     """One explicit-Euler step of eqs. (5)–(10) for one axis.
 
     ``gate`` is 1 − κ (already clipped to [0, 1]).  ``coupling`` is the gain k of the pull
@@ -368,11 +369,11 @@ class AdaptiveFrequencyOscillators(LeafSystem):
         """Index of the discrete state group ``name`` (see the class docstring)."""
         return self._groups[name]
 
-    def phases(self, context) -> np.ndarray:
+    def phases(self, context: Context) -> np.ndarray:
         """φ_i [rad] held in ``context``."""
         return context.get_discrete_state(self._g_int).value()[: self._m].copy()
 
-    def fourier_coefficients(self, context):
+    def fourier_coefficients(self, context: Context) -> tuple[np.ndarray, np.ndarray]:
         """(α, β) as (m, M + 1) arrays; column c is harmonic c (β[:, 0] ≡ 0, β[:, 1] ≡ 0)."""
         m, M = self._m, self._M
         x = context.get_discrete_state(self._g_int).value()
@@ -428,7 +429,7 @@ class AdaptiveFrequencyOscillators(LeafSystem):
             ]
         )
 
-    def set_initial_offset(self, context, offset) -> None:
+    def set_initial_offset(self, context: Context, offset: npt.ArrayLike) -> None:
         """Set the DC terms α_{i,0} (and the estimate p̂ consistently) in ``context`` [m].
 
         Call it with p(0) before a run (docs/design.md §2); the diagram knows p(0) only then.

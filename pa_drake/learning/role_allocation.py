@@ -58,7 +58,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from pydrake.systems.framework import LeafSystem
+from pydrake.systems.framework import Context, LeafSystem
 
 from pa_drake.params import RoleAllocationParams, check_count, check_time_step
 
@@ -205,7 +205,7 @@ class RoleAllocation(LeafSystem):
     def params(self) -> RoleAllocationParams:
         return self._params
 
-    def set_automation_level(self, context, kappa: float) -> None:
+    def set_automation_level(self, context: Context, kappa: float) -> None:
         """Set κ (clipped to [0, 1]), K_v and the learning level consistently in ``context``."""
         kappa = float(kappa)
         if not math.isfinite(kappa):
@@ -218,11 +218,11 @@ class RoleAllocation(LeafSystem):
         if not self.sensor_fault(context):
             context.get_mutable_discrete_state(self._g_learn).SetFromVector([kappa])
 
-    def sensor_fault(self, context) -> bool:
+    def sensor_fault(self, context: Context) -> bool:
         """Whether the F_h sensor fault is latched in ``context``."""
         return context.get_discrete_state(self._g_fault).GetAtIndex(0) != 0.0
 
-    def clear_sensor_fault(self, context) -> None:
+    def clear_sensor_fault(self, context: Context) -> None:
         """Unlatch the sensor fault (a supervisor's reset): κ then follows eq. (4) again from its
         current value and the learners see κ."""
         context.get_mutable_discrete_state(self._g_fault).SetFromVector([0.0])
