@@ -29,12 +29,17 @@ import resource
 import signal
 import sys
 import time
+from collections.abc import Iterator
 from pathlib import Path
+from typing import TYPE_CHECKING, TextIO
 
 import numpy as np
 
 from pa_drake.sweep import report
 from pa_drake.sweep.spec import RunSpec, Study
+
+if TYPE_CHECKING:
+    from distributed import Client
 
 #: Worker deaths a run survives on the cluster this module starts (it is retried once).
 ALLOWED_FAILURES = 1
@@ -170,7 +175,7 @@ def _clock(seconds: float) -> str:
 
 
 @contextlib.contextmanager
-def dask_client(workers: int, scheduler: str | None):
+def dask_client(workers: int, scheduler: str | None) -> Iterator["Client"]:
     """A ``distributed.Client``: on ``scheduler`` if given, else on a new LocalCluster of
     ``workers`` single-threaded processes (closed on exit)."""
     import dask
@@ -211,7 +216,7 @@ def run_tasks(
     scheduler: str | None,
     keep_signals: bool,
     progress: Progress,
-    stream=sys.stderr,
+    stream: TextIO = sys.stderr,
 ) -> dict[str, dict]:
     """Run ``specs`` on Dask; store each result as it arrives, into its files and into
     ``results`` (by run id), which is returned.
@@ -293,12 +298,12 @@ def check_writable(out: Path) -> None:
 
 def run_study(
     study: Study,
-    out,
+    out: str | os.PathLike[str],
     workers: int = 1,
     scheduler: str | None = None,
     keep_signals: bool = False,
     progress: bool = True,
-    stream=sys.stderr,
+    stream: TextIO = sys.stderr,
 ) -> StudyOutcome:
     """Run every run of ``study`` not yet finished, then write ``results.csv``, ``summary.md``
     and ``summary.png`` into ``out`` (also after Ctrl-C, for the runs finished by then)."""

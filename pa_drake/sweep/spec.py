@@ -39,7 +39,7 @@ import re
 import types
 import typing
 from pathlib import Path
-from typing import Any
+from typing import Any, NoReturn
 
 import yaml
 from pydrake.common.yaml import yaml_load_data
@@ -205,7 +205,7 @@ def set_path(data: dict, path: str, value: Any) -> None:
 # Loading the sweep file
 
 
-def _fail(where, message):
+def _fail(where: object, message: str) -> NoReturn:
     raise ScenarioError(f"{where}: {message}")
 
 
