@@ -37,10 +37,12 @@ import json
 import math
 import sys
 import time
+from collections.abc import Callable, Sequence
 from pathlib import Path
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, TextIO
 
 import numpy as np
+import numpy.typing as npt
 from pydrake.common.value import AbstractValue, Value
 from pydrake.lcm import DrakeLcm
 from pydrake.math import RigidTransform
@@ -50,7 +52,7 @@ from pydrake.multibody.plant import (
     ExternallyAppliedSpatialForceMultiplexer,
 )
 from pydrake.multibody.tree import BodyIndex
-from pydrake.systems.framework import LeafSystem
+from pydrake.systems.framework import DiagramBuilder, LeafSystem, OutputPort
 from pydrake.visualization import ApplyVisualizationConfig, VisualizationConfig
 
 from pa_drake.scenario import (
@@ -68,6 +70,8 @@ if TYPE_CHECKING:  # annotations only; pa_drake.diagram is imported where it is 
     from pydrake.geometry import Meshcat
 
     from pa_drake.diagram import Simulation
+    from pa_drake.robot.plant import ArmWorld
+    from pa_drake.viz import ReviewParams
 
 #: Stiffness of the mouse's spring on the handle [N/m]: 10 N for a 5 cm drag.
 HAND_SPRING = 200.0
@@ -149,14 +153,16 @@ def scenario_mode(scenario: Scenario) -> str:
     )
 
 
-def teach_camera(scenario: Scenario):
+def teach_camera(scenario: Scenario) -> ReviewParams:
     """The review drawing's parameters for the teach view."""
     from pa_drake.viz import ReviewParams
 
     return ReviewParams(**TEACH_CAMERA)
 
 
-def plane_directions(camera_position, camera_target, normal):
+def plane_directions(
+    camera_position: npt.ArrayLike, camera_target: npt.ArrayLike, normal: npt.ArrayLike
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Unit vectors in the task plane (normal ``normal``): the camera's right and its forward
     direction, each projected onto the plane (3 each)."""
     from pa_drake.viz import camera_frame
@@ -170,7 +176,13 @@ def plane_directions(camera_position, camera_target, normal):
     return out[0], out[1], n
 
 
-def gamepad_force(axes, button_values, right, forward, normal) -> np.ndarray:
+def gamepad_force(
+    axes: Sequence[float],
+    button_values: Sequence[float],
+    right: npt.ArrayLike,
+    forward: npt.ArrayLike,
+    normal: npt.ArrayLike,
+) -> np.ndarray:
     """The hand's force from a gamepad's state (standard mapping) [N] (3).
 
     Left stick: ``GAMEPAD_FORCE`` · (x · right − y · forward) (the stick's y is +1 pulled
@@ -431,7 +443,9 @@ def add_controls(meshcat: Meshcat) -> None:
             meshcat.AddSlider(label, lo, hi, step, lo)
 
 
-def make_person(meshcat, review_params, home_joint_positions):
+def make_person(
+    meshcat: Meshcat, review_params: ReviewParams, home_joint_positions: npt.ArrayLike
+) -> Callable[[DiagramBuilder, ArmWorld, OutputPort], dict[str, OutputPort]]:
     """The ``person`` of :func:`pa_drake.diagram.build_simulation` for a teach session: the
     mouse spring and the gamepad joined by a multiplexer into the plant's applied force, the
     hand monitor, and the session's controls (named ``teach_controls``)."""
@@ -528,7 +542,11 @@ def build_teach_simulation(scenario: Scenario, meshcat: Meshcat) -> Simulation:
 
 
 def fit_pattern(
-    t, points, plane: str, frequency_guess: float | None, harmonics: int = 3
+    t: npt.ArrayLike,
+    points: npt.ArrayLike,
+    plane: str,
+    frequency_guess: float | None,
+    harmonics: int = 3,
 ) -> PatternConfig:
     """The periodic pattern that best explains a guided path: a ``fourier`` shape in ``plane``
     whose basic frequency [rad/s] minimises the least-squares residual of a ``harmonics``-term
@@ -689,14 +707,14 @@ class TeachStatus:
 
 def teach(
     scenario: Scenario | None,
-    meshcat,
-    out_dir="out/teach",
+    meshcat: Meshcat,
+    out_dir: str | Path = "out/teach",
     realtime_rate: float = 1.0,
     step: float = 0.05,
-    on_step=None,
-    stream=sys.stderr,
+    on_step: Callable[[TeachStatus], bool | None] | None = None,
+    stream: TextIO = sys.stderr,
     log_window: float = 60.0,
-):
+) -> list[Path]:
     """Run a teach session until Quit (or ``on_step`` returns False); return the folders of
     the recordings written (``out_dir``/recording-NNN).
 

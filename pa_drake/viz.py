@@ -36,10 +36,12 @@ from __future__ import annotations
 import dataclasses
 import itertools
 import math
-from collections.abc import Callable, Iterable
+from collections.abc import Callable, Collection, Iterable
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
+import numpy.typing as npt
 from pydrake.common.eigen_geometry import Quaternion
 from pydrake.geometry import (
     Box,
@@ -54,7 +56,10 @@ from pydrake.geometry import (
     Sphere,
 )
 from pydrake.math import RigidTransform, RotationMatrix
-from pydrake.systems.framework import LeafSystem
+from pydrake.systems.framework import DiagramBuilder, LeafSystem, OutputPort
+
+if TYPE_CHECKING:
+    from pa_drake.robot.plant import ArmWorld
 
 #: Tool colour while the person leads (κ = 0), RGB.
 PERSON_COLOR = (0.80, 0.15, 0.70)
@@ -177,7 +182,9 @@ class ReviewParams:
 # --------------------------------------------------------------------------------------------
 
 
-def tube_mesh(points, radius: float, sides: int = 6) -> tuple[np.ndarray, np.ndarray]:
+def tube_mesh(
+    points: npt.ArrayLike, radius: float, sides: int = 6
+) -> tuple[np.ndarray, np.ndarray]:
     """A tube of ``radius`` around the polyline ``points`` (n ≥ 2, 3): (vertices 3×(n·sides),
     faces 3×(2·(n−1)·sides)), open at both ends.
 
@@ -313,7 +320,9 @@ def _rgba(c) -> Rgba:
     return Rgba(*[float(x) for x in c])
 
 
-def camera_frame(position, target) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+def camera_frame(
+    position: npt.ArrayLike, target: npt.ArrayLike
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """(right, forward, up) unit vectors of a camera at ``position`` looking at ``target`` with
     its up as close to +z as possible (as ``Meshcat.SetCameraPose`` orients it)."""
     forward = np.asarray(target, float) - np.asarray(position, float)
@@ -761,7 +770,9 @@ class ReviewVisualizer(LeafSystem):
 
 
 def tool_visual_paths(
-    world, visualizer_prefix: str = "visualizer", exclude=UNCOLORED_TOOL_VISUALS
+    world: ArmWorld,
+    visualizer_prefix: str = "visualizer",
+    exclude: Collection[str] = UNCOLORED_TOOL_VISUALS,
 ) -> list[str]:
     """Meshcat paths under which ``MeshcatVisualizer`` draws the tool's illustration geometry
     (``/drake/<prefix>/<frame name>/<geometry name>``, with ``::`` read as ``/``)."""
@@ -778,23 +789,23 @@ def tool_visual_paths(
 
 
 def add_review_visualization(
-    builder,
+    builder: DiagramBuilder,
     meshcat: Meshcat,
-    world,
+    world: ArmWorld,
     *,
-    tool_position,
-    desired_position,
-    intended_position,
-    hand_force,
-    grip,
-    automation_level,
-    common_frequency,
-    tank_energy,
-    tip_to_handle,
+    tool_position: OutputPort,
+    desired_position: OutputPort,
+    intended_position: OutputPort,
+    hand_force: OutputPort,
+    grip: OutputPort,
+    automation_level: OutputPort,
+    common_frequency: OutputPort,
+    tank_energy: OutputPort,
+    tip_to_handle: npt.ArrayLike,
     tank_capacity: float,
-    handle_axis=None,
+    handle_axis: npt.ArrayLike | None = None,
     params: ReviewParams = ReviewParams(),
-):
+) -> ReviewVisualizer:
     """Add the arm's ``MeshcatVisualizer`` and a connected :class:`ReviewVisualizer`.
 
     The keyword arguments other than ``tip_to_handle``, ``tank_capacity``, ``handle_axis`` and
