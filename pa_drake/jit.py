@@ -16,7 +16,9 @@ code kept on disk so that later runs load it instead of compiling again.
 
 import os
 import sys
+from collections.abc import Callable
 from pathlib import Path
+from typing import TYPE_CHECKING, Any
 
 __all__ = ["CACHE_DIR", "kernel"]
 
@@ -35,6 +37,9 @@ os.environ.setdefault("NUMBA_CACHE_DIR", CACHE_DIR)
 
 import numba  # noqa: E402  (after NUMBA_CACHE_DIR is set)
 from numba.core import event  # noqa: E402
+
+if TYPE_CHECKING:
+    from numba.core.dispatcher import Dispatcher
 
 
 class _CompileNotice(event.Listener):
@@ -58,6 +63,6 @@ class _CompileNotice(event.Listener):
 event.register("numba:compile", _CompileNotice())
 
 
-def kernel(function):
+def kernel[F: Callable[..., Any]](function: F) -> "Dispatcher[F]":
     """``numba.njit(cache=True)``: ``function`` compiled at its first call, cached on disk."""
     return numba.njit(cache=True)(function)
