@@ -36,11 +36,14 @@ diagram has no algebraic loop.
 """
 
 import dataclasses
+from collections.abc import Callable
+from typing import TYPE_CHECKING
 
 import numpy as np
+from pydrake.geometry import Meshcat
 from pydrake.math import RigidTransform
 from pydrake.systems.analysis import Simulator
-from pydrake.systems.framework import Context, DiagramBuilder
+from pydrake.systems.framework import Context, DiagramBuilder, OutputPort
 from pydrake.systems.primitives import (
     AffineSystem,
     DiscreteDerivative,
@@ -61,6 +64,9 @@ from pa_drake.robot.plant import TABLE_VISUAL_CENTER_XY, ArmWorld, add_arm_world
 from pa_drake.robot.sensor_faults import ForceSensorFault
 from pa_drake.safety import SafetyLimits, SafetyMonitor, report_signals
 from pa_drake.scenario import Scenario
+
+if TYPE_CHECKING:
+    from pa_drake.viz import ReviewParams
 
 #: Cut-off of the low-pass filter on the differentiated tool velocity (the p̈ of eq. (18)) [Hz].
 ACCELERATION_FILTER_HZ = 30.0
@@ -114,7 +120,10 @@ def tool_pose_at(world: ArmWorld, q: np.ndarray) -> RigidTransform:
 
 
 def build_simulation(
-    scenario: Scenario, meshcat=None, person=None, review_params=None
+    scenario: Scenario,
+    meshcat: Meshcat | None = None,
+    person: Callable[[DiagramBuilder, ArmWorld, OutputPort], dict[str, OutputPort]] | None = None,
+    review_params: "ReviewParams | None" = None,
 ) -> Simulation:
     """Build the full progressive-automation diagram of a (validated) scenario.
 

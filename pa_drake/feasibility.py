@@ -66,7 +66,13 @@ from pydrake.systems.framework import DiagramBuilder
 from pa_drake.operator import IntendedPath
 from pa_drake.params import DmpParams, ImpedanceParams, OscillatorParams
 from pa_drake.robot.force_estimate import default_joint_damping
-from pa_drake.robot.plant import HOME_Q, TABLE_VISUAL_CENTER_XY, VELOCITY_LIMITS, add_arm_world
+from pa_drake.robot.plant import (
+    HOME_Q,
+    TABLE_VISUAL_CENTER_XY,
+    VELOCITY_LIMITS,
+    ArmWorld,
+    add_arm_world,
+)
 from pa_drake.scenario import OperatorParams, Scenario, ScenarioError
 
 #: Smallest elbow bend (A4 from straight) at the edge of the reach [deg]. Chosen: at 30° the
@@ -132,7 +138,7 @@ def _home_context(world, q_home):
     return ctx
 
 
-def arm_geometry(world, q_home) -> ArmGeometry:
+def arm_geometry(world: ArmWorld, q_home: np.ndarray) -> ArmGeometry:
     plant = world.plant
     ctx = _home_context(world, q_home)
 
@@ -150,7 +156,13 @@ def arm_geometry(world, q_home) -> ArmGeometry:
     )
 
 
-def curve_joint_speeds(world, q_home, points, velocities, iterations: int = 30) -> np.ndarray:
+def curve_joint_speeds(
+    world: ArmWorld,
+    q_home: np.ndarray,
+    points: np.ndarray,
+    velocities: np.ndarray,
+    iterations: int = 30,
+) -> np.ndarray:
     """Joint speeds |q̇| (rad/s, one row of 7 per point) that carry the tool tip through
     ``points`` (m, in order along a curve) at ``velocities`` (m/s) with its orientation held at
     the home pose's (eq. (20)): the joints at each point by Newton steps q ← q + J^#·e on the 6-D
@@ -190,8 +202,8 @@ def curve_joint_speeds(world, q_home, points, velocities, iterations: int = 30) 
 
 
 def loop_figures(
-    world,
-    q_home,
+    world: ArmWorld,
+    q_home: np.ndarray,
     dt: float,
     imp: ImpedanceParams,
     operator: OperatorParams,
@@ -266,7 +278,7 @@ def loop_figures(
     )
 
 
-def sponge_stiffness(world) -> tuple[float, float]:
+def sponge_stiffness(world: ArmWorld) -> tuple[float, float]:
     """(E·A/d_max in N/m, d_max in m) of the sponge pressed flat on a table: Drake's pressure
     field of a compliant hydroelastic box is p = E·d/d_max (d: depth inside the box, d_max: half
     its smallest size), so a face of area A pressed by δ carries F = E·A·δ/d_max, up to δ = d_max
@@ -305,7 +317,9 @@ def _where(scenario_where, field, value, reason):
     return ScenarioError(f"{scenario_where}: {field} = {value!r} is out of range: {reason}")
 
 
-def check_feasible(scenario: Scenario, where: str = "scenario", world=None) -> dict:
+def check_feasible(
+    scenario: Scenario, where: str = "scenario", world: ArmWorld | None = None
+) -> dict:
     """Raise :class:`ScenarioError` for a scenario the arm cannot run (module docstring);
     return the measured figures (``reach``, ``damping_rate``, ``spectral_radius``)."""
     task = scenario.task

@@ -30,7 +30,7 @@ def _uniform(lo, hi, digits=4):
 
 
 @st.composite
-def scenarios(draw, duration: float = 4.0) -> str:
+def scenarios(draw: st.DrawFn, duration: float = 4.0) -> str:
     shape = draw(st.sampled_from(["circle", "ellipse", "figure8"]))
     center = [draw(_uniform(0.45, 0.68)), draw(_uniform(-0.2, 0.2)) + 0.0, 0.2]
     size = [draw(_uniform(0.01, 0.08)), draw(_uniform(0.01, 0.08))]

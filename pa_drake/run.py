@@ -28,10 +28,11 @@ from pathlib import Path
 from typing import Any, TextIO
 
 import numpy as np
+from pydrake.geometry import Meshcat
 from pydrake.systems.framework import EventStatus
 
 from pa_drake import __version__
-from pa_drake.diagram import build_simulation, collect_signals
+from pa_drake.diagram import Simulation, build_simulation, collect_signals
 from pa_drake.metrics import run_metrics, summary_text
 from pa_drake.scenario import Scenario
 
@@ -120,12 +121,12 @@ class _Deferred:
 
 def simulate(
     scenario: Scenario,
-    progress=True,
-    meshcat=None,
+    progress: bool = True,
+    meshcat: Meshcat | None = None,
     chunk: float = 1.0,
-    stream=None,
+    stream: TextIO | None = None,
     stop_after_breach: float | None = SETTLE_AFTER_STOP,
-):
+) -> tuple[Simulation, dict, float]:
     """Build and run the scenario's diagram; return (simulation, signals, wall_time).
 
     The returned simulation carries ``status`` ('complete', 'interrupted' or 'failed') and
@@ -285,8 +286,8 @@ def run_scenario(
     scenario: Scenario,
     out_dir: str | Path,
     progress: bool = True,
-    meshcat=None,
-    plots=True,
+    meshcat: Meshcat | None = None,
+    plots: bool = True,
     *,
     force: bool = False,
     scenario_text: str | None = None,
@@ -313,7 +314,12 @@ def run_scenario(
 
 
 def write_outputs(
-    out: Path, scenario: Scenario, signals: dict, metrics: dict, meshcat=None, plots: bool = True
+    out: Path,
+    scenario: Scenario,
+    signals: dict,
+    metrics: dict,
+    meshcat: Meshcat | None = None,
+    plots: bool = True,
 ) -> list:
     """Write every file into a staging folder inside ``out``, then rename each into place,
     ``metrics.json`` last; files of an earlier run that this one does not write are removed.

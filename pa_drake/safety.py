@@ -34,12 +34,16 @@ output (no direct feedthrough).
 
 import dataclasses
 import math
+from typing import TYPE_CHECKING
 
 import numpy as np
 from pydrake.common.value import AbstractValue
 from pydrake.systems.framework import Context, EventStatus, LeafSystem
 
 from pa_drake.robot.plant import POSITION_LIMITS, TORQUE_LIMITS, VELOCITY_LIMITS
+
+if TYPE_CHECKING:
+    from pa_drake.scenario import Scenario
 
 #: Kinds of breach, as written in ``events`` and metrics.json's ``safety_events``.
 KINDS = ("joint_position", "joint_velocity", "joint_torque", "tool_speed", "workspace")
@@ -79,7 +83,7 @@ class SafetyLimits:
     penetration: float = 0.02
 
     @classmethod
-    def for_scenario(cls, scenario) -> "SafetyLimits":
+    def for_scenario(cls, scenario: "Scenario") -> "SafetyLimits":
         """The limits of a scenario: the floor is its table's lowest surface over the run less
         ``penetration`` (every drop included), else the mounting plane z = 0."""
         table = getattr(scenario, "table", None)
