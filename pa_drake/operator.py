@@ -25,10 +25,12 @@ import functools
 import math
 
 import numpy as np
+import numpy.typing as npt
 from pydrake.common.value import AbstractValue, Value
 from pydrake.math import RigidTransform
 from pydrake.multibody.math import SpatialForce, SpatialVelocity
 from pydrake.multibody.plant import ExternallyAppliedSpatialForce
+from pydrake.multibody.tree import BodyIndex
 from pydrake.systems.framework import LeafSystem
 
 from pa_drake.scenario import PLANES, OperatorParams, PatternConfig, SegmentConfig
@@ -262,11 +264,11 @@ class SimulatedOperator(LeafSystem):
         self,
         segments: list[SegmentConfig],
         params: OperatorParams,
-        handle_body_index,
-        handle_point,
-        tip_to_handle,
+        handle_body_index: BodyIndex,
+        handle_point: npt.ArrayLike,
+        tip_to_handle: npt.ArrayLike,
         time_step: float = 1e-3,
-    ):
+    ) -> None:
         super().__init__()
         if time_step <= 0:
             raise ValueError(f"time_step = {time_step!r} is out of range: must be > 0 s")

@@ -70,8 +70,11 @@ output ``travel``            1   travel into the surface beyond the last contact
 """
 
 import math
+from collections.abc import Iterable
 
 import numpy as np
+import numpy.typing as npt
+from pydrake.geometry import GeometryId
 from pydrake.systems.framework import BasicVector, Context, LeafSystem
 
 from pa_drake.jit import kernel
@@ -232,11 +235,11 @@ class NormalForceController(LeafSystem):
 
     def __init__(
         self,
-        normal=(0.0, 0.0, 1.0),
+        normal: npt.ArrayLike = (0.0, 0.0, 1.0),
         params: ForceControlParams | None = None,
         time_step: float = 1e-3,
         normal_damping: float = 0.0,
-    ):
+    ) -> None:
         """
         Args:
             normal: the surface's outward normal in world (normalised here).
@@ -386,7 +389,7 @@ class SurfaceContactForce(LeafSystem):
     Input port ``contact_results`` (abstract ``ContactResults``); output port ``force`` (3).
     """
 
-    def __init__(self, tool_geometries, surface_geometry):
+    def __init__(self, tool_geometries: Iterable[GeometryId], surface_geometry: GeometryId) -> None:
         super().__init__()
         from pydrake.common.value import Value
         from pydrake.multibody.plant import ContactResults

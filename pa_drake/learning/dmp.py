@@ -199,8 +199,8 @@ class PeriodicDmp(LeafSystem):
         num_axes: int,
         params: DmpParams | None = None,
         time_step: float = 1e-3,
-        initial_position=None,
-    ):
+        initial_position: npt.ArrayLike | None = None,
+    ) -> None:
         super().__init__()
         m = check_count("num_axes", num_axes)
         self._dt = check_time_step(time_step)

@@ -35,8 +35,9 @@ the same way (each tick: the estimate from the last sample, then the sample of t
 import math
 
 import numpy as np
+import numpy.typing as npt
 from pydrake.multibody.plant import MultibodyPlant
-from pydrake.multibody.tree import JacobianWrtVariable, JointIndex, ModelInstanceIndex
+from pydrake.multibody.tree import Frame, JacobianWrtVariable, JointIndex, ModelInstanceIndex
 from pydrake.systems.framework import LeafSystem
 
 from pa_drake.jit import kernel
@@ -247,13 +248,13 @@ class ExternalForceEstimator(LeafSystem):
 
     def __init__(
         self,
-        plant,
-        arm_instance,
-        frame,
+        plant: MultibodyPlant,
+        arm_instance: ModelInstanceIndex,
+        frame: Frame,
         time_step: float = 1e-3,
         cutoff_frequency: float = 30.0,
-        joint_damping=None,
-    ):
+        joint_damping: npt.ArrayLike | None = None,
+    ) -> None:
         super().__init__()
         if not (time_step > 0):
             raise ValueError(f"time_step = {time_step!r} is out of range: must be > 0 s")

@@ -72,6 +72,7 @@ import math
 from typing import Any
 
 import numpy as np
+import numpy.typing as npt
 from pydrake.common.containers import namedview
 from pydrake.systems.framework import BasicVector, LeafSystem
 
@@ -210,10 +211,10 @@ class SurfaceNormalEstimator(LeafSystem):
 
     def __init__(
         self,
-        initial_normal=(0.0, 0.0, 1.0),
+        initial_normal: npt.ArrayLike = (0.0, 0.0, 1.0),
         params: SurfaceNormalParams | None = None,
         time_step: float = 1e-3,
-    ):
+    ) -> None:
         """
         Args:
             initial_normal: the guess held until the first contact, world frame (normalised
