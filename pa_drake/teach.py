@@ -222,14 +222,14 @@ class GamepadForce(LeafSystem):
 
     def __init__(
         self,
-        meshcat,
-        handle_body_index,
-        handle_point,
-        right,
-        forward,
-        normal,
+        meshcat: Meshcat,
+        handle_body_index: BodyIndex,
+        handle_point: npt.ArrayLike,
+        right: npt.ArrayLike,
+        forward: npt.ArrayLike,
+        normal: npt.ArrayLike,
         period: float = POLL_PERIOD,
-    ):
+    ) -> None:
         super().__init__()
         self._meshcat = meshcat
         self._dirs = (
@@ -286,7 +286,13 @@ class HandMonitor(LeafSystem):
         segment: number of grasps so far − 1 (−1 before the first) (1).
     """
 
-    def __init__(self, handle_body_index, handle_point, tip_to_handle, time_step: float):
+    def __init__(
+        self,
+        handle_body_index: BodyIndex,
+        handle_point: npt.ArrayLike,
+        tip_to_handle: npt.ArrayLike,
+        time_step: float,
+    ) -> None:
         super().__init__()
         self._forces = self.DeclareAbstractInputPort(
             "applied_force", Value[list[ExternallyAppliedSpatialForce]]()
@@ -386,7 +392,7 @@ class TeachControls(LeafSystem):
 
     _SEEN = slice(0, 4)
 
-    def __init__(self, meshcat, period: float = POLL_PERIOD):
+    def __init__(self, meshcat: Meshcat, period: float = POLL_PERIOD) -> None:
         super().__init__()
         self._meshcat = meshcat
         self._names = [BUTTONS[k][0] for k in ("reset", "record", "mode", "quit")]

@@ -92,13 +92,16 @@ scratch space for the queries; it holds no controller memory (all of that is in 
 """
 
 import math
+from typing import TYPE_CHECKING
 
 import numpy as np
+import numpy.typing as npt
 from pydrake.common.containers import namedview
 from pydrake.common.eigen_geometry import Quaternion
 from pydrake.math import RotationMatrix
 from pydrake.math import inv as _inv
-from pydrake.multibody.tree import JacobianWrtVariable
+from pydrake.multibody.plant import MultibodyPlant
+from pydrake.multibody.tree import Frame, JacobianWrtVariable, ModelInstanceIndex
 from pydrake.systems.framework import BasicVector, EventStatus, LeafSystem
 
 from pa_drake.control.law import GAINS_FIELDS, MEMORY_FIELDS, impedance_law
@@ -111,6 +114,9 @@ from pa_drake.robot.force_estimate import (
     pack_sample,
     sample_size,
 )
+
+if TYPE_CHECKING:
+    from pa_drake.robot.plant import ArmWorld
 
 __all__ = ["TankImpedanceController"]
 
@@ -154,22 +160,22 @@ class TankImpedanceController(LeafSystem):
 
     def __init__(
         self,
-        arm_world=None,
+        arm_world: "ArmWorld | None" = None,
         params: ImpedanceParams | None = None,
         tank: TankParams | None = None,
         time_step: float = 1e-3,
-        fixed_stiffness=(0.0, 0.0, 0.0),
-        desired_orientation=None,
+        fixed_stiffness: npt.ArrayLike = (0.0, 0.0, 0.0),
+        desired_orientation: RotationMatrix | Quaternion | npt.ArrayLike | None = None,
         *,
-        plant=None,
-        frame=None,
-        model_instance=None,
-        torque_limits=None,
-        posture=None,
-        estimate_external_force=False,
-        force_cutoff_frequency=30.0,
-        joint_damping=None,
-    ):
+        plant: MultibodyPlant | None = None,
+        frame: Frame | None = None,
+        model_instance: ModelInstanceIndex | None = None,
+        torque_limits: npt.ArrayLike | None = None,
+        posture: npt.ArrayLike | None = None,
+        estimate_external_force: bool = False,
+        force_cutoff_frequency: float = 30.0,
+        joint_damping: npt.ArrayLike | None = None,
+    ) -> None:
         """
         Args:
             arm_world: an :class:`pa_drake.robot.plant.ArmWorld`; or give ``plant`` and

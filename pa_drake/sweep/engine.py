@@ -140,7 +140,9 @@ def store_result(run_dir: Path, spec: RunSpec, result: dict) -> dict:
 class Progress:
     """One line for the whole study: runs done / total, failures, elapsed time and ETA."""
 
-    def __init__(self, total: int, done: int, stream=sys.stderr, enabled: bool = True):
+    def __init__(
+        self, total: int, done: int, stream: TextIO = sys.stderr, enabled: bool = True
+    ) -> None:
         self.total, self.done, self.failed = total, done, 0
         self.stream, self.enabled = stream, enabled
         self._start, self._new = time.perf_counter(), 0
