@@ -262,8 +262,8 @@ class AdaptiveFrequencyOscillators(LeafSystem):
         num_axes: int,
         params: OscillatorParams | None = None,
         time_step: float = 1e-3,
-        initial_offset=None,
-    ):
+        initial_offset: npt.ArrayLike | None = None,
+    ) -> None:
         super().__init__()
         m = check_count("num_axes", num_axes)
         self._dt = check_time_step(time_step)

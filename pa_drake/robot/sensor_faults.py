@@ -19,9 +19,13 @@ Ports: input ``external_force`` (n), output ``external_force`` (n), n = 3 by def
 """
 
 import math
+from typing import TYPE_CHECKING
 
 import numpy as np
 from pydrake.systems.framework import LeafSystem
+
+if TYPE_CHECKING:
+    from pa_drake.scenario import FaultConfig
 
 __all__ = ["ForceSensorFault"]
 
@@ -31,7 +35,7 @@ _BLOCK = 1000
 class ForceSensorFault(LeafSystem):
     """F_h with the faults of a :class:`pa_drake.scenario.FaultConfig` applied."""
 
-    def __init__(self, faults, time_step: float = 1e-3, size: int = 3):
+    def __init__(self, faults: "FaultConfig", time_step: float = 1e-3, size: int = 3) -> None:
         super().__init__()
         if not time_step > 0:
             raise ValueError(f"time_step = {time_step!r} must be > 0")
