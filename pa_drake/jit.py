@@ -47,7 +47,7 @@ class _CompileNotice(event.Listener):
 
     shown = False
 
-    def on_start(self, event_):
+    def on_start(self, event_: event.Event) -> None:
         if _CompileNotice.shown:
             return
         dispatcher = (event_.data or {}).get("dispatcher")
@@ -56,7 +56,7 @@ class _CompileNotice(event.Listener):
             _CompileNotice.shown = True
             print("pa-drake: compiling kernels (first run only)", file=sys.stderr, flush=True)
 
-    def on_end(self, event_):
+    def on_end(self, event_: event.Event) -> None:
         pass
 
 

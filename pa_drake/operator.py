@@ -60,12 +60,12 @@ class _Variability:
         self.tremor_v = band(*_TREMOR_BAND_HZ, _NUM_COMPONENTS)
 
     @staticmethod
-    def value(sig, t):
+    def value(sig: tuple[np.ndarray, np.ndarray, np.ndarray], t: float) -> float:
         w, ph, amp = sig
         return float(np.dot(amp, np.sin(w * t + ph)))
 
     @staticmethod
-    def integral(sig, t):
+    def integral(sig: tuple[np.ndarray, np.ndarray, np.ndarray], t: float) -> float:
         """∫₀ᵗ of the signal."""
         w, ph, amp = sig
         return float(np.dot(amp / w, np.cos(ph) - np.cos(w * t + ph)))

@@ -90,7 +90,7 @@ class _DeformableContactNote(logging.Filter):
     deformable contact: no deformable body is simulated, and a run's stderr holds only its own
     lines (a failure is one line)."""
 
-    def filter(self, record):
+    def filter(self, record: logging.LogRecord) -> bool:
         return not record.getMessage().startswith("Rigid (non-deformable) half spaces")
 
 

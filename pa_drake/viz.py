@@ -47,6 +47,7 @@ from pydrake.geometry import (
     Box,
     Cylinder,
     Meshcat,
+    MeshcatAnimation,
     MeshcatCone,
     MeshcatParams,
     MeshcatVisualizer,
@@ -359,17 +360,24 @@ class _Channel:
     across the pause.
     """
 
-    def __init__(self, send, key, tolerance: float = 1e-4):
+    def __init__(
+        self,
+        send: Callable[[np.ndarray], object],
+        key: Callable[[MeshcatAnimation, int, np.ndarray], object],
+        tolerance: float = 1e-4,
+    ) -> None:
         self._send = send  # value → None (live)
         self._key = key  # (animation, frame, value) → None (recording)
         self._tol = tolerance
         self.reset()
 
-    def reset(self):
+    def reset(self) -> None:
         self._last = None
         self._held_frame = None
 
-    def update(self, animation, frame, value, force=False):
+    def update(
+        self, animation: MeshcatAnimation, frame: int, value: npt.ArrayLike, force: bool = False
+    ) -> None:
         v = np.atleast_1d(np.asarray(value, dtype=float))
         if (
             not force
@@ -399,7 +407,15 @@ def _pose_from_vector(v) -> RigidTransform:
 class _Trail:
     """A recent-path tube cut into pieces; each piece is visible for ``duration`` once complete."""
 
-    def __init__(self, meshcat, path, rgba, radius, piece, duration):
+    def __init__(
+        self,
+        meshcat: Meshcat,
+        path: str,
+        rgba: tuple[float, ...],
+        radius: float,
+        piece: int,
+        duration: float,
+    ) -> None:
         self._meshcat = meshcat
         self._path = path
         self._rgba = _rgba(rgba)
@@ -408,12 +424,12 @@ class _Trail:
         self._duration = duration
         self.reset()
 
-    def reset(self):
+    def reset(self) -> None:
         self._points = []
         self._pieces = []  # (path, time it expires), in order
         self.num_pieces = 0
 
-    def add(self, animation, frame, t, point):
+    def add(self, animation: MeshcatAnimation, frame: int, t: float, point: npt.ArrayLike) -> None:
         mc = self._meshcat
         self._points.append(np.asarray(point, dtype=float).copy())
         if len(self._points) > self._piece:
@@ -469,14 +485,14 @@ class ReviewVisualizer(LeafSystem):
     def __init__(
         self,
         meshcat: Meshcat,
-        tool_paths,
-        tip_to_handle,
+        tool_paths: Iterable[str],
+        tip_to_handle: npt.ArrayLike,
         tank_capacity: float,
         params: ReviewParams = ReviewParams(),
         prefix: str = REVIEW_PREFIX,
-        hand_offset=(0.0, 0.0, 0.0),
-        path_offset=(0.0, 0.0, 0.0),
-    ):
+        hand_offset: npt.ArrayLike = (0.0, 0.0, 0.0),
+        path_offset: npt.ArrayLike = (0.0, 0.0, 0.0),
+    ) -> None:
         super().__init__()
         if not (math.isfinite(tank_capacity) and tank_capacity > 0):
             raise ValueError(f"tank_capacity = {tank_capacity!r} is out of range: must be > 0 J")
