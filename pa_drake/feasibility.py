@@ -479,6 +479,29 @@ def check_feasible(
                         f"person's pull towards the centre); it must stay >= "
                         f"{TABLE_CLEARANCE * 1e3:g} mm above it",
                     )
+            # The robot holds the axes it does not learn where the tool starts; a person whose
+            # movement is centred off them pulls against the hold all the time (the hand spring
+            # in series with k_held), and at ‖F_h‖ ≥ λ₂ eq. (4) can no longer raise κ.
+            held = [k for k in range(3) if k not in learned and k != force_axis]
+            k_held = min(task.role_allocation.k_max, task.impedance.max_stiffness)
+            op = scenario.operator
+            off = np.asarray(pat.center)[held] - geo.tip[held]
+            pull = min(
+                float(np.linalg.norm(off)) * op.stiffness * k_held / (op.stiffness + k_held),
+                op.force_limit,
+            )
+            if held and pull >= task.role_allocation.lambda_2:
+                k = held[int(np.argmax(np.abs(off)))]
+                axis = "xyz"[k]
+                raise fail(
+                    f"{field}.center",
+                    pat.center,
+                    f"the centre is {abs(pat.center[k] - geo.tip[k]) * 1e3:.1f} mm from where the "
+                    f"robot holds {axis} ({geo.tip[k]:.3f} m, {axis} is not in "
+                    f"task.learned_axes): the person would pull the held axis with {pull:.1f} N, "
+                    f">= λ₂ = {task.role_allocation.lambda_2:g} N, and κ could never rise; centre "
+                    f"the pattern on the held axis or learn {axis}",
+                )
 
     imp, op = task.impedance, scenario.operator
     fig = loop_figures(world, q_home, dt, imp, op)

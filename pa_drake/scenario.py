@@ -28,7 +28,7 @@ Schema (all units SI: s, m, N, rad/s, J)::
     operator: {...}                 # OperatorParams: the person's arm (spring, damper, limits)
     segments:                       # what the person does, in time order
       - start: 0.0
-        pattern: {shape: circle, center: [0.55, 0.0, 0.30], size: [0.05, 0.05],
+        pattern: {shape: circle, center: [0.55, 0.0, 0.202], size: [0.05, 0.05],
                   frequency: 2.4, plane: xy}
         release: {rule: automation, level: 0.99, hold: 2.0}
 
@@ -92,7 +92,9 @@ class PatternConfig(Params):
         source="scenario",
         choices=("circle", "ellipse", "figure8", "fourier", "line", "random_walk"),
     )
-    center: list[float] = dataclasses.field(default_factory=lambda: [0.55, 0.0, 0.30])
+    #: Centre of the movement [m]; the default is the tool tip at the home pose, where the robot
+    #: holds the axes it does not learn.
+    center: list[float] = dataclasses.field(default_factory=lambda: [0.55, 0.0, 0.202])
     size: list[float] = dataclasses.field(default_factory=lambda: [0.05, 0.05])
     plane: str = param(
         "xy", "-", "-", "plane of the path", source="scenario", choices=tuple(PLANES)

@@ -81,6 +81,17 @@ CASES = [
         "surface; for force-controlled wiping",
     ),
     (
+        "centre_off_a_held_axis",
+        "duration: 5\ntask: {learned_axes: [y, z]}\n"
+        + _seg(
+            "{shape: ellipse, plane: yz, center: [0.50, 0.0, 0.202], size: [0.05, 0.025], "
+            "frequency: 3.0}"
+        ),
+        "segments[0].pattern.center = [0.5, 0.0, 0.202] is out of range: the centre is 49.4 mm "
+        "from where the robot holds x (0.549 m, x is not in task.learned_axes): the person would "
+        "pull the held axis with 35.3 N",
+    ),
+    (
         "wiping_set_point_unreachable",
         "duration: 5\ntask: {force_controlled_axis: z,"
         " force_control: {set_point: 500, ramp_time: 0}}"
