@@ -17,7 +17,7 @@ def _case(time_step, k_rot, d_p, d_r, k_max, k_h, pattern):
 
 
 #: Counter-examples of the 4 s property run (seed 2), each a joint at its speed limit after
-#: 1.1 and 2.6 s; refused now by the joint-speed bound of pa_drake.feasibility.
+#: 1.1, 2.6 and 1.2 s; refused now by the joint-speed bound of pa_drake.feasibility.
 REGRESSION_CASES = [
     _case(
         0.0001534,
@@ -37,6 +37,15 @@ REGRESSION_CASES = [
         1282.0,
         "{shape: figure8, center: [0.6763, -0.0968, 0.2], size: [0.066, 0.0246], frequency: 3.701}",
     ),
+    _case(
+        0.0002371,
+        31.62,
+        251.2,
+        0.7691,
+        4120.9,
+        351100.0,
+        "{shape: figure8, center: [0.68, 0.0, 0.2], size: [0.0645, 0.061], frequency: 5.233}",
+    ),
 ]
 
 
@@ -50,6 +59,7 @@ REGRESSION_CASES = [
 @given(scenarios(duration=2.0))
 @example(REGRESSION_CASES[0])
 @example(REGRESSION_CASES[1])
+@example(REGRESSION_CASES[2])
 def test_refused_or_inside_the_limits(text):
     result = run_case(text)
     assert result["outcome"] in ("refused", "complete"), (result["reason"], text)
