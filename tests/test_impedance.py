@@ -548,6 +548,28 @@ def test_non_finite_input_gives_the_safe_fallback(port, index, bad):
     assert out["tank_energy"][0] == energy  # frozen
 
 
+def test_a_law_that_overflows_on_finite_inputs_gives_the_safe_fallback(monkeypatch):
+    # Finite inputs whose law returns a non-finite torque (an overflow inside the kernel): the
+    # torque that leaves the controller is the fallback's, never the non-finite one.
+    from pa_drake.control import impedance
+
+    world, controller, context, values = _standalone()
+    normal = _tick(controller, context)
+    law = impedance.impedance_law
+
+    def overflowing(*args):
+        result = law(*args)
+        args[21][3] = math.inf  # the torque buffer the kernel writes
+        return result
+
+    monkeypatch.setattr(impedance, "impedance_law", overflowing)
+    out = _tick(controller, context)
+    assert out["fallback_active"][0] == 1.0 and normal["fallback_active"][0] == 0.0
+    np.testing.assert_allclose(
+        out["joint_torque"], _fallback_torque(world, controller, values["robot_state"]), atol=1e-9
+    )
+
+
 def test_non_finite_state_holds_last_gravity_torque():
     world, controller, context, values = _standalone()
     _tick(controller, context)

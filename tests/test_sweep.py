@@ -223,6 +223,18 @@ def test_a_value_out_of_range_makes_that_run_invalid(tmp_path):
     assert len(bad) == 1 and "task.dmp.alpha_y = -1.0 is out of range: must be > 0" in bad[0].error
 
 
+def test_a_run_the_arm_cannot_do_is_an_invalid_row_not_a_simulation():
+    # Valid by the schema, refused by the feasibility checks (as pa-drake run refuses it): a
+    # centre 2 m away. The worker neither simulates it nor fails.
+    from pa_drake.sweep.engine import execute_run
+
+    text = (SIMS / "free_space_short.yaml").read_text()
+    text = text.replace("center: [0.50, 0.0, 0.202]", "center: [2.5, 0.0, 0.202]", 1)
+    result = execute_run({"run_id": "far", "scenario_yaml": text})
+    assert result["status"] == "invalid" and result["metrics"] is None
+    assert "segments[0].pattern.center = [2.5, 0.0, 0.202] is out of range" in result["error"]
+
+
 # ------------------------------------------------------------------------------------------
 # Running on Dask
 
@@ -352,7 +364,7 @@ def test_ctrl_c_keeps_the_finished_runs_and_the_same_command_resumes(tmp_path):
     import sys
     import time
 
-    f = _write(tmp_path, TINY)
+    f = _write(tmp_path, TINY + "seeds: [0, 1, 2]\n")  # 12 runs: some are left at the signal
     out = tmp_path / "o"
     cmd = [
         sys.executable,
@@ -377,6 +389,6 @@ def test_ctrl_c_keeps_the_finished_runs_and_the_same_command_resumes(tmp_path):
     assert "Traceback" not in stderr
     with (out / "results.csv").open() as f:
         done = len(list(csv.DictReader(f)))
-    assert 1 <= done < 4
+    assert 1 <= done < 12
     again = subprocess.run(cmd, capture_output=True, text=True, timeout=300)
     assert again.returncode == 0 and f"({done} finished before)" in again.stdout

@@ -582,6 +582,10 @@ class TankImpedanceController(LeafSystem):
             integrate,
             refresh_in,
         )
+        if not math.isfinite(torque.sum()):
+            # Finite inputs, a non-finite law (an overflow): the safe fallback instead.
+            self._fallback(context, ds, x, mem, estimate)
+            return _SUCCEEDED
         # The output groups that are copies of the memory: rewritten when they changed.
         if new_energy != energy:
             ds.get_mutable_vector(self._g_energy).SetAtIndex(0, new_energy)

@@ -48,18 +48,27 @@ ALLOWED_FAILURES = 1
 def execute_run(spec: dict, keep_signals: bool = False) -> dict:
     """Simulate one run (in a worker process): plain data in, plain data out.
 
-    Returns ``status`` (``ok`` or ``failed``), ``metrics`` (JSON-ready), ``error`` (one line),
+    Returns ``status`` (``ok``, ``invalid`` for a scenario :func:`check_feasible` refuses, as
+    ``pa-drake run`` would, or ``failed``), ``metrics`` (JSON-ready), ``error`` (one line),
     ``task_time`` (load, build, simulate and metrics) [s], ``peak_rss`` of the worker [bytes], and
     ``signals`` (``.npz`` bytes) with ``keep_signals``.
     """
+    from pa_drake.feasibility import check_feasible
     from pa_drake.metrics import run_metrics
     from pa_drake.run import json_default, simulate
-    from pa_drake.scenario import load_scenario_text
+    from pa_drake.scenario import ScenarioError, load_scenario_text
 
     t0 = time.perf_counter()
     out = dict(status="ok", metrics=None, error="", signals=None)
     try:
         scenario = load_scenario_text(spec["scenario_yaml"], f"run {spec['run_id']}")
+        try:
+            check_feasible(scenario, f"run {spec['run_id']}")
+        except ScenarioError as e:  # what pa-drake run refuses is an invalid row
+            out.update(status="invalid", error=str(e).splitlines()[0])
+            out["task_time"] = time.perf_counter() - t0
+            out["peak_rss"] = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss * 1024
+            return out
         _, signals, wall = simulate(scenario, progress=False)
         out["metrics"] = json.loads(
             json.dumps(run_metrics(scenario, signals, wall), default=json_default)
