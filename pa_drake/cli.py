@@ -191,8 +191,13 @@ def _cmd_teach(args) -> int:
         return 2
     scenario = None
     if args.scenario is not None:
+        from pa_drake.feasibility import check_feasible
+
         try:
             scenario = load_scenario(args.scenario)
+            check_feasible(
+                scenario, args.scenario
+            )  # the gains, the table: what pa-drake run checks
         except ScenarioError as e:
             print(f"error: {e}", file=sys.stderr)
             return 2

@@ -68,6 +68,17 @@ def test_fit_pattern_finds_the_frequency_and_the_curve_of_a_guided_path():
     assert np.sqrt(np.mean(curve_distance(p[:, :2], curve) ** 2)) < 1e-3
 
 
+def test_teach_refuses_a_scenario_the_arm_cannot_run_before_starting(tmp_path, capsys):
+    from pa_drake.cli import main
+
+    bad = tmp_path / "bad.yaml"
+    bad.write_text("duration: 5\ntask: {impedance: {k_rot: 1.0e+4}}\n")
+    assert main(["teach", str(bad), "--out", str(tmp_path / "rec")]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "task.impedance.k_rot = 10000.0 is out of range" in err[0]
+    assert not (tmp_path / "rec").exists()
+
+
 def test_teach_command_is_in_the_cli():
     args = build_parser().parse_args(["teach", "sims/wiping.yaml", "--port", "7123"])
     assert args.scenario == "sims/wiping.yaml" and args.port == 7123
