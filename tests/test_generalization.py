@@ -29,8 +29,8 @@ SUBSET = {
     "0031": None,  # 1: ellipse in the yz plane at 3 rad/s
     "0053": None,  # 4: the task moved 5 cm, 1.8 rad/s
     "0093": None,  # 6: wiping a 10 cm circle at 2.4 rad/s
-    "0003": "1 cm circle at 4 rad/s: after the 5 cm approach ω_x sits on its clamp; the lock "
-    "gate keeps κ at 0 (Ω 0.78 rad/s)",
+    "0003": "1 cm circle at 4 rad/s: after the 5 cm approach ω_x falls to 0.6-0.8 rad/s and "
+    "never locks on; the lock gate keeps κ at 0 (Ω 0.78 rad/s)",
     "0033": "2nd harmonic 20 % at 2 rad/s: Ω 1.81 rad/s (9.6 % low), κ never reaches 0.99",
     "0034": "2nd harmonic 40 % at 1 rad/s: Ω 0.94 rad/s (6.1 % low), κ never reaches 0.99",
     "0045": "2:3 Lissajous 4 cm, Ω = 1 rad/s: Ω 1.07 (7.1 % high), κ ≥ 0.99 after 35.8 s > 25.1 s",
