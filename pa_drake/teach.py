@@ -55,6 +55,7 @@ from pydrake.multibody.tree import BodyIndex
 from pydrake.systems.framework import DiagramBuilder, LeafSystem, OutputPort
 from pydrake.visualization import ApplyVisualizationConfig, VisualizationConfig
 
+from pa_drake.params import OscillatorParams, RoleAllocationParams
 from pa_drake.scenario import (
     PLANES,
     PatternConfig,
@@ -122,16 +123,27 @@ RATE_WINDOW = 2.0
 
 def teach_scenario(mode: str) -> Scenario:
     """The built-in task of a mode: ``free space`` (x, y learned, z held) or ``wiping`` (the
-    table of sims/wiping.yaml, z force-controlled)."""
+    table of sims/wiping.yaml, z force-controlled), both with the lock gate, the harmonic basic
+    frequency and the locked windows (docs/design.md §8): a person's own circles are of any size
+    and rhythm, and with the paper's forms κ rose before Ω was learned (Ω 0.81 against 2 rad/s
+    in the browser lesson of tests/test_teach.py; within 10 % with the options)."""
     if mode == "free space":
         scenario = Scenario(
             duration=600.0,
-            task=TaskConfig(learned_axes=["x", "y"]),
+            task=TaskConfig(
+                learned_axes=["x", "y"],
+                role_allocation=RoleAllocationParams(rise_gate="lock"),
+                oscillators=OscillatorParams(basic_frequency="harmonic", centre_window="locked"),
+            ),
             segments=[SegmentConfig(start=0.0)],
         )
     elif mode == "wiping":
-        task = TaskConfig(learned_axes=["x", "y"], force_controlled_axis="z")
-        task.role_allocation = dataclasses.replace(task.role_allocation, lambda_1=0.0125)
+        task = TaskConfig(
+            learned_axes=["x", "y"],
+            force_controlled_axis="z",
+            role_allocation=RoleAllocationParams(rise_gate="lock", lambda_1=0.0125),
+            oscillators=OscillatorParams(basic_frequency="harmonic", centre_window="locked"),
+        )
         scenario = Scenario(
             duration=600.0,
             task=task,

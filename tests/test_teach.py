@@ -406,9 +406,8 @@ def _grab_point(page, view, handle, axis):
 @pytest.mark.slow
 @pytest.mark.skipif(
     not os.environ.get("PA_DRAKE_TEACH_BROWSER"),
-    reason="set PA_DRAKE_TEACH_BROWSER=1: on a loaded 2-core machine the page "
-    "draws 1-4 frames per second and the lesson does not yet succeed "
-    "every time (docs/teach.md)",
+    reason="set PA_DRAKE_TEACH_BROWSER=1: it needs Chromium and an otherwise idle machine "
+    "(docs/teach.md)",
 )
 def test_a_person_in_the_browser_teaches_a_circle_and_takes_the_arm_back(tmp_path):
     browser = _chromium()
