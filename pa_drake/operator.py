@@ -294,8 +294,7 @@ class SimulatedOperator(LeafSystem):
 
         # The plant's own pose and velocity outputs: read only on the ticks that need the
         # handle (held or grasped), they reuse the kinematics the plant computes for its step
-        # (measured 2.9 µs against 4.6 µs for the same from the plant state in a private
-        # plant context).
+        # rather than recomputing them from the plant state in a private plant context.
         self._poses = self.DeclareAbstractInputPort("body_poses", Value[list[RigidTransform]]())
         self._vels = self.DeclareAbstractInputPort(
             "body_spatial_velocities", Value[list[SpatialVelocity]]()

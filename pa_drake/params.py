@@ -197,8 +197,7 @@ class OscillatorParams(Params):
         "learning constant of the DC terms α_{i,0} (eq. (9) with c = 0) if "
         "offset_estimator = 'dc_law'",
         source="chosen: eq. (9) uses η for every c; a DC rate well below the task frequencies "
-        "keeps the offset from absorbing the oscillation (measured: re-locking 2.4→1.8 rad/s "
-        "took 14 s with η₀ = η = 1, 6 s with η₀ = 0.3)",
+        "keeps the offset from absorbing the oscillation (docs/design.md §10)",
         gt=0,
     )
     coupling_form: str = param(
@@ -209,13 +208,9 @@ class OscillatorParams(Params):
         "printed; 'normalized' uses ν ω_i r_i sin φ_i in eq. (5), ν_ω ω_i² r_i sin φ_i in eq. (6) "
         "and η_n ω_i in eqs. (9)–(10), with r_i = e_i/Â_i clipped to [-1, 1] and Â_i the "
         "half-range (max − min)/2 of p_i over the last k_c periods",
-        source="chosen by measurement: a e is in metres, so a·A ranges 1.5-6 rad/s "
-        "over 3-12 cm tasks against ω of 0.8-3.5 rad/s; open loop (M = 1, midrange, ω(0) = 2) "
-        "the paper's form never locks on a 5 mm circle at 4 rad/s (Ω 42-46 % low) and stays on "
-        "the ω_min clamp after a 6 cm move to a 1.4 rad/s ellipse, where the normalized form "
-        "settles within 3 % in 3.8 s and 13.1 s; but in closed loop on sims/free_space.yaml "
-        "it automated the four segments in 13.4 / 22.0 / 18.0 / 19.1 s against 10.3 / 16.8 / "
-        "16.3 / 17.2 s, so the paper's form stays the default",
+        source="chosen: the paper's form by default; a e is in metres, so the phase loop's gain "
+        "scales with the task's size, which the normalized form removes (docs/design.md "
+        "§10)",
         choices=("paper", "normalized"),
     )
     normalized_coupling: float = param(
@@ -284,12 +279,10 @@ class OscillatorParams(Params):
         "periods, both through a filter "
         "of time constant τ_c gated by 1 - κ; 'dc_law' learns them by eq. (9) with c = 0 and rate "
         "η₀",
-        source="chosen by measurement (see README): neither 'midrange' nor 'mean' depends on the "
-        "phase, so a task shown elsewhere cannot stall the phase through a lagging DC term; the "
-        "mean (triangular weights over two periods) is α_{i,0} of eq. (8) also for an asymmetric "
-        "curve (24 %/20 % 2nd/3rd harmonics: midrange 9.2 mm off the mean), but it needs two "
-        "periods where the midrange needs k_c, and open loop (normalized form) a 5 cm circle at "
-        "2.4 rad/s took 23 s instead of 8.7 s to stay within 3 %",
+        source="chosen: neither 'midrange' nor 'mean' depends on the phase, so a task shown "
+        "elsewhere cannot stall the phase through a lagging DC term; the mean is α_{i,0} "
+        "of eq. (8) also for an asymmetric curve, but it needs two periods where the "
+        "midrange needs k_c (docs/design.md §10)",
         choices=("mean", "midrange", "dc_law"),
     )
     midrange_window: float = param(
@@ -306,10 +299,8 @@ class OscillatorParams(Params):
         "-",
         "what the centre and amplitude windows are periods of: 'omega' 2π/ω_i; 'locked' 2π/ω_i "
         "at the last tick the axis was locked (its lock quality ≥ 1/2; ω(0) until then)",
-        source="chosen (docs/design.md §8): a window of periods of the ω it helps to find grows "
-        "as a lagging centre pulls ω_i down, which keeps the centre lagging; measured, ω_x on its "
-        "clamp after the 5 cm approach to a 1 cm circle, Ω = 0.71 against 1.8 rad/s after a task "
-        "moved 15 cm",
+        source="chosen: a window of periods of the ω it helps to find grows as a lagging centre "
+        "pulls ω_i down, which keeps the centre lagging (docs/design.md §10)",
         choices=("omega", "locked"),
     )
     midrange_time_constant: float = param(
@@ -318,7 +309,8 @@ class OscillatorParams(Params):
         "s",
         "time constant of the filter from the midrange to α_{i,0} (gated by 1 - κ)",
         source="chosen: smooths the DMP anchor (two stages of τ_c/2 each, so its velocity is "
-        "continuous); τ_c = 1 s let a moved centre stall the phase again in open-loop runs",
+        "continuous), short enough that a moved centre does not stall the phase "
+        "(docs/design.md §10)",
         gt=0,
     )
     frequency_average: str = param(
@@ -437,10 +429,9 @@ class DmpParams(Params):
         "N",
         "-",
         "number of von Mises basis functions, eq. (14)",
-        source="chosen (Table 1: 30): the paper notes more basis functions resolve the common-"
-        "clock approximation; with online RLS, narrower kernels also shorten the causal lag of "
-        "each weight (measured on an 8 cm circle at 1.8 rad/s, λ = 0.9995: 4.0 mm RMS with 30, "
-        "2.9 mm with 60); the tick costs the same (benchmarks/learning_tick.py)",
+        source="chosen (Table 1: 30): the paper notes more basis functions resolve the "
+        "common-clock approximation; with online RLS, narrower kernels also shorten the "
+        "causal lag of each weight, at the same cost per tick (docs/design.md §10)",
         ge=1,
         le=1000,
     )
@@ -459,11 +450,9 @@ class DmpParams(Params):
         "λ",
         "-",
         "RLS forgetting factor per reference period, eq. (16), if forgetting_basis = 'sample'",
-        source="chosen (Table 1: 0.999): at 1 kHz, 0.999 forgets 97 % of a kernel's data between "
-        "two passes of a 1.8 rad/s task, so each weight is re-learned from the leading half of "
-        "its kernel and the DMP lags the demonstration (measured 45 ms, 6.4 mm RMS on an 8 cm "
-        "circle with N = 30); 0.9995 (2 s memory) with N = 60: 2.9 mm, and a new task is "
-        "absorbed within a few seconds",
+        source="chosen (Table 1: 0.999): at 1 kHz 0.999 forgets most of a kernel's data between "
+        "two passes of the task, and the DMP lags the demonstration; 0.9995 (a 2 s "
+        "memory) with N = 60 (docs/design.md §10)",
         gt=0,
         le=1,
     )
@@ -482,14 +471,10 @@ class DmpParams(Params):
         "what λ refers to in eq. (16): 'sample' applies forgetting per sample of forgetting_period "
         "s (the paper's per-sample λ); 'phase' applies forgetting_per_period per period 2π of "
         "the phase Φ, λ_dt = λ_Φ^(Ω dt / 2π)",
-        source="chosen by measurement: 'sample' by default; a per-sample λ is a memory in "
-        "seconds, so a slow task forgets most of a kernel's data between two passes and each "
-        "weight is re-learned from the leading half of its kernel: open loop (exact Ω, κ = 0) "
-        "the DMP lags a 12 cm circle at 0.8 rad/s by 7.2 mm, a 3 cm one at 3.5 rad/s by 0.5 mm "
-        "(6.0 % and 1.7 % of the radius), and per period of phase (λ_Φ = 0.5) by 1.3-1.6 % at "
-        "every size and speed; but a longer memory also holds the previous task longer after an "
-        "intervention: on sims/free_space.yaml 'phase' automated the larger circle in 20.2 s "
-        "(λ_Φ = 0.27) and 19.0 s (0.5) against 16.8 s",
+        source="chosen: 'sample' by default; a per-sample λ is a memory in seconds, so a slow "
+        "task forgets most of a kernel's data between two passes, while a memory in "
+        "periods also holds the previous task longer after an intervention "
+        "(docs/design.md §10)",
         choices=("sample", "phase"),
     )
     forgetting_per_period: float = param(
@@ -543,9 +528,9 @@ class RoleAllocationParams(Params):
         "s",
         "a non-finite F_h sample is replaced by the last finite one for up to "
         "this long; a longer run of non-finite samples latches the sensor fault",
-        source="chosen: bridges isolated bad samples (one NaN tick cost the automation: Ω "
-        "2.40 → 0.50 rad/s, measured) while delaying the reaction to a person's push by at "
-        "most 50 ms, against the 0.3 s over which a grasp builds up",
+        source="chosen: bridges isolated bad samples while delaying the reaction to a person's "
+        "push by at most 50 ms, against the 0.3 s over which a grasp builds up "
+        "(docs/design.md §10)",
         ge=0,
         le=1,
     )
@@ -556,9 +541,9 @@ class RoleAllocationParams(Params):
         "'none': eq. (4) as printed; 'lock': eq. (4)'s rise is multiplied by the oscillators' "
         "lock quality q ∈ [0, 1], so κ rises no faster than the task's frequency and shape are "
         "learned (κ falls as in eq. (4))",
-        source="chosen (docs/design.md §8): eq. (4) reads only ‖F_h‖ and ‖p̃‖ against absolute "
-        "λ₁, λ₂; on a task of a few centimetres both stay small while the oscillators are still "
-        "far from the task's frequency, and κ reaches 1 in 6 s with Ω 38-66 % off",
+        source="chosen: eq. (4) reads only ‖F_h‖ and ‖p̃‖ against absolute λ₁, λ₂, which on a "
+        "small task stay small while the oscillators are still far from its frequency "
+        "(docs/design.md §10)",
         choices=("none", "lock"),
     )
     fault_fall_time: float = param(
@@ -677,8 +662,8 @@ class ForceControlParams(Params):
         "s",
         "the set-point rises smoothly from 0 to f_sp over this time from t = 0 "
         "(the approach phase)",
-        source="chosen: from 12 mm above the table, contact at 0.72 s "
-        "(measured), f_sp held from ≈2.3 s, before the demonstration at 5 s",
+        source="chosen: the set-point is reached after the approach to the table and before the "
+        "demonstration at 5 s (docs/design.md §10)",
         ge=0,
     )
     travel_limit: float = param(
@@ -703,8 +688,8 @@ class ForceControlParams(Params):
         "-",
         "N/m",
         "spring that pulls the tool back beyond travel_limit",
-        source="chosen: with the table removed the tool stopped after 33.1 mm of travel "
-        "(measured) and rested at the limit",
+        source="chosen: with the table removed the tool stops a few centimetres below it and "
+        "rests at the limit (docs/design.md §10)",
         ge=0,
     )
 
@@ -763,8 +748,8 @@ class ImpedanceParams(Params):
         "translational damping at zero stiffness: each axis is damped "
         "with d = d_p,min + (d_p − d_p,min)·√(K/k_d), K its total stiffness",
         source="chosen: a constant d_p on ṗ − ṗ_d lets a DMP still learning drag a freely guided "
-        "arm (measured: 0.45 m/s of ṗ_d after an intervention gave 60 N against the person); "
-        "the √K law keeps the damping ratio of eq. (19) at stiff axes",
+        "arm; the √K law keeps the damping ratio of eq. (19) at stiff axes "
+        "(docs/design.md §10)",
         gt=0,
     )
     damping_reference_stiffness: float = param(
@@ -836,9 +821,8 @@ class ImpedanceParams(Params):
         "ticks",
         "period, in control ticks, of refreshing M, Λ and the null-space "
         "projector N (the Jacobian, pose and gravity are evaluated every tick)",
-        source="chosen: along sims/free_space.yaml M changes by 0.42 % (median; 1.5 % at most) "
-        "in 16 ms; they enter only the null-space terms and the Λ p̈_d feed-forward, and the "
-        "tool path along the 5 cm circle moves 1.7 µm against refreshing every tick",
+        source="chosen: M changes little within 16 ms along the tasks, and enters only the "
+        "null-space terms and the Λ p̈_d feed-forward (docs/design.md §10)",
         ge=1,
         le=50,
     )
