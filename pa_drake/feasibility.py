@@ -132,6 +132,19 @@ class ArmGeometry:
         return dist(MAX_ELBOW_BEND), dist(MIN_ELBOW_BEND)
 
 
+def _tool_jacobian(world: ArmWorld, ctx) -> np.ndarray:
+    """The tool frame's spatial-velocity Jacobian [ω; v] in world, with respect to v (6 × n)."""
+    plant = world.plant
+    return plant.CalcJacobianSpatialVelocity(
+        ctx,
+        JacobianWrtVariable.kV,
+        world.tool_frame,
+        np.zeros(3),
+        plant.world_frame(),
+        plant.world_frame(),
+    )
+
+
 def _home_context(world, q_home):
     ctx = world.plant.CreateDefaultContext()
     world.plant.SetPositions(ctx, world.arm, q_home)
@@ -177,14 +190,7 @@ def curve_joint_speeds(
 
     def inverse(q):
         plant.SetPositions(ctx, world.arm, q)
-        J = plant.CalcJacobianSpatialVelocity(
-            ctx,
-            JacobianWrtVariable.kV,
-            world.tool_frame,
-            np.zeros(3),
-            plant.world_frame(),
-            plant.world_frame(),
-        )
+        J = _tool_jacobian(world, ctx)
         Minv = np.linalg.inv(plant.CalcMassMatrix(ctx))
         return Minv @ J.T @ np.linalg.inv(J @ Minv @ J.T), world.tool_frame.CalcPoseInWorld(ctx)
 
@@ -218,14 +224,7 @@ def loop_figures(
     plant = world.plant
     ctx = _home_context(world, q_home)
     M = plant.CalcMassMatrix(ctx)
-    J = plant.CalcJacobianSpatialVelocity(
-        ctx,
-        JacobianWrtVariable.kV,
-        world.tool_frame,
-        np.zeros(3),
-        plant.world_frame(),
-        plant.world_frame(),
-    )
+    J = _tool_jacobian(world, ctx)
     J_h = plant.CalcJacobianTranslationalVelocity(
         ctx,
         JacobianWrtVariable.kV,
@@ -453,50 +452,39 @@ def check_feasible(
                     f"{MAX_JOINT_SPEED_FRACTION:.0%} (a slower or smaller pattern, or one nearer "
                     "the middle of the reach)",
                 )
+            # The person's hand follows the whole curve (held axes at the centre's value) and
+            # pulls the tool off its held home value: the hand spring k_h against the held
+            # axis's spring k_held = min(k_max, max_stiffness), in series, the pull capped at
+            # the hand's force_limit.
+            held = [k for k in range(3) if k not in learned and k != force_axis]
+            offset = np.zeros(3)
+            offset[held] = np.asarray(pat.center)[held] - geo.tip[held]
+            gap = float(np.linalg.norm(offset))
+            k_held = min(task.role_allocation.k_max, task.impedance.max_stiffness)
+            op = scenario.operator
+            pull = min(gap * op.stiffness * k_held / (op.stiffness + k_held), op.force_limit)
             if table is not None and force_axis is None:
                 n = np.asarray(table.unit_normal())
                 surface = np.array([*TABLE_VISUAL_CENTER_XY, table.height])
-                # The person's hand follows the whole curve (held axes at the centre's value)
-                # and pulls the tool off its held home value: the hand spring k_h against
-                # the held axis's spring k_held = min(k_max, max_stiffness), in series, the
-                # pull capped at the hand's force_limit.
-                held = [k for k in range(3) if k not in learned]
-                k_held = min(task.role_allocation.k_max, task.impedance.max_stiffness)
-                op = scenario.operator
-                offset = np.zeros(3)
-                offset[held] = np.asarray(pat.center)[held] - geo.tip[held]
-                gap = float(np.linalg.norm(offset))
-                if gap > 0.0:
-                    series = op.stiffness * k_held / (op.stiffness + k_held)
-                    offset *= min(series * gap, op.force_limit) / k_held / gap
-                low = float(((pts + offset - surface) @ n).min())
+                moved = offset * (pull / k_held / gap) if gap > 0.0 else offset
+                low = float(((pts + moved - surface) @ n).min())
                 if low < TABLE_CLEARANCE:
                     raise fail(
                         f"{field}.center",
                         pat.center,
                         f"the curve passes {-low * 1e3:.1f} mm into the table (held axes "
-                        f"at the home pose, moved {np.linalg.norm(offset) * 1e3:.1f} mm by the "
+                        f"at the home pose, moved {np.linalg.norm(moved) * 1e3:.1f} mm by the "
                         f"person's pull towards the centre); it must stay >= "
                         f"{TABLE_CLEARANCE * 1e3:g} mm above it",
                     )
-            # The robot holds the axes it does not learn where the tool starts; a person whose
-            # movement is centred off them pulls against the hold all the time (the hand spring
-            # in series with k_held), and at ‖F_h‖ ≥ λ₂ eq. (4) can no longer raise κ.
-            held = [k for k in range(3) if k not in learned and k != force_axis]
-            k_held = min(task.role_allocation.k_max, task.impedance.max_stiffness)
-            op = scenario.operator
-            off = np.asarray(pat.center)[held] - geo.tip[held]
-            pull = min(
-                float(np.linalg.norm(off)) * op.stiffness * k_held / (op.stiffness + k_held),
-                op.force_limit,
-            )
-            if held and pull >= task.role_allocation.lambda_2:
-                k = held[int(np.argmax(np.abs(off)))]
+            # Pulled all the time at ‖F_h‖ ≥ λ₂, eq. (4) can no longer raise κ.
+            if pull >= task.role_allocation.lambda_2:
+                k = int(np.argmax(np.abs(offset)))
                 axis = "xyz"[k]
                 raise fail(
                     f"{field}.center",
                     pat.center,
-                    f"the centre is {abs(pat.center[k] - geo.tip[k]) * 1e3:.1f} mm from where the "
+                    f"the centre is {abs(offset[k]) * 1e3:.1f} mm from where the "
                     f"robot holds {axis} ({geo.tip[k]:.3f} m, {axis} is not in "
                     f"task.learned_axes): the person would pull the held axis with {pull:.1f} N, "
                     f">= λ₂ = {task.role_allocation.lambda_2:g} N, and κ could never rise; centre "

@@ -62,13 +62,7 @@ def execute_run(spec: dict, keep_signals: bool = False) -> dict:
     out = dict(status="ok", metrics=None, error="", signals=None)
     try:
         scenario = load_scenario_text(spec["scenario_yaml"], f"run {spec['run_id']}")
-        try:
-            check_feasible(scenario, f"run {spec['run_id']}")
-        except ScenarioError as e:  # what pa-drake run refuses is an invalid row
-            out.update(status="invalid", error=str(e).splitlines()[0])
-            out["task_time"] = time.perf_counter() - t0
-            out["peak_rss"] = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss * 1024
-            return out
+        check_feasible(scenario, f"run {spec['run_id']}")
         _, signals, wall = simulate(scenario, progress=False)
         out["metrics"] = json.loads(
             json.dumps(run_metrics(scenario, signals, wall), default=json_default)
@@ -77,6 +71,8 @@ def execute_run(spec: dict, keep_signals: bool = False) -> dict:
             buf = io.BytesIO()
             np.savez_compressed(buf, **signals)
             out["signals"] = buf.getvalue()
+    except ScenarioError as e:  # what pa-drake run refuses is an invalid row
+        out.update(status="invalid", error=str(e).splitlines()[0])
     except Exception as e:  # one run's failure is a row of the study, not its end
         out.update(status="failed", error=f"{type(e).__name__}: {e}".splitlines()[0])
     out["task_time"] = time.perf_counter() - t0
