@@ -394,33 +394,50 @@ def project_dmp_stepper(n_basis: int, m: int, steps: int, kappa: float = 0.0):
 
 
 class _CoreDmp:
-    """This project's DMP from the numerical core of ``pa_drake.learning.dmp`` (no Drake):
-    one call of :meth:`step` is one sample (basis, RLS when learning, transformation system)."""
+    """This project's DMP without Drake: the kernel the ``PeriodicDmp`` system calls per tick
+    (``pa_drake.learning.dmp.dmp_step``) on plain arrays; one :meth:`step` is one sample."""
 
     def __init__(self, n_basis: int, m: int, anchor):
-        self.params = params = DmpParams(num_basis=n_basis)
-        self.centres = dmp_core.basis_centres(n_basis)
-        self.width = params.basis_width
-        self.w = np.zeros((m, n_basis))
-        self.cov = np.full(n_basis, params.initial_covariance)
-        self.lam = params.forgetting ** (DT / params.forgetting_period)
+        self.system = PeriodicDmp(m, DmpParams(num_basis=n_basis), DT)
+        self.context = self.system.CreateDefaultContext()
+        self.groups = [
+            self.context.get_discrete_state(self.system.state_group(name)).value().copy()
+            for name in (
+                "desired_position",
+                "desired_velocity",
+                "desired_acceleration",
+                "phase",
+                "weights",
+                "internal",
+            )
+        ]
         self.anchor = np.asarray(anchor, dtype=float)
-        self.phase = 0.0
-        self.pd = np.zeros(m)
-        self.z = np.zeros(m)
+        self.none = np.zeros(m)
+        self.constants = self.system.kernel_constants
+
+    def restart(self, position, velocity, omega):
+        """Φ = 0, p_d = ``position``, z = ``velocity`` / Ω; Ψ and the forcing term at Φ = 0."""
+        pos, _, _, phase, weights, internal = self.groups
+        m, n = len(pos), self.system.num_basis
+        pos[:], phase[0] = position, 0.0
+        internal[:m] = np.asarray(velocity) / omega
+        psi = dmp_core.basis_functions(0.0, self.system.centres, self.system.width)
+        internal[2 * m + n :] = psi
+        internal[m : 2 * m] = dmp_core.forcing_term(weights.reshape(m, n), psi)
 
     def step(self, omega, p=None, v=None, a=None, gate=1.0):
-        prm = self.params
-        psi = dmp_core.basis_functions(self.phase, self.centres, self.width)
-        if gate > 0.0:
-            f_d = dmp_core.shape_target(p, v, a, self.anchor, omega, prm.alpha_y, prm.beta_y)
-            dmp_core.rls_update(self.w, self.cov, psi, f_d, gate, self.lam)
-        forcing = dmp_core.forcing_term(self.w, psi)
-        self.pd, self.z = dmp_core.transformation_step(
-            self.pd, self.z, self.anchor, forcing, omega, DT, prm.alpha_y, prm.beta_y, prm.amplitude
+        sample = (p, v, a) if gate > 0.0 else (self.none,) * 3
+        dmp_core.dmp_step(
+            omega,
+            self.anchor,
+            gate,
+            *sample,
+            *self.groups,
+            self.system.centres,
+            self.system.width,
+            self.constants,
         )
-        self.phase = (self.phase + omega * DT) % dmp_core.TWO_PI
-        return self.pd
+        return self.groups[0]
 
 
 def peer(n_basis: int, m: int, periods: int, steps: int):
@@ -442,7 +459,7 @@ def peer(n_basis: int, m: int, periods: int, steps: int):
 
     # This project: online RLS over every sample, then one period without learning.
     core = _CoreDmp(n_basis, m, anchor)
-    core.pd = p[0].copy()
+    core.restart(p[0], np.zeros(m), w)
     learn_times = np.empty(n_demo)
     clock = time.perf_counter_ns
     for k in range(n_demo):
@@ -450,11 +467,11 @@ def peer(n_basis: int, m: int, periods: int, steps: int):
         core.step(w, p[k], v[k], a[k], gate=1.0)
         learn_times[k] = clock() - t0
     # Reproduce from the demonstration's start: phase 0, p_d = p(0), z = ṗ(0)/Ω.
-    core.phase, core.pd, core.z = 0.0, p[0].copy(), v[0] / w
+    core.restart(p[0], v[0], w)
     out = np.empty((n_period, m))
     repro_times = np.empty(n_period)
     for k in range(n_period):
-        out[k] = core.pd
+        out[k] = core.groups[0]
         t0 = clock()
         core.step(w, gate=0.0)
         repro_times[k] = clock() - t0

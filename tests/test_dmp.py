@@ -11,12 +11,10 @@ from pydrake.systems.primitives import ConstantVectorSource, LogVectorOutput
 from pa_drake.learning.dmp import (
     PeriodicDmp,
     basis_centres,
-    basis_coefficients,
     basis_functions,
     forcing_term,
     rls_update,
     shape_target,
-    transformation_step,
 )
 from pa_drake.params import DmpParams
 
@@ -257,9 +255,9 @@ def test_partial_automation_slows_learning():
     np.testing.assert_array_equal(results[1.0], 0.0)
 
 
-def test_first_tick_matches_the_core_functions():
-    # From a state with learned weights, one tick of the system equals the core functions:
-    # transformation step with Ψ(Φ_k), phase + dt Ω, then RLS on the sample at Φ_k.
+def test_first_tick_matches_the_paper_equations():
+    # From a state with learned weights, one tick of the system: transformation step with
+    # Ψ(Φ_k), phase + dt Ω, then RLS on the sample at Φ_k (an oracle from the equations).
     params = DmpParams(num_basis=12)
     dmp = PeriodicDmp(2, params, DT, initial_position=[0.31, 0.12])
     ctx = dmp.CreateDefaultContext()
@@ -290,33 +288,25 @@ def test_first_tick_matches_the_core_functions():
     }.items():
         dmp.GetInputPort(name).FixValue(ctx, val)
     Simulator(dmp, ctx).AdvanceTo(0.5 * DT)
-    pd1, z1 = transformation_step(
-        np.array([0.31, 0.12]),
-        np.zeros(2),
-        g,
-        forcing_term(w0, psi0),
-        om,
-        DT,
-        params.alpha_y,
-        params.beta_y,
-    )
+    # The oracle, written from eqs. (11)-(18) with numpy.
+    ay, by = params.alpha_y, params.beta_y
+    psi_oracle = np.exp(params.basis_width * (np.cos(phase0 - dmp.centres) - 1.0))  # eq. (14)
+    f0 = (w0 * psi_oracle).sum(axis=1) / psi_oracle.sum()
+    z1 = DT * om * (ay * (by * (g - np.array([0.31, 0.12]))) + f0)  # eq. (12), z(0) = 0
+    pd1 = np.array([0.31, 0.12]) + DT * om * z1  # eq. (13), with the new z
     np.testing.assert_allclose(dmp.GetOutputPort("desired_position").Eval(ctx), pd1, rtol=1e-13)
     np.testing.assert_allclose(dmp.GetOutputPort("desired_velocity").Eval(ctx), om * z1, rtol=1e-12)
     assert dmp.GetOutputPort("phase").Eval(ctx)[0] == pytest.approx(phase0 + DT * om, rel=1e-14)
-    w1, cov1 = w0.copy(), np.ones(12)
-    rls_update(
-        w1,
-        cov1,
-        psi0,
-        shape_target(p, v, a, g, om, params.alpha_y, params.beta_y),
-        0.75,
-        dmp.forgetting_per_step(om),
-    )
+    lam = dmp.forgetting_per_step(om)
+    cov1 = (1.0 / lam) * (1.0 - psi_oracle / (lam + psi_oracle))  # eq. (16) with P(0) = 1
+    f_d = a / om**2 - ay * (by * (g - p) - v / om)  # eq. (18)
+    w1 = w0 + 0.75 * psi_oracle * cov1 * (f_d[:, None] - w0)  # eqs. (15), (17)
     np.testing.assert_allclose(dmp.weights(ctx), w1, rtol=1e-12)
     np.testing.assert_allclose(dmp.covariance(ctx), cov1, rtol=1e-12)
-    # p̈_d = Ω ż at the new state (eq 12 with Ψ at the new phase and the new weights).
-    f1 = forcing_term(w1, basis_functions(phase0 + DT * om, dmp.centres, dmp.width))
-    zdot = om * (params.alpha_y * (params.beta_y * (g - pd1) - z1) + f1)
+    # p̈_d = Ω ż at the new state (eq. (12) with Ψ at the new phase and the new weights).
+    psi1 = np.exp(params.basis_width * (np.cos(phase0 + DT * om - dmp.centres) - 1.0))
+    f1 = (w1 * psi1).sum(axis=1) / psi1.sum()
+    zdot = om * (ay * (by * (g - pd1) - z1) + f1)
     np.testing.assert_allclose(
         dmp.GetOutputPort("desired_acceleration").Eval(ctx), om * zdot, rtol=1e-9
     )
@@ -350,8 +340,6 @@ def test_core_functions():
     phase = 1.3
     psi = basis_functions(phase, centres, 20.0)
     np.testing.assert_allclose(psi, np.exp(20.0 * (np.cos(phase - centres) - 1)))
-    trig = np.array([math.cos(phase), math.sin(phase), 1.0])
-    np.testing.assert_allclose(np.exp(trig @ basis_coefficients(centres, 20.0)), psi, rtol=1e-12)
     w = np.arange(16.0).reshape(2, 8)
     np.testing.assert_allclose(forcing_term(w, psi), (w * psi).sum(axis=1) / psi.sum())
     # eq (18) at p = g, ṗ = 0: f_d = p̈/Ω².

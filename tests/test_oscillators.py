@@ -32,9 +32,8 @@ from pydrake.systems.primitives import (
 
 from pa_drake.learning.oscillators import (
     AdaptiveFrequencyOscillators,
+    axis_step,
     fourier_estimate,
-    gate_from_level,
-    oscillator_axis_step,
 )
 from pa_drake.params import OscillatorParams
 
@@ -237,7 +236,8 @@ def test_fourier_estimate_matches_the_series():
     beta = [0.0, 0.0, 0.07, -0.01]
     phi = 1.234
     series = sum(alpha[c] * math.cos(c * phi) + beta[c] * math.sin(c * phi) for c in range(4))
-    assert fourier_estimate(phi, alpha, beta) == pytest.approx(series, rel=1e-14)
+    estimate = fourier_estimate(phi, np.array(alpha), np.array(beta))
+    assert estimate == pytest.approx(series, rel=1e-14)
 
 
 def test_more_harmonics_lock_on_a_two_harmonic_signal():
@@ -284,10 +284,27 @@ def test_second_run_reproduces_the_first():
         np.testing.assert_array_equal(a, b)
 
 
+def paper_oscillator_oracle(p_of_t, steps, kappa, gating, params):
+    """Eqs. (5)-(9) for one axis, M = 1, DC law of eq. (9) with c = 0, written from the paper
+    with forward Euler (an oracle independent of the package): (φ, ω, α₀, α₁) after ``steps``."""
+    phi, omega, a0, a1 = 0.0, params.initial_frequency, p_of_t(0.0), 0.0
+    gate = 1.0 - kappa
+    for k in range(steps):
+        p = p_of_t(k * DT)
+        e = p - (a0 + a1 * math.cos(phi))  # eqs. (7)-(8)
+        pull = params.coupling * e * math.sin(phi)
+        dphi = gate * (omega - pull) if gating == "literal" else omega - gate * pull  # eq. (5)
+        domega = -gate * pull  # eq. (6)
+        da0 = gate * params.offset_learning_rate * e  # eq. (9), c = 0
+        da1 = gate * params.learning_rate * math.cos(phi) * e  # eq. (9), c = 1
+        phi = (phi + DT * dphi) % (2 * math.pi)
+        omega = min(max(omega + DT * domega, params.min_frequency), params.max_frequency)
+        a0, a1 = a0 + DT * da0, a1 + DT * da1
+    return phi, omega, a0, a1
+
+
 @pytest.mark.parametrize("gating", ["literal", "coupling"])
-def test_system_matches_the_core_step_function(gating):
-    # The system's M = 1 path and the general per-axis core function implement the same step
-    # (the core function implements the DC law of eq (9), c = 0).
+def test_system_matches_an_oracle_of_the_paper_equations(gating):
     params = OscillatorParams(
         gating=gating, offset_estimator="dc_law", coupling_form="paper", frequency_average="none"
     )
@@ -295,31 +312,19 @@ def test_system_matches_the_core_step_function(gating):
     ctx = osc.CreateDefaultContext()
     osc.GetInputPort("automation_level").FixValue(ctx, [0.3])
     sim = Simulator(osc, ctx)
-    phi, omega, alpha, beta = 0.0, params.initial_frequency, [0.5, 0.0], [0.0, 0.0]
-    gate = gate_from_level(0.3)
-    for k in range(1500):
-        p = 0.5 + 0.05 * math.sin(2.4 * k * DT)
-        osc.GetInputPort("measured_position").FixValue(ctx, [p])
+
+    def p_of_t(t):
+        return 0.5 + 0.05 * math.sin(2.4 * t)
+
+    steps = 1500
+    for k in range(steps):
+        osc.GetInputPort("measured_position").FixValue(ctx, [p_of_t(k * DT)])
         sim.AdvanceTo((k + 0.5) * DT)
-        phi, omega, alpha, beta, _ = oscillator_axis_step(
-            phi,
-            omega,
-            alpha,
-            beta,
-            p,
-            gate,
-            DT,
-            params.coupling,
-            params.learning_rate,
-            gating == "literal",
-            params.min_frequency,
-            params.max_frequency,
-            params.offset_learning_rate,
-        )
+    phi, omega, a0, a1 = paper_oscillator_oracle(p_of_t, steps, 0.3, gating, params)
     a, b = osc.fourier_coefficients(ctx)
     np.testing.assert_allclose(osc.phases(ctx), [phi], rtol=1e-9)
     np.testing.assert_allclose(osc.GetOutputPort("frequencies").Eval(ctx), [omega], rtol=1e-9)
-    np.testing.assert_allclose(a[0], alpha, rtol=1e-9, atol=1e-12)
+    np.testing.assert_allclose(a[0], [a0, a1], rtol=1e-9, atol=1e-12)
     np.testing.assert_array_equal(b, 0.0)
     assert omega != params.initial_frequency
 
@@ -394,11 +399,11 @@ def test_normalized_phase_never_stalls(nu):
     for _ in range(2000):
         phi = rng.uniform(0.0, 2 * math.pi)
         p = rng.normal(scale=0.5)  # errors up to ~50 Â
-        nxt, *_ = oscillator_axis_step(
+        nxt, *_ = axis_step(
             phi,
             omega,
-            [0.0, 0.03],
-            [0.0, 0.0],
+            np.array([0.0, 0.03]),
+            np.zeros(2),
             p,
             1.0,
             DT,
@@ -407,7 +412,7 @@ def test_normalized_phase_never_stalls(nu):
             False,
             0.5,
             20.0,
-            None,
+            0.0,
             0.5 * omega,
             amp,
         )
@@ -457,13 +462,13 @@ def test_period_mean_removes_the_harmonic_ripple_from_the_common_frequency():
 def test_basic_divisor_finds_the_fundamental_of_whole_ratios():
     from pa_drake.learning.oscillators import basic_divisor
 
-    assert basic_divisor([2.4, 2.4], 3, 0.05, 0.5) == 1  # circle
-    assert basic_divisor([1.1, 2.2], 3, 0.05, 0.5) == 1  # figure 8: eq. (1)
-    assert basic_divisor([2.0, 3.0], 3, 0.05, 0.5) == 2  # 2:3 Lissajous: Ω = 1
-    assert basic_divisor([3.0, 4.0], 3, 0.05, 0.5) == 3  # 3:4
-    assert basic_divisor([2.0, 3.04], 3, 0.05, 0.5) == 2  # within the tolerance
-    assert basic_divisor([2.0, 2.4], 3, 0.05, 0.5) == 1  # 6:5: no whole ratio for k ≤ 3
-    assert basic_divisor([0.8, 1.2], 3, 0.05, 0.5) == 1  # Ω = 0.4 would be below ω_min
+    assert basic_divisor(np.array([2.4, 2.4]), 3, 0.05, 0.5) == 1  # circle
+    assert basic_divisor(np.array([1.1, 2.2]), 3, 0.05, 0.5) == 1  # figure 8: eq. (1)
+    assert basic_divisor(np.array([2.0, 3.0]), 3, 0.05, 0.5) == 2  # 2:3 Lissajous: Ω = 1
+    assert basic_divisor(np.array([3.0, 4.0]), 3, 0.05, 0.5) == 3  # 3:4
+    assert basic_divisor(np.array([2.0, 3.04]), 3, 0.05, 0.5) == 2  # within the tolerance
+    assert basic_divisor(np.array([2.0, 2.4]), 3, 0.05, 0.5) == 1  # 6:5: no whole ratio for k ≤ 3
+    assert basic_divisor(np.array([0.8, 1.2]), 3, 0.05, 0.5) == 1  # Ω = 0.4 would be below ω_min
 
 
 @pytest.mark.parametrize("basic", ["min", "harmonic"])
@@ -538,3 +543,12 @@ def test_a_window_held_at_the_locked_frequency_recovers_from_the_approach():
     free = _after_an_approach(PAPER)
     assert held is not None and held < 25.0
     assert free is None or free > 35.0
+
+
+def test_gate_is_one_minus_the_clipped_level_and_closed_on_nan():
+    from pa_drake.learning.oscillators import gate_from_level
+
+    assert [gate_from_level(k) for k in (-0.5, 0.0, 0.3, 1.0, 1.7)] == pytest.approx(
+        [1.0, 1.0, 0.7, 0.0, 0.0]
+    )
+    assert gate_from_level(math.nan) == 0.0

@@ -77,16 +77,27 @@ import numpy as np
 import numpy.typing as npt
 from pydrake.systems.framework import Context, LeafSystem
 
+from pa_drake.jit import kernel
+from pa_drake.learning.oscillators import gate_from_level
 from pa_drake.params import DmpParams, check_count, check_time_step, check_vector
 
 TWO_PI = 2.0 * math.pi
 
-_mul, _add, _sub, _div, _exp, _dot = (np.multiply, np.add, np.subtract, np.divide, np.exp, np.dot)
-_reduce = np.add.reduce
+#: The constants vector of :func:`dmp_step`, in order.
+CONSTANT_FIELDS = (
+    "time_step",  # s
+    "alpha_y",  # a_y
+    "beta_y",  # β_y
+    "amplitude",  # r
+    "forgetting",  # λ per step (forgetting_basis = "sample")
+    "per_phase",  # 1: forgetting_basis = "phase"
+    "forgetting_rate",  # dt ln(λ_Φ) / 2π: λ_dt = exp(Ω · forgetting_rate)
+)
+_DT, _AY, _BY, _R, _LAMBDA, _PER_PHASE, _LAMBDA_RATE = range(len(CONSTANT_FIELDS))
 
 
 # ------------------------------------------------------------------------------------------
-# Numerical core (numpy arrays; usable without Drake)
+# Kernels (numba, pa_drake.jit): one per equation; the system calls dmp_step per tick
 # ------------------------------------------------------------------------------------------
 
 
@@ -95,27 +106,24 @@ def basis_centres(num_basis: int) -> np.ndarray:
     return TWO_PI * np.arange(num_basis) / num_basis
 
 
+@kernel
 def basis_functions(phase: float, centres: np.ndarray, width: float) -> np.ndarray:
     """Ψ_j(Φ) = exp(h (cos(Φ − c_j) − 1)) of eq. (14)."""
     return np.exp(width * (np.cos(phase - centres) - 1.0))
 
 
-def basis_coefficients(centres: np.ndarray, width: float) -> np.ndarray:
-    """(3, N) matrix C with [cos Φ, sin Φ, 1] · C = h (cos(Φ − c_j) − 1) for all j.
-
-    Lets the exponent of eq. (14) be formed by one small matrix product instead of a cosine per
-    kernel (used by :class:`PeriodicDmp`; identical to :func:`basis_functions` up to rounding).
-    """
-    return np.vstack(
-        [width * np.cos(centres), width * np.sin(centres), np.full(centres.shape, -width)]
-    )
-
-
+@kernel
 def forcing_term(weights: np.ndarray, psi: np.ndarray) -> np.ndarray:
     """Σ_j w_j Ψ_j / Σ_j Ψ_j of eq. (12), for weights of shape (m, N) → (m,)."""
-    return weights.dot(psi) / psi.sum()
+    m, n = weights.shape
+    out = np.zeros(m)
+    for i in range(m):
+        for j in range(n):
+            out[i] += weights[i, j] * psi[j]
+    return out / psi.sum()
 
 
+@kernel
 def shape_target(
     p: np.ndarray | float,
     pdot: np.ndarray | float,
@@ -129,6 +137,7 @@ def shape_target(
     return pddot / (frequency * frequency) - alpha_y * (beta_y * (anchor - p) - pdot / frequency)
 
 
+@kernel
 def rls_update(
     weights: np.ndarray,
     covariance: np.ndarray,
@@ -141,17 +150,23 @@ def rls_update(
 
     ``weights`` (m, N), ``covariance`` (N,) with one scalar P_j per kernel, ``psi`` (N,) the basis
     at the phase of the sample, ``f_d`` (m,) the target of eq. (18), ``gate`` = 1 − κ
-    (eq. (17)), and ``forgetting`` the per-step λ.
+    (eq. (17)), and ``forgetting`` the per-step λ.  P_j always evolves (eq. (16)); the weights
+    only with ``gate`` > 0.
     """
-    covariance /= forgetting + psi * covariance  # eq. (16)
+    m, n = weights.shape
+    for j in range(n):
+        covariance[j] /= forgetting + psi[j] * covariance[j]  # eq. (16)
     if gate > 0.0:
-        gain = gate * psi * covariance  # (1 − κ) Ψ_j P_j
-        weights += gain * (np.reshape(f_d, (-1, 1)) - weights)  # eqs. (15), (17)
+        for j in range(n):
+            gain = psi[j] * covariance[j] * gate  # (1 − κ) Ψ_j P_j
+            for i in range(m):
+                weights[i, j] += (f_d[i] - weights[i, j]) * gain  # eqs. (15), (17)
 
 
+@kernel
 def transformation_step(
-    p_d: np.ndarray,
-    z: np.ndarray,
+    p_d: np.ndarray | float,
+    z: np.ndarray | float,
     anchor: np.ndarray | float,
     forcing: np.ndarray | float,
     frequency: float,
@@ -159,20 +174,61 @@ def transformation_step(
     alpha_y: float,
     beta_y: float,
     amplitude: float = 1.0,
-) -> tuple[np.ndarray, np.ndarray]:
-    """Semi-implicit Euler step of eqs. (12)–(13); returns new (p_d, z) arrays."""
+) -> tuple[np.ndarray | float, np.ndarray | float]:
+    """Semi-implicit Euler step of eqs. (12)–(13) (arrays or floats); returns new (p_d, z)."""
     zdot = frequency * (alpha_y * (beta_y * (anchor - p_d) - z) + amplitude * forcing)
     z_next = z + dt * zdot
     return p_d + dt * frequency * z_next, z_next
 
 
-def _gate_from_level(kappa: float) -> float:
-    """1 − κ with κ clipped to [0, 1]; a non-finite κ gives 0 (learning off)."""
-    if kappa <= 0.0:
-        return 1.0
-    if kappa < 1.0:
-        return 1.0 - kappa
-    return 0.0  # κ ≥ 1 or NaN
+@kernel
+def dmp_step(
+    freq: float,
+    g: np.ndarray,
+    gate: float,
+    p: np.ndarray,
+    v: np.ndarray,
+    a: np.ndarray,
+    pos: np.ndarray,
+    vel: np.ndarray,
+    acc: np.ndarray,
+    phase: np.ndarray,
+    weights: np.ndarray,
+    internal: np.ndarray,
+    centres: np.ndarray,
+    width: float,
+    const: np.ndarray,
+) -> None:
+    """One tick of the m DMPs (eqs. (11)–(18)), the state groups updated in place: ``pos``,
+    ``vel``, ``acc`` (p_d, ṗ_d, p̈_d), ``phase`` (Φ, 1), ``weights`` (m N, axis-major),
+    ``internal`` = [z (m), forcing term at Φ (m), P (N), Ψ(Φ) (N)]; ``const`` is
+    :data:`CONSTANT_FIELDS`.  The transformation system steps with Ψ(Φ_k) and w_k, the RLS pairs
+    the sample f_d(t_k) (from ``p``, ``v``, ``a``, read only with ``gate`` > 0) with Ψ(Φ_k); Ψ and
+    the forcing term are then evaluated at Φ_{k+1} for the outputs and the next tick.  A
+    non-finite or non-positive Ω, or a non-finite g, holds the state and zeroes ṗ_d, p̈_d."""
+    m = pos.shape[0]
+    n = centres.shape[0]
+    if not (freq > 0.0 and math.isfinite(freq) and np.isfinite(g).all()):
+        vel[:] = 0.0
+        acc[:] = 0.0
+        return
+    dt, ay, by, r = const[_DT], const[_AY], const[_BY], const[_R]
+    z = internal[:m]
+    forcing = internal[m : 2 * m]
+    cov = internal[2 * m : 2 * m + n]
+    psi = internal[2 * m + n :]
+    pd_next, z_next = transformation_step(pos, z, g, forcing, freq, dt, ay, by, r)
+    phase[0] = (phase[0] + dt * freq) % TWO_PI  # eq. (11)
+    lam = math.exp(freq * const[_LAMBDA_RATE]) if const[_PER_PHASE] != 0.0 else const[_LAMBDA]
+    w = weights.reshape(m, n)
+    f_d = np.asarray(shape_target(p, v, a, g, freq, ay, by)) if gate > 0.0 else np.zeros(m)
+    rls_update(w, cov, psi, f_d, gate if np.isfinite(f_d).all() else 0.0, lam)
+    psi[:] = basis_functions(phase[0], centres, width)
+    forcing[:] = forcing_term(w, psi)
+    z[:] = z_next
+    pos[:] = pd_next
+    vel[:] = freq * z_next
+    acc[:] = freq * freq * (ay * (by * (g - pd_next) - z_next) + r * forcing)  # Ω ż, eq. (12)
 
 
 # ------------------------------------------------------------------------------------------
@@ -188,10 +244,6 @@ class PeriodicDmp(LeafSystem):
     Discrete state groups (``state_group(name)`` gives the index): ``desired_position`` (m),
     ``desired_velocity`` (m), ``desired_acceleration`` (m), ``phase`` (1), ``weights`` (m·N) and
     ``internal`` = [z (m), forcing term at Φ (m), P (N), Ψ(Φ) (N)].
-
-    The system keeps a few numpy scratch buffers (overwritten before every use inside one update,
-    so they never carry state between ticks or contexts); two contexts of one instance must
-    therefore not be updated concurrently from different threads.
     """
 
     def __init__(
@@ -220,7 +272,6 @@ class PeriodicDmp(LeafSystem):
         self._lam_rate = self._dt * math.log(float(params.forgetting_per_period)) / TWO_PI
         self._centres = basis_centres(N)
         self._width = float(params.basis_width)
-        self._coef = basis_coefficients(self._centres, self._width)
         p0 = (
             np.zeros(m)
             if initial_position is None
@@ -261,46 +312,17 @@ class PeriodicDmp(LeafSystem):
         self._g_w = self._groups["weights"]
         self._g_int = self._groups["internal"]
 
-        # Scratch buffers: overwritten before every use within one update, never carry state.
-        self._consts = (m, N, self._dt, self._ay, self._by, self._r)
-        self._lam0 = np.array(self._lam)
-        self._gate0 = np.array(1.0)
-        self._trig = np.ones(3)
-        self._tmp = np.empty(N)
-        self._gain = np.empty(N)
-        self._fd = np.empty((m, 1))
-        self._fd_flat = self._fd.reshape(-1)
-        self._diff = np.empty((m, N))
-        # Everything the update needs, unpacked in one go.
-        self._hot = (
-            m,
-            N,
-            self._dt,
-            self._ay,
-            self._by,
-            self._r,
-            self._lam0,
-            self._tmp,
-            self._gain,
-            self._fd,
-            self._fd_flat,
-            self._diff,
-            self._trig,
-            self._coef,
-            self._u_freq,
-            self._u_anchor,
-            self._u_kappa,
-            self._u_p,
-            self._u_v,
-            self._u_a,
-            self._g_pos,
-            self._g_vel,
-            self._g_acc,
-            self._g_phase,
-            self._g_w,
-            self._g_int,
-            range(m),
-        )
+        constants = {
+            "time_step": self._dt,
+            "alpha_y": self._ay,
+            "beta_y": self._by,
+            "amplitude": self._r,
+            "forgetting": self._lam,
+            "per_phase": self._per_phase,
+            "forgetting_rate": self._lam_rate,
+        }
+        self._const = np.array([float(constants[name]) for name in CONSTANT_FIELDS])
+        self._no_sample = np.zeros(m)  # p, ṗ, p̈ when the gate is closed (not read)
         self.DeclarePeriodicDiscreteUpdateEvent(self._dt, 0.0, self._update)
 
     # -- inspection -------------------------------------------------------------------------
@@ -326,6 +348,11 @@ class PeriodicDmp(LeafSystem):
         if self._per_phase:
             return math.exp(frequency * self._lam_rate)
         return self._lam
+
+    @property
+    def kernel_constants(self) -> np.ndarray:
+        """The constants vector :func:`dmp_step` takes (:data:`CONSTANT_FIELDS`; a copy)."""
+        return self._const.copy()
 
     @property
     def centres(self) -> np.ndarray:
@@ -361,115 +388,31 @@ class PeriodicDmp(LeafSystem):
 
     # -- update -----------------------------------------------------------------------------
     def _update(self, context, discrete_state):
-        # The DiscreteValues handed to the handler start as a copy of the current state, so a
-        # group that is not written keeps its value.  Hot path: m-vectors as Python floats read
-        # and written entry by entry (exporting a numpy view of a small vector costs more),
-        # N-vectors with preallocated numpy calls (positional ``out``; scalars as 0-d arrays).
-        (
-            m,
-            N,
-            dt,
-            ay,
-            by,
-            r,
-            lam0,
-            tmp,
-            gain,
-            fd_col,
-            fd,
-            diff,
-            trig,
-            coef,
-            u_freq,
-            u_anchor,
-            u_kappa,
-            u_p,
-            u_v,
-            u_a,
-            g_pos,
-            g_vel,
-            g_acc,
-            g_phase,
-            g_w,
-            g_int,
-            axes,
-        ) = self._hot
-        freq = u_freq.EvalBasicVector(context).GetAtIndex(0)
-        gv = u_anchor.EvalBasicVector(context)
-        g = [gv.GetAtIndex(i) for i in axes]
-        if not (freq > 0.0 and math.isfinite(freq) and math.isfinite(sum(g))):
-            discrete_state.get_mutable_vector(g_vel).SetZero()
-            discrete_state.get_mutable_vector(g_acc).SetZero()
-            return
-        kappa = u_kappa.EvalBasicVector(context).GetAtIndex(0)
-        gate = 1.0 if kappa <= 0.0 else (1.0 - kappa if kappa < 1.0 else 0.0)  # NaN → 0
-
-        internal = discrete_state.get_mutable_value(g_int)
-        zf = internal[: 2 * m].tolist()
-        cov = internal[2 * m : 2 * m + N]
-        psi = internal[2 * m + N :]
-        pos = discrete_state.get_mutable_vector(g_pos)
-        phase_vec = discrete_state.get_mutable_vector(g_phase)
-
-        # Transformation system, eqs. (12)–(13): semi-implicit Euler with Ψ(Φ_k) and w_k.
-        wdt = dt * freq
-        pd = [0.0] * m
-        for i in axes:
-            zi = zf[i]
-            pdi = pos.GetAtIndex(i)
-            zi += wdt * (ay * (by * (g[i] - pdi) - zi) + r * zf[m + i])
-            pd[i] = pdi + wdt * zi
-            zf[i] = zi
-        # Canonical system, eq. (11).
-        phase = (phase_vec.GetAtIndex(0) + wdt) % TWO_PI
-
-        # RLS, eqs. (15)–(17): the sample at t_k paired with Ψ(Φ_k).
-        if self._per_phase:
-            lam0[()] = math.exp(freq * self._lam_rate)
-        _mul(psi, cov, tmp)
-        _add(tmp, lam0, tmp)
-        _div(cov, tmp, cov)  # eq. (16)
-        weights = discrete_state.get_mutable_value(g_w).reshape(m, N)
+        # The DiscreteValues handed to the handler start as a copy of the current state; the
+        # kernel rewrites the groups in place.  The measured inputs are evaluated only while
+        # the gate is open (at κ = 1 nothing upstream of them is computed for the DMP).
+        ds = discrete_state
+        gate = gate_from_level(self._u_kappa.EvalBasicVector(context).GetAtIndex(0))
         if gate > 0.0:
-            pv = u_p.EvalBasicVector(context)
-            vv = u_v.EvalBasicVector(context)
-            av = u_a.EvalBasicVector(context)
-            inv_f = 1.0 / freq
-            inv_f2 = inv_f * inv_f
-            total = 0.0
-            for i in axes:
-                fdi = av.GetAtIndex(i) * inv_f2 - ay * (
-                    by * (g[i] - pv.GetAtIndex(i)) - vv.GetAtIndex(i) * inv_f
-                )  # eq. (18)
-                fd[i] = fdi
-                total += fdi
-            if math.isfinite(total):
-                _mul(psi, cov, gain)
-                if gate < 1.0:
-                    gate0 = self._gate0
-                    gate0[()] = gate
-                    _mul(gain, gate0, gain)  # (1 − κ) Ψ_j P_j
-                _sub(fd_col, weights, diff)
-                _mul(diff, gain, diff)
-                _add(weights, diff, weights)  # eqs. (15), (17)
-
-        # Basis (eq. (14)) and forcing term at the new phase, for the outputs and the next step.
-        trig[0] = math.cos(phase)
-        trig[1] = math.sin(phase)
-        _dot(trig, coef, psi)
-        _exp(psi, psi)
-        inv_sum = 1.0 / _reduce(psi)
-        wpsi = weights.dot(psi).tolist()
-        vel = discrete_state.get_mutable_vector(g_vel)
-        acc = discrete_state.get_mutable_vector(g_acc)
-        ww = freq * freq
-        for i in axes:
-            fi = wpsi[i] * inv_sum
-            zi = zf[i]
-            pdi = pd[i]
-            pos.SetAtIndex(i, pdi)
-            vel.SetAtIndex(i, freq * zi)
-            acc.SetAtIndex(i, ww * (ay * (by * (g[i] - pdi) - zi) + r * fi))  # Ω ż, eq. (12)
-            zf[m + i] = fi
-        internal[: 2 * m] = zf
-        phase_vec.SetAtIndex(0, phase)
+            p = self._u_p.EvalBasicVector(context).value()
+            v = self._u_v.EvalBasicVector(context).value()
+            a = self._u_a.EvalBasicVector(context).value()
+        else:
+            p = v = a = self._no_sample
+        dmp_step(
+            self._u_freq.EvalBasicVector(context).GetAtIndex(0),
+            self._u_anchor.EvalBasicVector(context).value(),
+            gate,
+            p,
+            v,
+            a,
+            ds.get_mutable_value(self._g_pos),
+            ds.get_mutable_value(self._g_vel),
+            ds.get_mutable_value(self._g_acc),
+            ds.get_mutable_value(self._g_phase),
+            ds.get_mutable_value(self._g_w),
+            ds.get_mutable_value(self._g_int),
+            self._centres,
+            self._width,
+            self._const,
+        )

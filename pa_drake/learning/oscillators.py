@@ -112,28 +112,129 @@ output ``lock_quality``      1     q ∈ [0, 1]: 1 once every oscillator has loc
 from __future__ import annotations
 
 import math
-from collections.abc import Sequence
 
 import numpy as np
 import numpy.typing as npt
-from pydrake.common.containers import namedview
 from pydrake.systems.framework import Context, LeafSystem
 
+from pa_drake.jit import kernel
 from pa_drake.params import OscillatorParams, check_count, check_time_step, check_vector
 
 TWO_PI = 2.0 * math.pi
 MIDRANGE_BLOCK = 0.02  # s, block length of the midrange buffer (max/min kept per block)
 _BIG = 1e300  # "no sample yet" marker of a block's running max/min
-#: The ``basic_divisor`` state: k of Ω = min ω_i / k, the candidate k and how long it has held [s].
-_Divisor = namedview("BasicDivisor", ["divisor", "pending", "held"])
+
+#: Rows (m entries each) of the ``midrange_filter`` group, then its two counters.
+FILTER_ROWS = (
+    "centre",  # c_i, the last centre of the window [m]
+    "running_max",  # max of p_i over the current block [m]
+    "running_min",  # min of p_i over the current block [m]
+    "stage",  # first of the two filter stages α_{i,0} follows [m]
+    "running_sum",  # Σ p_i over the current block [m]
+    "running_count",  # finite samples of p_i in the current block
+    "amplitude",  # Â_i [m]
+    "running_omega",  # Σ ω_i over the current block [rad/s]
+    "mean_omega",  # ω̄_i, the mean of ω_i over its last period [rad/s]
+)
+FILTER_COUNTERS = ("tick", "block_index")  # ticks into the current block; the block written next
+#: Rows (``_nblocks`` entries each, per axis) of the ``midrange_blocks`` ring buffer.
+BLOCK_ROWS = ("max", "min", "sum", "count", "omega_sum")
+#: Rows (m entries each) of the ``lock`` group.
+LOCK_ROWS = (
+    "mismatch",  # one-period mean of the pull over ω_i, μ_i
+    "residual_sq",  # one-period mean of e_i² [m²]
+    "locked_frequency",  # ω_i at the last tick its q_i was ≥ 0.5 [rad/s]
+    "phase_held",  # phase the means have run for, up to 2π [rad]
+)
+#: The ``basic_divisor`` group: k of Ω = min ω_i / k, the candidate k and how long it held [s].
+DIVISOR_FIELDS = ("divisor", "pending", "held")
+#: The constants vector of :func:`oscillators_step`, in order.
+CONSTANT_FIELDS = (
+    "time_step",  # s
+    "coupling",  # a, 1/(m·s)
+    "learning_rate",  # η, 1/s
+    "offset_learning_rate",  # η₀ of the DC law, 1/s (0 with a buffered centre)
+    "literal",  # 1: eq. (5) as printed, 0: coupling gating
+    "min_frequency",  # rad/s
+    "max_frequency",  # rad/s
+    "normalized",  # 1: coupling_form = "normalized"
+    "normalized_coupling",  # ν
+    "normalized_learning_rate",  # η_n
+    "normalized_frequency_gain",  # ν_ω
+    "amplitude_floor",  # Â_min, m
+    "midrange_window",  # k_c, periods
+    "midrange_time_constant",  # τ_c, s
+    "block_steps",  # ticks per block of the buffer
+    "centre_mode",  # 0: midrange, 1: mean, 2: DC law
+    "buffered",  # 1: the buffer runs
+    "averaged",  # 1: Ω from ω̄ (frequency_average = "period")
+    "harmonic",  # 1: basic_frequency = "harmonic"
+    "max_divisor",  # k_max
+    "harmonic_tolerance",  # relative
+    "lock_residual",  # ρ₀
+    "lock_mismatch",  # μ₀
+    "locked_window",  # 1: centre_window = "locked"
+)
+(
+    _DT,
+    _A,
+    _ETA,
+    _ETA0,
+    _LITERAL,
+    _WMIN,
+    _WMAX,
+    _NORMALIZED,
+    _NU,
+    _ETA_N,
+    _NU_W,
+    _AMP_MIN,
+    _K_C,
+    _TAU_C,
+    _BLOCK_STEPS,
+    _CENTRE_MODE,
+    _BUFFERED,
+    _AVERAGED,
+    _HARMONIC,
+    _MAX_DIVISOR,
+    _TOLERANCE,
+    _RHO0,
+    _MU0,
+    _LOCKED_WINDOW,
+) = range(len(CONSTANT_FIELDS))
+_MIDRANGE, _MEAN, _DC_LAW = 0, 1, 2
+(
+    _F_CENTRE,
+    _F_MAX,
+    _F_MIN,
+    _F_STAGE,
+    _F_SUM,
+    _F_COUNT,
+    _F_AMP,
+    _F_OMEGA,
+    _F_MEAN_OMEGA,
+) = range(len(FILTER_ROWS))
+_B_MAX, _B_MIN, _B_SUM, _B_COUNT, _B_OMEGA = range(len(BLOCK_ROWS))
+_L_MISMATCH, _L_RESIDUAL, _L_LOCKED, _L_HELD = range(len(LOCK_ROWS))
+_D_DIVISOR, _D_PENDING, _D_HELD = range(len(DIVISOR_FIELDS))
 
 
 # ------------------------------------------------------------------------------------------
-# Numerical core (plain Python floats: m ≤ 3 and M = 1 are far too small for numpy to pay off)
+# Kernels (numba, pa_drake.jit): one per equation; the system calls oscillators_step per tick
 # ------------------------------------------------------------------------------------------
 
 
-def fourier_estimate(phi: float, alpha: Sequence[float], beta: Sequence[float]) -> float:
+@kernel
+def gate_from_level(kappa: float) -> float:
+    """1 − κ with κ clipped to [0, 1]; a non-finite κ gives 0 (learning off)."""
+    if kappa <= 0.0:
+        return 1.0
+    if kappa < 1.0:
+        return 1.0 - kappa
+    return 0.0  # κ ≥ 1 or NaN
+
+
+@kernel
+def fourier_estimate(phi: float, alpha: np.ndarray, beta: np.ndarray) -> float:
     """p̂ of eq. (8) for one axis: Σ_{c=0..M} α_c cos(cφ) + β_c sin(cφ).
 
     ``alpha`` and ``beta`` have M + 1 entries (index c); ``beta[0]`` is ignored.
@@ -142,17 +243,18 @@ def fourier_estimate(phi: float, alpha: Sequence[float], beta: Sequence[float]) 
     s1 = math.sin(phi)
     est = alpha[0]
     ck, sk = c1, s1
-    for c in range(1, len(alpha)):
+    for c in range(1, alpha.shape[0]):
         est += alpha[c] * ck + beta[c] * sk
         ck, sk = ck * c1 - sk * s1, sk * c1 + ck * s1
     return est
 
 
-def oscillator_axis_step(
+@kernel
+def axis_step(
     phi: float,
     omega: float,
-    alpha: Sequence[float],
-    beta: Sequence[float],
+    alpha: np.ndarray,
+    beta: np.ndarray,
     p: float,
     gate: float,
     dt: float,
@@ -161,35 +263,25 @@ def oscillator_axis_step(
     literal: bool,
     min_frequency: float,
     max_frequency: float,
-    offset_learning_rate: float | None = None,
-    frequency_gain: float = 1.0,
-    error_limit: float = math.inf,
-) -> tuple[float, float, list[float], list[float], float]:
-    """One explicit-Euler step of eqs. (5)–(10) for one axis.
+    offset_learning_rate: float,
+    frequency_gain: float,
+    error_limit: float,
+) -> tuple[float, float, float, float]:
+    """One explicit-Euler step of eqs. (5)–(10) for one axis; ``alpha``, ``beta`` (α_{0..M},
+    β_{0..M}: β_0 unused, β_1 pinned to 0) are updated in place.
 
     ``gate`` is 1 − κ (already clipped to [0, 1]).  ``coupling`` is the gain k of the pull
     k e sin φ in eq. (5), and eq. (6) is ω̇ = −gate · frequency_gain · k e sin φ: the paper's form
     has k = a, frequency_gain = 1; the normalized form k = ν ω / Â, frequency_gain = (ν_ω / ν) ω,
     ``learning_rate`` η_n ω, and the error in the pull clipped to ±``error_limit`` = ±Â.
-    ``alpha``/``beta`` hold α_{0..M}, β_{0..M} (β_0 unused, β_1 pinned to 0).  Returns
-    ``(phi, omega, alpha, beta, error)`` after the step: φ wrapped to [0, 2π], ω clamped to
-    [min_frequency, max_frequency], new lists for α and β, and the error e = p − p̂ evaluated
-    before the step (eq. (7)).
+    α_0 learns by eq. (9) with c = 0 at ``offset_learning_rate`` (0: held).  Returns
+    ``(phi, omega, error, pull)``: φ after the step wrapped to [0, 2π], ω clamped to
+    [min_frequency, max_frequency], e = p − p̂ evaluated before the step (eq. (7); 0 if not
+    finite) and the pull k e sin φ it exerted.
     """
-    num_harmonics = len(alpha) - 1
     c1 = math.cos(phi)
     s1 = math.sin(phi)
-    # cos(cφ), sin(cφ) for c = 1..M by the angle-addition recurrence.
-    cos_c = [1.0] * (num_harmonics + 1)
-    sin_c = [0.0] * (num_harmonics + 1)
-    est = alpha[0]
-    ck, sk = c1, s1
-    for c in range(1, num_harmonics + 1):
-        cos_c[c] = ck
-        sin_c[c] = sk
-        est += alpha[c] * ck + beta[c] * sk
-        ck, sk = ck * c1 - sk * s1, sk * c1 + ck * s1
-    e = p - est
+    e = p - fourier_estimate(phi, alpha, beta)
     if not math.isfinite(e):
         e = 0.0
     e_c = e if -error_limit < e < error_limit else math.copysign(error_limit, e)
@@ -199,45 +291,254 @@ def oscillator_axis_step(
     else:
         phi_rate = omega - gate * pull  # coupling-only gating
     omega_next = omega - dt * gate * frequency_gain * pull  # eq. (6)
-    if omega_next < min_frequency:
-        omega_next = min_frequency
-    elif omega_next > max_frequency:
-        omega_next = max_frequency
+    omega_next = min(max(omega_next, min_frequency), max_frequency)
     phi_next = (phi + dt * phi_rate) % TWO_PI
     k = dt * gate * learning_rate * e
-    alpha_next = [alpha[c] + k * cos_c[c] for c in range(num_harmonics + 1)]  # eq. (9)
-    if offset_learning_rate is not None:  # eq. (9), c = 0
-        alpha_next[0] = alpha[0] + dt * gate * offset_learning_rate * e
-    beta_next = [0.0] * (num_harmonics + 1)
-    for c in range(2, num_harmonics + 1):
-        beta_next[c] = beta[c] + k * sin_c[c]  # eq. (10)
-    return phi_next, omega_next, alpha_next, beta_next, e
+    alpha[0] += dt * gate * offset_learning_rate * e  # eq. (9), c = 0
+    ck, sk = c1, s1
+    for c in range(1, alpha.shape[0]):
+        alpha[c] += k * ck  # eq. (9)
+        if c >= 2:
+            beta[c] += k * sk  # eq. (10)
+        ck, sk = ck * c1 - sk * s1, sk * c1 + ck * s1
+    return phi_next, omega_next, e, pull
 
 
+@kernel
 def basic_divisor(
-    freqs: Sequence[float], max_divisor: int, tolerance: float, min_frequency: float
+    freqs: np.ndarray, max_divisor: int, tolerance: float, min_frequency: float
 ) -> int:
     """The smallest k in 1..max_divisor for which every ω_i is a whole multiple n_i ≥ 1 of
     Ω_k = min ω_i / k within |ω_i − n_i Ω_k| ≤ tolerance · ω_i, with Ω_k ≥ min_frequency;
     1 (eq. (1)) if none is.  Ω = min ω_i / k is then the basic frequency: the lowest
     frequency whose period holds one period of every coordinate."""
-    w_min = min(freqs)
+    w_min = freqs.min()
     for k in range(1, max_divisor + 1):
         cand = w_min / k
         if cand < min_frequency:
             break
-        if all(abs(w - max(round(w / cand), 1) * cand) <= tolerance * w for w in freqs):
+        whole = True
+        for w in freqs:
+            if abs(w - max(round(w / cand), 1) * cand) > tolerance * w:
+                whole = False
+        if whole:
             return k
     return 1
 
 
-def gate_from_level(kappa: float) -> float:
-    """1 − κ with κ clipped to [0, 1]; a non-finite κ gives 0 (learning off)."""
-    if kappa <= 0.0:
-        return 1.0
-    if kappa < 1.0:
-        return 1.0 - kappa
-    return 0.0  # κ ≥ 1 or NaN
+@kernel
+def _window_extremes(row_max, row_min, j, n):
+    """Max of ``row_max`` and min of ``row_min`` over the n ring-buffer blocks before j."""
+    nb = row_max.shape[0]
+    hi, lo = -_BIG, _BIG
+    for k in range(n):
+        b = (j - 1 - k) % nb
+        hi = max(hi, row_max[b])
+        lo = min(lo, row_min[b])
+    return hi, lo
+
+
+@kernel
+def _triangular_mean(row_sum, row_count, j, n1, fallback):
+    """Σ t_k sum_k / Σ t_k count_k over the 2 n1 − 1 blocks before j, t_k = min(k + 1,
+    2 n1 − 1 − k): a moving mean of n1 blocks applied twice (``fallback`` if no sample)."""
+    nb = row_sum.shape[0]
+    total = count = 0.0
+    for k in range(2 * n1 - 1):
+        b = (j - 1 - k) % nb
+        t = min(k + 1, 2 * n1 - 1 - k)
+        total += t * row_sum[b]
+        count += t * row_count[b]
+    return total / count if count > 0.0 else fallback
+
+
+@kernel
+def centre_buffer_step(filt, blocks, p, w, rate_c, w_win, const):
+    """Advance the centre buffer by one tick (``w``: ω_i before this tick's update) and the two
+    filter stages (``rate_c`` per stage), in place.  ``filt`` is the ``midrange_filter`` group
+    (:data:`FILTER_ROWS` × m, then :data:`FILTER_COUNTERS`), ``blocks`` the ring buffer (per axis
+    :data:`BLOCK_ROWS` × blocks).  At the end of each block, per axis: ω̄_i (the mean of ω_i over
+    its last period), c_i (the midrange over the last k_c periods, or the triangular mean over the
+    last two periods 2π/ω_i) and Â_i = max((max − min)/2 over the last k_c periods, Â_min),
+    with the windows at ω_i = ``w_win``."""
+    m = p.shape[0]
+    f = filt[: len(FILTER_ROWS) * m].reshape(len(FILTER_ROWS), m)
+    nb = blocks.shape[0] // (len(BLOCK_ROWS) * m)
+    buf = blocks.reshape(m, len(BLOCK_ROWS), nb)
+    tick = len(FILTER_ROWS) * m
+    for i in range(m):
+        f[_F_OMEGA, i] += w[i]
+        if math.isfinite(p[i]):
+            f[_F_MAX, i] = max(f[_F_MAX, i], p[i])
+            f[_F_MIN, i] = min(f[_F_MIN, i], p[i])
+            f[_F_SUM, i] += p[i]
+            f[_F_COUNT, i] += 1.0
+    filt[tick] += 1.0
+    if filt[tick] >= const[_BLOCK_STEPS]:
+        j = int(filt[tick + 1])
+        for i in range(m):
+            for row, src, empty in (
+                (_B_MAX, _F_MAX, -_BIG),
+                (_B_MIN, _F_MIN, _BIG),
+                (_B_SUM, _F_SUM, 0.0),
+                (_B_COUNT, _F_COUNT, 0.0),
+                (_B_OMEGA, _F_OMEGA, 0.0),
+            ):
+                buf[i, row, j] = f[src, i]
+                f[src, i] = empty
+        j = (j + 1) % nb
+        filt[tick] = 0.0
+        filt[tick + 1] = j
+        block = const[_BLOCK_STEPS] * const[_DT]
+        for i in range(m):
+            periods = TWO_PI / w_win[i] / block
+            n1 = min(max(round(periods), 1), (nb - 1) // 2)
+            total = 0.0
+            for k in range(n1):
+                total += buf[i, _B_OMEGA, (j - 1 - k) % nb]
+            f[_F_MEAN_OMEGA, i] = total / (n1 * const[_BLOCK_STEPS])
+            n = min(max(math.ceil(const[_K_C] * periods), 1), nb)
+            hi, lo = _window_extremes(buf[i, _B_MAX], buf[i, _B_MIN], j, n)
+            if not (hi > -_BIG and lo < _BIG):
+                continue
+            if const[_CENTRE_MODE] == _MEAN:
+                c = _triangular_mean(buf[i, _B_SUM], buf[i, _B_COUNT], j, n1, f[_F_CENTRE, i])
+            else:
+                c = 0.5 * (hi + lo)
+            if math.isfinite(c):
+                f[_F_CENTRE, i] = c
+            f[_F_AMP, i] = max(0.5 * (hi - lo), const[_AMP_MIN])
+    # Two equal first-order stages (τ_c / 2 each): the anchor's velocity stays continuous.
+    for i in range(m):
+        f[_F_STAGE, i] += rate_c * (f[_F_CENTRE, i] - f[_F_STAGE, i])
+
+
+@kernel
+def lock_step(lock, w, pulls, errs, amp, dt, rho0, mu0):
+    """Lock quality q (the ``lock_quality`` output), ``lock`` (:data:`LOCK_ROWS` × m) updated in
+    place.  Per axis, a one-period mean (first order, time constant 2π/ω_i) of the coupling's
+    pull relative to ω_i, μ_i = ⟨k e sin φ⟩/ω_i (how far ω_i is from the rate the phase runs
+    at), and of e_i², whose root over Â_i is the fit's relative residual ρ_i;
+    q = min_i clip(2 − max(ρ_i/ρ₀, |μ_i|/μ₀), 0, 1): 1 once every oscillator has locked and its
+    ω_i matches, 0 while one has not, and 0 until the means hold one period.  ``amp`` empty:
+    no Â (the DC-law centre), ρ_i = 0."""
+    m = w.shape[0]
+    v = lock.reshape(len(LOCK_ROWS), m)
+    q = 1.0
+    for i in range(m):
+        wi = w[i]
+        r = dt * wi / TWO_PI
+        v[_L_MISMATCH, i] += r * (pulls[i] / wi - v[_L_MISMATCH, i])
+        v[_L_RESIDUAL, i] += r * (errs[i] * errs[i] - v[_L_RESIDUAL, i])
+        rho = math.sqrt(v[_L_RESIDUAL, i]) / amp[i] if amp.shape[0] > 0 else 0.0
+        qi = 2.0 - max(rho / rho0, abs(v[_L_MISMATCH, i]) / mu0)
+        if v[_L_HELD, i] < TWO_PI:  # the means hold less than one period yet
+            v[_L_HELD, i] += dt * wi
+            qi = 0.0
+        if not qi >= 0.0:  # also a NaN
+            qi = 0.0
+        if qi >= 0.5:
+            v[_L_LOCKED, i] = wi  # the centre window's frequency (centre_window = "locked")
+        q = min(q, qi)
+    return min(q, 1.0)
+
+
+@kernel
+def divisor_step(div, freqs, dt, max_divisor, tolerance, min_frequency):
+    """The divisor k of Ω = min ω_i / k (``basic_frequency = "harmonic"``), ``div``
+    (:data:`DIVISOR_FIELDS`) updated in place: the :func:`basic_divisor` of ``freqs`` becomes k
+    once it has been the same for one period 2π k / min ω_i of the basic frequency it gives (a
+    ratio swept through 3/2 while the oscillators converge does not switch it)."""
+    k = basic_divisor(freqs, max_divisor, tolerance, min_frequency)
+    if k == div[_D_DIVISOR]:
+        div[_D_HELD] = 0.0
+    elif k == div[_D_PENDING]:
+        div[_D_HELD] += dt
+        if div[_D_HELD] >= TWO_PI * k / freqs.min():
+            div[_D_DIVISOR] = k
+            div[_D_HELD] = 0.0
+    else:
+        div[_D_PENDING] = k
+        div[_D_HELD] = 0.0
+    return div[_D_DIVISOR]
+
+
+@kernel
+def oscillators_step(p, kappa, internal, w, offset, est, filt, blocks, lock, div, const):
+    """One tick of the m oscillators (eqs. (1), (5)–(10)), every state group updated in place:
+    ``internal`` = [φ (m), α_{·,1..M} (m M), β_{·,1..M} (m M)], ``w`` = ω, ``offset`` = α_{·,0},
+    ``est`` = p̂ at the new state, ``filt``/``blocks`` the centre buffer, ``lock``, ``div``;
+    ``const`` is :data:`CONSTANT_FIELDS`.  Returns (Ω, q)."""
+    m = w.shape[0]
+    M = (internal.shape[0] // m - 1) // 2
+    dt = const[_DT]
+    gate = gate_from_level(kappa)
+    buffered = const[_BUFFERED] != 0.0
+    normalized = const[_NORMALIZED] != 0.0
+    dc_law = const[_CENTRE_MODE] == _DC_LAW
+    amp = np.empty(0)
+    rate_c = 0.0
+    if buffered:
+        rate_c = min(1.0, 2.0 * dt * gate / const[_TAU_C])
+        lk = lock.reshape(len(LOCK_ROWS), m)
+        w_win = lk[_L_LOCKED].copy() if const[_LOCKED_WINDOW] != 0.0 else w.copy()
+        centre_buffer_step(filt, blocks, p, w, rate_c, w_win, const)
+        amp = filt[_F_AMP * m : (_F_AMP + 1) * m].copy()
+    eta0 = const[_ETA0] if dc_law else 0.0
+    pulls = np.zeros(m)
+    errs = np.zeros(m)
+    alpha = np.empty(M + 1)
+    beta = np.zeros(M + 1)
+    common = const[_WMAX]
+    for i in range(m):
+        # Gains: the pull k e sin φ of eq. (5), ω̇ = −gate g k e sin φ (eq. (6)), η of (9)–(10).
+        if normalized:
+            k_phi = const[_NU] * w[i] / amp[i]
+            g_om = const[_NU_W] / const[_NU] * w[i]
+            eta = const[_ETA_N] * w[i]
+            e_lim = amp[i]
+        else:
+            k_phi, g_om, eta, e_lim = const[_A], 1.0, const[_ETA], math.inf
+        alpha[0] = offset[i]
+        alpha[1:] = internal[m + i * M : m + (i + 1) * M]
+        beta[1:] = internal[m + m * M + i * M : m + m * M + (i + 1) * M]
+        beta[1] = 0.0
+        phi, omega, errs[i], pulls[i] = axis_step(
+            internal[i],
+            w[i],
+            alpha,
+            beta,
+            p[i],
+            gate,
+            dt,
+            k_phi,
+            eta,
+            const[_LITERAL] != 0.0,
+            const[_WMIN],
+            const[_WMAX],
+            eta0,
+            g_om,
+            e_lim,
+        )
+        if not dc_law:  # α_{i,0} follows the buffer's second stage
+            stage = filt[_F_STAGE * m + i]
+            alpha[0] = offset[i] + rate_c * (stage - offset[i])
+        internal[i] = phi
+        internal[m + i * M : m + (i + 1) * M] = alpha[1:]
+        internal[m + m * M + i * M : m + m * M + (i + 1) * M] = beta[1:]
+        offset[i] = alpha[0]
+        w[i] = omega
+        est[i] = fourier_estimate(phi, alpha, beta)
+        common = min(common, omega)
+    freqs = w.copy()
+    if const[_AVERAGED] != 0.0:
+        freqs = filt[_F_MEAN_OMEGA * m : (_F_MEAN_OMEGA + 1) * m].copy()
+        common = freqs.min()  # Ω = min ω̄_i
+    q = lock_step(lock, w, pulls, errs, amp, dt, const[_RHO0], const[_MU0])
+    if const[_HARMONIC] != 0.0:
+        k = divisor_step(div, freqs, dt, int(const[_MAX_DIVISOR]), const[_TOLERANCE], const[_WMIN])
+        common /= k
+    return common, q
 
 
 # ------------------------------------------------------------------------------------------
@@ -274,30 +575,44 @@ class AdaptiveFrequencyOscillators(LeafSystem):
         self._params = params
         self._m = m
         self._M = int(params.num_harmonics)
-        self._a = float(params.coupling)
-        self._eta = float(params.learning_rate)
-        self._eta0 = float(params.offset_learning_rate)
-        self._literal = params.gating == "literal"
-        self._wmin = float(params.min_frequency)
-        self._wmax = float(params.max_frequency)
-        self._centre_mode = params.offset_estimator  # "mean", "midrange" or "dc_law"
-        self._midrange = self._centre_mode != "dc_law"  # centre from the buffer
-        self._normalized = params.coupling_form == "normalized"
-        self._averaged = params.frequency_average == "period"
-        self._harmonic = params.basic_frequency == "harmonic"
-        self._buffered = self._midrange or self._normalized or self._averaged  # buffer runs
-        self._nu = float(params.normalized_coupling)
-        self._eta_n = float(params.normalized_learning_rate)
-        self._nu_w = float(params.normalized_frequency_gain)
         self._amp_min = float(params.amplitude_floor)
-        self._k_c = float(params.midrange_window)
-        self._tau_c = float(params.midrange_time_constant)
         # Buffer: per axis, max, min, sum and count of p over blocks of ``_block_steps`` ticks
-        # (≈ MIDRANGE_BLOCK s), enough blocks for max(k_c, 1) periods at ω_min.
+        # (≈ MIDRANGE_BLOCK s), enough blocks for max(k_c, 2) periods at ω_min.
         self._block_steps = max(1, round(MIDRANGE_BLOCK / self._dt))
-        self._block = self._block_steps * self._dt
-        self._nblocks = math.ceil(max(self._k_c, 2.0) * TWO_PI / self._wmin / self._block) + 2
-        self._triangles = {}
+        block = self._block_steps * self._dt
+        k_c, w_min = float(params.midrange_window), float(params.min_frequency)
+        self._nblocks = math.ceil(max(k_c, 2.0) * TWO_PI / w_min / block) + 2
+        centre_mode = {"midrange": _MIDRANGE, "mean": _MEAN, "dc_law": _DC_LAW}
+        normalized = params.coupling_form == "normalized"
+        averaged = params.frequency_average == "period"
+        constants = {
+            "time_step": self._dt,
+            "coupling": params.coupling,
+            "learning_rate": params.learning_rate,
+            "offset_learning_rate": params.offset_learning_rate,
+            "literal": params.gating == "literal",
+            "min_frequency": w_min,
+            "max_frequency": params.max_frequency,
+            "normalized": normalized,
+            "normalized_coupling": params.normalized_coupling,
+            "normalized_learning_rate": params.normalized_learning_rate,
+            "normalized_frequency_gain": params.normalized_frequency_gain,
+            "amplitude_floor": self._amp_min,
+            "midrange_window": k_c,
+            "midrange_time_constant": params.midrange_time_constant,
+            "block_steps": self._block_steps,
+            "centre_mode": centre_mode[params.offset_estimator],
+            # The buffer runs for a buffered centre, the normalized form's Â and ω̄.
+            "buffered": params.offset_estimator != "dc_law" or normalized or averaged,
+            "averaged": averaged,
+            "harmonic": params.basic_frequency == "harmonic",
+            "max_divisor": params.harmonic_max_divisor,
+            "harmonic_tolerance": params.harmonic_tolerance,
+            "lock_residual": params.lock_residual,
+            "lock_mismatch": params.lock_mismatch,
+            "locked_window": params.centre_window == "locked",
+        }
+        self._const = np.array([float(constants[name]) for name in CONSTANT_FIELDS])
         offset0 = (
             np.zeros(m)
             if initial_offset is None
@@ -319,12 +634,7 @@ class AdaptiveFrequencyOscillators(LeafSystem):
             ("midrange_filter", self._filter0(offset0)),
             ("midrange_blocks", self._blocks0(offset0)),
             ("basic_divisor", np.array([1.0, 1.0, 0.0])),
-            (
-                "lock",
-                np.concatenate(
-                    [np.zeros(2 * m), np.full(m, float(params.initial_frequency)), np.zeros(m)]
-                ),
-            ),
+            ("lock", self._lock0(m)),
             ("lock_quality", np.zeros(1)),
         ):
             index = self.DeclareDiscreteState(value)
@@ -347,9 +657,6 @@ class AdaptiveFrequencyOscillators(LeafSystem):
         self._g_div = self._groups["basic_divisor"]
         self._g_lock = self._groups["lock"]
         self._g_q = self._groups["lock_quality"]
-        self._rho0 = float(params.lock_residual)
-        self._mu0 = float(params.lock_mismatch)
-        self._locked_window = params.centre_window == "locked"
         self.DeclarePeriodicDiscreteUpdateEvent(self._dt, 0.0, self._update)
 
     # -- inspection -------------------------------------------------------------------------
@@ -386,48 +693,31 @@ class AdaptiveFrequencyOscillators(LeafSystem):
 
     # -- initial conditions -----------------------------------------------------------------
     def _filter0(self, offset0):
-        """[c_1..c_m, running max_1..m, running min_1..m, tick count, write index,
-        first filter stage s_1..m, running sum_1..m, running count_1..m, Â_1..m, running sum of
-        ω_1..m, ω̄_1..m]."""
+        """The ``midrange_filter`` group (:data:`FILTER_ROWS` × m, then :data:`FILTER_COUNTERS`):
+        centre and first stage at p(0), empty running block, Â = Â_min, ω̄ = ω(0)."""
         m = len(offset0)
-        w0 = float(self._params.initial_frequency)
-        return np.concatenate(
-            [
-                offset0,
-                np.full(m, -_BIG),
-                np.full(m, _BIG),
-                [0.0, 0.0],
-                offset0,
-                np.zeros(2 * m),
-                np.full(m, self._amp_min),
-                np.zeros(m),
-                np.full(m, w0),
-            ]
-        )
+        rows = np.zeros((len(FILTER_ROWS), m))
+        rows[_F_CENTRE] = rows[_F_STAGE] = offset0
+        rows[_F_MAX], rows[_F_MIN] = -_BIG, _BIG
+        rows[_F_AMP] = self._amp_min
+        rows[_F_MEAN_OMEGA] = float(self._params.initial_frequency)
+        return np.concatenate([rows.ravel(), np.zeros(len(FILTER_COUNTERS))])
 
-    def _triangle(self, n):
-        """Weights min(k + 1, 2n − 1 − k) of the blocks k = 0..2n − 2 back: a moving mean of n
-        blocks applied twice (a constant, cached)."""
-        tri = self._triangles.get(n)
-        if tri is None:
-            k = np.arange(2 * n - 1)
-            tri = self._triangles[n] = np.minimum(k + 1, 2 * n - 1 - k).astype(float)
-        return tri
+    def _lock0(self, m):
+        """The ``lock`` group (:data:`LOCK_ROWS` × m): empty means, ω locked at ω(0)."""
+        rows = np.zeros((len(LOCK_ROWS), m))
+        rows[_L_LOCKED] = float(self._params.initial_frequency)
+        return rows.ravel()
 
     def _blocks0(self, offset0):
-        """Per axis i (axis-major), five rows of ``_nblocks`` block values: max, min, sum and
-        count of p_i, sum of ω_i; every block starts as one sample at p_i(0) and a block at
-        ω(0)."""
-        nb = self._nblocks
-        ws = float(self._params.initial_frequency) * self._block_steps
-        return np.concatenate(
-            [
-                np.concatenate(
-                    [np.full(nb, c), np.full(nb, c), np.full(nb, c), np.ones(nb), np.full(nb, ws)]
-                )
-                for c in offset0
-            ]
-        )
+        """The ring buffer (per axis :data:`BLOCK_ROWS` × ``_nblocks``): every block starts as one
+        sample at p_i(0) and a block at ω(0)."""
+        buf = np.empty((len(offset0), len(BLOCK_ROWS), self._nblocks))
+        for i, c in enumerate(offset0):
+            buf[i, _B_MAX] = buf[i, _B_MIN] = buf[i, _B_SUM] = c
+        buf[:, _B_COUNT] = 1.0
+        buf[:, _B_OMEGA] = float(self._params.initial_frequency) * self._block_steps
+        return buf.ravel()
 
     def set_initial_offset(self, context: Context, offset: npt.ArrayLike) -> None:
         """Set the DC terms α_{i,0} (and the estimate p̂ consistently) in ``context`` [m].
@@ -438,264 +728,28 @@ class AdaptiveFrequencyOscillators(LeafSystem):
         context.get_mutable_discrete_state(self._g_off).SetFromVector(offset)
         alpha, beta = self.fourier_coefficients(context)
         phi = self.phases(context)
-        est = [fourier_estimate(phi[i], alpha[i], beta[i]) for i in range(self._m)]
+        est = [fourier_estimate(float(phi[i]), alpha[i], beta[i]) for i in range(self._m)]
         context.get_mutable_discrete_state(self._g_est).SetFromVector(est)
         context.get_mutable_discrete_state(self._g_mf).SetFromVector(self._filter0(offset))
         context.get_mutable_discrete_state(self._g_mb).SetFromVector(self._blocks0(offset))
 
-    def _midrange_step(self, discrete_state, p, w, rate_c, w_win):
-        """Advance the buffer by one tick (``w``: the ω_i before this tick's update) and the two
-        filter stages (``rate_c`` per stage).  At the end of each block, c_i (the mean of p_i
-        over the last period 2π/ω_i, or the midrange over the last k_c periods; ω_i of the
-        windows is ``w_win``: ω_i, or with ``centre_window = "locked"`` its last locked value) and
-        Â_i = max((max − min)/2 over the last k_c periods, Â_min) are recomputed.  Returns
-        (second filter stage, which the centres α_{i,0} follow; Â), as lists of m floats.  The
-        filter group is read and written once, as a list (cheaper than entry-wise numpy access
-        at 1 kHz)."""
-        m, nb_all = self._m, self._nblocks
-        fv = discrete_state.get_mutable_value(self._g_mf)
-        f = fv.tolist()
-        ks, kn, ka = 4 * m + 2, 5 * m + 2, 6 * m + 2  # running sum, count, Â
-        kw, kb = 7 * m + 2, 8 * m + 2  # running Σω, ω̄
-        for i in range(m):
-            f[kw + i] += w[i]
-            pi = p[i]
-            if math.isfinite(pi):
-                if pi > f[m + i]:
-                    f[m + i] = pi
-                if pi < f[2 * m + i]:
-                    f[2 * m + i] = pi
-                f[ks + i] += pi
-                f[kn + i] += 1.0
-        f[3 * m] += 1.0
-        if f[3 * m] >= self._block_steps:
-            buf = discrete_state.get_mutable_value(self._g_mb).reshape(m, 5, nb_all)
-            j = int(f[3 * m + 1])
-            for i in range(m):
-                buf[i, 0, j] = f[m + i]
-                buf[i, 1, j] = f[2 * m + i]
-                buf[i, 2, j] = f[ks + i]
-                buf[i, 3, j] = f[kn + i]
-                buf[i, 4, j] = f[kw + i]
-                f[kw + i] = 0.0
-                f[m + i] = -_BIG
-                f[2 * m + i] = _BIG
-                f[ks + i] = 0.0
-                f[kn + i] = 0.0
-            j = (j + 1) % nb_all
-            f[3 * m] = 0.0
-            f[3 * m + 1] = j
-            for i in range(m):
-                periods = TWO_PI / w_win[i] / self._block
-                n1 = min(max(round(periods), 1), (nb_all - 1) // 2)
-                idx1 = (j - 1 - np.arange(n1)) % nb_all
-                f[kb + i] = buf[i, 4, idx1].sum() / (n1 * self._block_steps)
-                n = min(max(math.ceil(self._k_c * periods), 1), nb_all)
-                lo_j = j - n
-                hi = max(
-                    buf[i, 0, max(lo_j, 0) : j].max(initial=-_BIG),
-                    buf[i, 0, lo_j:].max(initial=-_BIG) if lo_j < 0 else -_BIG,
-                )
-                lo = min(
-                    buf[i, 1, max(lo_j, 0) : j].min(initial=_BIG),
-                    buf[i, 1, lo_j:].min(initial=_BIG) if lo_j < 0 else _BIG,
-                )
-                if not (hi > -_BIG and lo < _BIG):
-                    continue
-                if self._centre_mode == "mean":
-                    # Triangular weights over the last two periods (a period-long moving mean
-                    # applied twice): zero weight on every harmonic of ω_i, and a mismatch ε
-                    # between ω_i and the signal leaks only O(ε²) of the fundamental.
-                    idx = (j - 1 - np.arange(2 * n1 - 1)) % nb_all
-                    tri = self._triangle(n1)
-                    count = tri.dot(buf[i, 3, idx])
-                    c = tri.dot(buf[i, 2, idx]) / count if count > 0 else f[i]
-                else:
-                    c = 0.5 * (hi + lo)
-                if math.isfinite(c):
-                    f[i] = c
-                half = 0.5 * (hi - lo)
-                f[ka + i] = half if half > self._amp_min else self._amp_min
-        # Two equal first-order stages (τ_c / 2 each): the anchor's velocity stays continuous.
-        k = 3 * m + 2
-        for i in range(m):
-            st = f[k + i]
-            st += rate_c * (f[i] - st)
-            f[k + i] = st
-        fv[:] = f
-        return f[k : k + m], f[ka : ka + m], f[kb : kb + m]
-
-    def _lock_step(self, discrete_state, w, pulls, errs, amp) -> None:
-        """Lock quality q (``lock_quality``): per axis, a one-period mean (first order, time
-        constant 2π/ω_i) of the coupling's pull relative to ω_i, μ_i = ⟨k e sin φ⟩/ω_i (how far
-        ω_i is from the rate the phase runs at), and of e_i², whose root over Â_i is the fit's
-        relative residual ρ_i; q = min_i clip(2 − max(ρ_i/ρ₀, |μ_i|/μ₀), 0, 1): 1 once every
-        oscillator has locked and its ω_i matches, 0 while one has not (read by the role
-        allocation's ``rise_gate``), and 0 until the means hold one period.  ρ_i is 0 without
-        the Â buffer (``dc_law`` centre)."""
-        m, dt = self._m, self._dt
-        lk = discrete_state.get_mutable_value(self._g_lock)
-        v = lk.tolist()
-        q = 1.0
-        for i in range(m):
-            wi = w[i]
-            r = dt * wi / TWO_PI
-            v[i] += r * (pulls[i] / wi - v[i])
-            v[m + i] += r * (errs[i] * errs[i] - v[m + i])
-            rho = math.sqrt(v[m + i]) / amp[i] if amp is not None else 0.0
-            qi = 2.0 - max(rho / self._rho0, abs(v[i]) / self._mu0)
-            if v[3 * m + i] < TWO_PI:  # the means hold less than one period yet
-                v[3 * m + i] += dt * wi
-                qi = 0.0
-            if not qi >= 0.0:  # also a NaN
-                qi = 0.0
-            if qi >= 0.5:
-                v[2 * m + i] = wi  # the centre window's frequency (centre_window = "locked")
-            if qi < q:
-                q = qi
-        lk[:] = v
-        discrete_state.get_mutable_vector(self._g_q)[0] = q
-
-    def _divisor_step(self, discrete_state, freqs, w_min) -> float:
-        """The divisor k of Ω = min ω_i / k (``basic_frequency = "harmonic"``): the
-        :func:`basic_divisor` of ``freqs`` becomes k once it has been the same for one period
-        2π k / min ω_i of the basic frequency it gives (a ratio swept through 3/2 while the
-        oscillators converge does not switch it)."""
-        d = discrete_state.get_mutable_vector(self._g_div)
-        view = _Divisor(d.get_mutable_value())
-        p = self._params
-        k = basic_divisor(freqs, int(p.harmonic_max_divisor), p.harmonic_tolerance, self._wmin)
-        if k == view.divisor:
-            view.held = 0.0
-        elif k == view.pending:
-            view.held += self._dt
-            if view.held >= TWO_PI * k / w_min:
-                view.divisor, view.held = float(k), 0.0
-        else:
-            view.pending, view.held = float(k), 0.0
-        return view.divisor
-
     # -- update -----------------------------------------------------------------------------
     def _update(self, context, discrete_state):
-        # The DiscreteValues handed to the handler start as a copy of the current state.
-        m, M = self._m, self._M
-        dt = self._dt
-        gate = gate_from_level(self._kappa_port.EvalBasicVector(context)[0])
-        p = self._p_port.EvalBasicVector(context)
-        x = discrete_state.get_mutable_value(self._g_int)
-        s = x.tolist()
-        w = discrete_state.get_mutable_vector(self._g_w)
-        off = discrete_state.get_mutable_vector(self._g_off)
-        est = discrete_state.get_mutable_vector(self._g_est)
-        a, eta, eta0, literal = self._a, self._eta, self._eta0, self._literal
-        wmin, wmax = self._wmin, self._wmax
-        common = wmax
-        centre = amp = wbar = None
-        if self._buffered:
-            rate_c = min(1.0, 2.0 * dt * gate / self._tau_c)
-            lk = discrete_state.get_value(self._g_lock)
-            w_win = lk[2 * m :].tolist() if self._locked_window else [w[i] for i in range(m)]
-            centre, amp, wbar = self._midrange_step(discrete_state, p, w, rate_c, w_win)
-        if self._midrange:
-            eta0 = 0.0
-        else:
-            centre = None
-        # Gains per axis: the pull k_i e sin φ of eq. (5), ω̇ = −gate g_i k_i e sin φ (eq. (6)) and
-        # the learning constant η_i of eqs. (9)–(10).
-        if self._normalized:
-            nu, eta_n = self._nu, self._eta_n
-            k_phi = [nu * w[i] / amp[i] for i in range(m)]
-            g_om = [self._nu_w / nu * w[i] for i in range(m)]
-            etas = [eta_n * w[i] for i in range(m)]
-            e_lim = amp
-        else:
-            k_phi = [a] * m
-            g_om = [1.0] * m
-            etas = [eta] * m
-            e_lim = [math.inf] * m
-        pulls = [0.0] * m
-        errs = [0.0] * m
-        if M == 1:
-            # Specialised M = 1 (the paper's choice): same equations, no lists.
-            for i in range(m):
-                phi = s[i]
-                a1 = s[m + i]
-                a0 = off[i]
-                omega = w[i]
-                c1 = math.cos(phi)
-                s1 = math.sin(phi)
-                e = p[i] - a0 - a1 * c1
-                if not math.isfinite(e):
-                    e = 0.0
-                lim = e_lim[i]
-                e_c = e if -lim < e < lim else math.copysign(lim, e)
-                pull = k_phi[i] * e_c * s1
-                pulls[i], errs[i] = pull, e
-                if literal:
-                    phi = phi + dt * (gate * (omega - pull))
-                else:
-                    phi = phi + dt * (omega - gate * pull)
-                omega -= dt * gate * g_om[i] * pull
-                if omega < wmin:
-                    omega = wmin
-                elif omega > wmax:
-                    omega = wmax
-                phi %= TWO_PI
-                k = dt * gate * etas[i] * e
-                if centre is None:
-                    a0 += dt * gate * eta0 * e
-                else:
-                    a0 += rate_c * (centre[i] - a0)
-                a1 += k * c1
-                x[i] = phi
-                x[m + i] = a1
-                off[i] = a0
-                w[i] = omega
-                est[i] = a0 + a1 * math.cos(phi)
-                if omega < common:
-                    common = omega
-        else:
-            ia = m
-            ib = m + m * M
-            for i in range(m):
-                e_lim_i = e_lim[i]
-                alpha = [off[i], *s[ia + i * M : ia + (i + 1) * M]]
-                sin_old = math.sin(s[i])
-                beta = [0.0, *s[ib + i * M : ib + (i + 1) * M]]
-                phi, omega, alpha, beta, e = oscillator_axis_step(
-                    s[i],
-                    w[i],
-                    alpha,
-                    beta,
-                    p[i],
-                    gate,
-                    dt,
-                    k_phi[i],
-                    etas[i],
-                    literal,
-                    wmin,
-                    wmax,
-                    eta0,
-                    g_om[i],
-                    e_lim[i],
-                )
-                e_c = e if -e_lim_i < e < e_lim_i else math.copysign(e_lim_i, e)
-                pulls[i], errs[i] = k_phi[i] * e_c * sin_old, e
-                s[i] = phi
-                s[ia + i * M : ia + (i + 1) * M] = alpha[1:]
-                s[ib + i * M : ib + (i + 1) * M] = beta[1:]
-                if centre is not None:
-                    alpha[0] = off[i] + rate_c * (centre[i] - off[i])
-                off[i] = alpha[0]
-                w[i] = omega
-                est[i] = fourier_estimate(phi, alpha, beta)
-                if omega < common:
-                    common = omega
-            x[:] = s
-        if self._averaged:
-            common = min(wbar)  # Ω = min ω̄_i
-        self._lock_step(discrete_state, w, pulls, errs, amp)
-        if self._harmonic:
-            freqs = wbar if self._averaged else [w[i] for i in range(m)]
-            common /= self._divisor_step(discrete_state, freqs, common)
-        discrete_state.get_mutable_vector(self._g_W)[0] = common
+        # The DiscreteValues handed to the handler start as a copy of the current state; the
+        # kernel rewrites the groups in place.
+        ds = discrete_state
+        common, q = oscillators_step(
+            self._p_port.EvalBasicVector(context).value(),
+            self._kappa_port.EvalBasicVector(context).GetAtIndex(0),
+            ds.get_mutable_value(self._g_int),
+            ds.get_mutable_value(self._g_w),
+            ds.get_mutable_value(self._g_off),
+            ds.get_mutable_value(self._g_est),
+            ds.get_mutable_value(self._g_mf),
+            ds.get_mutable_value(self._g_mb),
+            ds.get_mutable_value(self._g_lock),
+            ds.get_mutable_value(self._g_div),
+            self._const,
+        )
+        ds.get_mutable_vector(self._g_W).SetAtIndex(0, common)
+        ds.get_mutable_vector(self._g_q).SetAtIndex(0, q)

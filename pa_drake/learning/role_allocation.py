@@ -60,13 +60,28 @@ import math
 import numpy as np
 from pydrake.systems.framework import Context, LeafSystem
 
+from pa_drake.jit import kernel
 from pa_drake.params import RoleAllocationParams, check_count, check_time_step
 
+#: The constants vector of :func:`role_allocation_step`, in order.
+CONSTANT_FIELDS = (
+    "time_step",  # s
+    "k_max",  # N/m
+    "f_r",  # s
+    "f_min",  # 1/s
+    "lambda_1",  # m
+    "lambda_2",  # N
+    "hold_ticks",  # non-finite F_h samples bridged by the last finite one
+    "fall_per_tick",  # κ's fall per tick after a sensor fault
+)
+_DT, _K_MAX, _F_R, _F_MIN, _L1, _L2, _HOLD, _FALL = range(len(CONSTANT_FIELDS))
+
 # ------------------------------------------------------------------------------------------
-# Numerical core (plain floats)
+# Kernels (numba, pa_drake.jit); the system calls role_allocation_step per tick
 # ------------------------------------------------------------------------------------------
 
 
+@kernel
 def automation_rate(
     kappa: float,
     force_norm: float,
@@ -83,6 +98,7 @@ def automation_rate(
     return (kappa / f_r + f_min) * (1.0 - x * x * x - error_norm / lambda_1)
 
 
+@kernel
 def automation_level_step(
     kappa: float,
     force_norm: float,
@@ -106,6 +122,65 @@ def automation_level_step(
     if nxt > 0.0:
         return nxt
     return 0.0  # also catches −∞ and NaN
+
+
+@kernel
+def role_allocation_step(
+    force: np.ndarray,
+    p: np.ndarray,
+    p_d: np.ndarray,
+    lock_quality: float,
+    kappa: np.ndarray,
+    stiffness: np.ndarray,
+    learning: np.ndarray,
+    fault: np.ndarray,
+    last_force: np.ndarray,
+    bad_samples: np.ndarray,
+    const: np.ndarray,
+) -> None:
+    """One tick of eqs. (2)–(4), the state groups updated in place (``kappa``, ``learning``,
+    ``fault``, ``bad_samples``: 1 entry; ``stiffness`` m; ``last_force`` the last finite F_h).
+
+    A non-finite F_h is bridged by the last finite one for ``hold_ticks`` samples, then the
+    sensor fault latches: κ falls by ``fall_per_tick`` per tick to 0 and the learning level is
+    1 (the person leads and the learners follow).  Otherwise κ steps by eqs. (3)–(4) with the
+    rise gated by ``lock_quality`` clipped to [0, 1] (a NaN closes it), and K_v = κ k_max."""
+    total = 0.0
+    for fi in force:
+        total += fi * fi
+    if math.isfinite(total):
+        last_force[:] = force
+        bad_samples[0] = 0.0
+    else:
+        bad_samples[0] += 1.0
+        if bad_samples[0] > const[_HOLD]:
+            fault[0] = 1.0
+        total = 0.0
+        for fi in last_force:
+            total += fi * fi
+    if fault[0] != 0.0:
+        level = max(kappa[0] - const[_FALL], 0.0)
+        learning[0] = 1.0
+    else:
+        error = 0.0
+        for i in range(p.shape[0]):
+            error += (p[i] - p_d[i]) ** 2
+        q = lock_quality
+        gate = q if 0.0 <= q <= 1.0 else (1.0 if q > 1.0 else 0.0)  # NaN: no rise
+        level = automation_level_step(
+            kappa[0],
+            math.sqrt(total),
+            math.sqrt(error),
+            const[_DT],
+            const[_F_R],
+            const[_F_MIN],
+            const[_L1],
+            const[_L2],
+            gate,
+        )
+        learning[0] = level
+    kappa[0] = level
+    stiffness[:] = level * const[_K_MAX]  # eq. (2)
 
 
 def nan_hold_ticks(hold_time: float, dt: float) -> int:
@@ -160,12 +235,17 @@ class RoleAllocation(LeafSystem):
         self._params = params
         self._m, self._nf = m, nf
         self._kmax = float(params.k_max)
-        self._f_r = float(params.f_r)
-        self._f_min = float(params.f_min)
-        self._l1 = float(params.lambda_1)
-        self._l2 = float(params.lambda_2)
-        self._hold = nan_hold_ticks(params.force_hold_time, self._dt)
-        self._fall = self._dt / float(params.fault_fall_time)
+        constants = {
+            "time_step": self._dt,
+            "k_max": self._kmax,
+            "f_r": params.f_r,
+            "f_min": params.f_min,
+            "lambda_1": params.lambda_1,
+            "lambda_2": params.lambda_2,
+            "hold_ticks": nan_hold_ticks(params.force_hold_time, self._dt),
+            "fall_per_tick": self._dt / float(params.fault_fall_time),
+        }
+        self._const = np.array([float(constants[name]) for name in CONSTANT_FIELDS])
 
         self._u_force = self.DeclareVectorInputPort("external_force", nf)
         self._u_p = self.DeclareVectorInputPort("measured_position", m)
@@ -233,60 +313,18 @@ class RoleAllocation(LeafSystem):
     def _update(self, context, discrete_state):
         if context.get_time() < self._start - 1e-9:
             return
-        f = self._u_force.EvalBasicVector(context)
-        p = self._u_p.EvalBasicVector(context)
-        pd = self._u_pd.EvalBasicVector(context)
-        fault = discrete_state.get_mutable_vector(self._g_fault)
-        bad = discrete_state.get_mutable_vector(self._g_bad)
-        last = discrete_state.get_mutable_vector(self._g_last)
-        s = 0.0
-        for i in range(self._nf):
-            fi = f[i]
-            s += fi * fi
-        if math.isfinite(s):
-            for i in range(self._nf):
-                last[i] = f[i]
-            bad[0] = 0.0
-        else:
-            # Bridge a short run of bad samples with the last finite one; latch a longer one.
-            bad[0] += 1.0
-            if bad[0] > self._hold:
-                fault[0] = 1.0
-            s = 0.0
-            for i in range(self._nf):
-                fi = last[i]
-                s += fi * fi
-        force_norm = math.sqrt(s)
-        kvec = discrete_state.get_mutable_vector(self._g_kappa)
-        if fault[0] != 0.0:
-            kappa = kvec[0] - self._fall
-            kappa = kappa if kappa > 0.0 else 0.0
-            learning = 1.0
-        else:
-            s = 0.0
-            for i in range(self._m):
-                ei = p[i] - pd[i]
-                s += ei * ei
-            error_norm = math.sqrt(s)
-            gate = 1.0
-            if self._u_lock is not None:
-                q = self._u_lock.EvalBasicVector(context)[0]
-                gate = q if 0.0 <= q <= 1.0 else (1.0 if q > 1.0 else 0.0)  # NaN: no rise
-            kappa = automation_level_step(
-                kvec[0],
-                force_norm,
-                error_norm,
-                self._dt,
-                self._f_r,
-                self._f_min,
-                self._l1,
-                self._l2,
-                gate,
-            )
-            learning = kappa
-        kvec[0] = kappa
-        discrete_state.get_mutable_vector(self._g_learn)[0] = learning
-        stiff = discrete_state.get_mutable_vector(self._g_stiff)
-        k = kappa * self._kmax
-        for i in range(self._m):
-            stiff[i] = k
+        ds = discrete_state
+        lock = self._u_lock
+        role_allocation_step(
+            self._u_force.EvalBasicVector(context).value(),
+            self._u_p.EvalBasicVector(context).value(),
+            self._u_pd.EvalBasicVector(context).value(),
+            1.0 if lock is None else lock.EvalBasicVector(context).GetAtIndex(0),
+            ds.get_mutable_value(self._g_kappa),
+            ds.get_mutable_value(self._g_stiff),
+            ds.get_mutable_value(self._g_learn),
+            ds.get_mutable_value(self._g_fault),
+            ds.get_mutable_value(self._g_last),
+            ds.get_mutable_value(self._g_bad),
+            self._const,
+        )
