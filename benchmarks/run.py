@@ -220,6 +220,7 @@ class _CallbackTimer:
 
     _DECLARES = (
         "DeclarePeriodicDiscreteUpdateEvent",
+        "DeclarePeriodicUnrestrictedUpdateEvent",
         "DeclareInitializationDiscreteUpdateEvent",
         "DeclareVectorOutputPort",
         "DeclareAbstractOutputPort",

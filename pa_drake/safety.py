@@ -21,11 +21,14 @@ Every tick also accumulates the time any joint's torque is saturated and the pea
 each joint and of ‖ṗ‖ (``torque_saturation_time``, ``peak_joint_speed``,
 ``peak_tool_speed``), reported by every run's metrics.
 
-State (all in the Context; the update is an unrestricted periodic event at the control period):
-discrete groups ``stop`` (1: 0 or 1, latched), ``saturated_for`` (7: s each joint has been at its
-torque limit without a break), ``saturation_time`` (1: s), ``peak_joint_speed`` (7: rad/s),
-``peak_tool_speed`` (1: m/s); abstract ``events``: a tuple of breaches, each a dict
-``{time, kind, joint, value, limit, unit}`` (the first breach of each kind and joint).
+State (all in the Context; the update is a periodic discrete event at the control period, one
+call of the compiled :func:`safety_step`): discrete groups ``stop`` (1: 0 or 1, latched),
+``saturated_for`` (7: s each joint has been at its torque limit without a break),
+``saturation_time`` (1: s), ``peak_joint_speed`` (7: rad/s), ``peak_tool_speed`` (1: m/s), and
+per check of :data:`CHECKS` the time and value of its first breach (``breach_time``, NaN until
+then; ``breach_value``).  :meth:`SafetyMonitor.report` lists them as breaches, each a dict
+``{time, kind, joint, value, limit, unit}``.  The stop set at a tick reaches the controller at
+the next one (1 ms).
 
 Input ports: ``robot_state`` (14: q rad, q̇ rad/s), ``joint_torque`` (7: the command, N·m),
 ``tool_position`` (3: m), ``tool_velocity`` (3: m/s). Output port: ``safety_stop`` (1), a state
@@ -37,9 +40,9 @@ import math
 from typing import TYPE_CHECKING
 
 import numpy as np
-from pydrake.common.value import AbstractValue
-from pydrake.systems.framework import Context, EventStatus, LeafSystem
+from pydrake.systems.framework import Context, LeafSystem
 
+from pa_drake.jit import kernel
 from pa_drake.robot.plant import POSITION_LIMITS, TORQUE_LIMITS, VELOCITY_LIMITS
 
 if TYPE_CHECKING:
@@ -47,6 +50,18 @@ if TYPE_CHECKING:
 
 #: Kinds of breach, as written in ``events`` and metrics.json's ``safety_events``.
 KINDS = ("joint_position", "joint_velocity", "joint_torque", "tool_speed", "workspace")
+_NJ = 7  # joints of the arm
+#: The checks, in the order of the ``breach_time``/``breach_value`` entries: (kind, joint or −1).
+CHECKS = (
+    *((kind, j) for kind in KINDS[:3] for j in range(_NJ)),
+    ("tool_speed", -1),
+    ("workspace", -1),
+)
+_POS, _VEL, _TAU = 0, _NJ, 2 * _NJ
+_TOOL, _FLOOR = 3 * _NJ, 3 * _NJ + 1
+#: The constants vector of :func:`safety_step`, in order.
+CONSTANT_FIELDS = ("time_step", "saturation_hold", "tool_speed", "floor_offset")
+_DT, _HOLD, _TOOL_SPEED, _FLOOR_OFFSET = range(len(CONSTANT_FIELDS))
 
 
 @dataclasses.dataclass(frozen=True)
@@ -96,6 +111,74 @@ class SafetyLimits:
         return cls(floor_normal=tuple(float(c) for c in n), floor_offset=offset)
 
 
+@kernel
+def _record(breach_time: np.ndarray, breach_value: np.ndarray, k: int, t: float, v: float) -> None:
+    """Entry k of the first breaches: set at its first breach only."""
+    if math.isnan(breach_time[k]):
+        breach_time[k] = t
+        breach_value[k] = v
+
+
+@kernel
+def safety_step(
+    x: np.ndarray,
+    tau: np.ndarray,
+    p: np.ndarray,
+    pdot: np.ndarray,
+    t: float,
+    saturated_for: np.ndarray,
+    saturation_time: np.ndarray,
+    peak_joint_speed: np.ndarray,
+    peak_tool_speed: np.ndarray,
+    breach_time: np.ndarray,
+    breach_value: np.ndarray,
+    stop: np.ndarray,
+    q_max: np.ndarray,
+    v_max: np.ndarray,
+    tau_sat: np.ndarray,
+    floor_normal: np.ndarray,
+    const: np.ndarray,
+) -> None:
+    """One tick of the monitor, its state groups updated in place: the saturation timers and the
+    peaks, then the checks of :class:`SafetyLimits` (a NaN fails every check it enters); on a
+    breach, each failed check's first time and value (entries in :data:`CHECKS` order) and the
+    latched ``stop``."""
+    n = saturated_for.shape[0]
+    dt = const[_DT]
+    tool_speed = math.sqrt(pdot[0] * pdot[0] + pdot[1] * pdot[1] + pdot[2] * pdot[2])
+    height = floor_normal[0] * p[0] + floor_normal[1] * p[1] + floor_normal[2] * p[2]
+    breach = not math.isfinite(x.sum() + height + tool_speed)
+    any_saturated = False
+    for j in range(n):
+        speed = abs(x[n + j])
+        saturated = abs(tau[j]) >= tau_sat[j]
+        any_saturated = any_saturated or saturated
+        saturated_for[j] = saturated_for[j] + dt if saturated else 0.0
+        if speed > peak_joint_speed[j]:
+            peak_joint_speed[j] = speed
+        if not abs(x[j]) <= q_max[j]:
+            breach = True
+            _record(breach_time, breach_value, _POS + j, t, x[j])
+        if not speed <= v_max[j]:
+            breach = True
+            _record(breach_time, breach_value, _VEL + j, t, x[n + j])
+        if saturated_for[j] > const[_HOLD]:
+            breach = True
+            _record(breach_time, breach_value, _TAU + j, t, tau[j])
+    if any_saturated:
+        saturation_time[0] += dt
+    if tool_speed > peak_tool_speed[0]:
+        peak_tool_speed[0] = tool_speed
+    if not tool_speed <= const[_TOOL_SPEED]:
+        breach = True
+        _record(breach_time, breach_value, _TOOL, t, tool_speed)
+    if not height >= const[_FLOOR_OFFSET]:
+        breach = True
+        _record(breach_time, breach_value, _FLOOR, t, height)
+    if breach:
+        stop[0] = 1.0
+
+
 class SafetyMonitor(LeafSystem):
     """Latches a stop on the first breach of :class:`SafetyLimits` and records every first
     breach (time s, kind, joint index or -1, value, limit, unit); see the module docstring."""
@@ -112,84 +195,85 @@ class SafetyMonitor(LeafSystem):
         # The controller clips to exactly τ_max; 1e-9 relative absorbs the rounding of the clip.
         self._tau_sat = np.asarray(lim.torque_limits, dtype=float) * (1.0 - 1e-9)
         self._n = np.asarray(lim.floor_normal, dtype=float)
-        self.DeclareVectorInputPort("robot_state", 14)
-        self.DeclareVectorInputPort("joint_torque", 7)
-        self.DeclareVectorInputPort("tool_position", 3)
-        self.DeclareVectorInputPort("tool_velocity", 3)
+        constants = {
+            "time_step": self._dt,
+            "saturation_hold": lim.saturation_hold,
+            "tool_speed": lim.tool_speed,
+            "floor_offset": lim.floor_offset,
+        }
+        self._const = np.array([float(constants[name]) for name in CONSTANT_FIELDS])
+        self._inputs = [
+            self.DeclareVectorInputPort("robot_state", 2 * _NJ),
+            self.DeclareVectorInputPort("joint_torque", _NJ),
+            self.DeclareVectorInputPort("tool_position", 3),
+            self.DeclareVectorInputPort("tool_velocity", 3),
+        ]
         self._g_stop = self.DeclareDiscreteState(1)
-        self._g_saturated_for = self.DeclareDiscreteState(7)
-        self._g_saturation_time = self.DeclareDiscreteState(1)
-        self._g_peak_joint_speed = self.DeclareDiscreteState(7)
-        self._g_peak_tool_speed = self.DeclareDiscreteState(1)
-        self._a_events = self.DeclareAbstractState(AbstractValue.Make(()))
+        self._groups = [
+            self.DeclareDiscreteState(_NJ),  # saturated_for
+            self.DeclareDiscreteState(1),  # saturation_time
+            self.DeclareDiscreteState(_NJ),  # peak_joint_speed
+            self.DeclareDiscreteState(1),  # peak_tool_speed
+            self.DeclareDiscreteState(np.full(len(CHECKS), np.nan)),  # breach_time
+            self.DeclareDiscreteState(np.zeros(len(CHECKS))),  # breach_value
+            self._g_stop,
+        ]
+        (
+            self._g_saturated_for,
+            self._g_saturation_time,
+            self._g_peak_joint_speed,
+            self._g_peak_tool_speed,
+            self._g_breach_time,
+            self._g_breach_value,
+            _,
+        ) = self._groups
         self.DeclareStateOutputPort("safety_stop", self._g_stop)
-        self.DeclarePeriodicUnrestrictedUpdateEvent(self._dt, 0.0, self._update)
+        self.DeclarePeriodicDiscreteUpdateEvent(self._dt, 0.0, self._update)
 
     @property
     def limits(self) -> SafetyLimits:
         return self._limits
 
-    def _update(self, context, state):
-        x = self.get_input_port(0).Eval(context)
-        tau = self.get_input_port(1).Eval(context)
-        p = self.get_input_port(2).Eval(context)
-        pdot = self.get_input_port(3).Eval(context)
-        q, v = x[:7], x[7:]
-        speed = np.abs(v)
-        tool_speed = math.sqrt(float(pdot.dot(pdot)))
-        saturated = np.abs(tau) >= self._tau_sat
-        ds = state.get_mutable_discrete_state()
-        sat_for = context.get_discrete_state(self._g_saturated_for).value()
-        sat_for = np.where(saturated, sat_for + self._dt, 0.0)
-        ds.get_mutable_vector(self._g_saturated_for).SetFromVector(sat_for)
-        if saturated.any():
-            total = ds.get_mutable_vector(self._g_saturation_time)
-            total.SetAtIndex(0, total.GetAtIndex(0) + self._dt)
-        peak = context.get_discrete_state(self._g_peak_joint_speed).value()
-        if (speed > peak).any():
-            ds.get_mutable_vector(self._g_peak_joint_speed).SetFromVector(np.maximum(peak, speed))
-        peak_tool = ds.get_mutable_vector(self._g_peak_tool_speed)
-        if tool_speed > peak_tool.GetAtIndex(0):
-            peak_tool.SetAtIndex(0, tool_speed)
+    def _update(self, context, discrete_state):
+        # The DiscreteValues handed to the handler start as a copy of the current state.
+        safety_step(
+            *(port.EvalBasicVector(context).value() for port in self._inputs),
+            context.get_time(),
+            *(discrete_state.get_mutable_value(g) for g in self._groups),
+            self._q_max,
+            self._v_max,
+            self._tau_sat,
+            self._n,
+            self._const,
+        )
 
+    def _events(self, context: Context) -> list[dict]:
+        """The first breaches in this context, by time (and :data:`CHECKS` order at one time)."""
+        times = context.get_discrete_state(self._g_breach_time).value()
+        values = context.get_discrete_state(self._g_breach_value).value()
         lim = self._limits
-        height = float(self._n.dot(p))
-        finite = math.isfinite(float(x.sum()) + height + tool_speed)
-        breach = (
-            not finite
-            or (np.abs(q) > self._q_max).any()
-            or (speed > self._v_max).any()
-            or (sat_for > lim.saturation_hold).any()
-            or tool_speed > lim.tool_speed
-            or height < lim.floor_offset
-        )
-        if not breach:
-            return EventStatus.Succeeded()
-        t = context.get_time()
-        found = []
-        for j in np.flatnonzero(~(np.abs(q) <= self._q_max)):
-            found.append(("joint_position", int(j), float(q[j]), float(self._q_max[j]), "rad"))
-        for j in np.flatnonzero(~(speed <= self._v_max)):
-            found.append(("joint_velocity", int(j), float(v[j]), float(self._v_max[j]), "rad/s"))
-        for j in np.flatnonzero(sat_for > lim.saturation_hold):
-            found.append(
-                ("joint_torque", int(j), float(tau[j]), float(lim.torque_limits[j]), "N·m")
+        limits = {
+            "joint_position": (self._q_max, "rad"),
+            "joint_velocity": (self._v_max, "rad/s"),
+            "joint_torque": (np.asarray(lim.torque_limits, dtype=float), "N·m"),
+            "tool_speed": (np.array([lim.tool_speed]), "m/s"),
+            "workspace": (np.array([lim.floor_offset]), "m"),
+        }
+        events = []
+        for k in sorted(np.flatnonzero(~np.isnan(times)), key=lambda k: (times[k], k)):
+            kind, joint = CHECKS[k]
+            bound, unit = limits[kind]
+            events.append(
+                dict(
+                    time=float(times[k]),
+                    kind=kind,
+                    joint=joint,
+                    value=float(values[k]),
+                    limit=float(bound[max(joint, 0)]),
+                    unit=unit,
+                )
             )
-        if not tool_speed <= lim.tool_speed:
-            found.append(("tool_speed", -1, tool_speed, lim.tool_speed, "m/s"))
-        if not height >= lim.floor_offset:
-            found.append(("workspace", -1, height, lim.floor_offset, "m"))
-        events = context.get_abstract_state(self._a_events).get_value()
-        seen = {(e["kind"], e["joint"]) for e in events}
-        new = tuple(
-            dict(time=t, kind=k, joint=j, value=val, limit=limit, unit=unit)
-            for k, j, val, limit, unit in found
-            if (k, j) not in seen
-        )
-        if new:
-            state.get_mutable_abstract_state(self._a_events).set_value(events + new)
-        ds.get_mutable_vector(self._g_stop).SetAtIndex(0, 1.0)
-        return EventStatus.Succeeded()
+        return events
 
     # Reading a context ----------------------------------------------------------------------
 
@@ -205,7 +289,7 @@ class SafetyMonitor(LeafSystem):
         peak = context.get_discrete_state(self._g_peak_joint_speed).value().copy()
         return dict(
             stopped=self.stopped(context),
-            events=[dict(e) for e in context.get_abstract_state(self._a_events).get_value()],
+            events=self._events(context),
             torque_saturation_time=float(
                 context.get_discrete_state(self._g_saturation_time).GetAtIndex(0)
             ),
