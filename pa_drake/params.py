@@ -261,6 +261,49 @@ class OscillatorParams(Params):
         source="chosen: the 3 % frequency floor of the generalisation suite",
         gt=0,
     )
+    frequency_seed: str = param(
+        "none",
+        "-",
+        "-",
+        "'crossings': an axis that is not locked (its lock quality < 1/2) has ω_i set to 2π/T_i "
+        "when two successive periods T_i between upward crossings of its high-passed coordinate "
+        "agree within seed_agreement and ω_i is more than seed_mismatch from 2π/T_i",
+        source="chosen: eqs. (5)-(6) only capture a frequency within their locking range, which "
+        "for a small task is narrower than the error the approach to it leaves (a 1 cm circle "
+        "at 4 rad/s: ω on 0.6-0.8 rad/s for good); the crossings measure the period without "
+        "the ω being learned (docs/design.md §8)",
+        choices=("none", "crossings"),
+    )
+    seed_hysteresis: float = param(
+        0.3,
+        "ρ_h",
+        "-",
+        "crossing thresholds ±ρ_h E_i, E_i the peak magnitude of the high-passed p_i held over "
+        "2π/ω_min",
+        source="chosen: above a tremor of a third of the movement, below the 0.42 a 2nd harmonic "
+        "of 40 % leaves between the curve's single maximum and its mean",
+        gt=0,
+        lt=1,
+    )
+    seed_agreement: float = param(
+        0.1,
+        "ε_T",
+        "-",
+        "largest relative difference of two successive periods for a seed",
+        source="chosen: the rhythm of a person varies by up to 10 % (the suite's family 5)",
+        gt=0,
+        lt=1,
+    )
+    seed_mismatch: float = param(
+        0.25,
+        "ε_ω",
+        "-",
+        "smallest relative distance of ω_i from 2π/T_i that reseeds it",
+        source="chosen: well outside the locking range's last 3 %, so that an oscillator that is "
+        "converging is left to eqs. (5)-(6)",
+        gt=0,
+        lt=1,
+    )
     amplitude_floor: float = param(
         0.001,
         "Â_min",

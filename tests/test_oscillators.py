@@ -552,3 +552,26 @@ def test_gate_is_one_minus_the_clipped_level_and_closed_on_nan():
         [1.0, 1.0, 0.7, 0.0, 0.0]
     )
     assert gate_from_level(math.nan) == 0.0
+
+
+@pytest.mark.parametrize("w, amplitude", [(4.0, 0.005), (3.5, 0.015)])
+def test_crossing_seed_recovers_small_fast_tasks_after_the_approach(w, amplitude):
+    # After the 5 cm approach ω sits far below a small fast circle, outside the locking range of
+    # eqs. (5)-(6) (normalized form, windows held at the locked ω: not within 3 % by 45 s); the
+    # period between the coordinate's own crossings seeds ω and the loop locks.
+    base = dataclasses.replace(NORMALIZED, centre_window="locked")
+    seeded = dataclasses.replace(base, frequency_seed="crossings")
+    assert _after_an_approach(base, w=w, amplitude=amplitude, t_end=45.0) is None
+    t_lock = _after_an_approach(seeded, w=w, amplitude=amplitude, t_end=45.0)
+    assert t_lock is not None and t_lock < 25.0
+
+
+def test_crossing_seed_leaves_a_locking_oscillator_alone():
+    # 5 cm at 2.4 rad/s from ω(0) = 2 (17 % off, inside the locking range): no seed is made and
+    # the run is the same as without the option, to the last bit.
+    logs = []
+    for seed in ("none", "crossings"):
+        params = dataclasses.replace(PAPER, frequency_seed=seed)
+        _, w = Rig([2.4], [0.05], [0.5], params=params).run(15.0).log("frequencies")
+        logs.append(w)
+    np.testing.assert_array_equal(logs[0], logs[1])

@@ -145,6 +145,17 @@ LOCK_ROWS = (
     "residual_sq",  # one-period mean of e_i² [m²]
     "locked_frequency",  # ω_i at the last tick its q_i was ≥ 0.5 [rad/s]
     "phase_held",  # phase the means have run for, up to 2π [rad]
+    "quality",  # q_i of the axis at the last tick
+)
+#: Rows (m entries each) of the ``crossing`` group (``frequency_seed = "crossings"``).
+CROSSING_ROWS = (
+    "low_pass",  # first-order low-pass of p_i, time constant 1/ω_min [m]
+    "envelope",  # E_i, peak |p_i − low_pass| held over 2π/ω_min [m]
+    "side",  # −1 below −ρ_h E_i, +1 above +ρ_h E_i, 0 not yet either
+    "since_up",  # s since the last upward crossing (−1: none yet)
+    "period",  # T_i, the last period between upward crossings [s] (0: none)
+    "previous_period",  # the one before [s]
+    "since_seed",  # s since the last seed
 )
 #: The ``basic_divisor`` group: k of Ω = min ω_i / k, the candidate k and how long it held [s].
 DIVISOR_FIELDS = ("divisor", "pending", "held")
@@ -174,6 +185,10 @@ CONSTANT_FIELDS = (
     "lock_residual",  # ρ₀
     "lock_mismatch",  # μ₀
     "locked_window",  # 1: centre_window = "locked"
+    "frequency_seed",  # 1: frequency_seed = "crossings"
+    "seed_hysteresis",  # ρ_h
+    "seed_agreement",  # ε_T
+    "seed_mismatch",  # ε_ω
 )
 (
     _DT,
@@ -200,6 +215,10 @@ CONSTANT_FIELDS = (
     _RHO0,
     _MU0,
     _LOCKED_WINDOW,
+    _SEED,
+    _SEED_HYSTERESIS,
+    _SEED_AGREEMENT,
+    _SEED_MISMATCH,
 ) = range(len(CONSTANT_FIELDS))
 _MIDRANGE, _MEAN, _DC_LAW = 0, 1, 2
 (
@@ -214,7 +233,10 @@ _MIDRANGE, _MEAN, _DC_LAW = 0, 1, 2
     _F_MEAN_OMEGA,
 ) = range(len(FILTER_ROWS))
 _B_MAX, _B_MIN, _B_SUM, _B_COUNT, _B_OMEGA = range(len(BLOCK_ROWS))
-_L_MISMATCH, _L_RESIDUAL, _L_LOCKED, _L_HELD = range(len(LOCK_ROWS))
+_L_MISMATCH, _L_RESIDUAL, _L_LOCKED, _L_HELD, _L_QUALITY = range(len(LOCK_ROWS))
+_C_LOW, _C_ENV, _C_SIDE, _C_SINCE_UP, _C_PERIOD, _C_PREVIOUS, _C_SINCE_SEED = range(
+    len(CROSSING_ROWS)
+)
 _D_DIVISOR, _D_PENDING, _D_HELD = range(len(DIVISOR_FIELDS))
 
 
@@ -439,6 +461,7 @@ def lock_step(lock, w, pulls, errs, amp, dt, rho0, mu0):
             qi = 0.0
         if qi >= 0.5:
             v[_L_LOCKED, i] = wi  # the centre window's frequency (centre_window = "locked")
+        v[_L_QUALITY, i] = qi
         q = min(q, qi)
     return min(q, 1.0)
 
@@ -464,10 +487,60 @@ def divisor_step(div, freqs, dt, max_divisor, tolerance, min_frequency):
 
 
 @kernel
-def oscillators_step(p, kappa, internal, w, offset, est, filt, blocks, lock, div, const):
+def crossing_seed_step(cross, p, w, lock, const):
+    """The period of each coordinate from its own crossings, and the seed of ω_i from it
+    (``frequency_seed = "crossings"``); ``cross`` (:data:`CROSSING_ROWS` × m), ``w`` and
+    ``lock`` updated in place.
+
+    Per axis: d_i = p_i − LP(p_i), LP a first-order low-pass with time constant 1/ω_min (the
+    coordinate's centre whatever its period, for periods up to 2π/ω_min); E_i = max(|d_i|,
+    E_i (1 − dt ω_min / 2π)); an upward crossing is d_i rising above +ρ_h E_i after it was below
+    −ρ_h E_i, and T_i the time between two of them.  When two successive T_i agree within ε_T,
+    the axis is not locked (q_i < 1/2), |ω_i T_i / 2π − 1| > ε_ω and no seed was made in the
+    last two periods: ω_i ← 2π/T_i (clamped), and the axis's lock means start again."""
+    m = w.shape[0]
+    dt, w_min, w_max = const[_DT], const[_WMIN], const[_WMAX]
+    c = cross.reshape(len(CROSSING_ROWS), m)
+    v = lock.reshape(len(LOCK_ROWS), m)
+    decay = 1.0 - dt * w_min / TWO_PI
+    for i in range(m):
+        if not math.isfinite(p[i]):
+            continue
+        c[_C_LOW, i] += dt * w_min * (p[i] - c[_C_LOW, i])
+        d = p[i] - c[_C_LOW, i]
+        c[_C_ENV, i] = max(abs(d), c[_C_ENV, i] * decay)
+        h = const[_SEED_HYSTERESIS] * c[_C_ENV, i]
+        if c[_C_SINCE_UP, i] >= 0.0:
+            c[_C_SINCE_UP, i] += dt
+        c[_C_SINCE_SEED, i] += dt
+        if d > h and c[_C_SIDE, i] < 0.0:
+            if c[_C_SINCE_UP, i] >= 0.0:
+                c[_C_PREVIOUS, i] = c[_C_PERIOD, i]
+                c[_C_PERIOD, i] = c[_C_SINCE_UP, i]
+            c[_C_SINCE_UP, i] = 0.0
+            c[_C_SIDE, i] = 1.0
+        elif d < -h:
+            c[_C_SIDE, i] = -1.0
+        period, previous = c[_C_PERIOD, i], c[_C_PREVIOUS, i]
+        if not (period > 0.0 and previous > 0.0 and c[_C_SINCE_UP, i] == 0.0):
+            continue  # a seed is considered only at an upward crossing
+        steady = abs(period - previous) <= const[_SEED_AGREEMENT] * period
+        seed = min(max(TWO_PI / period, w_min), w_max)
+        off = abs(w[i] / seed - 1.0) > const[_SEED_MISMATCH]
+        if steady and off and v[_L_QUALITY, i] < 0.5 and c[_C_SINCE_SEED, i] >= 2.0 * period:
+            w[i] = seed
+            c[_C_SINCE_SEED, i] = 0.0
+            v[_L_MISMATCH, i] = 0.0
+            v[_L_RESIDUAL, i] = 0.0
+            v[_L_HELD, i] = 0.0
+
+
+@kernel
+def oscillators_step(p, kappa, internal, w, offset, est, filt, blocks, lock, div, cross, const):
     """One tick of the m oscillators (eqs. (1), (5)–(10)), every state group updated in place:
     ``internal`` = [φ (m), α_{·,1..M} (m M), β_{·,1..M} (m M)], ``w`` = ω, ``offset`` = α_{·,0},
-    ``est`` = p̂ at the new state, ``filt``/``blocks`` the centre buffer, ``lock``, ``div``;
+    ``est`` = p̂ at the new state, ``filt``/``blocks`` the centre buffer, ``lock``, ``div``,
+    ``cross`` (the crossings of :func:`crossing_seed_step`, with ``frequency_seed``);
     ``const`` is :data:`CONSTANT_FIELDS`.  Returns (Ω, q)."""
     m = w.shape[0]
     M = (internal.shape[0] // m - 1) // 2
@@ -530,6 +603,9 @@ def oscillators_step(p, kappa, internal, w, offset, est, filt, blocks, lock, div
         w[i] = omega
         est[i] = fourier_estimate(phi, alpha, beta)
         common = min(common, omega)
+    if const[_SEED] != 0.0 and gate > 0.0:
+        crossing_seed_step(cross, p, w, lock, const)
+        common = w.min()
     freqs = w.copy()
     if const[_AVERAGED] != 0.0:
         freqs = filt[_F_MEAN_OMEGA * m : (_F_MEAN_OMEGA + 1) * m].copy()
@@ -611,6 +687,10 @@ class AdaptiveFrequencyOscillators(LeafSystem):
             "lock_residual": params.lock_residual,
             "lock_mismatch": params.lock_mismatch,
             "locked_window": params.centre_window == "locked",
+            "frequency_seed": params.frequency_seed == "crossings",
+            "seed_hysteresis": params.seed_hysteresis,
+            "seed_agreement": params.seed_agreement,
+            "seed_mismatch": params.seed_mismatch,
         }
         self._const = np.array([float(constants[name]) for name in CONSTANT_FIELDS])
         offset0 = (
@@ -636,6 +716,7 @@ class AdaptiveFrequencyOscillators(LeafSystem):
             ("basic_divisor", np.array([1.0, 1.0, 0.0])),
             ("lock", self._lock0(m)),
             ("lock_quality", np.zeros(1)),
+            ("crossing", self._crossing0(offset0)),
         ):
             index = self.DeclareDiscreteState(value)
             self._groups[name] = int(index)
@@ -645,6 +726,7 @@ class AdaptiveFrequencyOscillators(LeafSystem):
                 "midrange_blocks",
                 "basic_divisor",
                 "lock",
+                "crossing",
             ):
                 self.DeclareStateOutputPort(name, index)
         self._g_w = self._groups["frequencies"]
@@ -657,6 +739,7 @@ class AdaptiveFrequencyOscillators(LeafSystem):
         self._g_div = self._groups["basic_divisor"]
         self._g_lock = self._groups["lock"]
         self._g_q = self._groups["lock_quality"]
+        self._g_cross = self._groups["crossing"]
         self.DeclarePeriodicDiscreteUpdateEvent(self._dt, 0.0, self._update)
 
     # -- inspection -------------------------------------------------------------------------
@@ -709,6 +792,15 @@ class AdaptiveFrequencyOscillators(LeafSystem):
         rows[_L_LOCKED] = float(self._params.initial_frequency)
         return rows.ravel()
 
+    def _crossing0(self, offset0):
+        """The ``crossing`` group (:data:`CROSSING_ROWS` × m): the low-pass at p(0), no crossing
+        yet, no seed for long."""
+        rows = np.zeros((len(CROSSING_ROWS), len(offset0)))
+        rows[_C_LOW] = offset0
+        rows[_C_SINCE_UP] = -1.0
+        rows[_C_SINCE_SEED] = _BIG
+        return rows.ravel()
+
     def _blocks0(self, offset0):
         """The ring buffer (per axis :data:`BLOCK_ROWS` × ``_nblocks``): every block starts as one
         sample at p_i(0) and a block at ω(0)."""
@@ -732,6 +824,7 @@ class AdaptiveFrequencyOscillators(LeafSystem):
         context.get_mutable_discrete_state(self._g_est).SetFromVector(est)
         context.get_mutable_discrete_state(self._g_mf).SetFromVector(self._filter0(offset))
         context.get_mutable_discrete_state(self._g_mb).SetFromVector(self._blocks0(offset))
+        context.get_mutable_discrete_state(self._g_cross).SetFromVector(self._crossing0(offset))
 
     # -- update -----------------------------------------------------------------------------
     def _update(self, context, discrete_state):
@@ -749,6 +842,7 @@ class AdaptiveFrequencyOscillators(LeafSystem):
             ds.get_mutable_value(self._g_mb),
             ds.get_mutable_value(self._g_lock),
             ds.get_mutable_value(self._g_div),
+            ds.get_mutable_value(self._g_cross),
             self._const,
         )
         ds.get_mutable_vector(self._g_W).SetAtIndex(0, common)
