@@ -1,8 +1,10 @@
 """Compiled kernels: numba's ``njit`` with its cache in the user's cache folder.
 
-The numerical kernels of the controller (:mod:`pa_drake.control.law`,
-:mod:`pa_drake.control.tank`, :mod:`pa_drake.control.force`,
-:mod:`pa_drake.robot.force_estimate`) are module-level functions decorated with :func:`kernel`,
+The numerical kernels of the learners (:mod:`pa_drake.learning.oscillators`,
+:mod:`pa_drake.learning.dmp`, :mod:`pa_drake.learning.role_allocation`), the controller
+(:mod:`pa_drake.control.law`, :mod:`pa_drake.control.tank`, :mod:`pa_drake.control.force`,
+:mod:`pa_drake.robot.force_estimate`) and the safety monitor (:mod:`pa_drake.safety`) are
+module-level functions decorated with :func:`kernel`,
 i.e. ``numba.njit(cache=True)``: compiled to machine code at their first call, and the machine
 code kept on disk so that later runs load it instead of compiling again.
 

@@ -30,6 +30,16 @@ Eqs. (1), (5)–(10) of the paper, one oscillator per learned task coordinate i 
   y at 3Ω: eq. (1) returns 2Ω).  A new k is taken once it has held for one period of the Ω it
   gives; k = 1 whenever the ratios are whole, so circles and figure 8s keep eq. (1).
 
+Frequency seed (``OscillatorParams.frequency_seed = "crossings"``, :func:`crossing_seed_step`):
+the period T_i of each coordinate between upward crossings of p_i minus its low-pass (time
+constant 1/ω_min), with hysteresis ±ρ_h E_i; ω_i ← 2π/T_i when two successive T_i agree within
+ε_T, the axis is not locked (q_i < 1/2) and ω_i is more than ε_ω from 2π/T_i.  Eqs. (5)–(6) only
+capture a frequency inside their locking range, which a small task's approach can leave.
+
+Compiled (:mod:`pa_drake.jit`): the system calls :func:`oscillators_step` once per tick, which
+runs :func:`centre_buffer_step`, :func:`axis_step` per axis, :func:`crossing_seed_step`,
+:func:`lock_step` and :func:`divisor_step` on the state groups in place.
+
 Coupling form (``OscillatorParams.coupling_form``).  ``"paper"`` (default) uses a e_i sin φ_i
 and η as written above.  In it the pull a e is in metres, so the phase loop's gain a·A/2 (A the
 amplitude) and the ripple it leaves in ω scale with the task's size, and its speed in periods
@@ -105,7 +115,7 @@ output ``common_frequency``  1     Ω, the basic frequency (eq. (1)) [rad/s]
 output ``position_estimate`` m     p̂ of eq. (8) at the current state [m]
 output ``offset``            m     the DC terms α_{i,0} [m]
 output ``lock_quality``      1     q ∈ [0, 1]: 1 once every oscillator has locked on its
-                                   coordinate with ω_i at the phase's rate (``_lock_step``)
+                                   coordinate with ω_i at the phase's rate (:func:`lock_step`)
 =========================== ====== =========================================================
 """
 
