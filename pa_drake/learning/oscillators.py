@@ -662,15 +662,17 @@ class AdaptiveFrequencyOscillators(LeafSystem):
         self._m = m
         self._M = int(params.num_harmonics)
         self._amp_min = float(params.amplitude_floor)
+        normalized = params.coupling_form == "normalized"
+        averaged = params.frequency_average == "period"
         # Buffer: per axis, max, min, sum and count of p over blocks of ``_block_steps`` ticks
-        # (≈ MIDRANGE_BLOCK s), enough blocks for max(k_c, 2) periods at ω_min.
+        # (≈ MIDRANGE_BLOCK s), enough blocks for k_c periods at ω_min (the midrange and Â), or
+        # two (the mean centre's triangular window, ω̄'s one period at half the buffer).
         self._block_steps = max(1, round(MIDRANGE_BLOCK / self._dt))
         block = self._block_steps * self._dt
         k_c, w_min = float(params.midrange_window), float(params.min_frequency)
-        self._nblocks = math.ceil(max(k_c, 2.0) * TWO_PI / w_min / block) + 2
+        periods = max(k_c, 2.0) if params.offset_estimator == "mean" or averaged else k_c
+        self._nblocks = math.ceil(periods * TWO_PI / w_min / block) + 2
         centre_mode = {"midrange": _MIDRANGE, "mean": _MEAN, "dc_law": _DC_LAW}
-        normalized = params.coupling_form == "normalized"
-        averaged = params.frequency_average == "period"
         constants = {
             "time_step": self._dt,
             "coupling": params.coupling,
