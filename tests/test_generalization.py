@@ -20,6 +20,9 @@ PROFILE = {
     "task.role_allocation.rise_gate": "lock",
     "task.oscillators.basic_frequency": "harmonic",
     "task.oscillators.centre_window": "locked",
+    "task.oscillators.coupling_form": "normalized",
+    "task.oscillators.frequency_average": "period",
+    "task.oscillators.frequency_seed": "crossings",
 }
 
 #: Run id prefix → None (meets every floor) or the measured reason it does not.
@@ -28,16 +31,17 @@ SUBSET = {
     "0025": None,  # 1: circle in the xz plane at 3 rad/s
     "0031": None,  # 1: ellipse in the yz plane at 3 rad/s
     "0053": None,  # 4: the task moved 5 cm, 1.8 rad/s
+    "0059": None,  # 4: the task moved 15 cm, 1.8 rad/s
     "0093": None,  # 6: wiping a 10 cm circle at 2.4 rad/s
-    "0003": "1 cm circle at 4 rad/s: after the 5 cm approach ω_x falls to 0.6-0.8 rad/s and "
-    "never locks on; the lock gate keeps κ at 0 (Ω 0.78 rad/s)",
-    "0033": "2nd harmonic 20 % at 2 rad/s: Ω 1.81 rad/s (9.6 % low), κ never reaches 0.99",
-    "0034": "2nd harmonic 40 % at 1 rad/s: Ω 0.94 rad/s (6.1 % low), κ never reaches 0.99",
-    "0045": "2:3 Lissajous 4 cm, Ω = 1 rad/s: Ω 1.07 (7.1 % high), κ ≥ 0.99 after 35.8 s > 25.1 s",
-    "0059": "the task moved 15 cm: Ω right (1.782 rad/s) but κ ≥ 0.99 only after 28.7 s > 20 s",
-    "0087": "rhythm 10 %, amplitude 15 %, tremor 2 mm: Ω 1.64 against 2.4 rad/s",
-    "0089": "the centre drifting 1 cm with 5 % rhythm jitter: Ω right (2.422 rad/s) but κ ≥ 0.99 "
-    "only after 31.9 s > 20 s",
+    "0003": "1 cm circle at 4 rad/s: Ω right after the approach (3.987 rad/s) but κ ≥ 0.99 "
+    "only after 24.7 s > 20 s",
+    "0033": "2nd harmonic 20 % at 2 rad/s: Ω 1.957 rad/s (2.2 % low), κ ≥ 0.99 after 22.9 s > 20 s",
+    "0034": "2nd harmonic 40 % at 1 rad/s: Ω 0.977 rad/s (2.3 % low), κ never reaches 0.99",
+    "0045": "2:3 Lissajous 4 cm, Ω = 1 rad/s: Ω 1.012, κ ≥ 0.99 after 34.2 s > 25.1 s",
+    "0087": "rhythm 10 %, amplitude 15 %, tremor 2 mm: Ω 2.163 against the nominal 2.4 rad/s, "
+    "κ never reaches 0.99",
+    "0089": "the centre drifting 1 cm with 5 % rhythm jitter: Ω 2.269 against the nominal "
+    "2.4 rad/s, κ ≥ 0.99 after 21.9 s > 20 s",
 }
 
 
