@@ -8,7 +8,9 @@ Definitions (SI units; a figure that does not apply is ``None``, written as JSON
 * ``release_time`` — when the person's grip reached zero after letting go; the *autonomous window*
   runs from there to the next segment's start (or the end of the run).
 * ``learned_frequency`` — Ω at the start of the autonomous window (at the segment's end if the
-  person never let go); ``frequency_error`` its relative error to ``intended_frequency``.
+  person never let go); ``frequency_error`` its relative error to ``intended_frequency``, the
+  person's rhythm then (:func:`person_frequency`: the pattern's frequency, or with a rhythm
+  jitter the mean rate of its phase over the two nominal periods before).
 * ``frequency_drift`` — |Ω(end) − Ω(start)| / Ω(start) over the autonomous window.
 * ``autonomous_path_rms`` — RMS over the autonomous window of the tool tip's distance, in the
   pattern's plane, to the intended closed curve (phase-free).
@@ -63,6 +65,17 @@ def curve_distance(points_uv: np.ndarray, curve_uv: np.ndarray) -> np.ndarray:
         proj = a + s[..., None] * ab
         d[start : start + 512] = np.sqrt(((p - proj) ** 2).sum(-1)).min(1)
     return d
+
+
+def person_frequency(path: IntendedPath, tau: float) -> float:
+    """The person's rhythm at ``tau`` s into the segment: the mean rate of the pattern's phase
+    over the two nominal periods before it [rad/s]; the pattern's ``frequency`` when the rhythm
+    is steady (no ``frequency_jitter``)."""
+    pattern = path.pattern
+    span = min(2.0 * 2.0 * math.pi / pattern.frequency, tau)
+    if pattern.frequency_jitter <= 0 or span <= 0:
+        return float(pattern.frequency)
+    return (path.phase(tau) - path.phase(tau - span)) / span
 
 
 def segment_metrics(scenario: Scenario, signals: dict) -> list[dict]:
@@ -137,9 +150,10 @@ def segment_metrics(scenario: Scenario, signals: dict) -> list[dict]:
         else:
             entry["learned_frequency"] = float(omega[in_seg][-1]) if in_seg.any() else None
         if entry["learned_frequency"] is not None:
-            entry["frequency_error"] = (
-                abs(entry["learned_frequency"] - seg.pattern.frequency) / seg.pattern.frequency
-            )
+            at = (release if entry["autonomous_duration"] is not None else stop) - start
+            intended = person_frequency(path, at)
+            entry["intended_frequency"] = intended
+            entry["frequency_error"] = abs(entry["learned_frequency"] - intended) / intended
         out.append(entry)
     return out
 

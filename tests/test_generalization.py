@@ -38,10 +38,10 @@ SUBSET = {
     "0033": "2nd harmonic 20 % at 2 rad/s: Ω 1.957 rad/s (2.2 % low), κ ≥ 0.99 after 22.9 s > 20 s",
     "0034": "2nd harmonic 40 % at 1 rad/s: Ω 0.977 rad/s (2.3 % low), κ never reaches 0.99",
     "0045": "2:3 Lissajous 4 cm, Ω = 1 rad/s: Ω 1.012, κ ≥ 0.99 after 34.2 s > 25.1 s",
-    "0087": "rhythm 10 %, amplitude 15 %, tremor 2 mm: Ω 2.163 against the nominal 2.4 rad/s, "
-    "κ never reaches 0.99",
-    "0089": "the centre drifting 1 cm with 5 % rhythm jitter: Ω 2.269 against the nominal "
-    "2.4 rad/s, κ ≥ 0.99 after 21.9 s > 20 s",
+    "0087": "rhythm 10 %, amplitude 15 %, tremor 2 mm: Ω 2.163 against the person's 2.45 rad/s "
+    "(11.7 %), κ never reaches 0.99",
+    "0089": "the centre drifting 1 cm with 5 % rhythm jitter: Ω within 2.5 % of the person's "
+    "rhythm, but κ ≥ 0.99 only after 21.9 s > 20 s",
 }
 
 
