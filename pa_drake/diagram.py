@@ -46,6 +46,7 @@ from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import Context, DiagramBuilder, OutputPort
 from pydrake.systems.primitives import (
     AffineSystem,
+    ConstantVectorSource,
     DiscreteDerivative,
     LinearSystem,
     LogVectorOutput,
@@ -56,14 +57,16 @@ from pydrake.trajectories import PiecewisePolynomial
 
 from pa_drake.control.force import NormalForceController, SurfaceContactForce
 from pa_drake.control.impedance import TankImpedanceController
+from pa_drake.control.surface_frame import SurfaceCoordinates, surface_rotation
 from pa_drake.learning.dmp import PeriodicDmp
 from pa_drake.learning.oscillators import AdaptiveFrequencyOscillators
 from pa_drake.learning.role_allocation import RoleAllocation
-from pa_drake.operator import SimulatedOperator
-from pa_drake.robot.plant import TABLE_VISUAL_CENTER_XY, ArmWorld, add_arm_world
+from pa_drake.operator import SimulatedOperator, surface_basis
+from pa_drake.robot.plant import ArmWorld, add_arm_world
 from pa_drake.robot.sensor_faults import ForceSensorFault
+from pa_drake.robot.surface_normal import SurfaceNormalEstimator
 from pa_drake.safety import SafetyLimits, SafetyMonitor, report_signals
-from pa_drake.scenario import Scenario
+from pa_drake.scenario import Scenario, table_tilt_angles
 
 if TYPE_CHECKING:
     from pa_drake.viz import ReviewParams
@@ -86,6 +89,9 @@ class Simulation:
     learned_axes: list[int]
     home_tool_position: np.ndarray
     simulator: Simulator | None = None
+    #: The learners' measured position at the home pose: the learned world axes of the home
+    #: tool position, or on a followed surface its in-plane coordinates there (0, (F2)).
+    home_learned_position: np.ndarray | None = None
 
     def make_simulator(self) -> Simulator:
         """A Simulator with the initial conditions of the scenario (home pose, learners at p(0))."""
@@ -102,7 +108,11 @@ class Simulation:
         q0 = np.radians(self.scenario.task.home_joint_positions_deg)
         world.plant.SetPositions(plant_ctx, world.arm, q0)
         world.plant.SetVelocities(plant_ctx, world.arm, np.zeros(7))
-        p0 = self.home_tool_position[self.learned_axes]
+        p0 = (
+            self.home_tool_position[self.learned_axes]
+            if self.home_learned_position is None
+            else self.home_learned_position
+        )
         osc = self.systems["oscillators"]
         osc.set_initial_offset(osc.GetMyMutableContextFromRoot(root_context), p0)
         dmp = self.systems["dmp"]
@@ -153,6 +163,7 @@ def build_simulation(
             table_height=table_height,
             table_normal=table.unit_normal(),
             movable_table=bool(table.drops),
+            tilting_table=bool(table.tilts),
         )
     else:
         world = add_arm_world(builder, time_step=dt, table_height=table_height)
@@ -161,7 +172,15 @@ def build_simulation(
     X_home = tool_pose_at(world, q_home)
     p_home = X_home.translation().copy()
     if force_axis is not None:
-        _check_approach(scenario, world.table_normal, p_home)
+        _check_approach(scenario, p_home)
+    # The surface's task frame (pa_drake.control.surface_frame) when the robot does not wipe a
+    # level table it knows: an estimated normal, or a known tilted one.
+    follow_surface = force_axis is not None and (
+        task.surface_normal.mode == "estimated"
+        or bool(table.tilts)
+        or world.table_normal is None
+        or abs(world.table_normal[force_axis]) != 1.0
+    )
 
     k_max = task.role_allocation.k_max
     fixed_stiffness = k_max * np.diag(held)
@@ -181,6 +200,7 @@ def build_simulation(
             desired_orientation=X_home.rotation(),
             posture=q_home,
             estimate_external_force=True,
+            normal_axis=force_axis,
         ),
     )
     builder.Connect(plant.get_state_output_port(world.arm), controller.GetInputPort("robot_state"))
@@ -206,13 +226,50 @@ def build_simulation(
         builder.Connect(sensed_force, fault.get_input_port())
         sensed_force = fault.get_output_port()
 
-    # Learned-axis measurements: p, ṗ, and p̈ by a discrete derivative of ṗ, low-passed.
-    select_p = builder.AddNamedSystem("select_position", MatrixGain(S))
-    select_v = builder.AddNamedSystem("select_velocity", MatrixGain(S))
-    builder.Connect(controller.GetOutputPort("tool_position"), select_p.get_input_port())
-    builder.Connect(controller.GetOutputPort("tool_velocity"), select_v.get_input_port())
+    # The surface normal the robot follows: its estimate from F_h and ṗ
+    # (pa_drake.robot.surface_normal), or the table's when it is told it; and the learned
+    # in-plane coordinates of that surface.
+    estimator = None
+    normal_port = None
+    coords = None
+    if follow_surface:
+        if task.surface_normal.mode == "estimated":
+            guess = np.eye(3)[force_axis]
+            estimator = builder.AddNamedSystem(
+                "surface_normal",
+                SurfaceNormalEstimator(guess, params=task.surface_normal, time_step=dt),
+            )
+            builder.Connect(sensed_force, estimator.GetInputPort("contact_force"))
+            builder.Connect(
+                controller.GetOutputPort("tool_velocity"), estimator.GetInputPort("tool_velocity")
+            )
+            normal_port = estimator.GetOutputPort("normal")
+        else:
+            normal_port = builder.AddNamedSystem(
+                "known_surface_normal", ConstantVectorSource(world.table_normal)
+            ).get_output_port()
+        builder.Connect(normal_port, controller.GetInputPort("surface_normal"))
+        coords = builder.AddNamedSystem(
+            "surface_coordinates", SurfaceCoordinates(force_axis, axes, anchor=p_home)
+        )
+        builder.Connect(normal_port, coords.GetInputPort("normal"))
+        for name in ("tool_position", "tool_velocity"):
+            builder.Connect(controller.GetOutputPort(name), coords.GetInputPort(name))
+        builder.Connect(sensed_force, coords.GetInputPort("external_force"))
+
+    # Learned-axis measurements: p, ṗ, and p̈ by a discrete derivative of ṗ, low-passed (on a
+    # followed surface, its in-plane coordinates y, ẏ of (F2)).
+    if coords is None:
+        select_p = builder.AddNamedSystem("select_position", MatrixGain(S))
+        select_v = builder.AddNamedSystem("select_velocity", MatrixGain(S))
+        builder.Connect(controller.GetOutputPort("tool_position"), select_p.get_input_port())
+        builder.Connect(controller.GetOutputPort("tool_velocity"), select_v.get_input_port())
+        measured_p, measured_v = select_p.get_output_port(), select_v.get_output_port()
+    else:
+        measured_p = coords.GetOutputPort("position")
+        measured_v = coords.GetOutputPort("velocity")
     deriv = builder.AddNamedSystem("differentiate_velocity", DiscreteDerivative(m, dt))
-    builder.Connect(select_v.get_output_port(), deriv.get_input_port())
+    builder.Connect(measured_v, deriv.get_input_port())
     a = dt / (dt + 1.0 / (2 * np.pi * ACCELERATION_FILTER_HZ))
     lowpass = builder.AddNamedSystem(
         "filter_acceleration",
@@ -245,51 +302,69 @@ def build_simulation(
                 start_time=scenario.segments[0].start,
             ),
         )
-        in_plane = np.delete(np.eye(3), force_axis, axis=0)
-        select_f = builder.AddNamedSystem("select_in_plane_force", MatrixGain(in_plane))
-        builder.Connect(sensed_force, select_f.get_input_port())
-        role_force = select_f.get_output_port()
+        if coords is None:
+            in_plane = np.delete(np.eye(3), force_axis, axis=0)
+            select_f = builder.AddNamedSystem("select_in_plane_force", MatrixGain(in_plane))
+            builder.Connect(sensed_force, select_f.get_input_port())
+            role_force = select_f.get_output_port()
+        else:
+            role_force = coords.GetOutputPort("in_plane_force")
     kappa = role.GetOutputPort("automation_level")
     # The learners read κ as the role allocation lets them: κ itself, or 1 (learning frozen)
     # while a force-sensor fault is latched (pa_drake.learning.role_allocation).
     learning_kappa = role.GetOutputPort("learning_level")
 
-    builder.Connect(select_p.get_output_port(), oscillators.GetInputPort("measured_position"))
+    builder.Connect(measured_p, oscillators.GetInputPort("measured_position"))
     builder.Connect(learning_kappa, oscillators.GetInputPort("automation_level"))
     builder.Connect(
         oscillators.GetOutputPort("common_frequency"), dmp.GetInputPort("common_frequency")
     )
     builder.Connect(oscillators.GetOutputPort("offset"), dmp.GetInputPort("anchor"))
     builder.Connect(learning_kappa, dmp.GetInputPort("automation_level"))
-    builder.Connect(select_p.get_output_port(), dmp.GetInputPort("measured_position"))
-    builder.Connect(select_v.get_output_port(), dmp.GetInputPort("measured_velocity"))
+    builder.Connect(measured_p, dmp.GetInputPort("measured_position"))
+    builder.Connect(measured_v, dmp.GetInputPort("measured_velocity"))
     builder.Connect(lowpass.get_output_port(), dmp.GetInputPort("measured_acceleration"))
     builder.Connect(role_force, role.GetInputPort("external_force"))
-    builder.Connect(select_p.get_output_port(), role.GetInputPort("measured_position"))
+    builder.Connect(measured_p, role.GetInputPort("measured_position"))
     builder.Connect(dmp.GetOutputPort("desired_position"), role.GetInputPort("desired_position"))
     if task.role_allocation.rise_gate == "lock":
         builder.Connect(
             oscillators.GetOutputPort("lock_quality"), role.GetInputPort("lock_quality")
         )
 
-    # Embed the learned axes into 3-D controller references; held axes keep their home value.
-    embed_p = builder.AddNamedSystem(
-        "embed_position", AffineSystem(D=S.T, y0=held @ p_home, time_period=0.0)
-    )
-    embed_v = builder.AddNamedSystem("embed_velocity", MatrixGain(S.T))
-    embed_a = builder.AddNamedSystem("embed_acceleration", MatrixGain(S.T))
+    # Embed the learned axes into 3-D controller references; held axes keep their home value
+    # (on a followed surface, p_d, ṗ_d, p̈_d of (F3)). The stiffness is per task axis.
+    if coords is None:
+        embed_p = builder.AddNamedSystem(
+            "embed_position", AffineSystem(D=S.T, y0=held @ p_home, time_period=0.0)
+        )
+        embed_v = builder.AddNamedSystem("embed_velocity", MatrixGain(S.T))
+        embed_a = builder.AddNamedSystem("embed_acceleration", MatrixGain(S.T))
+        builder.Connect(dmp.GetOutputPort("desired_position"), embed_p.get_input_port())
+        builder.Connect(dmp.GetOutputPort("desired_velocity"), embed_v.get_input_port())
+        builder.Connect(dmp.GetOutputPort("desired_acceleration"), embed_a.get_input_port())
+        desired = [e.get_output_port() for e in (embed_p, embed_v, embed_a)]
+    else:
+        for name in ("position", "velocity", "acceleration"):
+            builder.Connect(
+                dmp.GetOutputPort(f"desired_{name}"), coords.GetInputPort(f"desired_{name}")
+            )
+        desired = [
+            coords.GetOutputPort(f"world_{name}")
+            for name in ("position", "velocity", "acceleration")
+        ]
     embed_k = builder.AddNamedSystem("embed_stiffness", MatrixGain(S.T))
-    builder.Connect(dmp.GetOutputPort("desired_position"), embed_p.get_input_port())
-    builder.Connect(dmp.GetOutputPort("desired_velocity"), embed_v.get_input_port())
-    builder.Connect(dmp.GetOutputPort("desired_acceleration"), embed_a.get_input_port())
     builder.Connect(role.GetOutputPort("stiffness"), embed_k.get_input_port())
-    builder.Connect(embed_p.get_output_port(), controller.GetInputPort("desired_position"))
-    builder.Connect(embed_v.get_output_port(), controller.GetInputPort("desired_velocity"))
-    builder.Connect(embed_a.get_output_port(), controller.GetInputPort("desired_acceleration"))
+    for name, port in zip(("position", "velocity", "acceleration"), desired, strict=True):
+        builder.Connect(port, controller.GetInputPort(f"desired_{name}"))
     builder.Connect(embed_k.get_output_port(), controller.GetInputPort("variable_stiffness"))
 
-    # The person.
+    # The person. On a followed surface the person holds the handle of a tool turned flat on
+    # the true surface: the handle's offset from the tip turns with the surface (F1).
     operator = None
+    tip_to_handle = _tip_to_handle_in_world(world, q_home)
+    if follow_surface:
+        tip_to_handle = surface_rotation(force_axis, world.table_normal) @ tip_to_handle
     if person is None:
         operator = builder.AddNamedSystem(
             "operator",
@@ -298,8 +373,11 @@ def build_simulation(
                 scenario.operator,
                 world.handle_body.index(),
                 world.handle_point,
-                tip_to_handle=_tip_to_handle_in_world(world, q_home),
+                tip_to_handle=tip_to_handle,
                 time_step=dt,
+                surface_basis=None
+                if force_axis is None
+                else surface_basis(world.table_normal, force_axis),
             ),
         )
         builder.Connect(plant.get_body_poses_output_port(), operator.GetInputPort("body_poses"))
@@ -325,7 +403,7 @@ def build_simulation(
     loggers: dict = {}
     log("tool_position", controller.GetOutputPort("tool_position"))
     log("tool_velocity", controller.GetOutputPort("tool_velocity"))
-    log("desired_position", embed_p.get_output_port())
+    log("desired_position", desired[0])
     log("tank_energy", controller.GetOutputPort("tank_energy"))
     log("stiffness_scale", controller.GetOutputPort("stiffness_scale"))
     log("fallback_active", controller.GetOutputPort("fallback_active"))
@@ -347,9 +425,21 @@ def build_simulation(
     log("grip", person_ports["grip"])
     log("segment", person_ports["segment"])
 
-    systems = {}
+    if normal_port is not None:
+        log("surface_normal", normal_port)
+    if estimator is not None:
+        log("normal_confidence", estimator.GetOutputPort("confidence"))
+        log("normal_weights", estimator.GetOutputPort("weights"))
+
+    systems: dict = {}
     if force_axis is not None:
-        systems.update(_add_force_control(builder, scenario, world, controller, sensed_force, log))
+        systems.update(
+            _add_force_control(
+                builder, scenario, world, controller, sensed_force, log, normal_port, estimator
+            )
+        )
+    if estimator is not None:
+        systems.update(surface_normal=estimator, surface_coordinates=coords)
 
     if meshcat is not None:
         # The arm, tool and table, and the review drawing (pa_drake.viz); both only read ports.
@@ -360,7 +450,7 @@ def build_simulation(
             meshcat,
             world,
             tool_position=controller.GetOutputPort("tool_position"),
-            desired_position=embed_p.get_output_port(),
+            desired_position=desired[0],
             intended_position=person_ports["intended_position"],
             hand_force=person_ports["hand_force"],
             grip=person_ports["grip"],
@@ -391,15 +481,18 @@ def build_simulation(
         loggers=loggers,
         learned_axes=axes,
         home_tool_position=p_home,
+        home_learned_position=None if coords is None else np.zeros(m),
     )
 
 
-def _check_approach(scenario: Scenario, normal, p_home) -> None:
+def _check_approach(scenario: Scenario, p_home) -> None:
     """The force law's approach must reach the table from the home pose: the tool tip starts
-    above the surface, within the travel guard's reach."""
+    above the surface, within the travel guard's reach (the gap along the normal the force law
+    presses on, pa_drake.feasibility.approach_gap)."""
+    from pa_drake.feasibility import approach_gap
+
     fc = scenario.task.force_control
-    center = np.array([*TABLE_VISUAL_CENTER_XY, scenario.table.height])
-    gap = float(np.dot(normal, p_home - center))
+    gap = approach_gap(scenario, p_home)
     # The contact counts from f_n ≥ contact_threshold (2 N: ≈1 mm of compression).
     reach = fc.travel_limit - fc.travel_fade - 0.002
     if not 0.0 < gap <= reach:
@@ -411,9 +504,12 @@ def _check_approach(scenario: Scenario, normal, p_home) -> None:
         )
 
 
-def _add_force_control(builder, scenario: Scenario, world, controller, sensed_force, log) -> dict:
-    """The normal-force law (eqs. (26)–(27)), its logs, the contact ground truth and the table's
-    motion (surface faults)."""
+def _add_force_control(
+    builder, scenario: Scenario, world, controller, sensed_force, log, normal_port, estimator
+) -> dict:
+    """The normal-force law (eqs. (26)–(27)) along the followed normal (``normal_port``, None:
+    the table's), its logs, the contact ground truth and the table's motion (surface faults,
+    tilts)."""
     task = scenario.task
     dt = task.time_step
     plant = world.plant
@@ -436,6 +532,10 @@ def _add_force_control(builder, scenario: Scenario, world, controller, sensed_fo
     builder.Connect(
         force.GetOutputPort("force_feedforward"), controller.GetInputPort("force_feedforward")
     )
+    if normal_port is not None:
+        builder.Connect(normal_port, force.GetInputPort("normal"))
+    if estimator is not None:
+        builder.Connect(force.GetOutputPort("contact"), estimator.GetInputPort("in_contact"))
     for name in ("normal_force", "set_point", "force_feedforward", "integral", "contact", "travel"):
         log("force_integral" if name == "integral" else name, force.GetOutputPort(name))
     contact = builder.AddNamedSystem(
@@ -449,7 +549,30 @@ def _add_force_control(builder, scenario: Scenario, world, controller, sensed_fo
     )
     log("surface_contact_force", contact.GetOutputPort("force"))
     systems = dict(force_controller=force, surface_contact_force=contact)
-    if world.table_instance is not None:
+    if world.table_instance is not None and scenario.table.tilts:
+        knots = table_tilt_angles(scenario.table)
+        times = [knots[0][0]]
+        angles = [knots[0][1:]]
+        for t, ax, ay in knots[1:]:
+            if t > times[-1]:
+                times.append(t)
+                angles.append((ax, ay))
+            else:
+                angles[-1] = (ax, ay)
+        times.append(max(times[-1], scenario.duration) + 1.0)
+        angles.append(angles[-1])
+        samples = np.radians(np.array(angles).T)
+        # A smooth step per tilt: cubic between the knots, at rest at each (θ̇ = 0).
+        hold = PiecewisePolynomial.CubicHermite(times, samples, np.zeros_like(samples))
+        source = builder.AddNamedSystem(
+            "table_motion", TrajectorySource(hold, output_derivative_order=1)
+        )
+        builder.Connect(
+            source.get_output_port(), plant.get_desired_state_input_port(world.table_instance)
+        )
+        log("table_position", plant.get_state_output_port(world.table_instance))
+        systems["table_motion"] = source
+    elif world.table_instance is not None:
         times, heights = [0.0], [0.0]
         for d in scenario.table.drops:
             for t, q in (

@@ -63,7 +63,7 @@ import numpy as np
 from pydrake.multibody.tree import JacobianWrtVariable
 from pydrake.systems.framework import DiagramBuilder
 
-from pa_drake.operator import IntendedPath
+from pa_drake.operator import intended_path
 from pa_drake.params import DmpParams, ImpedanceParams, OscillatorParams
 from pa_drake.robot.force_estimate import default_joint_damping
 from pa_drake.robot.plant import (
@@ -312,6 +312,21 @@ def _loop_ok(fig) -> bool:
     return fig["damping_rate"] <= MAX_DAMPING_RATE and fig["spectral_radius"] <= MAX_SPECTRAL_RADIUS
 
 
+def approach_gap(scenario: Scenario, tip: np.ndarray) -> float:
+    """How far the tool tip ``tip`` [m] must travel to reach the table along the normal the
+    force law presses on [m]: the table's with ``task.surface_normal.mode: known``, else the
+    guessed ``task.force_controlled_axis`` e_a, (n · (p − c)) / (n · e_a), c the table's centre."""
+    table = scenario.table
+    assert table is not None
+    n = np.asarray(table.unit_normal())
+    surface = np.array([*TABLE_VISUAL_CENTER_XY, table.height])
+    gap = float(n.dot(tip - surface))
+    axis = scenario.task.force_axis_index()
+    if scenario.task.surface_normal.mode == "estimated" and axis is not None:
+        gap /= float(n[axis])
+    return gap
+
+
 def _where(scenario_where, field, value, reason):
     return ScenarioError(f"{scenario_where}: {field} = {value!r} is out of range: {reason}")
 
@@ -337,6 +352,11 @@ def check_feasible(
         n = np.asarray(table.unit_normal())
         surface = np.array([*TABLE_VISUAL_CENTER_XY, table.height])
         gap = float(n.dot(geo.tip - surface))
+        if force_axis is not None:
+            # The approach runs along the normal the robot uses: the true one when it is told
+            # it, else its guess (the force-controlled axis), which meets a tilted plane
+            # 1/cos(tilt) further away.
+            gap = approach_gap(scenario, geo.tip)
         if force_axis is None:
             if gap < TABLE_CLEARANCE:
                 raise _where(
@@ -392,7 +412,7 @@ def check_feasible(
         blame = None if scale == 1.0 else ("task.dmp.amplitude", r)
         for i, seg in enumerate(scenario.segments):
             pat = seg.pattern
-            curve = IntendedPath(pat).closed_curve(720)
+            curve = intended_path(scenario, pat).closed_curve(720)
             if scale != 1.0:
                 with np.errstate(all="ignore"):
                     curve = np.asarray(pat.center) + scale * (curve - np.asarray(pat.center))

@@ -37,9 +37,9 @@ import math
 
 import numpy as np
 
-from pa_drake.operator import IntendedPath
+from pa_drake.operator import IntendedPath, intended_path
 from pa_drake.safety import safety_metrics, safety_summary
-from pa_drake.scenario import PLANES, PatternConfig, Scenario
+from pa_drake.scenario import PatternConfig, Scenario, hinge_normal
 
 AUTOMATED = 0.99
 YIELDED = 0.1
@@ -102,8 +102,7 @@ def segment_metrics(scenario: Scenario, signals: dict) -> list[dict]:
             after = np.flatnonzero(in_seg & (t > t[gripped[-1]]) & (grip <= 0.0))
             if after.size:
                 release = float(t[after[0]])
-        path = IntendedPath(seg.pattern)
-        ax = PLANES[seg.pattern.plane]
+        path = intended_path(scenario, seg.pattern)
         entry = dict(
             index=i,
             start=start,
@@ -130,8 +129,8 @@ def segment_metrics(scenario: Scenario, signals: dict) -> list[dict]:
             entry["autonomous_duration"] = stop - release
             entry["learned_frequency"] = float(w_omega[0])
             entry["frequency_drift"] = float(abs(w_omega[-1] - w_omega[0]) / w_omega[0])
-            curve = path.closed_curve(2048, tau=release - start)[:, ax]
-            d = curve_distance(pos[win][:, ax], curve)
+            curve = path.plane_coordinates(path.closed_curve(2048, tau=release - start))
+            d = curve_distance(path.plane_coordinates(pos[win]), curve)
             entry["autonomous_path_rms"] = float(np.sqrt(np.mean(d * d)))
             entry["min_automation_after_release"] = float(kappa[win].min())
         else:
@@ -167,6 +166,11 @@ def run_metrics(scenario: Scenario, signals: dict, wall_time: float) -> dict:
     )
     if force_axis is not None and "normal_force" in signals:
         out.update(wiping_metrics(scenario, signals, segments))
+    if "surface_normal" in signals:
+        contact = out.get("contact_time")
+        out.update(
+            normal_metrics(scenario, signals, contact if isinstance(contact, float) else None)
+        )
     out.update(safety_metrics(signals))
     out["floors_missed"] = floors_missed(scenario, out)
     return out
@@ -192,9 +196,8 @@ def wiping_metrics(
     (or over ``mask``); see the module docstring."""
     t = signals["time"]
     fc = scenario.task.force_control
-    n = np.asarray(scenario.table.unit_normal())
+    n = true_normals(scenario, signals)
     axes = [int(a) for a in signals["learned_axes"]]
-    plane = [k for k in range(3) if k != scenario.task.force_axis_index()]
     if mask is None:
         mask = autonomous_mask(scenario, signals, segments)
     fn = signals["normal_force"][:, 0]
@@ -222,11 +225,21 @@ def wiping_metrics(
     if not mask.any():
         return out
     f = fn[mask]
-    true_fn = signals["surface_contact_force"][mask] @ n
-    f_xy = np.linalg.norm(signals["external_force"][mask][:, plane], axis=1)
-    err = np.linalg.norm(
-        signals["tool_position"][mask][:, axes] - signals["desired_position"][mask][:, axes], axis=1
-    )
+    nm = n[mask]
+    true_fn = np.einsum("ij,ij->i", signals["surface_contact_force"][mask], nm)
+    fh = signals["external_force"][mask]
+    # ‖F_h − (F_h · n) n‖: the in-plane part (the world's plane axes for a level table).
+    f_xy = np.linalg.norm(fh - np.einsum("ij,ij->i", fh, nm)[:, None] * nm, axis=1)
+    if scenario.task.surface_normal.mode == "known" and not scenario.table.tilts:
+        plane = [k for k in range(3) if k != scenario.task.force_axis_index()]
+        if np.allclose(n[0], np.eye(3)[scenario.task.force_axis_index()]):
+            f_xy = np.linalg.norm(fh[:, plane], axis=1)
+    gap = signals["tool_position"][mask] - signals["desired_position"][mask]
+    if "surface_normal" in signals:  # ‖p − p_d‖ in the estimated plane
+        ne = signals["surface_normal"][mask]
+        err = np.linalg.norm(gap - np.einsum("ij,ij->i", gap, ne)[:, None] * ne, axis=1)
+    else:
+        err = np.linalg.norm(gap[:, axes], axis=1)
     out.update(
         normal_force_mean=float(f.mean()),
         normal_force_rms_error=float(np.sqrt(np.mean((f - fc.set_point) ** 2))),
@@ -297,13 +310,92 @@ TASK_FLOORS = dict(
     path_rms_per_extent=0.03,
     time_to_yield=2.0,
     normal_force_mean_error=0.5,
+    normal_convergence=3.0,
+    normal_convergence_line=6.0,
+    normal_tilt_recovery=3.0,
 )
 
 
 def pattern_extent(pattern: PatternConfig) -> float:
-    """Largest extent of the intended closed curve along either axis of its plane [m]."""
-    curve = IntendedPath(pattern).closed_curve(2048)[:, PLANES[pattern.plane]]
+    """Largest extent of the intended closed curve along either axis of its plane [m] (the
+    same in any orthonormal basis of a ``surface`` plane)."""
+    path = IntendedPath(pattern, surface_basis=np.eye(3)[:2])
+    curve = path.plane_coordinates(path.closed_curve(2048))
     return float(np.ptp(curve, axis=0).max())
+
+
+def true_normals(scenario: Scenario, signals: dict) -> np.ndarray:
+    """The table's true unit normal at each sample (K, 3): ``table.normal``, turned by the
+    hinges' logged angles for a tilting table (pa_drake.scenario.hinge_normal)."""
+    n0 = scenario.table.unit_normal()
+    k = len(signals["time"])
+    if not scenario.table.tilts or "table_position" not in signals:
+        return np.tile(np.asarray(n0, dtype=float), (k, 1))
+    angles = np.degrees(signals["table_position"][:, :2])
+    return np.array([hinge_normal(n0, ax, ay) for ax, ay in angles])
+
+
+def _angle_deg(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Angle between the rows of a and b (unit vectors) [deg], robust near 0."""
+    cross = np.linalg.norm(np.cross(a, b), axis=1)
+    return np.degrees(np.arctan2(cross, np.einsum("ij,ij->i", a, b)))
+
+
+#: The estimate counts as converged while within this angle of the true normal [deg].
+NORMAL_TOLERANCE_DEG = 2.0
+
+
+def _settled(t: np.ndarray, ok: np.ndarray, start: float, stop: float) -> float | None:
+    """First time in [start, stop] from which ``ok`` holds until ``stop`` (None if never)."""
+    win = (t >= start) & (t <= stop)
+    idx = np.flatnonzero(win)
+    if not idx.size:
+        return None
+    bad = idx[~ok[idx]]
+    if not bad.size:
+        return float(t[idx[0]])
+    after = idx[idx > bad[-1]]
+    return float(t[after[0]]) if after.size else None
+
+
+def normal_metrics(scenario: Scenario, signals: dict, contact_time: float | None) -> dict:
+    """The surface-normal estimate against the table's true normal (angles in degrees).
+
+    ``normal_error_deg``: the angle at the end of the run; ``normal_convergence_time``: from the
+    first contact to the first sample from which the error stays within
+    :data:`NORMAL_TOLERANCE_DEG` until the first tilt (or the end); ``normal_error_max_deg``:
+    the largest error after that, leaving out each tilt's window from its start until the error
+    is back within the tolerance for good; ``normal_tilt_recovery_times``: per tilt, from its
+    end to that point (None when never).
+    """
+    t = signals["time"]
+    err = _angle_deg(signals["surface_normal"], true_normals(scenario, signals))
+    ok = err <= NORMAL_TOLERANCE_DEG
+    tilts = scenario.table.tilts
+    end = float(t[-1])
+    out: dict = dict(
+        normal_error_deg=float(err[-1]),
+        normal_convergence_time=None,
+        normal_error_max_deg=None,
+        normal_tilt_recovery_times=[None] * len(tilts) if tilts else None,
+    )
+    if contact_time is None:
+        return out
+    first_tilt = tilts[0].start if tilts else end
+    settled = _settled(t, ok, contact_time, first_tilt)
+    if settled is None:
+        return out
+    out["normal_convergence_time"] = settled - contact_time
+    keep = t >= settled
+    for i, tilt in enumerate(tilts):
+        stop = tilts[i + 1].start if i + 1 < len(tilts) else end
+        back = _settled(t, ok, tilt.start, stop)
+        out["normal_tilt_recovery_times"][i] = (
+            None if back is None else max(0.0, back - (tilt.start + tilt.duration))
+        )
+        keep &= ~((t >= tilt.start) & (t < (back if back is not None else stop)))
+    out["normal_error_max_deg"] = float(err[keep].max()) if keep.any() else None
+    return out
 
 
 def floors_missed(scenario: Scenario, metrics: dict, floors: dict = TASK_FLOORS) -> list[str]:
@@ -367,6 +459,37 @@ def floors_missed(scenario: Scenario, metrics: dict, floors: dict = TASK_FLOORS)
             )
         if metrics.get("contact_lost") is not False:
             fails.append(f"contact lost while the robot wiped alone: {metrics.get('contact_lost')}")
+    if "normal_error_deg" in metrics:
+        fails.extend(_normal_floors(scenario, metrics, floors))
+    return fails
+
+
+def _normal_floors(scenario: Scenario, metrics: dict, floors: dict) -> list[str]:
+    """The surface-normal estimate's floors: within 2° of the truth within 3 s of the first
+    contact (6 s when the first pattern is a straight stroke), after that within 2° except
+    while it follows a tilt, and within 2° again 3 s after each tilt."""
+    fails = []
+    tol = NORMAL_TOLERANCE_DEG
+    line = scenario.segments[0].pattern.shape == "line"
+    limit = floors["normal_convergence_line" if line else "normal_convergence"]
+    tc = metrics["normal_convergence_time"]
+    if tc is None or tc > limit:
+        fails.append(
+            f"surface normal within {tol:g} deg after {_fmt(tc, 1, 1)} s of contact > {limit:g} s"
+            if tc is not None
+            else f"surface normal never stayed within {tol:g} deg of the truth"
+        )
+    worst = metrics["normal_error_max_deg"]
+    if worst is not None and worst > tol:
+        fails.append(f"surface normal error after convergence {worst:.2f} deg > {tol:g} deg")
+    for i, rec in enumerate(metrics.get("normal_tilt_recovery_times") or []):
+        if rec is None or rec > floors["normal_tilt_recovery"]:
+            fails.append(
+                f"tilt {i}: surface normal within {tol:g} deg {_fmt(rec, 1, 1)} s after the tilt "
+                f"> {floors['normal_tilt_recovery']:g} s"
+                if rec is not None
+                else f"tilt {i}: surface normal never back within {tol:g} deg"
+            )
     return fails
 
 

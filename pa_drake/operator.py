@@ -33,7 +33,8 @@ from pydrake.multibody.plant import ExternallyAppliedSpatialForce
 from pydrake.multibody.tree import BodyIndex
 from pydrake.systems.framework import LeafSystem
 
-from pa_drake.scenario import PLANES, OperatorParams, PatternConfig, SegmentConfig
+from pa_drake.control.surface_frame import surface_rotation
+from pa_drake.scenario import PLANES, OperatorParams, PatternConfig, Scenario, SegmentConfig
 
 # Slow variations of a person's rhythm and amplitude: a few sinusoids between 0.05 and 0.3 Hz;
 # tremor: between 8 and 12 Hz. Each normalised to unit RMS.
@@ -159,12 +160,22 @@ class IntendedPath:
 
     :meth:`point` and :meth:`point_velocity` give them as tuples of Python floats (what the
     operator's 1 kHz update uses); :meth:`position` and :meth:`velocity` as arrays.
+
+    A pattern in the plane ``surface`` is drawn about its centre along the two unit vectors of
+    ``surface_basis`` (2×3, world: the table's true in-plane axes, :func:`surface_basis`).
     """
 
-    def __init__(self, pattern: PatternConfig):
+    def __init__(self, pattern: PatternConfig, surface_basis: npt.ArrayLike | None = None):
         self.pattern = pattern
         self.center = np.asarray(pattern.center, dtype=float)
-        self.axes = PLANES[pattern.plane]
+        self.basis: np.ndarray | None = None
+        if pattern.plane == "surface":
+            if surface_basis is None:
+                raise ValueError("a pattern in the plane 'surface' needs the surface's basis")
+            self.basis = np.asarray(surface_basis, dtype=float).reshape(2, 3)
+            self.axes = (0, 1)
+        else:
+            self.axes = PLANES[pattern.plane]
         self.var = _Variability(pattern)
         self._center = tuple(float(c) for c in self.center)
         self._drift = tuple(float(c) for c in pattern.center_drift)
@@ -174,7 +185,9 @@ class IntendedPath:
             and pattern.tremor <= 0
             and not any(self._drift)
         )
-        self._fast = _fast_point(pattern, self._center, self.axes) if plain else None
+        self._fast = (
+            _fast_point(pattern, self._center, self.axes) if plain and self.basis is None else None
+        )
 
     def point(self, tau: float) -> tuple[float, float, float]:
         """:meth:`position` as a tuple of floats."""
@@ -189,6 +202,9 @@ class IntendedPath:
             u += p.tremor * self.var.value(self.var.tremor_u, tau)
             v += p.tremor * self.var.value(self.var.tremor_v, tau)
         x = [c + d * tau for c, d in zip(self._center, self._drift, strict=True)]
+        if self.basis is not None:
+            b = self.basis
+            return tuple(x[i] + u * b[0, i] + v * b[1, i] for i in range(3))
         a0, a1 = self.axes
         x[a0] += u
         x[a1] += v
@@ -221,9 +237,36 @@ class IntendedPath:
         pts = np.tile(self.center + tau * np.asarray(self._drift), (num, 1))
         for i, th in enumerate(np.linspace(0, 2 * np.pi, num, endpoint=False)):
             u, v = _shape_uv(self.pattern, th)
+            if self.basis is not None:
+                pts[i] += u * self.basis[0] + v * self.basis[1]
+                continue
             pts[i, self.axes[0]] += u
             pts[i, self.axes[1]] += v
         return pts
+
+    def plane_coordinates(self, points: np.ndarray) -> np.ndarray:
+        """The two in-plane coordinates of world points (K, 3) → (K, 2) [m]: the plane's two
+        world axes, or for ``surface`` the components along its basis."""
+        if self.basis is not None:
+            return np.asarray(points) @ self.basis.T
+        return np.asarray(points)[:, list(self.axes)]
+
+
+def surface_basis(normal: npt.ArrayLike, normal_axis: int) -> np.ndarray:
+    """The in-plane unit vectors (2×3) of a surface of unit ``normal``: the two world axes
+    other than ``normal_axis``, in order, turned by (F1) of pa_drake.control.surface_frame."""
+    R = surface_rotation(normal_axis, normal)
+    return R[:, [i for i in range(3) if i != normal_axis]].T
+
+
+def intended_path(scenario: Scenario, pattern: PatternConfig) -> IntendedPath:
+    """The :class:`IntendedPath` of ``pattern`` in ``scenario`` (a ``surface`` pattern lies in the
+    table's true plane at the start of the run)."""
+    if pattern.plane != "surface":
+        return IntendedPath(pattern)
+    axis = scenario.task.force_axis_index()
+    assert scenario.table is not None and axis is not None  # validated
+    return IntendedPath(pattern, surface_basis(scenario.table.unit_normal(), axis))
 
 
 def _smoothstep(r: float) -> float:
@@ -268,7 +311,10 @@ class SimulatedOperator(LeafSystem):
         handle_point: npt.ArrayLike,
         tip_to_handle: npt.ArrayLike,
         time_step: float = 1e-3,
+        surface_basis: npt.ArrayLike | None = None,
     ) -> None:
+        """``surface_basis``: the table's in-plane unit vectors (2×3) for patterns in the plane
+        ``surface`` (:func:`surface_basis`)."""
         super().__init__()
         if time_step <= 0:
             raise ValueError(f"time_step = {time_step!r} is out of range: must be > 0 s")
@@ -281,7 +327,7 @@ class SimulatedOperator(LeafSystem):
         self._sorted = all(
             a < b for a, b in zip(self._thresholds, self._thresholds[1:], strict=False)
         )
-        self._paths = [IntendedPath(s.pattern) for s in self._segments]
+        self._paths = [IntendedPath(s.pattern, surface_basis) for s in self._segments]
         self._p = params
         self._dt = time_step
         self._body = int(handle_body_index)

@@ -844,6 +844,7 @@ class ImpedanceParams(Params):
 
 def parameter_systems() -> dict[str, type[Params]]:
     """The documented parameter sets by their scenario key (``task.<key>``, ``operator``)."""
+    from pa_drake.robot.surface_normal import SurfaceNormalParams  # imports this module
     from pa_drake.scenario import OperatorParams  # scenario.py imports this module
 
     return {
@@ -853,6 +854,7 @@ def parameter_systems() -> dict[str, type[Params]]:
         "tank": TankParams,
         "impedance": ImpedanceParams,
         "force_control": ForceControlParams,
+        "surface_normal": SurfaceNormalParams,
         "operator": OperatorParams,
     }
 

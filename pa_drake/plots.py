@@ -8,7 +8,7 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt
 import numpy as np
 
-from pa_drake.operator import IntendedPath
+from pa_drake.operator import intended_path
 from pa_drake.scenario import AXES, PLANES, Scenario
 
 
@@ -151,7 +151,8 @@ def plot_time_series(
 
 
 def _draw_segment_paths(ax, scenario, sig, s, labelled):
-    """One segment in its plane: intended curve, guided path, autonomous path; returns (u, v)."""
+    """One segment in its plane: intended curve, guided path, autonomous path; returns the
+    plane's two axis names."""
     t, pos, grip = sig["time"], sig["tool_position"], sig["grip"][:, 0]
     seg = scenario.segments[s["index"]]
     stop = (
@@ -159,19 +160,20 @@ def _draw_segment_paths(ax, scenario, sig, s, labelled):
         if s["index"] + 1 < len(scenario.segments)
         else t[-1]
     )
-    u, v = PLANES[seg.pattern.plane]
-    curve = IntendedPath(seg.pattern).closed_curve(512)
+    path = intended_path(scenario, seg.pattern)
+    curve = path.plane_coordinates(path.closed_curve(512))
+    uv = path.plane_coordinates(pos)
     ax.plot(
-        np.r_[curve[:, u], curve[0, u]],
-        np.r_[curve[:, v], curve[0, v]],
+        np.r_[curve[:, 0], curve[0, 0]],
+        np.r_[curve[:, 1], curve[0, 1]],
         "k--",
         lw=1,
         label="intended" if labelled else None,
     )
     demo = (t >= seg.start) & (t <= stop) & (grip > 0)
     ax.plot(
-        pos[demo, u],
-        pos[demo, v],
+        uv[demo, 0],
+        uv[demo, 1],
         lw=0.6,
         alpha=0.6,
         color="C0",
@@ -180,9 +182,12 @@ def _draw_segment_paths(ax, scenario, sig, s, labelled):
     if s["release_time"] is not None:
         auto = (t >= s["release_time"]) & (t <= stop)
         ax.plot(
-            pos[auto, u], pos[auto, v], lw=1.0, color="C3", label="autonomous" if labelled else None
+            uv[auto, 0], uv[auto, 1], lw=1.0, color="C3", label="autonomous" if labelled else None
         )
-    return u, v
+    if seg.pattern.plane == "surface":
+        return "u (surface)", "v (surface)"
+    u, v = PLANES[seg.pattern.plane]
+    return AXES[u], AXES[v]
 
 
 def plot_paths(scenario: Scenario, sig: dict, metrics: dict, path: Path) -> Path:
@@ -199,8 +204,8 @@ def plot_paths(scenario: Scenario, sig: dict, metrics: dict, path: Path) -> Path
         if rms is not None:
             title += f"\nRMS {rms * 1e3:.1f} mm, Ω {s['learned_frequency']:.3f}"
         ax.set_title(title, fontsize=9)
-        ax.set_xlabel(f"{AXES[u]} [m]")
-        ax.set_ylabel(f"{AXES[v]} [m]")
+        ax.set_xlabel(f"{u} [m]")
+        ax.set_ylabel(f"{v} [m]")
         ax.set_aspect("equal", adjustable="datalim")
         ax.grid(alpha=0.3)
         ax.legend(fontsize=7, loc="upper right")
@@ -268,8 +273,8 @@ def plot_wiping(scenario: Scenario, sig: dict, metrics: dict, path: Path) -> Pat
     ax = fig.add_subplot(grid[: max(2, n_rows // 2), 2])
     for s in metrics["segments"]:
         u, v = _draw_segment_paths(ax, scenario, sig, s, labelled=s["index"] == 0)
-        ax.set_xlabel(f"{AXES[u]} [m]")
-        ax.set_ylabel(f"{AXES[v]} [m]")
+        ax.set_xlabel(f"{u} [m]")
+        ax.set_ylabel(f"{v} [m]")
     title = f"({next(letters)}) path on the table"
     if metrics.get("autonomous_path_rms") is not None:
         title += (

@@ -56,6 +56,7 @@ from pa_drake.params import (
     TankParams,
     param,
 )
+from pa_drake.robot.surface_normal import SurfaceNormalParams
 
 AXES = ("x", "y", "z")
 PLANES = {"xy": (0, 1), "xz": (0, 2), "yz": (1, 2)}
@@ -97,7 +98,14 @@ class PatternConfig(Params):
     center: list[float] = dataclasses.field(default_factory=lambda: [0.55, 0.0, 0.202])
     size: list[float] = dataclasses.field(default_factory=lambda: [0.05, 0.05])
     plane: str = param(
-        "xy", "-", "-", "plane of the path", source="scenario", choices=tuple(PLANES)
+        "xy",
+        "-",
+        "-",
+        "plane of the path: a world plane, or 'surface', the table's true plane through the "
+        "centre (its in-plane axes the force-controlled axis's two others, turned by (F1) of "
+        "pa_drake.control.surface_frame)",
+        source="scenario",
+        choices=(*PLANES, "surface"),
     )
     frequency: float = param(
         2.4,
@@ -304,12 +312,44 @@ class TableMotionConfig(Params):
         return self.start + self.drop_time + self.duration + self.return_time
 
 
+#: Largest angle between the table's normal (after its tilts) and the force-controlled axis
+#: the robot guesses [deg]: beyond it the sponge (flat at the home pose) would stand on its edge
+#: and the arm could not turn the tool flat within its joint ranges around the home pose.
+MAX_TABLE_TILT_DEG = 45.0
+
+
+@dataclasses.dataclass
+class TableTiltConfig(Params):
+    """The table turns by ``angle`` about a world axis through its centre, smoothly over
+    ``duration`` from ``start``, and stays there (the surface's orientation changes)."""
+
+    start: float = param(20.0, "-", "s", "when the tilt starts", source="scenario", ge=0)
+    axis: str = param(
+        "x", "-", "-", "world axis of the tilt", source="scenario", choices=("x", "y")
+    )
+    angle: float = param(
+        10.0,
+        "-",
+        "deg",
+        "angle of the tilt (right hand about the axis)",
+        source="scenario",
+        ge=-MAX_TABLE_TILT_DEG,
+        le=MAX_TABLE_TILT_DEG,
+    )
+    duration: float = param(
+        0.5, "-", "s", "time the tilt takes (a smooth step)", source="scenario", gt=0, le=60
+    )
+
+
 @dataclasses.dataclass
 class TableConfig(Params):
     """The wiping surface: a flat table (a half-space), horizontal by default.
 
     With ``drops`` the table is a body on a PD-held slide along its normal that follows the
-    listed drops (surface faults); without, it is welded to the world.
+    listed drops (surface faults); with ``tilts`` a body on two PD-held hinges (about world x
+    and y through its centre) that follows the listed tilts; without either, it is welded to
+    the world. ``normal`` is the world's: the robot is told it only with
+    ``task.surface_normal.mode: known``.
     """
 
     height: float = param(
@@ -317,6 +357,7 @@ class TableConfig(Params):
     )
     normal: list[float] = dataclasses.field(default_factory=lambda: [0.0, 0.0, 1.0])
     drops: list[TableMotionConfig] = dataclasses.field(default_factory=list)
+    tilts: list[TableTiltConfig] = dataclasses.field(default_factory=list)
 
     def unit_normal(self) -> list[float]:
         n = math.sqrt(sum(c * c for c in self.normal))
@@ -341,6 +382,20 @@ class TableConfig(Params):
                     f"another in time (the previous one ends at {previous_end!r} s)"
                 )
             previous_end = d.end
+        previous_end = -math.inf
+        for i, tilt in enumerate(self.tilts):
+            tilt.validate(f"{owner}.tilts[{i}]")
+            if tilt.start < previous_end:
+                raise ParameterError(
+                    f"{owner}.tilts[{i}].start = {tilt.start!r} is invalid: tilts must follow "
+                    f"one another in time (the previous one ends at {previous_end!r} s)"
+                )
+            previous_end = tilt.start + tilt.duration
+        if self.drops and self.tilts:
+            raise ParameterError(
+                f"{owner}.tilts is invalid together with {owner}.drops: the table is either on "
+                "a slide or on hinges"
+            )
 
 
 #: "Until the end of the run" for a fault window's duration [s].
@@ -432,6 +487,7 @@ class TaskConfig:
     tank: TankParams = dataclasses.field(default_factory=TankParams)
     impedance: ImpedanceParams = dataclasses.field(default_factory=ImpedanceParams)
     force_control: ForceControlParams = dataclasses.field(default_factory=ForceControlParams)
+    surface_normal: SurfaceNormalParams = dataclasses.field(default_factory=SurfaceNormalParams)
     #: Axis pressed on the table by the force law of eqs. (26)–(27) ("z" for wiping), "" for none.
     force_controlled_axis: str = ""
 
@@ -520,7 +576,15 @@ def _validate(s: Scenario) -> None:
         raise ParameterError(
             f"task.time_step = {t.time_step!r} is out of range: must be in [0.0001, 0.005] s"
         )
-    for name in ("oscillators", "dmp", "role_allocation", "tank", "impedance", "force_control"):
+    for name in (
+        "oscillators",
+        "dmp",
+        "role_allocation",
+        "tank",
+        "impedance",
+        "force_control",
+        "surface_normal",
+    ):
         getattr(t, name).validate(f"task.{name}")
     _check_learning_step(t.oscillators, t.time_step)
     s.operator.validate("operator")
@@ -551,12 +615,37 @@ def _validate(s: Scenario) -> None:
                 f"task.force_controlled_axis = {fa!r} is invalid: it needs a "
                 "surface to press on (add a 'table')"
             )
-        n = s.table.unit_normal()
-        if abs(n[AXES.index(fa)]) < 1.0 - 1e-6:
+        # The table's normal (and after each tilt) within MAX_TABLE_TILT_DEG of the guessed
+        # axis: the robot starts from that guess and turns the sponge flat on the surface.
+        for what, n in table_normals(s.table):
+            tilt = math.degrees(math.acos(max(-1.0, min(1.0, n[AXES.index(fa)]))))
+            if tilt > MAX_TABLE_TILT_DEG:
+                raise ParameterError(
+                    f"{what} is out of range: the table's normal is {tilt:.1f} deg from "
+                    f"task.force_controlled_axis = {fa!r}, at most {MAX_TABLE_TILT_DEG:g} deg "
+                    "(a normal pointing down or sideways cannot be wiped)"
+                )
+    if s.table is not None and s.table.tilts and not fa:
+        raise ParameterError(
+            "table.tilts is invalid without task.force_controlled_axis: a tilting table "
+            "tests the force-controlled wiping task"
+        )
+    if t.surface_normal.mode == "estimated" and not fa:
+        raise ParameterError(
+            "task.surface_normal.mode = 'estimated' is invalid without "
+            "task.force_controlled_axis: the estimate is of the surface the robot wipes"
+        )
+    if s.table is not None and s.table.tilts and t.surface_normal.mode != "estimated":
+        raise ParameterError(
+            f"task.surface_normal.mode = {t.surface_normal.mode!r} is invalid with table.tilts: "
+            "a known normal is constant; a tilting table needs 'estimated'"
+        )
+    if fa and s.table is not None and (s.table.tilts or t.surface_normal.mode == "estimated"):
+        if len(t.learned_axes) != 2:
             raise ParameterError(
-                f"table.normal = {s.table.normal!r} is invalid: it must be parallel to "
-                f"task.force_controlled_axis = {fa!r} (the force and position subspaces are "
-                "defined by the surface's orientation)"
+                f"task.learned_axes = {t.learned_axes!r} is invalid on a surface of unknown or "
+                "changing orientation: the two axes other than the force-controlled one (the "
+                "surface's plane)"
             )
     if s.table is not None and s.table.drops and not fa:
         raise ParameterError(
@@ -581,6 +670,13 @@ def _validate(s: Scenario) -> None:
         previous = seg.start
         seg.pattern.validate(f"{w}.pattern")
         seg.release.validate(f"{w}.release")
+        if seg.pattern.plane == "surface":
+            if not fa:
+                raise ParameterError(
+                    f"{w}.pattern.plane = 'surface' is invalid without a table and "
+                    "task.force_controlled_axis (the pattern lies on the table)"
+                )
+            continue
         plane_axes = {AXES[k] for k in PLANES[seg.pattern.plane]}
         if not plane_axes & set(t.learned_axes):
             raise ParameterError(
@@ -592,6 +688,48 @@ def _validate(s: Scenario) -> None:
                 f"{w}.pattern.plane = {seg.pattern.plane!r} is invalid: it contains "
                 f"task.force_controlled_axis = {fa!r} (the pattern lies on the surface)"
             )
+
+
+def tilt_rotation(axis: str, angle_deg: float) -> list[list[float]]:
+    """The rotation matrix (3×3, rows) of ``angle_deg`` about the world ``axis`` 'x' or 'y'."""
+    c, s = math.cos(math.radians(angle_deg)), math.sin(math.radians(angle_deg))
+    if axis == "x":
+        return [[1.0, 0.0, 0.0], [0.0, c, -s], [0.0, s, c]]
+    return [[c, 0.0, s], [0.0, 1.0, 0.0], [-s, 0.0, c]]
+
+
+def table_tilt_angles(table: TableConfig) -> list[tuple[float, float, float]]:
+    """(time [s], angle about x [deg], angle about y [deg]) of the table's hinges at the start
+    and end of each tilt (a tilt about x adds to the first hinge, about y to the second)."""
+    ax = ay = 0.0
+    out = [(0.0, 0.0, 0.0)]
+    for tilt in table.tilts:
+        out.append((tilt.start, ax, ay))
+        if tilt.axis == "x":
+            ax += tilt.angle
+        else:
+            ay += tilt.angle
+        out.append((tilt.start + tilt.duration, ax, ay))
+    return out
+
+
+def hinge_normal(normal: list[float], angle_x_deg: float, angle_y_deg: float) -> list[float]:
+    """The table's unit normal with its hinges at these angles: R_x(θ_x) R_y(θ_y) n (the hinge
+    about x carries the one about y, pa_drake.robot.plant)."""
+    rx, ry = tilt_rotation("x", angle_x_deg), tilt_rotation("y", angle_y_deg)
+    m = [[sum(rx[i][k] * ry[k][j] for k in range(3)) for j in range(3)] for i in range(3)]
+    return [sum(m[i][j] * normal[j] for j in range(3)) for i in range(3)]
+
+
+def table_normals(table: TableConfig) -> list[tuple[str, list[float]]]:
+    """(field, unit normal) of the table at the start and after each of its tilts."""
+    n = table.unit_normal()
+    out = [(f"table.normal = {table.normal!r}", n)]
+    angles = table_tilt_angles(table)
+    for i, _tilt in enumerate(table.tilts):
+        _, ax, ay = angles[2 + 2 * i]
+        out.append((f"table.tilts[{i}].angle = {table.tilts[i].angle!r}", hinge_normal(n, ax, ay)))
+    return out
 
 
 def _check_learning_step(osc, dt: float) -> None:

@@ -202,6 +202,7 @@ def test_ports_are_named_as_documented():
         "external_force",
         "tool_position",
         "tool_velocity",
+        "normal",
     ]
     assert [ctl.get_output_port(i).get_name() for i in range(ctl.num_output_ports())] == [
         "force_feedforward",

@@ -27,6 +27,7 @@ INPUTS = {
     "variable_stiffness": 3,
     "force_feedforward": 3,
     "safety_stop": 1,
+    "surface_normal": 3,
 }
 OUTPUTS = {
     "joint_torque": 7,

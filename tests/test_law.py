@@ -82,7 +82,7 @@ def test_orientation_error_is_the_vector_part_of_q_times_qd_inverse(seed):
     )
 
 
-def _law_inputs(rng, accelerating=True, k_null=5.0):
+def _law_inputs(rng, accelerating=True, k_null=5.0, turned=True):
     J = rng.normal(size=(6, N))
     x = rng.normal(size=2 * N)
     p = rng.normal(size=3)
@@ -112,6 +112,7 @@ def _law_inputs(rng, accelerating=True, k_null=5.0):
         torque_limit=np.full(N, 1e6),
         k_fixed=np.array([0.0, 0.0, 2500.0]) * rng.integers(0, 2),
         q_d=_unit_quaternion(rng),
+        frame=RotationMatrix(Quaternion(_unit_quaternion(rng))).matrix() if turned else np.eye(3),
         gains=_gains(k_null=k_null),
         tank=TankConstants(10.0, 1.0, 0.5),
     )
@@ -142,6 +143,7 @@ def _run_law(a, integrate=True, refresh_in=7.0, law=impedance_law):
         a["torque_limit"],
         a["k_fixed"],
         a["q_d"],
+        a["frame"],
         a["gains"],
         a["tank"],
         integrate,
@@ -150,38 +152,51 @@ def _run_law(a, integrate=True, refresh_in=7.0, law=impedance_law):
     return result, torque, velocity, memory
 
 
+def _quaternion_field(memory):
+    return np.array([_field(memory, f"desired_{c}") for c in "wxyz"])
+
+
 def _oracle(a, integrate=True):
-    """eqs. (19)–(21) on whole vectors, from the formulas of the law's docstring."""
+    """eqs. (19)–(21) on whole vectors, from the formulas of the law's docstring: diagonal
+    gains in the task frame R, the orientation set-point moved (and its spring energy booked)
+    while β_r of the last tick > 0."""
     g = {**GAINS, "k_null": a["gains"][GAINS_FIELDS.index("k_null")]}
     dt = g["time_step"]
-    J, x, memory = a["J"], a["x"], a["memory"]
+    J, x, memory, R = a["J"], a["x"], a["memory"], a["frame"]
     q, v = x[:N], x[N:]
     V = J @ v
     kv = np.clip(a["k_v"], 0.0, g["max_stiffness"])
     s = np.sqrt(np.minimum(1.0, (kv + a["k_fixed"]) / g["reference_stiffness"]))
     d = g["d_p_min"] + (g["d_p"] - g["d_p_min"]) * s
-    e, u = a["position"] - a["p_d"], V[3:] - s * a["v_d"]
-    step = a["position"] - _xyz(memory, "tool_position") - s * a["v_d"] * dt
+    e = R.T @ (a["position"] - a["p_d"])
+    u = R.T @ V[3:] - s * (R.T @ a["v_d"])
+    step = a["position"] - _xyz(memory, "tool_position") - R @ (s * (R.T @ a["v_d"])) * dt
     spring_work = _xyz(memory, "spring_force_before") @ step
     dissipated = -_xyz(memory, "damping_force_before") @ step
     demand = -(kv * e) @ u * dt
+    q_old, Q = _quaternion_field(memory), a["quaternion"]
+    q_now = q_old
+    if _field(memory, "beta") > 0.0 and not np.array_equal(a["q_d"], q_old):
+        q_now = a["q_d"]
+        potential = 2.0 * g["k_rot"] * (1.0 - np.abs(np.array([Q @ a["q_d"], Q @ q_old])))
+        spring_work += potential[0] - potential[1]
     energy = _field(memory, "energy")
     new_energy, beta = tank_step_work.py_func(energy, spring_work, dissipated, a["tank"], demand)
     if not integrate:
         new_energy = energy
-    error = Quaternion(a["quaternion"]).multiply(Quaternion(a["q_d"]).inverse()).wxyz()
+    error = Quaternion(Q).multiply(Quaternion(q_now / np.linalg.norm(q_now)).inverse()).wxyz()
+    error *= np.linalg.norm(q_now)  # ε of a non-unit q_now scales with it (the law's bilinear form)
     eps = np.sign(error[0]) * error[1:]
-    axis = RotationMatrix(Quaternion(a["quaternion"])).matrix()[:, 2]
+    axis = RotationMatrix(Quaternion(Q)).matrix()[:, 2]
     D_r = g["d_r"] * np.eye(3) + (g["d_roll"] - g["d_r"]) * np.outer(axis, axis)
-    w = np.concatenate(
-        (-g["k_rot"] * eps - D_r @ V[:3], -d * u - (beta * kv + a["k_fixed"]) * e - a["f_f"])
-    )
-    w += a["lam"] @ (s * a["a_d"])
+    force = R @ (-d * u - (beta * kv + a["k_fixed"]) * e) - a["f_f"]
+    w = np.concatenate((-g["k_rot"] * eps - D_r @ V[:3], force))
+    w += a["lam"] @ (R @ (s * (R.T @ a["a_d"])))
     tau = J.T @ w - a["null_damping"] @ v - a["gravity"]
     if g["k_null"] > 0.0:
         tau += a["null_space"] @ (g["k_null"] * (a["posture"] - q))
     tau = np.clip(tau, -a["torque_limit"], a["torque_limit"])
-    return dict(tau=tau, V=V, kv=kv, d=d, e=e, u=u, energy=new_energy, beta=beta)
+    return dict(tau=tau, V=V, kv=kv, d=d, e=e, u=u, energy=new_energy, beta=beta, q_now=q_now, R=R)
 
 
 @pytest.mark.parametrize("seed", range(8))
@@ -199,9 +214,15 @@ def test_impedance_law_is_the_wrench_and_torque_of_eq_19(seed, accelerating, k_n
     np.testing.assert_allclose(damping, want["d"], rtol=1e-14)
     # The memory: forces shifted by one tick, the position, p_t, β_r, d, the refresh count.
     old = a["memory"]
-    np.testing.assert_allclose(_xyz(new, "spring_force"), -beta * want["kv"] * want["e"])
+    R = want["R"]
+    np.testing.assert_allclose(
+        _xyz(new, "spring_force"), R @ (-beta * want["kv"] * want["e"]), rtol=1e-9, atol=1e-9
+    )
     np.testing.assert_array_equal(_xyz(new, "spring_force_before"), _xyz(old, "spring_force"))
-    np.testing.assert_allclose(_xyz(new, "damping_force"), -want["d"] * want["u"], rtol=1e-12)
+    np.testing.assert_allclose(
+        _xyz(new, "damping_force"), R @ (-want["d"] * want["u"]), rtol=1e-9, atol=1e-9
+    )
+    np.testing.assert_array_equal(_quaternion_field(new), want["q_now"])
     np.testing.assert_array_equal(_xyz(new, "damping_force_before"), _xyz(old, "damping_force"))
     np.testing.assert_array_equal(_xyz(new, "tool_position"), a["position"])
     np.testing.assert_allclose(_xyz(new, "damping"), want["d"], rtol=1e-14)

@@ -6,7 +6,10 @@ along the surface normal n, and the feed-forward F_f enters the left side of eq.
     F_f = F n                                                                        eq. (26)
     F   = f_sp + k_P (f_sp − f_n) + k_I ∫ (f_sp − f_n) dt                          eq. (27)
 
-* n: the surface's outward unit normal (+z for a horizontal table), world frame.
+* n: the surface's outward unit normal (+z for a horizontal table), world frame: the
+  constructor's, or the ``normal`` input's at each tick (an estimate that moves: F_f, f_n, the
+  height n · p and the normal velocity are all taken along the current n; a non-unit input is
+  normalised, a non-finite one is a non-finite input).
 * f_n = n · F_h [N]: the normal reaction in the robot's force estimate F_h
   (:mod:`pa_drake.robot.force_estimate`: the force the environment exerts on the tool, from the
   joint torques). Pressed on the table, the table pushes the sponge up: f_n > 0.
@@ -60,6 +63,9 @@ Ports of :class:`NormalForceController`:
 input  ``external_force``    3   F_h, estimated force on the tool, world [N]
 input  ``tool_position``     3   tool tip position p, world [m]
 input  ``tool_velocity``     3   tool tip velocity ṗ, world [m/s]
+input  ``normal``            3   optional: n, the surface's outward unit normal, world [-]
+                                 (the estimate of pa_drake.robot.surface_normal); unconnected:
+                                 the constructor's ``normal``
 output ``force_feedforward`` 3   F_f = (F + d_n v_n) n [N] (→ the impedance controller)
 output ``normal_force``      1   f_n = n · F_h [N]
 output ``set_point``         1   f_sp(t) after the ramp [N]
@@ -303,6 +309,7 @@ class NormalForceController(LeafSystem):
         self._u_force = self.DeclareVectorInputPort("external_force", 3)
         self._u_pos = self.DeclareVectorInputPort("tool_position", 3)
         self._u_vel = self.DeclareVectorInputPort("tool_velocity", 3)
+        self._u_normal = self.DeclareVectorInputPort("normal", 3)
         self._g_int = self.DeclareDiscreteState(1)
         self._g_ref = self.DeclareDiscreteState(BasicVector([math.nan]))
         self._g_ff = self.DeclareDiscreteState(3)
@@ -347,6 +354,11 @@ class NormalForceController(LeafSystem):
         f = self._u_force.EvalBasicVector(context)
         p = self._u_pos.EvalBasicVector(context)
         v = self._u_vel.EvalBasicVector(context)
+        normal = self._normal
+        if self._u_normal.HasValue(context):
+            u = self._u_normal.Eval(context)
+            size = math.sqrt(float(u @ u))
+            normal = u / size if size > 1e-9 else np.full(3, math.nan)
         finite, f_n, f_sp, force, integral, reference, in_contact, travel = normal_force_law(
             f.GetAtIndex(0),
             f.GetAtIndex(1),
@@ -357,7 +369,7 @@ class NormalForceController(LeafSystem):
             v.GetAtIndex(0),
             v.GetAtIndex(1),
             v.GetAtIndex(2),
-            self._normal,
+            normal,
             context.get_time(),
             context.get_discrete_state(self._g_int).GetAtIndex(0),
             context.get_discrete_state(self._g_ref).GetAtIndex(0),
@@ -369,7 +381,7 @@ class NormalForceController(LeafSystem):
             ds.get_mutable_vector(self._g_ff).SetFromVector((0.0, 0.0, 0.0))
             ds.get_mutable_vector(self._g_contact).SetAtIndex(0, 0.0)
             return
-        nx, ny, nz = self._n
+        nx, ny, nz = float(normal[0]), float(normal[1]), float(normal[2])
         ds.get_mutable_vector(self._g_ff).SetFromVector((force * nx, force * ny, force * nz))
         ds.get_mutable_vector(self._g_int).SetAtIndex(0, integral)
         ds.get_mutable_vector(self._g_ref).SetAtIndex(0, reference)

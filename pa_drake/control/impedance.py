@@ -105,6 +105,7 @@ from pydrake.multibody.tree import Frame, JacobianWrtVariable, ModelInstanceInde
 from pydrake.systems.framework import BasicVector, EventStatus, LeafSystem
 
 from pa_drake.control.law import GAINS_FIELDS, MEMORY_FIELDS, impedance_law
+from pa_drake.control.surface_frame import surface_rotation
 from pa_drake.control.tank import tank_constants
 from pa_drake.params import ImpedanceParams, TankParams
 from pa_drake.robot.force_estimate import (
@@ -146,6 +147,11 @@ class TankImpedanceController(LeafSystem):
         variable_stiffness (3): diagonal of K_v, N/m, routed through the tank (β_r, eq. (20));
             negative entries are treated as 0, entries above ``max_stiffness`` are clamped.
         force_feedforward (3): F_f of eqs. (26)–(27), N; zero if not connected.
+        surface_normal (3): n, the surface's outward unit normal in world; the translational
+            stiffness and damping are diagonal in the task frame R(n) that turns the
+            ``normal_axis`` onto n, and Q_d turns with it (the sponge flat on the surface).
+            ``variable_stiffness`` and ``fixed_stiffness`` are then per task axis. Not connected:
+            R = I (the world's axes).
         safety_stop (1): nonzero requests the safe fallback (a safety monitor's latched stop,
             :mod:`pa_drake.safety`); never stops if not connected.
 
@@ -175,6 +181,7 @@ class TankImpedanceController(LeafSystem):
         estimate_external_force: bool = False,
         force_cutoff_frequency: float = 30.0,
         joint_damping: npt.ArrayLike | None = None,
+        normal_axis: int | None = None,
     ) -> None:
         """
         Args:
@@ -201,6 +208,10 @@ class TankImpedanceController(LeafSystem):
             force_cutoff_frequency: cut-off of the estimate's low-pass filter, Hz.
             joint_damping: the joints' viscous damping D for the estimate (default: the
                 plant's joint damping).
+            normal_axis: with a ``surface_normal`` input, the world axis (0, 1, 2) that the
+                task frame turns onto the surface normal n ((F1) of
+                :mod:`pa_drake.control.surface_frame`): the stiffness and damping are then
+                diagonal in that frame and Q_d is the desired orientation turned with it.
         """
         super().__init__()
         from pa_drake.robot.plant import HOME_Q, NUM_JOINTS
@@ -324,6 +335,13 @@ class TankImpedanceController(LeafSystem):
         self._in_ff = self.DeclareVectorInputPort("force_feedforward", 3)
         # A safety monitor's stop request (pa_drake.safety); unconnected: never stops.
         self._in_stop = self.DeclareVectorInputPort("safety_stop", 1)
+        # The surface normal the task frame follows; unconnected: the world frame (R = I).
+        self._in_normal = self.DeclareVectorInputPort("surface_normal", 3)
+        if normal_axis is not None and normal_axis not in (0, 1, 2):
+            raise ValueError(f"normal_axis = {normal_axis!r} is invalid: must be 0, 1 or 2")
+        self._normal_axis = 2 if normal_axis is None else int(normal_axis)
+        self._identity = np.eye(3)
+        self._R_d = RotationMatrix(Quaternion(np.array(self._qd)))
 
         self._g_tau = self.DeclareDiscreteState(n)
         self._g_energy = self.DeclareDiscreteState(
@@ -342,6 +360,7 @@ class TankImpedanceController(LeafSystem):
         memory.energy = self._tank_params.initial_energy
         memory.beta = 1.0
         memory.damping_x = memory.damping_y = memory.damping_z = self._d_p
+        memory.desired_w, memory.desired_x, memory.desired_y, memory.desired_z = self._qd
         self._g_mem = self.DeclareDiscreteState(BasicVector(memory[:]))
         # Dynamics refreshed every `dynamics_update_ticks`: S = D_n N Nᵀ (n×n), the columns of
         # Λ that multiply [0; p̈_d] (6×3), the gravity torque g(q) (n; the fallback holds it
@@ -486,10 +505,19 @@ class TankImpedanceController(LeafSystem):
             ffx, ffy, ffz = u.GetAtIndex(0), u.GetAtIndex(1), u.GetAtIndex(2)
         else:
             ffx = ffy = ffz = 0.0
+        frame, q_d = self._identity, self._qd_array
+        normal_sum = 0.0
+        if self._in_normal.HasValue(context):
+            normal = self._in_normal.Eval(context)
+            normal_sum = float(normal.sum())
+            if math.isfinite(normal_sum):
+                frame, q_d = self._surface_frame(normal)
+                if frame is None:
+                    normal_sum = math.nan
         # One sum: finite iff every entry is (inf − inf and nan stay non-finite).
         state_sum = sum(x.tolist())
         total = state_sum + (pdx + pdy + pdz) + (vdx + vdy + vdz) + (adx + ady + adz)
-        total += (kvx + kvy + kvz) + (ffx + ffy + ffz)
+        total += (kvx + kvy + kvz) + (ffx + ffy + ffz) + normal_sum
         # The new state starts as a copy of the current one: the memory is read from it and
         # rewritten in place.
         mem = ds.get_mutable_value(self._g_mem)
@@ -576,7 +604,8 @@ class TankImpedanceController(LeafSystem):
             self._posture,
             self._tau_max,
             self._kf,
-            self._qd_array,
+            q_d,
+            frame,
             self._gains,
             self._tank,
             integrate,
@@ -600,6 +629,17 @@ class TankImpedanceController(LeafSystem):
         if in_fallback:
             ds.get_mutable_vector(self._g_fallback).SetAtIndex(0, 0.0)
         return _SUCCEEDED
+
+    def _surface_frame(self, normal):
+        """(R, Q_d): the task frame R(n) of :func:`pa_drake.control.surface_frame.
+        surface_rotation` and the desired orientation turned with it, R(n) Q_d,home as
+        (w, x, y, z); (None, None) for a normal opposite the guessed axis."""
+        try:
+            R = surface_rotation(self._normal_axis, normal)
+        except ValueError:
+            return None, None
+        q = (RotationMatrix(R) @ self._R_d).ToQuaternion().wxyz()
+        return R, q
 
     def _estimate_force(self, context, ds, x, finite):
         """F_h over the last period from the sample stored at the previous tick and v now

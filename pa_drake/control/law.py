@@ -32,6 +32,7 @@ __all__ = [
     "engagement",
     "impedance_law",
     "orientation_error",
+    "orientation_potential",
     "tool_axis",
 ]
 
@@ -50,8 +51,12 @@ MEMORY_FIELDS = (
     "energy",  # p_t, J
     "fallback",  # 1 while the safe fallback is in force
     "beta",  # β_r at the last tick
-    *_xyz("damping"),  # d per axis at the last tick, N·s/m
+    *_xyz("damping"),  # d per task axis at the last tick, N·s/m
     "refresh_in",  # ticks before the dynamics are refreshed
+    "desired_w",  # Q_d applied at the last tick (w, x, y, z)
+    "desired_x",
+    "desired_y",
+    "desired_z",
 )
 _SPRING = MEMORY_FIELDS.index("spring_force_x")
 _SPRING_BEFORE = MEMORY_FIELDS.index("spring_force_before_x")
@@ -63,6 +68,7 @@ _FALLBACK = MEMORY_FIELDS.index("fallback")
 _BETA = MEMORY_FIELDS.index("beta")
 _DAMPING = MEMORY_FIELDS.index("damping_x")
 _REFRESH = MEMORY_FIELDS.index("refresh_in")
+_DESIRED = MEMORY_FIELDS.index("desired_w")
 
 #: Names of the law's constants in the ``gains`` vector, in order.
 GAINS_FIELDS = (
@@ -116,6 +122,14 @@ def tool_axis(q: np.ndarray) -> np.ndarray:
 
 
 @kernel
+def orientation_potential(q: np.ndarray, q_d: np.ndarray, k_rot: float) -> float:
+    """The orientation spring's potential 2 k_rot (1 − |η̃|) [J], η̃ the scalar part of
+    Q ⊗ Q_d⁻¹ (eq. (24)): the torque −k_rot ε_e of eq. (19) is its negative gradient."""
+    ew = q[0] * q_d[0] + q[1] * q_d[1] + q[2] * q_d[2] + q[3] * q_d[3]
+    return 2.0 * k_rot * (1.0 - abs(ew))
+
+
+@kernel
 def impedance_law(
     J: np.ndarray,
     x: np.ndarray,
@@ -147,6 +161,7 @@ def impedance_law(
     torque_limit: np.ndarray,
     k_fixed: np.ndarray,
     q_d: np.ndarray,
+    frame: np.ndarray,
     gains: np.ndarray,
     tank: TankConstants,
     integrate: bool,
@@ -155,31 +170,42 @@ def impedance_law(
     """One tick of the tank-based impedance law (eqs. (19)–(21)); writes ``torque``,
     ``velocity`` and ``memory`` in place.
 
-    Per translational axis i: K_v,i clamped to [0, max_stiffness], s_i = √(min(1, K_i / k_d))
-    with K_i = K_v,i + K_f,i, d_i = d_p,min + (d_p − d_p,min) s_i, e_i = p_i − p_d,i,
-    u_i = ṗ_i − s_i ṗ_d,i. The tank (:func:`pa_drake.control.tank.tank_step_work`) books the
-    work F(k−2) · (Δp − s ṗ_d Δt) of the spring force (paid) and of the damping force (half of
-    it stored), with the demand −K_v e · u Δt, and gives β_r; with ``integrate`` False (the
-    initialization) p_t is kept. Then the wrench
-    w = [−k_rot ε_e − D_r ω; −d u − (β_r K_v + K_f) e − F_f] (+ Λ[:, 3:] s p̈_d when p̈_d ≠ 0),
-    D_r = d_r I + (d_roll − d_r) a aᵀ with a the tool axis, and
+    The translational stiffness and damping are diagonal in the task frame R = ``frame``
+    (3×3, its columns the task axes in world; the identity for axis-aligned gains): with
+    ẽ = Rᵀ (p − p_d), ṽ_d = Rᵀ ṗ_d, ṽ = Rᵀ ṗ, per task axis i: K_v,i clamped to
+    [0, max_stiffness], s_i = √(min(1, K_i / k_d)) with K_i = K_v,i + K_f,i,
+    d_i = d_p,min + (d_p − d_p,min) s_i, u_i = ṽ_i − s_i ṽ_d,i; the force on the arm is
+    R (−d ⊙ u − (β_r K_v + K_f) ⊙ ẽ) − F_f. The tank (:func:`pa_drake.control.tank.tank_step_work`)
+    books, in world, the work F(k−2) · (Δp − R (s ⊙ ṽ_d) Δt) of the spring force (paid) and of
+    the damping force (half of it stored), with the demand −K_v ẽ · u Δt, and gives β_r; with
+    ``integrate`` False (the initialization) p_t is kept.
+
+    Orientation: ``q_d`` is the target Q_d. The law applies it only while the tank can pay
+    (β_r of the last tick > 0; else the Q_d of the last tick is held) and books the energy the
+    move puts into the orientation spring, V(Q, Q_d,new) − V(Q, Q_d,old) with
+    V = 2 k_rot (1 − |η̃|) (:func:`orientation_potential`), with the spring work (0 for a
+    constant Q_d). Then the wrench
+    w = [−k_rot ε_e − D_r ω; R (−d ⊙ u − (β_r K_v + K_f) ⊙ ẽ) − F_f] (+ Λ[:, 3:] R (s ⊙ Rᵀ p̈_d)
+    when p̈_d ≠ 0), D_r = d_r I + (d_roll − d_r) a aᵀ with a the tool axis, and
     τ = Jᵀ w − S q̇ (+ N K_n (q_0 − q)) − τ_g, saturated to ±``torque_limit``.
 
     Arguments: ``J`` (6×n, rows [ω; v]) the tool tip's Jacobian; ``x`` = [q; q̇] (2n);
     ``gravity`` τ_g, Drake's gravity generalized force (n); ``position`` p and ``quaternion``
-    Q = (w, x, y, z) of the tool tip; p_d, ṗ_d, p̈_d, K_v and F_f (eqs. (26)–(27)) per axis
-    (floats, m, m/s, m/s², N/m, N); ``memory`` the law's memory (:data:`MEMORY_FIELDS`);
-    ``torque`` (n) and ``velocity`` (3, ṗ) written here; ``lam`` Λ[:, 3:] (6×3), ``null_damping``
-    S = D_n N Nᵀ and ``null_space`` N (n×n; read only with k_null > 0), flattened row by row;
-    ``posture`` q_0; ``torque_limit`` (n, N·m); ``k_fixed`` K_f (3, N/m); ``q_d`` Q_d;
+    Q = (w, x, y, z) of the tool tip; p_d, ṗ_d, p̈_d and F_f (eqs. (26)–(27)) per world axis
+    and K_v per task axis (floats, m, m/s, m/s², N, N/m); ``memory`` the law's memory
+    (:data:`MEMORY_FIELDS`); ``torque`` (n) and ``velocity`` (3, ṗ in world) written here;
+    ``lam`` Λ[:, 3:] (6×3), ``null_damping`` S = D_n N Nᵀ and ``null_space`` N (n×n; read only
+    with k_null > 0), flattened row by row; ``posture`` q_0; ``torque_limit`` (n, N·m);
+    ``k_fixed`` K_f per task axis (3, N/m); ``q_d`` the target Q_d; ``frame`` R;
     ``gains`` (:data:`GAINS_FIELDS`); ``tank`` (p̄_t, δ_p, ε); ``refresh_in`` the ticks before
     the next dynamics refresh.
 
-    Returns (p_t, β_r, d_x, d_y, d_z) after this tick.
+    Returns (p_t, β_r, d_1, d_2, d_3) after this tick (d per task axis).
     """
     n = x.shape[0] // 2
     k_cap, k_ref = gains[_K_CAP], gains[_K_REF]
     d_min, d_span, dt = gains[_D_MIN], gains[_D_P] - gains[_D_MIN], gains[_DT]
+    R = frame
     p_d = (pdx, pdy, pdz)
     v_d = (vdx, vdy, vdz)
     a_d = (adx, ady, adz)
@@ -191,13 +217,23 @@ def impedance_law(
         for j in range(n):
             acc += J[i, j] * x[n + j]
         V[i] = acc
+    # Task-frame components (Rᵀ · ): the error, the velocity and the reference's velocity.
+    et = np.empty(3)
+    vt = np.empty(3)
+    vdt = np.empty(3)
+    for i in range(3):
+        et[i] = (
+            R[0, i] * (position[0] - p_d[0])
+            + R[1, i] * (position[1] - p_d[1])
+            + R[2, i] * (position[2] - p_d[2])
+        )
+        vt[i] = R[0, i] * V[3] + R[1, i] * V[4] + R[2, i] * V[5]
+        vdt[i] = R[0, i] * v_d[0] + R[1, i] * v_d[1] + R[2, i] * v_d[2]
     kv = np.empty(3)
     s = np.empty(3)
     d = np.empty(3)
-    e = np.empty(3)
     u = np.empty(3)
-    spring_work = 0.0
-    dissipated = 0.0
+    sv = np.empty(3)  # s ⊙ ṽ_d
     demand = 0.0
     for i in range(3):
         k = k_in[i]
@@ -205,29 +241,61 @@ def impedance_law(
         kv[i] = k
         s[i] = engagement(k + k_fixed[i], k_ref)
         d[i] = d_min + d_span * s[i]
-        e[i] = position[i] - p_d[i]
-        u[i] = V[3 + i] - s[i] * v_d[i]
-        # Displacement of the error coordinates over the last period: the arm's, less the
-        # reference's as the law is told it moves (s ṗ_d, as in u).
-        step = position[i] - memory[_POSITION + i] - s[i] * v_d[i] * dt
+        sv[i] = s[i] * vdt[i]
+        u[i] = vt[i] - sv[i]
+        demand += k * et[i] * u[i]
+    spring_work = 0.0
+    dissipated = 0.0
+    for i in range(3):
+        # Displacement of the error coordinates over the last period (world): the arm's, less
+        # the reference's as the law is told it moves (R (s ⊙ ṽ_d), as in u).
+        step = (
+            position[i]
+            - memory[_POSITION + i]
+            - (R[i, 0] * sv[0] + R[i, 1] * sv[1] + R[i, 2] * sv[2]) * dt
+        )
         spring_work += memory[_SPRING_BEFORE + i] * step
         dissipated += memory[_DAMPING_FORCE_BEFORE + i] * step
-        demand += k * e[i] * u[i]
+    # The orientation set-point: moved to the target while the tank can pay, its energy booked.
+    k_rot, d_r = gains[_K_ROT], gains[_D_R]
+    q_now = np.empty(4)
+    for i in range(4):
+        q_now[i] = memory[_DESIRED + i]
+    moved = 0.0
+    if memory[_BETA] > 0.0 and (
+        q_d[0] != q_now[0] or q_d[1] != q_now[1] or q_d[2] != q_now[2] or q_d[3] != q_now[3]
+    ):
+        moved = orientation_potential(quaternion, q_d, k_rot) - orientation_potential(
+            quaternion, q_now, k_rot
+        )
+        for i in range(4):
+            q_now[i] = q_d[i]
     energy = memory[_ENERGY]
-    new_energy, beta = tank_step_work(energy, spring_work, -dissipated, tank, -demand * dt)
+    new_energy, beta = tank_step_work(energy, spring_work + moved, -dissipated, tank, -demand * dt)
     if not integrate:
         new_energy = energy
 
-    eps = orientation_error(quaternion, q_d)
+    eps = orientation_error(quaternion, q_now)
     axis = tool_axis(quaternion)
-    k_rot, d_r = gains[_K_ROT], gains[_D_R]
     roll = (gains[_D_ROLL] - d_r) * (axis[0] * V[0] + axis[1] * V[1] + axis[2] * V[2])
+    ft = np.empty(3)  # the spring-damper force per task axis
+    sp = np.empty(3)  # the variable spring's force per task axis
+    dp = np.empty(3)  # the damping force per task axis
+    for i in range(3):
+        dp[i] = -d[i] * u[i]
+        sp[i] = -beta * kv[i] * et[i]
+        ft[i] = dp[i] - (beta * kv[i] + k_fixed[i]) * et[i]
     w = np.empty(6)
     for i in range(3):
         w[i] = -k_rot * eps[i] - d_r * V[i] - roll * axis[i]
-        w[3 + i] = -d[i] * u[i] - (beta * kv[i] + k_fixed[i]) * e[i] - f_f[i]
-    if adx != 0.0 or ady != 0.0 or adz != 0.0:  # + Λ [0; s p̈_d]
-        a0, a1, a2 = s[0] * a_d[0], s[1] * a_d[1], s[2] * a_d[2]
+        w[3 + i] = (R[i, 0] * ft[0] + R[i, 1] * ft[1] + R[i, 2] * ft[2]) - f_f[i]
+    if adx != 0.0 or ady != 0.0 or adz != 0.0:  # + Λ [0; R (s ⊙ Rᵀ p̈_d)]
+        sa = np.empty(3)
+        for i in range(3):
+            sa[i] = s[i] * (R[0, i] * a_d[0] + R[1, i] * a_d[1] + R[2, i] * a_d[2])
+        a0 = R[0, 0] * sa[0] + R[0, 1] * sa[1] + R[0, 2] * sa[2]
+        a1 = R[1, 0] * sa[0] + R[1, 1] * sa[1] + R[1, 2] * sa[2]
+        a2 = R[2, 0] * sa[0] + R[2, 1] * sa[1] + R[2, 2] * sa[2]
         for i in range(6):
             w[i] += lam[3 * i] * a0 + lam[3 * i + 1] * a1 + lam[3 * i + 2] * a2
     k_null = gains[_K_NULL]
@@ -251,11 +319,13 @@ def impedance_law(
     for i in range(3):
         velocity[i] = V[3 + i]
         memory[_SPRING_BEFORE + i] = memory[_SPRING + i]
-        memory[_SPRING + i] = -beta * kv[i] * e[i]
+        memory[_SPRING + i] = R[i, 0] * sp[0] + R[i, 1] * sp[1] + R[i, 2] * sp[2]
         memory[_DAMPING_FORCE_BEFORE + i] = memory[_DAMPING_FORCE + i]
-        memory[_DAMPING_FORCE + i] = -d[i] * u[i]
+        memory[_DAMPING_FORCE + i] = R[i, 0] * dp[0] + R[i, 1] * dp[1] + R[i, 2] * dp[2]
         memory[_DAMPING + i] = d[i]
         memory[_POSITION + i] = position[i]
+    for i in range(4):
+        memory[_DESIRED + i] = q_now[i]
     memory[_ENERGY] = new_energy
     memory[_FALLBACK] = 0.0
     memory[_BETA] = beta

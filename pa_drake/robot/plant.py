@@ -45,10 +45,12 @@ from pydrake.multibody.plant import (
     MultibodyPlantConfig,
 )
 from pydrake.multibody.tree import (
+    FixedOffsetFrame,
     Frame,
     ModelInstanceIndex,
     PdControllerGains,
     PrismaticJoint,
+    RevoluteJoint,
     RigidBody,
     SpatialInertia,
 )
@@ -95,6 +97,12 @@ TABLE_VISUAL_CENTER_XY = (0.55, 0.0)
 #: critically damped; the sponge's 10 N and the table's weight sag it by 0.06 mm.
 MOVABLE_TABLE_MASS = 5.0
 MOVABLE_TABLE_GAINS = (1.0e6, 4472.0)
+#: Tilting table: mass of the cradle between its two hinges (kg) and the gains of the PD
+#: actuators that hold the hinges (N·m/rad, N·m·s/rad): with the table's inertia about x
+#: (0.27 kg·m²) ω ≈ 610 rad/s, critically damped; the sponge's 10 N at 0.1 m from the hinge
+#: turns it by 1e-5 rad.
+TILTING_TABLE_CRADLE_MASS = 1.0
+TILTING_TABLE_GAINS = (1.0e5, 330.0)
 
 
 @dataclasses.dataclass(frozen=True)
@@ -168,6 +176,7 @@ def add_arm_world(
     contact_model: str = "hydroelastic_with_fallback",
     table_normal: tuple[float, float, float] = (0.0, 0.0, 1.0),
     movable_table: bool = False,
+    tilting_table: bool = False,
 ) -> ArmWorld:
     """Add the arm, its tool and optionally a table to ``builder``; return the finalized world.
 
@@ -186,6 +195,10 @@ def add_arm_world(
             (table_visual_center_xy, table_height).
         movable_table: put the table on a PD-held prismatic joint along its normal (one more
             degree of freedom in the plant, in its own model instance) instead of welding it.
+        tilting_table: put the table on two PD-held hinges through the centre of its top,
+            about world x (``table_tilt_x``) carrying one about y (``table_tilt_y``), in its own
+            model instance (desired state [θ_x, θ_y, θ̇_x, θ̇_y]); the normal with the hinges at
+            θ is R_x(θ_x) R_y(θ_y) n (pa_drake.scenario.hinge_normal).
     """
     if not time_step > 0:
         raise ValueError(f"time_step = {time_step!r} must be > 0 (a discrete plant for SAP)")
@@ -209,6 +222,7 @@ def add_arm_world(
     normal = None
     table_instance = None
     table_actuator = None
+    table_actuators = []
     if table_height is not None:
         table_height = float(table_height)
         normal = np.asarray(table_normal, dtype=float).reshape(3)
@@ -231,6 +245,39 @@ def add_arm_world(
         X_top = RigidTransform(R, [cx, cy, table_height])
         X_visual = X_top.multiply(RigidTransform([0.0, 0.0, -sz / 2]))
         table_body = plant.world_body()
+        if movable_table and tilting_table:
+            raise ValueError("a table is either movable (a slide) or tilting (hinges)")
+        if tilting_table:
+            table_instance = plant.AddModelInstance("table")
+            pivot = plant.AddFrame(
+                FixedOffsetFrame(
+                    "table_pivot", plant.world_frame(), RigidTransform([cx, cy, table_height])
+                )
+            )
+            cradle = plant.AddRigidBody(
+                "table_cradle",
+                table_instance,
+                SpatialInertia.SolidBoxWithMass(TILTING_TABLE_CRADLE_MASS, 0.1, 0.1, 0.1),
+            )
+            table_body = plant.AddRigidBody(
+                "table_body",
+                table_instance,
+                SpatialInertia.SolidBoxWithMass(MOVABLE_TABLE_MASS, sx, sy, sz),
+            )
+            hinge_x = plant.AddJoint(
+                RevoluteJoint("table_tilt_x", pivot, cradle.body_frame(), [1.0, 0.0, 0.0])
+            )
+            hinge_y = plant.AddJoint(
+                RevoluteJoint(
+                    "table_tilt_y", cradle.body_frame(), table_body.body_frame(), [0.0, 1.0, 0.0]
+                )
+            )
+            table_actuators = [
+                plant.AddJointActuator("table_tilt_x_actuator", hinge_x),
+                plant.AddJointActuator("table_tilt_y_actuator", hinge_y),
+            ]
+            X_top = RigidTransform(R)
+            X_visual = X_top.multiply(RigidTransform([0.0, 0.0, -sz / 2]))
         if movable_table:
             table_instance = plant.AddModelInstance("table")
             table_body = plant.AddRigidBody(
@@ -253,6 +300,9 @@ def add_arm_world(
     if table_actuator is not None:
         kp, kd = MOVABLE_TABLE_GAINS
         table_actuator.set_controller_gains(PdControllerGains(p=kp, d=kd))
+    for actuator in table_actuators:
+        kp, kd = TILTING_TABLE_GAINS
+        actuator.set_controller_gains(PdControllerGains(p=kp, d=kd))
 
     # The effort limits parsed from the URDF's <limit effort> are the fact sheet's.
     for i, _name in enumerate(JOINT_NAMES):

@@ -39,9 +39,16 @@ Combination, sign and filter. The sign of n_M is chosen so that f · n_M > 0 (th
 the tool, it never pulls: n points out of the surface, towards the tool); n_F has that sign by
 construction::
 
-    (N4)  n_raw = (c_F n_F + c_M n_M) / ‖c_F n_F + c_M n_M‖,    c = 1 − (1 − c_F)(1 − c_M)
+    (N4)  m = c_M n_M + (1 − c_M) c_F n_F,    n_raw = m / ‖m‖,    c = 1 − (1 − c_F)(1 − c_M)
     (N5)  n_k = normalise(n_{k−1} + a_k (n_raw − n_{k−1})),    a_k = c Δt / (τ + Δt)
     (N6)  ĉ_k = ĉ_{k−1} + Δt / (τ + Δt) · (c − ĉ_{k−1})
+
+The motion path leads and the force path fills in where the motion is rank deficient (a
+straight stroke, the tool at rest): the force path is biased by every force on the tool other
+than the surface's — a person's hand while guiding (in the closed loop: a median 11° off, the
+90th percentile 26°, against 0.8° and 1.8° for the motion path, ellipse on a 20° table), the
+in-plane tracking forces — whereas the motion path is biased only by motion off the plane (the
+sponge's compression rate), which contact keeps small.
 
 (N5) is a first-order filter of time constant τ / c on the unit sphere: it follows n_raw with τ
 when both paths are confident and holds the estimate when neither is. Before the first contact
@@ -96,7 +103,18 @@ _TINY_MOMENT = 1e-12
 
 @dataclasses.dataclass
 class SurfaceNormalParams(Params):
-    """Constants of the surface-normal estimate, (N1)–(N6) of the module docstring."""
+    """Constants of the surface-normal estimate, (N1)–(N6) of the module docstring, and
+    whether the robot estimates the normal at all (``mode``)."""
+
+    mode: str = param(
+        "known",
+        "-",
+        "-",
+        "'known': the robot is told the table's normal (the paper's assumption); 'estimated': "
+        "it starts from task.force_controlled_axis and follows this estimate",
+        source="paper §3.2 (known); the estimate for a surface of unknown orientation",
+        choices=("known", "estimated"),
+    )
 
     filter_time_constant: float = param(
         0.4,
@@ -192,9 +210,10 @@ def motion_normal(
 def combine(
     n_force: np.ndarray, c_force: float, n_motion: np.ndarray, c_motion: float
 ) -> tuple[np.ndarray | None, float]:
-    """(N4): the confidence-weighted direction n_raw (None when both weights are 0) and the
-    combined confidence c = 1 − (1 − c_F)(1 − c_M)."""
-    m = c_force * n_force + c_motion * n_motion
+    """(N4): the direction n_raw, the motion path first and the force path weighted by what the
+    motion path leaves, (1 − c_M) c_F (None when both weights are 0), and the combined
+    confidence c = 1 − (1 − c_F)(1 − c_M)."""
+    m = c_motion * n_motion + (1.0 - c_motion) * c_force * n_force
     size = math.sqrt(float(m @ m))
     c = 1.0 - (1.0 - c_force) * (1.0 - c_motion)
     return (m / size if size > 0.0 else None), c
