@@ -27,6 +27,12 @@ Definitions (SI units; a figure that does not apply is ``None``, written as JSON
   ``in_plane_force_rms``/``_max`` (‖in-plane F_h‖: the friction the robot feels),
   ``in_plane_error_rms``/``_max`` (‖p − p_d‖ on the learned axes), ``contact_time`` (first
   contact) and ``autonomous_path_rms`` (largest over the segments).
+* surface normal (a run that logs the normal the robot follows, :func:`normal_metrics`),
+  against the table's true normal (turned by its tilts): ``normal_error_deg`` (at the end),
+  ``normal_convergence_time`` (first contact → first within 2°), ``normal_error_max_deg`` (the
+  largest after that, outside the 3 s after each tilt) and ``normal_tilt_recovery_times``.
+  On such a surface the in-plane figures are taken in the estimated plane, and the path RMS of a
+  ``surface`` pattern in the true plane of the table at the start.
 * ``safety``, ``safety_events`` — the safety monitor's figures (torque-saturation time, peak
   joint speed against its limit, each breach), :func:`pa_drake.safety.safety_metrics`.
 * ``floors_missed`` — the floors of :func:`floors_missed` the run misses, one line each (empty
@@ -343,6 +349,9 @@ def _angle_deg(a: np.ndarray, b: np.ndarray) -> np.ndarray:
 
 #: The estimate counts as converged while within this angle of the true normal [deg].
 NORMAL_TOLERANCE_DEG = 2.0
+#: After a tilt's end, the time the estimate has to follow it before its error counts again [s]
+#: (the floor on the recovery).
+TILT_WINDOW = 3.0
 
 
 def _settled(t: np.ndarray, ok: np.ndarray, start: float, stop: float) -> float | None:
@@ -362,11 +371,11 @@ def normal_metrics(scenario: Scenario, signals: dict, contact_time: float | None
     """The surface-normal estimate against the table's true normal (angles in degrees).
 
     ``normal_error_deg``: the angle at the end of the run; ``normal_convergence_time``: from the
-    first contact to the first sample from which the error stays within
-    :data:`NORMAL_TOLERANCE_DEG` until the first tilt (or the end); ``normal_error_max_deg``:
-    the largest error after that, leaving out each tilt's window from its start until the error
-    is back within the tolerance for good; ``normal_tilt_recovery_times``: per tilt, from its
-    end to that point (None when never).
+    first contact to the first sample within :data:`NORMAL_TOLERANCE_DEG`;
+    ``normal_error_max_deg``: the largest error after that, leaving out each tilt's window, from
+    its start to :data:`TILT_WINDOW` s after its end; ``normal_tilt_recovery_times``: per tilt,
+    from its end to the first sample from which the error stays within the tolerance until the
+    next tilt (or the end; None when never).
     """
     t = signals["time"]
     err = _angle_deg(signals["surface_normal"], true_normals(scenario, signals))
@@ -381,19 +390,17 @@ def normal_metrics(scenario: Scenario, signals: dict, contact_time: float | None
     )
     if contact_time is None:
         return out
-    first_tilt = tilts[0].start if tilts else end
-    settled = _settled(t, ok, contact_time, first_tilt)
-    if settled is None:
+    first = np.flatnonzero(ok & (t >= contact_time))
+    if not first.size:
         return out
-    out["normal_convergence_time"] = settled - contact_time
-    keep = t >= settled
+    out["normal_convergence_time"] = float(t[first[0]]) - contact_time
+    keep = t >= t[first[0]]
     for i, tilt in enumerate(tilts):
+        tilt_end = tilt.start + tilt.duration
         stop = tilts[i + 1].start if i + 1 < len(tilts) else end
-        back = _settled(t, ok, tilt.start, stop)
-        out["normal_tilt_recovery_times"][i] = (
-            None if back is None else max(0.0, back - (tilt.start + tilt.duration))
-        )
-        keep &= ~((t >= tilt.start) & (t < (back if back is not None else stop)))
+        back = _settled(t, ok, tilt_end, stop)
+        out["normal_tilt_recovery_times"][i] = None if back is None else back - tilt_end
+        keep &= ~((t >= tilt.start) & (t <= tilt_end + TILT_WINDOW))
     out["normal_error_max_deg"] = float(err[keep].max()) if keep.any() else None
     return out
 
@@ -466,8 +473,8 @@ def floors_missed(scenario: Scenario, metrics: dict, floors: dict = TASK_FLOORS)
 
 def _normal_floors(scenario: Scenario, metrics: dict, floors: dict) -> list[str]:
     """The surface-normal estimate's floors: within 2° of the truth within 3 s of the first
-    contact (6 s when the first pattern is a straight stroke), after that within 2° except
-    while it follows a tilt, and within 2° again 3 s after each tilt."""
+    contact (6 s when the first pattern is a straight stroke), after that within 2° except in
+    the 3 s that follow a tilt, and within 2° for good 3 s after each tilt."""
     fails = []
     tol = NORMAL_TOLERANCE_DEG
     line = scenario.segments[0].pattern.shape == "line"
@@ -477,7 +484,7 @@ def _normal_floors(scenario: Scenario, metrics: dict, floors: dict) -> list[str]
         fails.append(
             f"surface normal within {tol:g} deg after {_fmt(tc, 1, 1)} s of contact > {limit:g} s"
             if tc is not None
-            else f"surface normal never stayed within {tol:g} deg of the truth"
+            else f"surface normal never within {tol:g} deg of the truth"
         )
     worst = metrics["normal_error_max_deg"]
     if worst is not None and worst > tol:

@@ -40,7 +40,13 @@ import numpy as np
 from pydrake.common.value import AbstractValue
 from pydrake.systems.framework import Context, EventStatus, LeafSystem
 
-from pa_drake.robot.plant import POSITION_LIMITS, TORQUE_LIMITS, VELOCITY_LIMITS
+from pa_drake.robot.plant import (
+    POSITION_LIMITS,
+    TABLE_VISUAL_CENTER_XY,
+    TABLE_VISUAL_SIZE,
+    TORQUE_LIMITS,
+    VELOCITY_LIMITS,
+)
 
 if TYPE_CHECKING:
     from pa_drake.scenario import Scenario
@@ -85,14 +91,27 @@ class SafetyLimits:
     @classmethod
     def for_scenario(cls, scenario: "Scenario") -> "SafetyLimits":
         """The limits of a scenario: the floor is its table's lowest surface over the run less
-        ``penetration`` (every drop included), else the mounting plane z = 0."""
+        ``penetration`` (every drop included), else the mounting plane z = 0. A tilting table's
+        floor is horizontal, at the lowest corner of its top over its tilts."""
+        from pa_drake.scenario import table_normals
+
         table = getattr(scenario, "table", None)
         if table is None:
             return cls()
         n = np.asarray(table.unit_normal(), dtype=float)
+        center = np.array([*TABLE_VISUAL_CENTER_XY, table.height])
+        if table.tilts:
+            sx, sy, _ = TABLE_VISUAL_SIZE
+            corners = [(a * sx / 2, b * sy / 2) for a in (-1, 1) for b in (-1, 1)]
+            low = min(
+                table.height - (m[0] * dx + m[1] * dy) / m[2]
+                for _, m in table_normals(table)
+                for dx, dy in corners
+            )
+            return cls(floor_normal=(0.0, 0.0, 1.0), floor_offset=low - cls.penetration)
         lowest = max((d.depth for d in table.drops), default=0.0)
-        # The table top at rest passes through (0, 0, height) along its normal.
-        offset = float(n[2] * table.height) - lowest - cls.penetration
+        # The table top at rest passes through the centre of its top along its normal.
+        offset = float(n @ center) - lowest - cls.penetration
         return cls(floor_normal=tuple(float(c) for c in n), floor_offset=offset)
 
 

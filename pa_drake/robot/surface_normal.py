@@ -127,12 +127,13 @@ class SurfaceNormalParams(Params):
         le=60,
     )
     motion_memory: float = param(
-        0.5,
+        1.0,
         "T_m",
         "s",
         "forgetting time of the velocities' second moment (N2)",
-        source="chosen: ≈ 1 rad of a 2 rad/s wiping pattern, and an old plane forgotten "
-        "(to 5 %) 1.5 s after a tilt",
+        source="chosen: ≈ 2 rad of a 2 rad/s wiping pattern, so that the out-of-plane motion "
+        "that follows the pattern averages out, and an old plane forgotten (to 5 %) 3 s after "
+        "a tilt (docs/design.md, the unknown surface)",
         gt=0,
         le=60,
     )
