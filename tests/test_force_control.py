@@ -164,14 +164,21 @@ def test_force_control_params_validate_their_relations():
 # Drake system
 
 
-def _run_system(force, position, velocity=(0.0, 0.0, 0.0), t_end=1.0, normal=(0, 0, 1), **kw):
+def _run_system(
+    force,
+    position,
+    velocity=(0.0, 0.0, 0.0),
+    t_end=1.0,
+    normal=(0, 0, 1),
+    normal_input=None,
+    **kw,
+):
     builder = DiagramBuilder()
     ctl = builder.AddSystem(NormalForceController(normal, time_step=DT, **kw))
-    for name, value in (
-        ("external_force", force),
-        ("tool_position", position),
-        ("tool_velocity", velocity),
-    ):
+    inputs = [("external_force", force), ("tool_position", position), ("tool_velocity", velocity)]
+    if normal_input is not None:
+        inputs.append(("normal", normal_input))
+    for name, value in inputs:
         src = builder.AddSystem(ConstantVectorSource(np.asarray(value, dtype=float)))
         builder.Connect(src.get_output_port(), ctl.GetInputPort(name))
     logs = {
@@ -354,3 +361,21 @@ def test_the_force_law_alone_brings_the_sponge_onto_the_table_and_presses_with_f
     assert z.min() > 0.19 - 0.01  # no overshoot through the sponge
     contact = t[np.flatnonzero(true[:, 2] > 2.0)[0]]
     assert 0.2 < contact < 1.5  # the approach takes a fraction of a second
+
+
+def test_the_normal_input_replaces_the_constructors_normal():
+    """A tilted normal on the input: f_n = n · F_h and F_f along n, whatever the constructor's
+    (a non-unit input is normalised). At the set-point with a zero integral, F = f_sp."""
+    c, s = np.cos(np.radians(20.0)), np.sin(np.radians(20.0))
+    n = np.array([0.0, -s, c])
+    f_sp = ForceControlParams().set_point
+    out = _run_system(
+        f_sp * n + np.array([3.0, 0.0, 0.0]),  # and a push along x, in the plane
+        (0.55, 0.0, 0.18),
+        t_end=0.5,
+        normal=(0.0, 0.0, 1.0),
+        normal_input=2.0 * n,
+        params=ForceControlParams(ramp_time=0.0),
+    )
+    assert out["normal_force"][-1, 0] == pytest.approx(f_sp, rel=1e-12)
+    np.testing.assert_allclose(out["force_feedforward"][-1], f_sp * n, rtol=1e-9, atol=1e-9)

@@ -6,6 +6,7 @@ least squares for (E2), the closed-form step response of the low-pass filter; an
 compiled against the same functions run as plain Python (``NUMBA_DISABLE_JIT=1``).
 """
 
+import math
 import os
 import subprocess
 import sys
@@ -352,3 +353,49 @@ def test_kernels_are_cached_in_the_user_cache_folder_with_one_notice(tmp_path):
     third = _python(code, env)
     assert third.stdout.split()[0] == str(tmp_path / "mine")
     assert any((tmp_path / "mine").rglob("*.nbi"))
+
+
+def _still_inputs(beta, q_old, q_d):
+    """The arm at rest at the reference, no variable stiffness, the memory's forces zero: the only
+    energy that moves is the orientation set-point's."""
+    rng = np.random.default_rng(5)
+    a = _law_inputs(rng, accelerating=False, k_null=0.0, turned=False)
+    a["x"] = np.concatenate((rng.normal(size=N), np.zeros(N)))
+    a["p_d"] = a["position"].copy()
+    a["v_d"] = np.zeros(3)
+    a["k_v"] = np.zeros(3)
+    a["f_f"] = np.zeros(3)
+    memory = np.zeros(len(MEMORY_FIELDS))
+    for i, c in enumerate("xyz"):
+        memory[MEMORY_FIELDS.index(f"tool_position_{c}")] = a["position"][i]
+    memory[MEMORY_FIELDS.index("energy")] = 5.0
+    memory[MEMORY_FIELDS.index("beta")] = beta
+    for i, c in enumerate("wxyz"):
+        memory[MEMORY_FIELDS.index(f"desired_{c}")] = q_old[i]
+    a["memory"] = memory
+    a["quaternion"] = np.array(q_old)
+    a["q_d"] = np.array(q_d)
+    return a
+
+
+@pytest.mark.parametrize("angle_deg", [5.0, 20.0])
+def test_the_tank_pays_the_orientation_springs_energy_when_the_set_point_moves(angle_deg):
+    """Q = Q_d,old; Q_d turned by θ: the spring stores 2 k_rot (1 − cos(θ/2)), which the tank
+    pays (the tank's gates are 1 between floor + band and capacity − band)."""
+    half = math.radians(angle_deg) / 2.0
+    q_d = (math.cos(half), math.sin(half), 0.0, 0.0)
+    a = _still_inputs(1.0, (1.0, 0.0, 0.0, 0.0), q_d)
+    (energy, *_), _, _, new = _run_law(a)
+    assert energy == pytest.approx(5.0 - 2.0 * GAINS["k_rot"] * (1.0 - math.cos(half)), rel=1e-12)
+    np.testing.assert_array_equal(_quaternion_field(new), q_d)
+
+
+def test_the_orientation_set_point_waits_while_the_tank_is_empty():
+    half = math.radians(10.0) / 2.0
+    q_old = (1.0, 0.0, 0.0, 0.0)
+    a = _still_inputs(0.0, q_old, (math.cos(half), 0.0, math.sin(half), 0.0))
+    (energy, *_), tau, _, new = _run_law(a)
+    assert energy == 5.0
+    np.testing.assert_array_equal(_quaternion_field(new), q_old)
+    # No orientation error acts: Q is the held Q_d (the torque is −τ_g only, the arm at rest).
+    np.testing.assert_allclose(tau, -a["gravity"], atol=1e-12)

@@ -21,3 +21,57 @@ def test_points_on_the_curve_have_zero_distance():
     th = np.linspace(0, 2 * np.pi, 512, endpoint=False)
     curve = np.c_[0.08 * np.sin(th), 0.05 * np.sin(2 * th)]
     assert curve_distance(curve[::7], curve).max() == pytest.approx(0.0, abs=1e-12)
+
+
+def _tilted_scenario(tilts=""):
+    from pa_drake.scenario import load_scenario_text
+
+    return load_scenario_text(
+        "duration: 20\n"
+        "task: {force_controlled_axis: z, surface_normal: {mode: estimated}}\n"
+        f"table: {{height: 0.19, normal: [0.0, -0.3420201433256687, 0.9396926207859084]{tilts}}}\n"
+        "segments: [{start: 2, pattern: {center: [0.55, 0, 0.184], plane: surface}}]\n"
+    )
+
+
+def test_normal_metrics_of_an_estimate_that_turns_onto_the_truth_exponentially():
+    """θ(t) = 20° e^(−(t − t_c)/τ) after the contact at t_c, turning about x: below 2° at
+    t_c + τ ln 10; the largest error after that is 2°, the final one 20° e^(−(T − t_c)/τ)."""
+    from pa_drake.metrics import normal_metrics
+
+    scenario = _tilted_scenario()
+    t = np.arange(0.0, 10.0, 0.005)
+    t_c, tau = 0.7, 0.8
+    theta = np.radians(20.0) * np.exp(-np.clip(t - t_c, 0.0, None) / tau)
+    # The truth is R_x(20°) z; the estimate R_x(20° − θ) z.
+    a = np.radians(20.0) - theta
+    signals = dict(time=t, surface_normal=np.stack([0 * a, -np.sin(a), np.cos(a)], axis=1))
+    m = normal_metrics(scenario, signals, t_c)
+    want = tau * np.log(10.0)
+    assert m["normal_convergence_time"] == pytest.approx(want, abs=0.006)
+    assert m["normal_error_max_deg"] == pytest.approx(2.0, abs=0.02)
+    assert m["normal_error_deg"] == pytest.approx(20.0 * np.exp(-(t[-1] - t_c) / tau), rel=1e-6)
+    assert m["normal_tilt_recovery_times"] is None
+
+
+def test_normal_metrics_leave_out_the_window_after_a_tilt_and_time_the_recovery():
+    """A 10° tilt about y at 5 s (0.5 s long) that the estimate follows 1.5 s after its end: the
+    error inside the window does not count; the recovery is 1.5 s."""
+    from pa_drake.metrics import normal_metrics
+
+    scenario = _tilted_scenario(", tilts: [{start: 5.0, axis: y, angle: -10.0, duration: 0.5}]")
+    t = np.arange(0.0, 12.0, 0.005)
+    truth_y = np.where(t < 5.5, 0.0, -10.0)  # the hinge's angle (step: enough for the metric)
+    est_y = np.where(t < 7.0, 0.0, -10.0)
+    from pa_drake.scenario import hinge_normal
+
+    n0 = scenario.table.unit_normal()
+    signals = dict(
+        time=t,
+        table_position=np.stack([0 * t, np.radians(truth_y), 0 * t, 0 * t], axis=1),
+        surface_normal=np.array([hinge_normal(n0, 0.0, y) for y in est_y]),
+    )
+    m = normal_metrics(scenario, signals, 0.7)
+    assert m["normal_convergence_time"] == pytest.approx(0.0, abs=1e-9)
+    assert m["normal_tilt_recovery_times"][0] == pytest.approx(1.5, abs=0.006)
+    assert m["normal_error_max_deg"] == pytest.approx(0.0, abs=1e-6)

@@ -35,6 +35,9 @@ segments:
     assert s.segments[1].release.rule == "time"
 
 
+#: A wiping task whose surface normal the robot estimates.
+W = "task: {force_controlled_axis: z, surface_normal: {mode: estimated}}\n"
+
 BAD = [
     ("duration: -1", "duration"),
     ("foo: 1", "foo"),
@@ -93,6 +96,29 @@ BAD = [
     ("faults: {nan_at: 3}", "faults.nan_at"),
     ("faults: {nan_at: [.nan]}", "faults.nan_at[0]"),
     ("duration: 10\nfaults: {nan_at: [12]}", "faults.nan_at[0]"),
+    # A surface of unknown or changing orientation.
+    ("task: {force_controlled_axis: z}\ntable: {normal: [0, 0, -1]}", "table.normal"),
+    ("task: {force_controlled_axis: z}\ntable: {normal: [1, 0, 0.9]}", "table.normal"),
+    ("task: {surface_normal: {mode: guessed}}", "task.surface_normal.mode"),
+    ("task: {surface_normal: {mode: estimated}}", "task.surface_normal.mode"),
+    ("task: {surface_normal: {motion_memory: 0}}", "task.surface_normal.motion_memory"),
+    (W + "table: {tilts: [{angle: 50}]}", "table.tilts[0].angle"),
+    (W + "table: {tilts: [{axis: z}]}", "table.tilts[0].axis"),
+    (W + "table: {tilts: [{duration: 0}]}", "table.tilts[0].duration"),
+    (W + "table: {tilts: [{start: 20}, {start: 20.2}]}", "table.tilts[1].start"),
+    (
+        W + "table: {tilts: [{start: 20, angle: 30}, {start: 21, angle: 30}]}",
+        "table.tilts[1].angle",
+    ),
+    (W + "table: {tilts: [{}], drops: [{}]}", "table.tilts"),
+    ("task: {force_controlled_axis: z}\ntable: {tilts: [{}]}", "task.surface_normal.mode"),
+    ("table: {tilts: [{}]}", "table.tilts"),
+    (
+        "task: {force_controlled_axis: z, learned_axes: [x], surface_normal: {mode: estimated}}\n"
+        "table: {height: 0.19}",
+        "task.learned_axes",
+    ),
+    ("segments: [{start: 0, pattern: {plane: surface}}]", "segments[0].pattern.plane"),
 ]
 
 

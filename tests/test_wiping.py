@@ -60,8 +60,9 @@ def test_wiping_scenarios_load():
             r"task\.force_controlled_axis = 'z' is invalid: it needs a surface",
         ),
         (
-            ("  height: 0.19\n", "  height: 0.19\n  normal: [0.0, 0.3, 1.0]\n"),
-            r"table\.normal = \[0\.0, 0\.3, 1\.0\] is invalid: it must be parallel",
+            ("  height: 0.19\n", "  height: 0.19\n  normal: [0.0, 1.0, 0.9]\n"),
+            r"table\.normal = \[0\.0, 1\.0, 0\.9\] is out of range: the table's normal is "
+            r"48\.0 deg from task\.force_controlled_axis = 'z', at most 45 deg",
         ),
         (
             ("  height: 0.19\n", "  height: 0.19\n  normal: [0.0, 0.0]\n"),
