@@ -780,6 +780,16 @@ class ImpedanceParams(Params):
         "d_roll ≤ 1.10 with the other defaults",
         gt=0,
     )
+    orientation_rate: float = param(
+        1.0,
+        "ω_d,max",
+        "rad/s",
+        "fastest turn of the desired orientation Q_d when it follows a surface normal",
+        source="chosen: a 20° turn in 0.35 s, so that a swing of the normal's estimate cannot "
+        "whip the wrist past its speed limits; slower delays the convergence (docs/design.md, "
+        "the unknown surface)",
+        gt=0,
+    )
     d_null: float = param(
         2.0,
         "D_n",

@@ -47,6 +47,7 @@ GAINS = dict(
     d_roll=0.05,
     k_null=5.0,
     time_step=1e-3,
+    orientation_rate=1e9,  # no limit on the set-point's turn (tested on its own below)
 )
 
 
@@ -178,7 +179,7 @@ def _oracle(a, integrate=True):
     q_old, Q = _quaternion_field(memory), a["quaternion"]
     q_now = q_old
     if _field(memory, "beta") > 0.0 and not np.array_equal(a["q_d"], q_old):
-        q_now = a["q_d"]
+        q_now = np.sign(a["q_d"] @ q_old) * a["q_d"]  # the same rotation, on q_old's side
         potential = 2.0 * g["k_rot"] * (1.0 - np.abs(np.array([Q @ a["q_d"], Q @ q_old])))
         spring_work += potential[0] - potential[1]
     energy = _field(memory, "energy")
@@ -223,7 +224,7 @@ def test_impedance_law_is_the_wrench_and_torque_of_eq_19(seed, accelerating, k_n
     np.testing.assert_allclose(
         _xyz(new, "damping_force"), R @ (-want["d"] * want["u"]), rtol=1e-9, atol=1e-9
     )
-    np.testing.assert_array_equal(_quaternion_field(new), want["q_now"])
+    np.testing.assert_allclose(_quaternion_field(new), want["q_now"], rtol=1e-12, atol=1e-15)
     np.testing.assert_array_equal(_xyz(new, "damping_force_before"), _xyz(old, "damping_force"))
     np.testing.assert_array_equal(_xyz(new, "tool_position"), a["position"])
     np.testing.assert_allclose(_xyz(new, "damping"), want["d"], rtol=1e-14)
@@ -387,7 +388,21 @@ def test_the_tank_pays_the_orientation_springs_energy_when_the_set_point_moves(a
     a = _still_inputs(1.0, (1.0, 0.0, 0.0, 0.0), q_d)
     (energy, *_), _, _, new = _run_law(a)
     assert energy == pytest.approx(5.0 - 2.0 * GAINS["k_rot"] * (1.0 - math.cos(half)), rel=1e-12)
-    np.testing.assert_array_equal(_quaternion_field(new), q_d)
+    np.testing.assert_allclose(_quaternion_field(new), q_d, atol=1e-15)
+
+
+def test_the_orientation_set_point_turns_at_most_at_its_rate():
+    """A 20° target with ω_d,max = 0.5 rad/s: one tick turns Q_d by 0.5 mrad about the same
+    axis, and the tank pays the spring energy of that turn only."""
+    rate, dt, half = 0.5, GAINS["time_step"], math.radians(20.0) / 2.0
+    a = _still_inputs(1.0, (1.0, 0.0, 0.0, 0.0), (math.cos(half), 0.0, 0.0, math.sin(half)))
+    a["gains"] = _gains(k_null=0.0, orientation_rate=rate)
+    (energy, *_), _, _, new = _run_law(a)
+    step = rate * dt / 2.0
+    np.testing.assert_allclose(
+        _quaternion_field(new), [math.cos(step), 0.0, 0.0, math.sin(step)], atol=1e-15
+    )
+    assert energy == pytest.approx(5.0 - 2.0 * GAINS["k_rot"] * (1.0 - math.cos(step)), rel=1e-9)
 
 
 def test_the_orientation_set_point_waits_while_the_tank_is_empty():

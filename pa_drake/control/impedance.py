@@ -13,6 +13,12 @@ Cartesian impedance of eq. (19) without inertia reshaping (desired inertia = the
   energy tank and K_f = diag(fixed_stiffness) an ordinary, conservative spring (e.g. Z held at
   k_max in the planar task); rotation k_rot on ε_e (torque −k_rot ε_e, i.e. k_rot/2 per radian
   for small angles, with potential 2 k_rot (1 − |η̃|) = k_rot |Q − Q_d|² of eq. (24)).
+* Task frame: with the ``surface_normal`` input connected, K_d, D_d and the engagement below are
+  diagonal in the frame R(n) of :mod:`pa_drake.control.surface_frame` ((F1): the world turned by
+  the smallest rotation taking ``normal_axis`` onto n) instead of the world's axes, and Q_d is the
+  desired orientation turned by R(n), moved at most at ``orientation_rate`` and only while the
+  tank can pay, the energy of the move booked in the tank (:func:`pa_drake.control.law.
+  impedance_law`). Unconnected, R = I.
 * Engagement of the reference. Per translational axis s_i = √(K_i/k_d) ∈ [0, 1] (K_i = K_v,i +
   K_f,i, capped at k_d): the axis is damped with d_i = d_p,min + (d_p − d_p,min) s_i and driven
   along s_i ṗ_d, s_i p̈_d. A stiff axis (κ = 1) gets exactly the paper's law; an axis the person
@@ -318,6 +324,7 @@ class TankImpedanceController(LeafSystem):
             d_roll=self._d_roll,
             k_null=self._k_null,
             time_step=self._dt,
+            orientation_rate=float(p.orientation_rate),
         )
         self._gains = np.array([gains[name] for name in GAINS_FIELDS])
         self._kf = np.array(self._fixed_stiffness)

@@ -81,8 +81,9 @@ GAINS_FIELDS = (
     "d_roll",  # roll damping about the tool axis, N·m·s/rad
     "k_null",  # posture stiffness, N·m/rad (0: off)
     "time_step",  # s
+    "orientation_rate",  # fastest turn of Q_d, rad/s
 )
-_K_CAP, _K_REF, _D_MIN, _D_P, _K_ROT, _D_R, _D_ROLL, _K_NULL, _DT = range(len(GAINS_FIELDS))
+_K_CAP, _K_REF, _D_MIN, _D_P, _K_ROT, _D_R, _D_ROLL, _K_NULL, _DT, _W_MAX = range(len(GAINS_FIELDS))
 
 
 @kernel
@@ -180,7 +181,8 @@ def impedance_law(
     the damping force (half of it stored), with the demand −K_v ẽ · u Δt, and gives β_r; with
     ``integrate`` False (the initialization) p_t is kept.
 
-    Orientation: ``q_d`` is the target Q_d. The law applies it only while the tank can pay
+    Orientation: ``q_d`` is the target Q_d. The law turns the applied Q_d towards it, by at most
+    ω_d,max Δt per tick (``orientation_rate``, a slerp), only while the tank can pay
     (β_r of the last tick > 0; else the Q_d of the last tick is held) and books the energy the
     move puts into the orientation spring, V(Q, Q_d,new) − V(Q, Q_d,old) with
     V = 2 k_rot (1 − |η̃|) (:func:`orientation_potential`), with the spring work (0 for a
@@ -265,11 +267,23 @@ def impedance_law(
     if memory[_BETA] > 0.0 and (
         q_d[0] != q_now[0] or q_d[1] != q_now[1] or q_d[2] != q_now[2] or q_d[3] != q_now[3]
     ):
-        moved = orientation_potential(quaternion, q_d, k_rot) - orientation_potential(
+        # Towards the target by at most ω_d,max Δt (slerp on the half angle).
+        dot = q_d[0] * q_now[0] + q_d[1] * q_now[1] + q_d[2] * q_now[2] + q_d[3] * q_now[3]
+        sign = 1.0 if dot >= 0.0 else -1.0
+        half = math.acos(min(1.0, abs(dot)))
+        limit = 0.5 * gains[_W_MAX] * dt
+        a, b = 0.0, sign
+        if half > limit:
+            a = math.sin(half - limit) / math.sin(half)
+            b = sign * math.sin(limit) / math.sin(half)
+        q_new = np.empty(4)
+        for i in range(4):
+            q_new[i] = a * q_now[i] + b * q_d[i]
+        moved = orientation_potential(quaternion, q_new, k_rot) - orientation_potential(
             quaternion, q_now, k_rot
         )
         for i in range(4):
-            q_now[i] = q_d[i]
+            q_now[i] = q_new[i]
     energy = memory[_ENERGY]
     new_energy, beta = tank_step_work(energy, spring_work + moved, -dissipated, tank, -demand * dt)
     if not integrate:

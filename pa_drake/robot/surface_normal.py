@@ -2,8 +2,13 @@
 
 The paper (§3.2) assumes the surface's orientation is known. This module estimates it from two
 signals the robot has anyway: the contact force f (world frame, the force the surface exerts on
-the tool, e.g. the joint-torque estimate of :mod:`pa_drake.robot.force_estimate`) and the
-tool-tip velocity v (world frame). The equations are this module's own, numbered (N1)–(N6).
+the tool) and the tool-tip velocity v (world frame). The equations are this module's own,
+numbered (N1)–(N6). In the diagram (pa_drake.diagram, ``task.surface_normal.mode: estimated``)
+f is F_h, the robot's estimate of the external force from its joint torques
+(:mod:`pa_drake.robot.force_estimate`), not the simulator's contact force: like a wrist F/T
+sensor between the flange and a tool that carries the handle, it also holds the person's hand
+force while the person guides. v is the tool tip's velocity from the joint velocities, and the
+contact flag is the force law's (f_n ≥ its contact threshold along the current estimate).
 
 Force path. The surface pushes along its outward normal n with f_n > 0 and drags the tool with
 Coulomb friction opposite the sliding velocity, f = f_n n − μ f_n v/‖v‖. Removing the part of f
