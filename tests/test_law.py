@@ -6,6 +6,7 @@ least squares for (E2), the closed-form step response of the low-pass filter; an
 compiled against the same functions run as plain Python (``NUMBA_DISABLE_JIT=1``).
 """
 
+import math
 import os
 import subprocess
 import sys
@@ -46,6 +47,7 @@ GAINS = dict(
     d_roll=0.05,
     k_null=5.0,
     time_step=1e-3,
+    orientation_rate=1e9,  # no limit on the set-point's turn (tested on its own below)
 )
 
 
@@ -82,7 +84,7 @@ def test_orientation_error_is_the_vector_part_of_q_times_qd_inverse(seed):
     )
 
 
-def _law_inputs(rng, accelerating=True, k_null=5.0):
+def _law_inputs(rng, accelerating=True, k_null=5.0, turned=True):
     J = rng.normal(size=(6, N))
     x = rng.normal(size=2 * N)
     p = rng.normal(size=3)
@@ -112,6 +114,7 @@ def _law_inputs(rng, accelerating=True, k_null=5.0):
         torque_limit=np.full(N, 1e6),
         k_fixed=np.array([0.0, 0.0, 2500.0]) * rng.integers(0, 2),
         q_d=_unit_quaternion(rng),
+        frame=RotationMatrix(Quaternion(_unit_quaternion(rng))).matrix() if turned else np.eye(3),
         gains=_gains(k_null=k_null),
         tank=TankConstants(10.0, 1.0, 0.5),
     )
@@ -142,6 +145,7 @@ def _run_law(a, integrate=True, refresh_in=7.0, law=impedance_law):
         a["torque_limit"],
         a["k_fixed"],
         a["q_d"],
+        a["frame"],
         a["gains"],
         a["tank"],
         integrate,
@@ -150,38 +154,51 @@ def _run_law(a, integrate=True, refresh_in=7.0, law=impedance_law):
     return result, torque, velocity, memory
 
 
+def _quaternion_field(memory):
+    return np.array([_field(memory, f"desired_{c}") for c in "wxyz"])
+
+
 def _oracle(a, integrate=True):
-    """eqs. (19)–(21) on whole vectors, from the formulas of the law's docstring."""
+    """eqs. (19)–(21) on whole vectors, from the formulas of the law's docstring: diagonal
+    gains in the task frame R, the orientation set-point moved (and its spring energy booked)
+    while β_r of the last tick > 0."""
     g = {**GAINS, "k_null": a["gains"][GAINS_FIELDS.index("k_null")]}
     dt = g["time_step"]
-    J, x, memory = a["J"], a["x"], a["memory"]
+    J, x, memory, R = a["J"], a["x"], a["memory"], a["frame"]
     q, v = x[:N], x[N:]
     V = J @ v
     kv = np.clip(a["k_v"], 0.0, g["max_stiffness"])
     s = np.sqrt(np.minimum(1.0, (kv + a["k_fixed"]) / g["reference_stiffness"]))
     d = g["d_p_min"] + (g["d_p"] - g["d_p_min"]) * s
-    e, u = a["position"] - a["p_d"], V[3:] - s * a["v_d"]
-    step = a["position"] - _xyz(memory, "tool_position") - s * a["v_d"] * dt
+    e = R.T @ (a["position"] - a["p_d"])
+    u = R.T @ V[3:] - s * (R.T @ a["v_d"])
+    step = a["position"] - _xyz(memory, "tool_position") - R @ (s * (R.T @ a["v_d"])) * dt
     spring_work = _xyz(memory, "spring_force_before") @ step
     dissipated = -_xyz(memory, "damping_force_before") @ step
     demand = -(kv * e) @ u * dt
+    q_old, Q = _quaternion_field(memory), a["quaternion"]
+    q_now = q_old
+    if _field(memory, "beta") > 0.0 and not np.array_equal(a["q_d"], q_old):
+        q_now = np.sign(a["q_d"] @ q_old) * a["q_d"]  # the same rotation, on q_old's side
+        potential = 2.0 * g["k_rot"] * (1.0 - np.abs(np.array([Q @ a["q_d"], Q @ q_old])))
+        spring_work += potential[0] - potential[1]
     energy = _field(memory, "energy")
     new_energy, beta = tank_step_work.py_func(energy, spring_work, dissipated, a["tank"], demand)
     if not integrate:
         new_energy = energy
-    error = Quaternion(a["quaternion"]).multiply(Quaternion(a["q_d"]).inverse()).wxyz()
+    error = Quaternion(Q).multiply(Quaternion(q_now / np.linalg.norm(q_now)).inverse()).wxyz()
+    error *= np.linalg.norm(q_now)  # ε of a non-unit q_now scales with it (the law's bilinear form)
     eps = np.sign(error[0]) * error[1:]
-    axis = RotationMatrix(Quaternion(a["quaternion"])).matrix()[:, 2]
+    axis = RotationMatrix(Quaternion(Q)).matrix()[:, 2]
     D_r = g["d_r"] * np.eye(3) + (g["d_roll"] - g["d_r"]) * np.outer(axis, axis)
-    w = np.concatenate(
-        (-g["k_rot"] * eps - D_r @ V[:3], -d * u - (beta * kv + a["k_fixed"]) * e - a["f_f"])
-    )
-    w += a["lam"] @ (s * a["a_d"])
+    force = R @ (-d * u - (beta * kv + a["k_fixed"]) * e) - a["f_f"]
+    w = np.concatenate((-g["k_rot"] * eps - D_r @ V[:3], force))
+    w += a["lam"] @ (R @ (s * (R.T @ a["a_d"])))
     tau = J.T @ w - a["null_damping"] @ v - a["gravity"]
     if g["k_null"] > 0.0:
         tau += a["null_space"] @ (g["k_null"] * (a["posture"] - q))
     tau = np.clip(tau, -a["torque_limit"], a["torque_limit"])
-    return dict(tau=tau, V=V, kv=kv, d=d, e=e, u=u, energy=new_energy, beta=beta)
+    return dict(tau=tau, V=V, kv=kv, d=d, e=e, u=u, energy=new_energy, beta=beta, q_now=q_now, R=R)
 
 
 @pytest.mark.parametrize("seed", range(8))
@@ -199,9 +216,15 @@ def test_impedance_law_is_the_wrench_and_torque_of_eq_19(seed, accelerating, k_n
     np.testing.assert_allclose(damping, want["d"], rtol=1e-14)
     # The memory: forces shifted by one tick, the position, p_t, β_r, d, the refresh count.
     old = a["memory"]
-    np.testing.assert_allclose(_xyz(new, "spring_force"), -beta * want["kv"] * want["e"])
+    R = want["R"]
+    np.testing.assert_allclose(
+        _xyz(new, "spring_force"), R @ (-beta * want["kv"] * want["e"]), rtol=1e-9, atol=1e-9
+    )
     np.testing.assert_array_equal(_xyz(new, "spring_force_before"), _xyz(old, "spring_force"))
-    np.testing.assert_allclose(_xyz(new, "damping_force"), -want["d"] * want["u"], rtol=1e-12)
+    np.testing.assert_allclose(
+        _xyz(new, "damping_force"), R @ (-want["d"] * want["u"]), rtol=1e-9, atol=1e-9
+    )
+    np.testing.assert_allclose(_quaternion_field(new), want["q_now"], rtol=1e-12, atol=1e-15)
     np.testing.assert_array_equal(_xyz(new, "damping_force_before"), _xyz(old, "damping_force"))
     np.testing.assert_array_equal(_xyz(new, "tool_position"), a["position"])
     np.testing.assert_allclose(_xyz(new, "damping"), want["d"], rtol=1e-14)
@@ -331,3 +354,63 @@ def test_kernels_are_cached_in_the_user_cache_folder_with_one_notice(tmp_path):
     third = _python(code, env)
     assert third.stdout.split()[0] == str(tmp_path / "mine")
     assert any((tmp_path / "mine").rglob("*.nbi"))
+
+
+def _still_inputs(beta, q_old, q_d):
+    """The arm at rest at the reference, no variable stiffness, the memory's forces zero: the only
+    energy that moves is the orientation set-point's."""
+    rng = np.random.default_rng(5)
+    a = _law_inputs(rng, accelerating=False, k_null=0.0, turned=False)
+    a["x"] = np.concatenate((rng.normal(size=N), np.zeros(N)))
+    a["p_d"] = a["position"].copy()
+    a["v_d"] = np.zeros(3)
+    a["k_v"] = np.zeros(3)
+    a["f_f"] = np.zeros(3)
+    memory = np.zeros(len(MEMORY_FIELDS))
+    for i, c in enumerate("xyz"):
+        memory[MEMORY_FIELDS.index(f"tool_position_{c}")] = a["position"][i]
+    memory[MEMORY_FIELDS.index("energy")] = 5.0
+    memory[MEMORY_FIELDS.index("beta")] = beta
+    for i, c in enumerate("wxyz"):
+        memory[MEMORY_FIELDS.index(f"desired_{c}")] = q_old[i]
+    a["memory"] = memory
+    a["quaternion"] = np.array(q_old)
+    a["q_d"] = np.array(q_d)
+    return a
+
+
+@pytest.mark.parametrize("angle_deg", [5.0, 20.0])
+def test_the_tank_pays_the_orientation_springs_energy_when_the_set_point_moves(angle_deg):
+    """Q = Q_d,old; Q_d turned by θ: the spring stores 2 k_rot (1 − cos(θ/2)), which the tank
+    pays (the tank's gates are 1 between floor + band and capacity − band)."""
+    half = math.radians(angle_deg) / 2.0
+    q_d = (math.cos(half), math.sin(half), 0.0, 0.0)
+    a = _still_inputs(1.0, (1.0, 0.0, 0.0, 0.0), q_d)
+    (energy, *_), _, _, new = _run_law(a)
+    assert energy == pytest.approx(5.0 - 2.0 * GAINS["k_rot"] * (1.0 - math.cos(half)), rel=1e-12)
+    np.testing.assert_allclose(_quaternion_field(new), q_d, atol=1e-15)
+
+
+def test_the_orientation_set_point_turns_at_most_at_its_rate():
+    """A 20° target with ω_d,max = 0.5 rad/s: one tick turns Q_d by 0.5 mrad about the same
+    axis, and the tank pays the spring energy of that turn only."""
+    rate, dt, half = 0.5, GAINS["time_step"], math.radians(20.0) / 2.0
+    a = _still_inputs(1.0, (1.0, 0.0, 0.0, 0.0), (math.cos(half), 0.0, 0.0, math.sin(half)))
+    a["gains"] = _gains(k_null=0.0, orientation_rate=rate)
+    (energy, *_), _, _, new = _run_law(a)
+    step = rate * dt / 2.0
+    np.testing.assert_allclose(
+        _quaternion_field(new), [math.cos(step), 0.0, 0.0, math.sin(step)], atol=1e-15
+    )
+    assert energy == pytest.approx(5.0 - 2.0 * GAINS["k_rot"] * (1.0 - math.cos(step)), rel=1e-9)
+
+
+def test_the_orientation_set_point_waits_while_the_tank_is_empty():
+    half = math.radians(10.0) / 2.0
+    q_old = (1.0, 0.0, 0.0, 0.0)
+    a = _still_inputs(0.0, q_old, (math.cos(half), 0.0, math.sin(half), 0.0))
+    (energy, *_), tau, _, new = _run_law(a)
+    assert energy == 5.0
+    np.testing.assert_array_equal(_quaternion_field(new), q_old)
+    # No orientation error acts: Q is the held Q_d (the torque is −τ_g only, the arm at rest).
+    np.testing.assert_allclose(tau, -a["gravity"], atol=1e-12)
