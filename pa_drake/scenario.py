@@ -340,6 +340,11 @@ class TableTiltConfig(Params):
         0.5, "-", "s", "time the tilt takes (a smooth step)", source="scenario", gt=0, le=60
     )
 
+    @property
+    def end(self) -> float:
+        """When the tilt is complete [s]."""
+        return self.start + self.duration
+
 
 @dataclasses.dataclass
 class TableConfig(Params):
@@ -373,24 +378,16 @@ class TableConfig(Params):
                 f"{owner}.normal = {self.normal!r} is invalid: must be three "
                 "finite numbers, not all zero (the table's outward normal)"
             )
-        previous_end = -math.inf
-        for i, d in enumerate(self.drops):
-            d.validate(f"{owner}.drops[{i}]")
-            if d.start < previous_end:
-                raise ParameterError(
-                    f"{owner}.drops[{i}].start = {d.start!r} is invalid: drops must follow one "
-                    f"another in time (the previous one ends at {previous_end!r} s)"
-                )
-            previous_end = d.end
-        previous_end = -math.inf
-        for i, tilt in enumerate(self.tilts):
-            tilt.validate(f"{owner}.tilts[{i}]")
-            if tilt.start < previous_end:
-                raise ParameterError(
-                    f"{owner}.tilts[{i}].start = {tilt.start!r} is invalid: tilts must follow "
-                    f"one another in time (the previous one ends at {previous_end!r} s)"
-                )
-            previous_end = tilt.start + tilt.duration
+        for name, events in (("drops", self.drops), ("tilts", self.tilts)):
+            previous_end = -math.inf
+            for i, event in enumerate(events):
+                event.validate(f"{owner}.{name}[{i}]")
+                if event.start < previous_end:
+                    raise ParameterError(
+                        f"{owner}.{name}[{i}].start = {event.start!r} is invalid: {name} must "
+                        f"follow one another in time (the previous one ends at {previous_end!r} s)"
+                    )
+                previous_end = event.end
         if self.drops and self.tilts:
             raise ParameterError(
                 f"{owner}.tilts is invalid together with {owner}.drops: the table is either on "
