@@ -166,7 +166,10 @@ def safety_step(
     dt = const[_DT]
     tool_speed = math.sqrt(pdot[0] * pdot[0] + pdot[1] * pdot[1] + pdot[2] * pdot[2])
     height = floor_normal[0] * p[0] + floor_normal[1] * p[1] + floor_normal[2] * p[2]
-    breach = not math.isfinite(x.sum() + height + tool_speed)
+    total = height + tool_speed
+    for value in x:
+        total += value
+    breach = not math.isfinite(total)
     any_saturated = False
     for j in range(n):
         speed = abs(x[n + j])

@@ -563,7 +563,7 @@ class TankImpedanceController(LeafSystem):
         refresh_in = mem[_REFRESH]
         if refresh_in <= 0.0 or not integrate:
             null_damping, lam, null_space = self._refresh_dynamics(ds, J, g, M)
-            refresh_in = self._decimation
+            refresh_in = float(self._decimation)
         else:
             null_damping = ds.get_mutable_value(self._g_null_damping)
             lam = ds.get_mutable_value(self._g_lambda) if adx or ady or adz else null_damping

@@ -107,20 +107,40 @@ def basis_centres(num_basis: int) -> np.ndarray:
 
 
 @kernel
+def basis_into(phase: float, centres: np.ndarray, width: float, psi: np.ndarray) -> None:
+    """Ψ_j(Φ) = exp(h (cos(Φ − c_j) − 1)) of eq. (14), written into ``psi`` (N)."""
+    for j in range(centres.shape[0]):
+        psi[j] = math.exp(width * (math.cos(phase - centres[j]) - 1.0))
+
+
+@kernel
 def basis_functions(phase: float, centres: np.ndarray, width: float) -> np.ndarray:
-    """Ψ_j(Φ) = exp(h (cos(Φ − c_j) − 1)) of eq. (14)."""
-    return np.exp(width * (np.cos(phase - centres) - 1.0))
+    """Ψ_j(Φ) of eq. (14) as a new array (:func:`basis_into`)."""
+    psi = np.empty(centres.shape[0])
+    basis_into(phase, centres, width, psi)
+    return psi
+
+
+@kernel
+def forcing_into(weights: np.ndarray, psi: np.ndarray, out: np.ndarray) -> None:
+    """Σ_j w_j Ψ_j / Σ_j Ψ_j of eq. (12), for weights of shape (m, N), written into ``out``."""
+    m, n = weights.shape
+    total = 0.0
+    for j in range(n):
+        total += psi[j]
+    for i in range(m):
+        acc = 0.0
+        for j in range(n):
+            acc += weights[i, j] * psi[j]
+        out[i] = acc / total
 
 
 @kernel
 def forcing_term(weights: np.ndarray, psi: np.ndarray) -> np.ndarray:
-    """Σ_j w_j Ψ_j / Σ_j Ψ_j of eq. (12), for weights of shape (m, N) → (m,)."""
-    m, n = weights.shape
-    out = np.zeros(m)
-    for i in range(m):
-        for j in range(n):
-            out[i] += weights[i, j] * psi[j]
-    return out / psi.sum()
+    """The forcing term of eq. (12) as a new (m,) array (:func:`forcing_into`)."""
+    out = np.empty(weights.shape[0])
+    forcing_into(weights, psi, out)
+    return out
 
 
 @kernel
@@ -176,9 +196,24 @@ def transformation_step(
     amplitude: float = 1.0,
 ) -> tuple[np.ndarray | float, np.ndarray | float]:
     """Semi-implicit Euler step of eqs. (12)–(13) (arrays or floats); returns new (p_d, z)."""
-    zdot = frequency * (alpha_y * (beta_y * (anchor - p_d) - z) + amplitude * forcing)
+    zdot = transformation_rate(p_d, z, anchor, forcing, frequency, alpha_y, beta_y, amplitude)
     z_next = z + dt * zdot
     return p_d + dt * frequency * z_next, z_next
+
+
+@kernel
+def transformation_rate(
+    p_d: np.ndarray | float,
+    z: np.ndarray | float,
+    anchor: np.ndarray | float,
+    forcing: np.ndarray | float,
+    frequency: float,
+    alpha_y: float,
+    beta_y: float,
+    amplitude: float = 1.0,
+) -> np.ndarray | float:
+    """ż = Ω (a_y (β_y (g − p_d) − z) + r f) of eq. (12) (arrays or floats)."""
+    return frequency * (alpha_y * (beta_y * (anchor - p_d) - z) + amplitude * forcing)
 
 
 @kernel
@@ -208,27 +243,38 @@ def dmp_step(
     non-finite or non-positive Ω, or a non-finite g, holds the state and zeroes ṗ_d, p̈_d."""
     m = pos.shape[0]
     n = centres.shape[0]
-    if not (freq > 0.0 and math.isfinite(freq) and np.isfinite(g).all()):
-        vel[:] = 0.0
-        acc[:] = 0.0
+    anchor_sum = 0.0
+    for i in range(m):
+        anchor_sum += g[i]
+    if not (freq > 0.0 and math.isfinite(freq) and math.isfinite(anchor_sum)):
+        for i in range(m):
+            vel[i] = 0.0
+            acc[i] = 0.0
         return
     dt, ay, by, r = const[_DT], const[_AY], const[_BY], const[_R]
     z = internal[:m]
     forcing = internal[m : 2 * m]
     cov = internal[2 * m : 2 * m + n]
     psi = internal[2 * m + n :]
-    pd_next, z_next = transformation_step(pos, z, g, forcing, freq, dt, ay, by, r)
+    # Eqs. (12)-(13) with Ψ(Φ_k) and w_k (the forcing term kept from the last tick).
+    for i in range(m):
+        pos[i], z[i] = transformation_step(pos[i], z[i], g[i], forcing[i], freq, dt, ay, by, r)
     phase[0] = (phase[0] + dt * freq) % TWO_PI  # eq. (11)
     lam = math.exp(freq * const[_LAMBDA_RATE]) if const[_PER_PHASE] != 0.0 else const[_LAMBDA]
     w = weights.reshape(m, n)
-    f_d = np.asarray(shape_target(p, v, a, g, freq, ay, by)) if gate > 0.0 else np.zeros(m)
-    rls_update(w, cov, psi, f_d, gate if np.isfinite(f_d).all() else 0.0, lam)
-    psi[:] = basis_functions(phase[0], centres, width)
-    forcing[:] = forcing_term(w, psi)
-    z[:] = z_next
-    pos[:] = pd_next
-    vel[:] = freq * z_next
-    acc[:] = freq * freq * (ay * (by * (g - pd_next) - z_next) + r * forcing)  # Ω ż, eq. (12)
+    f_d = np.zeros(m)
+    gain = gate
+    if gate > 0.0:
+        for i in range(m):
+            f_d[i] = shape_target(p[i], v[i], a[i], g[i], freq, ay, by)  # eq. (18)
+            if not math.isfinite(f_d[i]):
+                gain = 0.0  # a non-finite sample: P evolves, the weights hold
+    rls_update(w, cov, psi, f_d, gain, lam)
+    basis_into(phase[0], centres, width, psi)
+    forcing_into(w, psi, forcing)
+    for i in range(m):
+        vel[i] = freq * z[i]
+        acc[i] = freq * transformation_rate(pos[i], z[i], g[i], forcing[i], freq, ay, by, r)
 
 
 # ------------------------------------------------------------------------------------------

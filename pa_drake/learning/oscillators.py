@@ -337,6 +337,15 @@ def axis_step(
 
 
 @kernel
+def _smallest(values: np.ndarray) -> float:
+    """The smallest entry of a non-empty vector."""
+    low = values[0]
+    for v in values:
+        low = min(low, v)
+    return low
+
+
+@kernel
 def basic_divisor(
     freqs: np.ndarray, max_divisor: int, tolerance: float, min_frequency: float
 ) -> int:
@@ -344,7 +353,7 @@ def basic_divisor(
     Ω_k = min ω_i / k within |ω_i − n_i Ω_k| ≤ tolerance · ω_i, with Ω_k ≥ min_frequency;
     1 (eq. (1)) if none is.  Ω = min ω_i / k is then the basic frequency: the lowest
     frequency whose period holds one period of every coordinate."""
-    w_min = freqs.min()
+    w_min = _smallest(freqs)
     for k in range(1, max_divisor + 1):
         cand = w_min / k
         if cand < min_frequency:
@@ -408,16 +417,12 @@ def centre_buffer_step(filt, blocks, p, w, rate_c, w_win, const):
     filt[tick] += 1.0
     if filt[tick] >= const[_BLOCK_STEPS]:
         j = int(filt[tick + 1])
-        for i in range(m):
-            for row, src, empty in (
-                (_B_MAX, _F_MAX, -_BIG),
-                (_B_MIN, _F_MIN, _BIG),
-                (_B_SUM, _F_SUM, 0.0),
-                (_B_COUNT, _F_COUNT, 0.0),
-                (_B_OMEGA, _F_OMEGA, 0.0),
-            ):
-                buf[i, row, j] = f[src, i]
-                f[src, i] = empty
+        for i in range(m):  # the finished block into the ring; a new block starts empty
+            buf[i, _B_MAX, j], f[_F_MAX, i] = f[_F_MAX, i], -_BIG
+            buf[i, _B_MIN, j], f[_F_MIN, i] = f[_F_MIN, i], _BIG
+            buf[i, _B_SUM, j], f[_F_SUM, i] = f[_F_SUM, i], 0.0
+            buf[i, _B_COUNT, j], f[_F_COUNT, i] = f[_F_COUNT, i], 0.0
+            buf[i, _B_OMEGA, j], f[_F_OMEGA, i] = f[_F_OMEGA, i], 0.0
         j = (j + 1) % nb
         filt[tick] = 0.0
         filt[tick + 1] = j
@@ -446,14 +451,14 @@ def centre_buffer_step(filt, blocks, p, w, rate_c, w_win, const):
 
 
 @kernel
-def lock_step(lock, w, pulls, errs, amp, dt, rho0, mu0):
+def lock_step(lock, w, pulls, errs, amp, has_amp, dt, rho0, mu0):
     """Lock quality q (the ``lock_quality`` output), ``lock`` (:data:`LOCK_ROWS` × m) updated in
     place.  Per axis, a one-period mean (first order, time constant 2π/ω_i) of the coupling's
     pull relative to ω_i, μ_i = ⟨k e sin φ⟩/ω_i (how far ω_i is from the rate the phase runs
     at), and of e_i², whose root over Â_i is the fit's relative residual ρ_i;
     q = min_i clip(2 − max(ρ_i/ρ₀, |μ_i|/μ₀), 0, 1): 1 once every oscillator has locked and its
-    ω_i matches, 0 while one has not, and 0 until the means hold one period.  ``amp`` empty:
-    no Â (the DC-law centre), ρ_i = 0."""
+    ω_i matches, 0 while one has not, and 0 until the means hold one period.  Without
+    ``has_amp`` (no centre buffer: the DC-law centre) ρ_i = 0."""
     m = w.shape[0]
     v = lock.reshape(len(LOCK_ROWS), m)
     q = 1.0
@@ -462,7 +467,7 @@ def lock_step(lock, w, pulls, errs, amp, dt, rho0, mu0):
         r = dt * wi / TWO_PI
         v[_L_MISMATCH, i] += r * (pulls[i] / wi - v[_L_MISMATCH, i])
         v[_L_RESIDUAL, i] += r * (errs[i] * errs[i] - v[_L_RESIDUAL, i])
-        rho = math.sqrt(v[_L_RESIDUAL, i]) / amp[i] if amp.shape[0] > 0 else 0.0
+        rho = math.sqrt(v[_L_RESIDUAL, i]) / amp[i] if has_amp else 0.0
         qi = 2.0 - max(rho / rho0, abs(v[_L_MISMATCH, i]) / mu0)
         if v[_L_HELD, i] < TWO_PI:  # the means hold less than one period yet
             v[_L_HELD, i] += dt * wi
@@ -487,7 +492,7 @@ def divisor_step(div, freqs, dt, max_divisor, tolerance, min_frequency):
         div[_D_HELD] = 0.0
     elif k == div[_D_PENDING]:
         div[_D_HELD] += dt
-        if div[_D_HELD] >= TWO_PI * k / freqs.min():
+        if div[_D_HELD] >= TWO_PI * k / _smallest(freqs):
             div[_D_DIVISOR] = k
             div[_D_HELD] = 0.0
     else:
@@ -559,20 +564,20 @@ def oscillators_step(p, kappa, internal, w, offset, est, filt, blocks, lock, div
     buffered = const[_BUFFERED] != 0.0
     normalized = const[_NORMALIZED] != 0.0
     dc_law = const[_CENTRE_MODE] == _DC_LAW
-    amp = np.empty(0)
+    amp = filt[_F_AMP * m : (_F_AMP + 1) * m]  # Â (read after the buffer's step)
     rate_c = 0.0
     if buffered:
         rate_c = min(1.0, 2.0 * dt * gate / const[_TAU_C])
-        lk = lock.reshape(len(LOCK_ROWS), m)
-        w_win = lk[_L_LOCKED].copy() if const[_LOCKED_WINDOW] != 0.0 else w.copy()
-        centre_buffer_step(filt, blocks, p, w, rate_c, w_win, const)
-        amp = filt[_F_AMP * m : (_F_AMP + 1) * m].copy()
+        locked = lock[_L_LOCKED * m : (_L_LOCKED + 1) * m]
+        centre_buffer_step(
+            filt, blocks, p, w, rate_c, locked if const[_LOCKED_WINDOW] != 0.0 else w, const
+        )
     eta0 = const[_ETA0] if dc_law else 0.0
     pulls = np.zeros(m)
     errs = np.zeros(m)
-    alpha = np.empty(M + 1)
+    alpha = np.zeros(M + 1)
     beta = np.zeros(M + 1)
-    common = const[_WMAX]
+    ia, ib = m, m + m * M  # where α_{·,1..M} and β_{·,1..M} start in ``internal``
     for i in range(m):
         # Gains: the pull k e sin φ of eq. (5), ω̇ = −gate g k e sin φ (eq. (6)), η of (9)–(10).
         if normalized:
@@ -583,9 +588,9 @@ def oscillators_step(p, kappa, internal, w, offset, est, filt, blocks, lock, div
         else:
             k_phi, g_om, eta, e_lim = const[_A], 1.0, const[_ETA], math.inf
         alpha[0] = offset[i]
-        alpha[1:] = internal[m + i * M : m + (i + 1) * M]
-        beta[1:] = internal[m + m * M + i * M : m + m * M + (i + 1) * M]
-        beta[1] = 0.0
+        for c in range(1, M + 1):
+            alpha[c] = internal[ia + i * M + c - 1]
+            beta[c] = internal[ib + i * M + c - 1] if c >= 2 else 0.0
         phi, omega, errs[i], pulls[i] = axis_step(
             internal[i],
             w[i],
@@ -607,20 +612,19 @@ def oscillators_step(p, kappa, internal, w, offset, est, filt, blocks, lock, div
             stage = filt[_F_STAGE * m + i]
             alpha[0] = offset[i] + rate_c * (stage - offset[i])
         internal[i] = phi
-        internal[m + i * M : m + (i + 1) * M] = alpha[1:]
-        internal[m + m * M + i * M : m + m * M + (i + 1) * M] = beta[1:]
+        for c in range(1, M + 1):
+            internal[ia + i * M + c - 1] = alpha[c]
+            internal[ib + i * M + c - 1] = beta[c]
         offset[i] = alpha[0]
         w[i] = omega
         est[i] = fourier_estimate(phi, alpha, beta)
-        common = min(common, omega)
     if const[_SEED] != 0.0 and gate > 0.0:
         crossing_seed_step(cross, p, w, lock, const)
-        common = w.min()
-    freqs = w.copy()
+    freqs = w  # Ω = min ω_i (eq. (1)), or min ω̄_i
     if const[_AVERAGED] != 0.0:
-        freqs = filt[_F_MEAN_OMEGA * m : (_F_MEAN_OMEGA + 1) * m].copy()
-        common = freqs.min()  # Ω = min ω̄_i
-    q = lock_step(lock, w, pulls, errs, amp, dt, const[_RHO0], const[_MU0])
+        freqs = filt[_F_MEAN_OMEGA * m : (_F_MEAN_OMEGA + 1) * m]
+    common = _smallest(freqs)
+    q = lock_step(lock, w, pulls, errs, amp, buffered, dt, const[_RHO0], const[_MU0])
     if const[_HARMONIC] != 0.0:
         k = divisor_step(div, freqs, dt, int(const[_MAX_DIVISOR]), const[_TOLERANCE], const[_WMIN])
         common /= k

@@ -149,7 +149,8 @@ def role_allocation_step(
     for fi in force:
         total += fi * fi
     if math.isfinite(total):
-        last_force[:] = force
+        for i in range(force.shape[0]):
+            last_force[i] = force[i]
         bad_samples[0] = 0.0
     else:
         bad_samples[0] += 1.0
@@ -180,7 +181,8 @@ def role_allocation_step(
         )
         learning[0] = level
     kappa[0] = level
-    stiffness[:] = level * const[_K_MAX]  # eq. (2)
+    for i in range(stiffness.shape[0]):
+        stiffness[i] = level * const[_K_MAX]  # eq. (2)
 
 
 def nan_hold_ticks(hold_time: float, dt: float) -> int:
