@@ -184,6 +184,15 @@ def rls_update(
 
 
 @kernel
+def forgetting_factor(frequency: float, const: np.ndarray) -> float:
+    """λ of eq. (16) for one tick at Ω = ``frequency``: λ_Φ^(Ω dt / 2π) per period of phase, or
+    the fixed per-sample factor (``const``: :data:`CONSTANT_FIELDS`)."""
+    if const[_PER_PHASE] != 0.0:
+        return math.exp(frequency * const[_LAMBDA_RATE])
+    return const[_LAMBDA]
+
+
+@kernel
 def transformation_step(
     p_d: np.ndarray | float,
     z: np.ndarray | float,
@@ -260,7 +269,7 @@ def dmp_step(
     for i in range(m):
         pos[i], z[i] = transformation_step(pos[i], z[i], g[i], forcing[i], freq, dt, ay, by, r)
     phase[0] = (phase[0] + dt * freq) % TWO_PI  # eq. (11)
-    lam = math.exp(freq * const[_LAMBDA_RATE]) if const[_PER_PHASE] != 0.0 else const[_LAMBDA]
+    lam = forgetting_factor(freq, const)
     w = weights.reshape(m, n)
     f_d = np.zeros(m)
     gain = gate
@@ -309,13 +318,6 @@ class PeriodicDmp(LeafSystem):
         self._params = params
         N = int(params.num_basis)
         self._m, self._N = m, N
-        self._ay = float(params.alpha_y)
-        self._by = float(params.beta_y)
-        self._r = float(params.amplitude)
-        self._lam = float(params.forgetting) ** (self._dt / float(params.forgetting_period))
-        # Per-period forgetting: λ_dt = exp(Ω · _lam_rate), _lam_rate = dt ln(λ_Φ) / 2π.
-        self._per_phase = params.forgetting_basis == "phase"
-        self._lam_rate = self._dt * math.log(float(params.forgetting_per_period)) / TWO_PI
         self._centres = basis_centres(N)
         self._width = float(params.basis_width)
         p0 = (
@@ -360,12 +362,13 @@ class PeriodicDmp(LeafSystem):
 
         constants = {
             "time_step": self._dt,
-            "alpha_y": self._ay,
-            "beta_y": self._by,
-            "amplitude": self._r,
-            "forgetting": self._lam,
-            "per_phase": self._per_phase,
-            "forgetting_rate": self._lam_rate,
+            "alpha_y": params.alpha_y,
+            "beta_y": params.beta_y,
+            "amplitude": params.amplitude,
+            "forgetting": params.forgetting ** (self._dt / params.forgetting_period),
+            "per_phase": params.forgetting_basis == "phase",
+            # Per-period forgetting: λ_dt = exp(Ω · rate), rate = dt ln(λ_Φ) / 2π.
+            "forgetting_rate": self._dt * math.log(params.forgetting_per_period) / TWO_PI,
         }
         self._const = np.array([float(constants[name]) for name in CONSTANT_FIELDS])
         self._no_sample = np.zeros(m)  # p, ṗ, p̈ when the gate is closed (not read)
@@ -391,9 +394,7 @@ class PeriodicDmp(LeafSystem):
     def forgetting_per_step(self, frequency: float) -> float:
         """λ_dt, the factor of eq. (16) used at an update with Ω = ``frequency`` [rad/s]:
         λ_Φ^(Ω dt / 2π) (``forgetting_basis = "phase"``) or λ^(dt / forgetting_period)."""
-        if self._per_phase:
-            return math.exp(frequency * self._lam_rate)
-        return self._lam
+        return forgetting_factor(frequency, self._const)
 
     @property
     def kernel_constants(self) -> np.ndarray:
