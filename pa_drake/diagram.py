@@ -237,11 +237,20 @@ def build_simulation(
             guess = np.eye(3)[force_axis]
             estimator = builder.AddNamedSystem(
                 "surface_normal",
-                SurfaceNormalEstimator(guess, params=task.surface_normal, time_step=dt),
+                SurfaceNormalEstimator(
+                    guess,
+                    params=task.surface_normal,
+                    time_step=dt,
+                    contact_radius=world.contact_radius,
+                ),
             )
             builder.Connect(sensed_force, estimator.GetInputPort("contact_force"))
             builder.Connect(
                 controller.GetOutputPort("tool_velocity"), estimator.GetInputPort("tool_velocity")
+            )
+            builder.Connect(
+                controller.GetOutputPort("tool_angular_velocity"),
+                estimator.GetInputPort("angular_velocity"),
             )
             normal_port = estimator.GetOutputPort("normal")
         else:

@@ -35,6 +35,7 @@ OUTPUTS = {
     "stiffness_scale": 1,
     "tool_position": 3,
     "tool_velocity": 3,
+    "tool_angular_velocity": 3,
     "fallback_active": 1,
     "translational_damping": 3,
 }
@@ -92,6 +93,33 @@ def test_tool_position_feeds_back_without_algebraic_loop():
     simulator = Simulator(diagram)
     set_home_pose(world, world.plant.GetMyMutableContextFromRoot(simulator.get_mutable_context()))
     simulator.AdvanceTo(0.05)
+
+
+def test_the_measured_twist_is_the_tool_frames_spatial_velocity():
+    """tool_velocity and tool_angular_velocity after a tick are the tool_tip frame's velocity in
+    world as the plant computes it (Frame.CalcSpatialVelocityInWorld), the fallback's included."""
+    world = add_arm_world(DiagramBuilder())
+    rng = np.random.default_rng(5)
+    q = rng.uniform(-0.5, 0.5, 7) + np.radians([0.0, -38.0, 0.0, 91.0, 0.0, -51.0, 0.0])
+    qdot = rng.uniform(-0.5, 0.5, 7)
+    plant_context = world.plant.CreateDefaultContext()
+    world.plant.SetPositions(plant_context, q)
+    world.plant.SetVelocities(plant_context, qdot)
+    want = world.tool_frame.CalcSpatialVelocityInWorld(plant_context)
+    for stop in (0.0, 1.0):
+        controller = TankImpedanceController(world)
+        context = controller.CreateDefaultContext()
+        controller.GetInputPort("robot_state").FixValue(context, np.concatenate((q, qdot)))
+        for name in ("desired_position", "desired_velocity", "desired_acceleration"):
+            controller.GetInputPort(name).FixValue(context, np.zeros(3))
+        controller.GetInputPort("variable_stiffness").FixValue(context, np.zeros(3))
+        controller.GetInputPort("safety_stop").FixValue(context, [stop])
+        context.SetDiscreteState(controller.EvalUniquePeriodicDiscreteUpdate(context))
+        v = controller.GetOutputPort("tool_velocity").Eval(context)
+        w = controller.GetOutputPort("tool_angular_velocity").Eval(context)
+        assert controller.GetOutputPort("fallback_active").Eval(context)[0] == stop
+        np.testing.assert_allclose(v, want.translational(), rtol=1e-12, atol=1e-14)
+        np.testing.assert_allclose(w, want.rotational(), rtol=1e-12, atol=1e-14)
 
 
 def test_damping_keeps_every_mode_within_the_sampling_rule():

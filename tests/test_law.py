@@ -121,9 +121,10 @@ def _law_inputs(rng, accelerating=True, k_null=5.0, turned=True):
 
 
 def _run_law(a, integrate=True, refresh_in=7.0, law=impedance_law):
-    """impedance_law on the inputs ``a``; returns (its result, τ, ṗ, the new memory)."""
+    """impedance_law on the inputs ``a``; returns (its result, τ, the tool's twist [ω; ṗ], the new
+    memory)."""
     memory = a["memory"].copy()
-    torque, velocity = np.full(N, np.nan), np.full(3, np.nan)
+    torque, velocity, angular = np.full(N, np.nan), np.full(3, np.nan), np.full(3, np.nan)
     result = law(
         a["J"],
         a["x"],
@@ -138,6 +139,7 @@ def _run_law(a, integrate=True, refresh_in=7.0, law=impedance_law):
         memory,
         torque,
         velocity,
+        angular,
         a["lam"].ravel(),
         a["null_damping"].ravel(),
         a["null_space"].ravel(),
@@ -151,7 +153,7 @@ def _run_law(a, integrate=True, refresh_in=7.0, law=impedance_law):
         integrate,
         refresh_in,
     )
-    return result, torque, velocity, memory
+    return result, torque, np.concatenate((angular, velocity)), memory
 
 
 def _quaternion_field(memory):
@@ -210,7 +212,7 @@ def test_impedance_law_is_the_wrench_and_torque_of_eq_19(seed, accelerating, k_n
     want = _oracle(a)
     (energy, beta, *damping), tau, velocity, new = _run_law(a, refresh_in=7.0)
     np.testing.assert_allclose(tau, want["tau"], rtol=1e-10, atol=1e-10)
-    np.testing.assert_allclose(velocity, want["V"][3:], rtol=1e-12, atol=1e-14)
+    np.testing.assert_allclose(velocity, want["V"], rtol=1e-12, atol=1e-14)
     assert energy == pytest.approx(want["energy"], rel=1e-12, abs=1e-12)
     assert beta == pytest.approx(want["beta"], rel=1e-12, abs=1e-12)
     np.testing.assert_allclose(damping, want["d"], rtol=1e-14)

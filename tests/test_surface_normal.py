@@ -21,7 +21,12 @@ from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.primitives import ConstantVectorSource
 
 from pa_drake.params import ParameterError
-from pa_drake.robot.surface_normal import SurfaceNormalEstimator, SurfaceNormalParams
+from pa_drake.robot.surface_normal import (
+    SurfaceNormalEstimator,
+    SurfaceNormalParams,
+    rotation_weight,
+    sliding_weight,
+)
 
 _PATH = Path(__file__).resolve().parents[1] / "benchmarks" / "surface_normal.py"
 _SPEC = importlib.util.spec_from_file_location("surface_normal_bench", _PATH)
@@ -166,6 +171,90 @@ def test_the_sign_points_out_of_the_surface():
     assert np.degrees(np.arccos(np.clip(n @ n_true, -1, 1))) < 0.5
 
 
+def _drive(estimator, samples, dt=1e-3):
+    """Feed (f, v, ω) samples to ``estimator`` one control period each; return the normals."""
+    ctx = estimator.CreateDefaultContext()
+    out = []
+    for f, v, w in samples:
+        estimator.GetInputPort("contact_force").FixValue(ctx, f)
+        estimator.GetInputPort("tool_velocity").FixValue(ctx, v)
+        if w is not None:
+            estimator.GetInputPort("angular_velocity").FixValue(ctx, w)
+        state = estimator.EvalUniquePeriodicDiscreteUpdate(ctx)
+        ctx.SetDiscreteState(state)
+        out.append(estimator.GetOutputPort("normal").Eval(ctx).copy())
+    return np.array(out)
+
+
+@given(
+    azimuth=st.floats(0.0, 2.0 * math.pi),
+    mu=st.floats(0.0, 1.0),
+    f_n=st.floats(1.0, 50.0),
+    speed=st.floats(1e-3, 1.0),
+)
+@settings(max_examples=50, deadline=None)
+def test_the_sliding_weight_is_the_same_for_every_sliding_direction(azimuth, mu, f_n, speed):
+    """Isotropic Coulomb friction: f = f_n n − μ f_n v̂ makes the same angle with every
+    in-plane sliding direction, so w_s = 1 − (μ²/(1 + μ²))² whatever the direction (no bias in
+    (N2))."""
+    n = true_normal("x", 25.0)
+    e1 = bench.rotation("x", math.radians(25.0))[:, 0]
+    e2 = np.cross(n, e1)
+    v = speed * (math.cos(azimuth) * e1 + math.sin(azimuth) * e2)
+    f = f_n * n - mu * f_n * v / speed
+    expected = 1.0 - (mu * mu / (1.0 + mu * mu)) ** 2
+    assert sliding_weight(f, v) == pytest.approx(expected, rel=1e-9, abs=1e-12)
+
+
+def test_the_weights_at_their_reference_points():
+    assert sliding_weight(np.array([0.0, 0.0, 10.0]), np.array([0.0, 0.0, -0.01])) == 0.0
+    assert sliding_weight(np.zeros(3), np.array([0.1, 0.0, 0.0])) == 1.0
+    # r_c ‖ω‖ = v_ref: the face's edge moves at the reference speed, the weight is ½.
+    assert rotation_weight(np.array([0.0, 0.25, 0.0]), 0.04, 0.01) == pytest.approx(0.5)
+    assert rotation_weight(np.array([3.0, 0.0, 0.0]), 0.0, 0.01) == 1.0  # a point tool
+
+
+def _circle_on_level_plane(t, rock=(0.0, 0.0), radius=0.04):
+    """A 5 cm circle at 2 rad/s on the plane z = 0 (n = +z), 10 N, μ = 0.3; between the times
+    ``rock`` the tool also rocks about x at 1 rad/s on the edge of its face ``radius`` away, in
+    step with the pattern, so the tip moves along n by ω × r."""
+    v_c = 0.1 * np.array([-math.sin(2.0 * t), math.cos(2.0 * t), 0.0])
+    f = np.array([0.0, 0.0, 10.0]) - 3.0 * v_c / 0.1
+    w = np.array([math.cos(2.0 * t), 0.0, 0.0]) if rock[0] <= t < rock[1] else np.zeros(3)
+    v_tip = v_c + np.cross(w, np.array([0.0, radius, 0.0]))
+    return f, v_tip, w
+
+
+def test_a_rocking_tool_does_not_tilt_the_motion_path():
+    """For one second the tool rocks on its face's edge in step with the pattern (the tip's
+    least-motion direction 22° off the normal): given ω and r_c, (N0) leaves those samples
+    out and the estimate stays on the plane's normal; a point tool's estimator (r_c = 0)
+    reads the tip's motion and leans."""
+    samples = [_circle_on_level_plane(k * 1e-3, rock=(2.0, 3.0)) for k in range(4000)]
+    up = np.array([0.0, 0.0, 1.0])
+    told = _drive(SurfaceNormalEstimator(up, contact_radius=0.04 * math.sqrt(2.0)), samples)
+    point = _drive(SurfaceNormalEstimator(up), samples)
+    error = np.degrees(np.arccos(np.clip(told @ up, -1.0, 1.0)))
+    leaned = np.degrees(np.arccos(np.clip(point @ up, -1.0, 1.0)))
+    assert error.max() < 2.0
+    assert leaned.max() > 5.0
+
+
+def test_pressing_into_the_surface_does_not_count_as_motion():
+    """The sponge compressed at the first contact: the tool moves along the force (2 mm in
+    0.5 s) before it slides. That motion is left out of (N2): the least-motion direction of the
+    circle that follows is the plane's normal at once, as without the pressing."""
+    press = [
+        (np.array([0.0, 0.0, 2.0 + 16.0 * k / 500]), np.array([0.0, 0.0, -4e-3]), None)
+        for k in range(500)
+    ]
+    slide = [_circle_on_level_plane(k * 1e-3)[:2] + (None,) for k in range(800)]
+    tilted = true_normal("y", 20.0)
+    pressed = _drive(SurfaceNormalEstimator(tilted), press + slide)[-1]
+    plain = _drive(SurfaceNormalEstimator(tilted), slide)[-1]
+    assert np.degrees(np.arccos(np.clip(pressed @ plain, -1.0, 1.0))) < 0.5
+
+
 @pytest.mark.parametrize(
     ("kwargs", "field"),
     [
@@ -176,6 +265,8 @@ def test_the_sign_points_out_of_the_surface():
         (dict(params=SurfaceNormalParams(filter_time_constant=-1.0)), "filter_time_constant"),
         (dict(params=SurfaceNormalParams(rank_ratio=1.5)), "rank_ratio"),
         (dict(params=SurfaceNormalParams(motion_memory=math.inf)), "motion_memory"),
+        (dict(contact_radius=-0.1), "contact_radius"),
+        (dict(contact_radius=math.nan), "contact_radius"),
     ],
 )
 def test_bad_constructor_input_names_the_field(kwargs, field):

@@ -167,6 +167,7 @@ class TankImpedanceController(LeafSystem):
         stiffness_scale (1): β_r applied at the last tick (0 in the fallback).
         tool_position (3): measured tool_tip position in world at the last tick, m.
         tool_velocity (3): measured tool_tip translational velocity, m/s.
+        tool_angular_velocity (3): measured angular velocity of the tool in world, rad/s.
         fallback_active (1): 1.0 while the safe fallback is in force, else 0.0.
     """
 
@@ -357,6 +358,7 @@ class TankImpedanceController(LeafSystem):
         self._g_beta = self.DeclareDiscreteState(BasicVector([1.0]))
         self._g_pos = self.DeclareDiscreteState(3)
         self._g_vel = self.DeclareDiscreteState(3)
+        self._g_omega = self.DeclareDiscreteState(3)
         self._g_fallback = self.DeclareDiscreteState(1)
         self._g_damping = self.DeclareDiscreteState(BasicVector([self._d_p] * 3))
         # The law's memory (pa_drake.control.law.MEMORY_FIELDS), read once per tick (the tick
@@ -382,6 +384,7 @@ class TankImpedanceController(LeafSystem):
         self.DeclareStateOutputPort("stiffness_scale", self._g_beta)
         self.DeclareStateOutputPort("tool_position", self._g_pos)
         self.DeclareStateOutputPort("tool_velocity", self._g_vel)
+        self.DeclareStateOutputPort("tool_angular_velocity", self._g_omega)
         self.DeclareStateOutputPort("fallback_active", self._g_fallback)
         self.DeclareStateOutputPort("translational_damping", self._g_damping)
 
@@ -605,6 +608,7 @@ class TankImpedanceController(LeafSystem):
             mem,
             torque,
             ds.get_mutable_value(self._g_vel),
+            ds.get_mutable_value(self._g_omega),
             lam,
             null_damping,
             null_space,
@@ -713,7 +717,7 @@ class TankImpedanceController(LeafSystem):
             tau = gravity - self._fallback_damping * v
             ds.set_value(self._g_holding, gravity)
             X = self._frame.CalcPoseInWorld(pc)
-            J = self._plant.CalcJacobianTranslationalVelocity(
+            J = self._plant.CalcJacobianSpatialVelocity(
                 pc, JacobianWrtVariable.kV, self._frame, self._zero3, self._world, self._world
             )
             if not self._full:
@@ -721,7 +725,9 @@ class TankImpedanceController(LeafSystem):
             p = X.translation()
             ds.get_mutable_vector(self._g_pos).SetFromVector(p)
             memory.tool_position_x, memory.tool_position_y, memory.tool_position_z = p.tolist()
-            ds.get_mutable_vector(self._g_vel).SetFromVector(J @ v)
+            twist = J @ v  # [ω; ṗ]
+            ds.get_mutable_vector(self._g_omega).SetFromVector(twist[:3])
+            ds.get_mutable_vector(self._g_vel).SetFromVector(twist[3:])
         else:
             # No usable configuration: hold the gravity torque of the last finite state.
             tau = context.get_discrete_state(self._g_holding).value()

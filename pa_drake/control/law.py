@@ -155,6 +155,7 @@ def impedance_law(
     memory: np.ndarray,
     torque: np.ndarray,
     velocity: np.ndarray,
+    angular_velocity: np.ndarray,
     lam: np.ndarray,
     null_damping: np.ndarray,
     null_space: np.ndarray,
@@ -169,7 +170,7 @@ def impedance_law(
     refresh_in: float,
 ) -> tuple[float, float, float, float, float]:
     """One tick of the tank-based impedance law (eqs. (19)–(21)); writes ``torque``,
-    ``velocity`` and ``memory`` in place.
+    ``velocity``, ``angular_velocity`` and ``memory`` in place.
 
     The translational stiffness and damping are diagonal in the task frame R = ``frame``
     (3×3, its columns the task axes in world; the identity for axis-aligned gains): with
@@ -195,9 +196,10 @@ def impedance_law(
     ``gravity`` τ_g, Drake's gravity generalized force (n); ``position`` p and ``quaternion``
     Q = (w, x, y, z) of the tool tip; p_d, ṗ_d, p̈_d and F_f (eqs. (26)–(27)) per world axis
     and K_v per task axis (floats, m, m/s, m/s², N, N/m); ``memory`` the law's memory
-    (:data:`MEMORY_FIELDS`); ``torque`` (n) and ``velocity`` (3, ṗ in world) written here;
-    ``lam`` Λ[:, 3:] (6×3), ``null_damping`` S = D_n N Nᵀ and ``null_space`` N (n×n; read only
-    with k_null > 0), flattened row by row; ``posture`` q_0; ``torque_limit`` (n, N·m);
+    (:data:`MEMORY_FIELDS`); ``torque`` (n), ``velocity`` (3, ṗ in world) and
+    ``angular_velocity`` (3, the tool's ω in world) written here; ``lam`` Λ[:, 3:] (6×3),
+    ``null_damping`` S = D_n N Nᵀ and ``null_space`` N (n×n; read only with k_null > 0),
+    flattened row by row; ``posture`` q_0; ``torque_limit`` (n, N·m);
     ``k_fixed`` K_f per task axis (3, N/m); ``q_d`` the target Q_d; ``frame`` R;
     ``gains`` (:data:`GAINS_FIELDS`); ``tank`` (p̄_t, δ_p, ε); ``refresh_in`` the ticks before
     the next dynamics refresh.
@@ -332,6 +334,7 @@ def impedance_law(
 
     for i in range(3):
         velocity[i] = V[3 + i]
+        angular_velocity[i] = V[i]
         memory[_SPRING_BEFORE + i] = memory[_SPRING + i]
         memory[_SPRING + i] = R[i, 0] * sp[0] + R[i, 1] * sp[1] + R[i, 2] * sp[2]
         memory[_DAMPING_FORCE_BEFORE + i] = memory[_DAMPING_FORCE + i]

@@ -22,6 +22,7 @@ fact sheet, and the controller saturates its command to the same limits.
 import dataclasses
 import importlib.resources
 import itertools
+import math
 from pathlib import Path
 
 import numpy as np
@@ -156,6 +157,13 @@ class ArmWorld:
     @property
     def num_joints(self) -> int:
         return NUM_JOINTS
+
+    @property
+    def contact_radius(self) -> float:
+        """The largest distance from the tool tip to a point of the sponge's contact face (the
+        half-diagonal of its box's face), m."""
+        box = self.scene_graph.model_inspector().GetShape(self.sponge_geometry)
+        return 0.5 * math.hypot(box.width(), box.depth())
 
     def state_output_port(self) -> OutputPort:
         """The arm's state output (14: q, v), the controller's ``robot_state``."""

@@ -25,13 +25,28 @@ reaction away, and n_F can be tens of degrees off. The factor s(‖v‖/v_ref) o
 c_F takes the force path out of the combination there (the speed factor is ½ at ‖v‖ = v_ref,
 0.1 at v_ref / 3).
 
+Turning tool. v is the velocity of the tool tip, the centre of the sponge's face; the surface
+only constrains the velocity of the points in contact. While the tool turns at ω (the sponge
+rocking on an edge while its orientation follows the estimate) the tip's velocity differs from a
+contact point's by up to r_c ‖ω‖, r_c the largest distance from the tip to a point of the face,
+all of it possibly along n. Each sample is weighted by how well the tip stands for the contact::
+
+    (N0)  w_ω = 1 / (1 + (r_c ‖ω‖ / v_ref)²),    w_s = 1 − (v̂ · f̂)⁴
+
+w_ω is ½ when the turn moves the face's edge at v_ref, 1 with r_c = 0 (a point tool) or without
+the angular velocity input; c_F of (N1) is multiplied by it. The motion path also leaves out the
+tool pressed into the surface or lifted off it (the sponge compressed at the first contact),
+which moves along f: with isotropic Coulomb friction every sliding direction makes the same
+angle with f (v̂ · f̂ = −μ / √(1 + μ²)), so w_s weighs all of them alike (≥ 0.96 for μ ≤ 0.5, so
+that T_m stays the memory of a sliding tool), and a sample enters (N2) with weight w = w_ω w_s.
+
 Motion path (Karayiannidis, Smith, Viña, Kragic, "Online contact point estimation for
 uncalibrated tool use", IEEE ICRA 2014; their adaptive law L̇ = −βL + v vᵀ, ṅ = −γ(I − n nᵀ)L n
 drives n to the minimiser of nᵀ L n): in contact the tool never moves along n, so n is the
 direction of least motion, the eigenvector of the smallest eigenvalue of a forgetting-weighted
 second moment of the in-contact velocities::
 
-    (N2)  Σ_k = λ Σ_{k−1} + (1 − λ) v_k v_kᵀ,    λ = exp(−Δt / T_m)
+    (N2)  Σ_k = Σ_{k−1} + (1 − λ) w (v_k v_kᵀ − Σ_{k−1}),    λ = exp(−Δt / T_m)
     (N3)  Σ = Σᵢ λᵢ eᵢ eᵢᵀ (λ₁ ≤ λ₂ ≤ λ₃, numpy.linalg.eigh),    n_M = ± e₁,
           ρ = λ₁ / λ₂,    c_M = max(0, 1 − ρ / ρ_max)
 
@@ -71,11 +86,12 @@ period of delay, so a controller that reads them forms no algebraic loop):
 input  ``contact_force``    3   f, the force the surface exerts on the tool [N]
 input  ``tool_velocity``    3   v, the tool tip's velocity [m/s]
 input  ``in_contact``       1   optional: 1 in contact, 0 not [-]
+input  ``angular_velocity`` 3   optional: ω, the tool's angular velocity, for (N0) [rad/s]
 output ``normal``           3   n_k of (N5), unit vector out of the surface [-]
 output ``confidence``       1   ĉ_k of (N6), in [0, 1] [-]
 output ``force_normal``     3   n_F of (N1) at the last in-contact sample [-]
 output ``motion_normal``    3   n_M of (N3) at the last in-contact sample [-]
-output ``weights``          2   [c_F, c_M] of (N1), (N3) at that sample [-]
+output ``weights``          2   [w_ω c_F, c_M] of (N0)–(N3) at that sample [-]
 ========================= ==== ===================================================================
 """
 
@@ -96,7 +112,9 @@ __all__ = [
     "combine",
     "force_normal",
     "motion_normal",
+    "rotation_weight",
     "second_moment_step",
+    "sliding_weight",
 ]
 
 #: The scalar memory of the estimator (``namedview`` fields).
@@ -146,7 +164,8 @@ class SurfaceNormalParams(Params):
         0.01,
         "v_ref",
         "m/s",
-        "tool speed at which the force path's confidence is halved (N1)",
+        "tool speed at which the force path's confidence is halved (N1), and the speed of the "
+        "face's edge at which a turning tool's samples weigh half (N0)",
         source="chosen: ≈ 3× the velocity noise (3 mm/s), ≈ 10 % of the wiping speed",
         gt=0,
     )
@@ -194,9 +213,31 @@ def force_normal(
     return f_perp / size, x_f / (1.0 + x_f) * x_v / (1.0 + x_v)
 
 
-def second_moment_step(moment: np.ndarray, velocity: np.ndarray, forget: float) -> np.ndarray:
-    """(N2): Σ ← λ Σ + (1 − λ) v vᵀ with λ = ``forget`` (3×3 [m²/s²], v [m/s])."""
-    return forget * moment + (1.0 - forget) * np.outer(velocity, velocity)
+def rotation_weight(
+    angular_velocity: np.ndarray, contact_radius: float, reference_speed: float
+) -> float:
+    """(N0): w_ω = 1 / (1 + (r_c ‖ω‖ / v_ref)²) for ω [rad/s] (3-vector), r_c [m], v_ref [m/s]."""
+    x = contact_radius / reference_speed
+    return 1.0 / (1.0 + x * x * float(angular_velocity @ angular_velocity))
+
+
+def sliding_weight(force: np.ndarray, velocity: np.ndarray) -> float:
+    """(N0): w_s = 1 − (v̂ · f̂)⁴, 1 when f or v is zero (3-vectors, world)."""
+    ff = float(force @ force)
+    vv = float(velocity @ velocity)
+    if ff == 0.0 or vv == 0.0:
+        return 1.0
+    fv = float(force @ velocity)
+    c2 = fv * fv / (ff * vv)
+    return max(0.0, 1.0 - c2 * c2)
+
+
+def second_moment_step(
+    moment: np.ndarray, velocity: np.ndarray, forget: float, weight: float = 1.0
+) -> np.ndarray:
+    """(N2): Σ ← Σ + (1 − λ) w (v vᵀ − Σ) with λ = ``forget`` and w = ``weight`` (w_ω of (N0));
+    Σ 3×3 [m²/s²], v [m/s]."""
+    return moment + (1.0 - forget) * weight * (np.outer(velocity, velocity) - moment)
 
 
 def motion_normal(
@@ -239,6 +280,7 @@ class SurfaceNormalEstimator(LeafSystem):
         initial_normal: npt.ArrayLike = (0.0, 0.0, 1.0),
         params: SurfaceNormalParams | None = None,
         time_step: float = 1e-3,
+        contact_radius: float = 0.0,
     ) -> None:
         """
         Args:
@@ -246,6 +288,8 @@ class SurfaceNormalEstimator(LeafSystem):
                 here; the robot's ``force_controlled_axis``).
             params: the estimate's constants (default :class:`SurfaceNormalParams`).
             time_step: update period Δt [s].
+            contact_radius: r_c of (N0), the largest distance from the tool tip to a point of
+                the tool's contact face [m] (0: a point tool).
         """
         super().__init__()
         self._dt = check_time_step(time_step)
@@ -257,6 +301,11 @@ class SurfaceNormalEstimator(LeafSystem):
                 "not all zero (the guessed outward normal)"
             )
         self._guess = guess / norm
+        if not (math.isfinite(contact_radius) and 0.0 <= contact_radius <= 1.0):
+            raise ValueError(
+                f"contact_radius = {contact_radius!r} is out of range: must be in [0, 1] m"
+            )
+        self._radius = float(contact_radius)
         p = (params or SurfaceNormalParams()).validate("surface_normal")
         self._params = p
         self._forget = math.exp(-self._dt / p.motion_memory)
@@ -265,6 +314,7 @@ class SurfaceNormalEstimator(LeafSystem):
         self._u_force = self.DeclareVectorInputPort("contact_force", 3)
         self._u_vel = self.DeclareVectorInputPort("tool_velocity", 3)
         self._u_contact = self.DeclareVectorInputPort("in_contact", 1)
+        self._u_omega = self.DeclareVectorInputPort("angular_velocity", 3)
         self._g_normal = self.DeclareDiscreteState(BasicVector(self._guess))
         self._g_force = self.DeclareDiscreteState(BasicVector(self._guess))
         self._g_motion = self.DeclareDiscreteState(BasicVector(self._guess))
@@ -319,16 +369,26 @@ class SurfaceNormalEstimator(LeafSystem):
             if self._u_contact.HasValue(context)
             else None
         )
+        w = (
+            np.asarray(self._u_omega.Eval(context), dtype=float)
+            if self._u_omega.HasValue(context)
+            else np.zeros(3)
+        )
         # One sum: NaN or ±inf in any entry (or an overflow) makes it non-finite.
-        if not math.isfinite(float(f.sum() + v.sum()) + (flag or 0.0)):
+        if not math.isfinite(float(f.sum() + v.sum() + w.sum()) + (flag or 0.0)):
             return  # hold the last estimate
         in_contact = flag > 0.5 if flag is not None else f @ n >= p.contact_threshold
         if not in_contact:
             return
+        weight = rotation_weight(w, self._radius, p.reference_speed)
         moment = second_moment_step(
-            context.get_discrete_state(self._g_moment).get_value().reshape(3, 3), v, self._forget
+            context.get_discrete_state(self._g_moment).get_value().reshape(3, 3),
+            v,
+            self._forget,
+            weight * sliding_weight(f, v),
         )
         n_f, c_f = force_normal(f, v, p.reference_force, p.reference_speed)
+        c_f *= weight
         n_m, c_m = motion_normal(moment, f, p.rank_ratio)
         n_raw, c = combine(n_f, c_f, n_m, c_m)
         if n_raw is not None:
