@@ -24,9 +24,15 @@ from pa_drake.scenario import hinge_normal, load_scenario, validate_scenario
 SCENARIO = Path(__file__).resolve().parents[1] / "sims" / "wiping_tilted.yaml"
 
 
-def tilted(angle_deg: float, axis: str):
-    """sims/wiping_tilted.yaml with its table tilted by ``angle_deg`` about ``axis``."""
+def tilted(angle_deg: float, axis: str, shape: str = "ellipse"):
+    """sims/wiping_tilted.yaml with its table tilted by ``angle_deg`` about ``axis``; ``shape``
+    'line' draws a straight stroke of ±6 cm along the surface's x image instead of the ellipse
+    (the floor on the convergence is then 6 s)."""
     s = load_scenario(SCENARIO)
+    if shape != "ellipse":
+        segment = s.segments[0]
+        pattern = dataclasses.replace(segment.pattern, shape=shape)
+        s.segments = [dataclasses.replace(segment, pattern=pattern)]
     normal = (
         hinge_normal([0.0, 0.0, 1.0], angle_deg, 0.0)
         if axis == "x"
@@ -44,6 +50,7 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--angles", type=float, nargs="+", default=[10.0, 20.0, 30.0])
     parser.add_argument("--axes", nargs="+", default=["x", "y"], choices=["x", "y"])
+    parser.add_argument("--shape", default="ellipse", choices=["ellipse", "line"])
     args = parser.parse_args()
     print(
         "| tilt | normal within 2° after contact [s] | largest error after [°] | final [°] "
@@ -53,7 +60,7 @@ def main() -> None:
     print("|---|---|---|---|---|---|---|---|---|---|")
     for axis in args.axes:
         for angle in args.angles:
-            scenario = tilted(angle, axis)
+            scenario = tilted(angle, axis, args.shape)
             _, signals, wall = simulate(scenario, progress=False)
             m = run_metrics(scenario, signals, wall)
             missed = m["floors_missed"] + [

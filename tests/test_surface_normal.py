@@ -24,6 +24,7 @@ from pa_drake.params import ParameterError
 from pa_drake.robot.surface_normal import (
     SurfaceNormalEstimator,
     SurfaceNormalParams,
+    force_normal,
     rotation_weight,
     sliding_weight,
 )
@@ -68,10 +69,11 @@ def test_straight_stroke_converges_within_6_s_through_the_force_path(stroke_axis
     assert run.settle_time(case.contact_start) <= 6.0
     in_contact = run.times > case.contact_start + 0.5
     assert np.all(run.weights[in_contact, 1] == 0.0)  # ρ = λ₁/λ₂ ≥ ρ_max: no motion path
-    # At the reversals the raw force estimate is far off (friction not removed), the combined
-    # estimate not: the confidence c_F has taken the force path out there.
+    # The sliding direction is the stroke's, e₃ of Σ (N1′), not the measured v̂: at the reversals,
+    # where v̂ is the velocity noise and would leave the friction in (n_F tens of degrees off),
+    # the friction is removed too.
     raw = np.degrees(np.arccos(np.clip(np.sum(run.force_normal * run.truth, axis=1), -1, 1)))
-    assert raw[in_contact].max() > 10.0
+    assert raw[in_contact].max() < 10.0
     assert run.worst_after(case.contact_start + 6.0) < 2.0
 
 
@@ -253,6 +255,34 @@ def test_pressing_into_the_surface_does_not_count_as_motion():
     pressed = _drive(SurfaceNormalEstimator(tilted), press + slide)[-1]
     plain = _drive(SurfaceNormalEstimator(tilted), slide)[-1]
     assert np.degrees(np.arccos(np.clip(pressed @ plain, -1.0, 1.0))) < 0.5
+
+
+def test_a_stroke_s_sliding_direction_is_its_own_not_the_compression_s():
+    """A stroke along x on the level plane while the sponge is compressed and released at twice
+    the stroke's rate (the tip's v_z 4 mm/s) and the tool wobbles sideways (3 mm/s noise on y):
+    n_F from the measured v̂ leans by the angle of v out of the plane; from the stroke's
+    direction e₃ of Σ (N1′) it does not."""
+    rng = np.random.default_rng(1)
+    samples = []
+    for k in range(4000):
+        t = k * 1e-3
+        v = np.array([0.12 * math.cos(2.0 * t), rng.normal(0.0, 3e-3), 4e-3 * math.sin(4.0 * t)])
+        sliding = np.array([math.copysign(1.0, v[0]), 0.0, 0.0])
+        samples.append((np.array([0.0, 0.0, 10.0]) - 3.0 * sliding, v, None))
+    est = SurfaceNormalEstimator((0.0, 0.0, 1.0))
+    ctx = est.CreateDefaultContext()
+    stroke, measured = [], []
+    up = np.array([0.0, 0.0, 1.0])
+    for f, v, _ in samples:
+        est.GetInputPort("contact_force").FixValue(ctx, f)
+        est.GetInputPort("tool_velocity").FixValue(ctx, v)
+        ctx.SetDiscreteState(est.EvalUniquePeriodicDiscreteUpdate(ctx))
+        if abs(v[0]) > 0.03:  # away from the reversals, where c_F is small anyway
+            stroke.append(est.GetOutputPort("force_normal").Eval(ctx) @ up)
+            measured.append(force_normal(f, v, 2.0, 0.01)[0] @ up)
+    late = slice(len(stroke) // 2, None)
+    assert np.degrees(np.arccos(np.min(np.array(measured)[late]))) > 3.0
+    assert np.degrees(np.arccos(np.min(np.array(stroke)[late]))) < 1.5
 
 
 @pytest.mark.parametrize(

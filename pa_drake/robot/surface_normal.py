@@ -25,6 +25,20 @@ reaction away, and n_F can be tens of degrees off. The factor s(‖v‖/v_ref) o
 c_F takes the force path out of the combination there (the speed factor is ½ at ‖v‖ = v_ref,
 0.1 at v_ref / 3).
 
+Sliding direction. The measured v also holds the tool's motion along n (the sponge compressed
+and released as the force law works, a few mm/s), and f_⊥, orthogonal to v, leans by the angle
+of v out of the plane. On a straight stroke (where the motion path is rank deficient and the
+force path is used) the stroke's direction is known better from the motion's history: the
+direction of most motion e₃ of Σ of (N2)–(N3), whose memory averages the compression out. The
+v̂ of (N1) is the direction of::
+
+    (N1′) u = c_S ‖v‖ σ e₃ + (1 − c_S) v,    σ = sign(e₃ · v),
+          c_S = max(0, 1 − (λ₂ / λ₃) / ρ_max)
+
+c_S, of the eigenvalues of (N3), is 1 on a straight stroke (λ₂ the noise) and 0 on a closed
+pattern whose second direction carries more than ρ_max of the first's variance (the 6 × 3 cm
+ellipse: λ₂/λ₃ = 0.25), whose sliding direction turns within the memory.
+
 Turning tool. v is the velocity of the tool tip, the centre of the sponge's face; the surface
 only constrains the velocity of the points in contact. While the tool turns at ω (the sponge
 rocking on an edge while its orientation follows the estimate) the tip's velocity differs from a
@@ -114,6 +128,7 @@ __all__ = [
     "motion_normal",
     "rotation_weight",
     "second_moment_step",
+    "sliding_velocity",
     "sliding_weight",
 ]
 
@@ -242,16 +257,28 @@ def second_moment_step(
 
 def motion_normal(
     moment: np.ndarray, force: np.ndarray, rank_ratio: float
-) -> tuple[np.ndarray, float]:
+) -> tuple[np.ndarray, float, np.ndarray, float]:
     """(N3): the direction of least motion of Σ (3×3), signed so that f · n_M ≥ 0, and its
-    confidence c_M = max(0, 1 − (λ₁/λ₂)/ρ_max) (0 when λ₂ ≈ 0: no in-plane spread)."""
+    confidence c_M = max(0, 1 − (λ₁/λ₂)/ρ_max) (0 when λ₂ ≈ 0: no in-plane spread); and for
+    (N1′) the direction of most motion e₃ (unit, its sign arbitrary) with the confidence that the
+    motion is a straight stroke, c_S = max(0, 1 − (λ₂/λ₃)/ρ_max) (0 when λ₃ ≈ 0)."""
     values, vectors = np.linalg.eigh(moment)
     n_m = vectors[:, 0]
     if force @ n_m < 0.0:
         n_m = -n_m
+    c_s = 0.0 if values[2] <= _TINY_MOMENT else max(0.0, 1.0 - values[1] / values[2] / rank_ratio)
     if values[1] <= _TINY_MOMENT:
-        return n_m, 0.0
-    return n_m, max(0.0, 1.0 - max(values[0], 0.0) / values[1] / rank_ratio)
+        return n_m, 0.0, vectors[:, 2], c_s
+    c_m = max(0.0, 1.0 - max(values[0], 0.0) / values[1] / rank_ratio)
+    return n_m, c_m, vectors[:, 2], c_s
+
+
+def sliding_velocity(velocity: np.ndarray, stroke: np.ndarray, c_stroke: float) -> np.ndarray:
+    """(N1′): u = c_S ‖v‖ σ e₃ + (1 − c_S) v, σ = ±1 the sign of e₃ · v: the velocity whose
+    direction (N1) takes as the sliding direction (3-vectors [m/s], e₃ unit)."""
+    speed = math.sqrt(float(velocity @ velocity))
+    sigma = 1.0 if float(stroke @ velocity) >= 0.0 else -1.0
+    return c_stroke * speed * sigma * stroke + (1.0 - c_stroke) * velocity
 
 
 def combine(
@@ -387,9 +414,10 @@ class SurfaceNormalEstimator(LeafSystem):
             self._forget,
             weight * sliding_weight(f, v),
         )
-        n_f, c_f = force_normal(f, v, p.reference_force, p.reference_speed)
+        n_m, c_m, stroke, c_s = motion_normal(moment, f, p.rank_ratio)
+        u = sliding_velocity(v, stroke, c_s)
+        n_f, c_f = force_normal(f, u, p.reference_force, p.reference_speed)
         c_f *= weight
-        n_m, c_m = motion_normal(moment, f, p.rank_ratio)
         n_raw, c = combine(n_f, c_f, n_m, c_m)
         if n_raw is not None:
             step = n + c * self._alpha * (n_raw - n)
