@@ -38,12 +38,6 @@ def test_the_normal_of_a_20_degree_table_is_found_and_held(tilted_run):
 
 
 @pytest.mark.slow
-@pytest.mark.xfail(
-    strict=True,
-    reason="measured 3.13 s from the first contact (floor 3 s): the person starts 1.28 s after "
-    "it, and the estimate needs ≈ 2 s of guidance (docs/results.md, a surface the robot does "
-    "not know)",
-)
 def test_the_normal_is_found_within_3_s_of_the_first_contact(tilted_run):
     assert tilted_run[2]["normal_convergence_time"] <= 3.0
 
@@ -54,8 +48,7 @@ def test_the_robot_wipes_the_tilted_table_alone_within_the_floors(tilted_run):
     assert m["autonomous_time"] >= 5.0
     assert check_wiping_floors(m) == []  # 10 ± 0.5 N, RMS < 1.5 N, contact kept, κ ≥ 0.95
     assert m["autonomous_path_rms"] < 0.005
-    # Every floor but the convergence time (its own test above).
-    assert [f for f in m["floors_missed"] if not f.startswith("surface normal within")] == []
+    assert m["floors_missed"] == []
     assert not m["safety_events"]
 
 

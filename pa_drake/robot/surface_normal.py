@@ -48,11 +48,13 @@ all of it possibly along n. Each sample is weighted by how well the tip stands f
     (N0)  w_ω = 1 / (1 + (r_c ‖ω‖ / v_ref)²),    w_s = 1 − (v̂ · f̂)⁴
 
 w_ω is ½ when the turn moves the face's edge at v_ref, 1 with r_c = 0 (a point tool) or without
-the angular velocity input; c_F of (N1) is multiplied by it. The motion path also leaves out the
-tool pressed into the surface or lifted off it (the sponge compressed at the first contact),
-which moves along f: with isotropic Coulomb friction every sliding direction makes the same
-angle with f (v̂ · f̂ = −μ / √(1 + μ²)), so w_s weighs all of them alike (≥ 0.96 for μ ≤ 0.5, so
-that T_m stays the memory of a sliding tool), and a sample enters (N2) with weight w = w_ω w_s.
+the angular velocity input. w_s leaves out the tool pressed into the surface or lifted off it
+(the sponge compressed at the first contact and while the force law ramps its set-point), which
+moves along f and does not slide: with isotropic Coulomb friction every sliding direction makes
+the same angle with f (v̂ · f̂ = −μ / √(1 + μ²)), so w_s weighs all of them alike (≥ 0.96 for
+μ ≤ 0.5, so that T_m stays the memory of a sliding tool). Both paths take w = w_ω w_s: c_F of
+(N1) is multiplied by it (a pressing v̂ along f would remove the normal reaction itself and leave
+the static friction as n_F) and a sample enters (N2) with weight w.
 
 Motion path (Karayiannidis, Smith, Viña, Kragic, "Online contact point estimation for
 uncalibrated tool use", IEEE ICRA 2014; their adaptive law L̇ = −βL + v vᵀ, ṅ = −γ(I − n nᵀ)L n
@@ -62,20 +64,25 @@ second moment of the in-contact velocities::
 
     (N2)  Σ_k = Σ_{k−1} + (1 − λ) w (v_k v_kᵀ − Σ_{k−1}),    λ = exp(−Δt / T_m)
     (N3)  Σ = Σᵢ λᵢ eᵢ eᵢᵀ (λ₁ ≤ λ₂ ≤ λ₃, numpy.linalg.eigh),    n_M = ± e₁,
-          ρ = λ₁ / λ₂,    c_M = max(0, 1 − ρ / ρ_max)
+          ρ = λ₁ / λ₂,    c_M = max(0, 1 − ρ / ρ_max) · λ₂ / (λ₂ + v_ref²)
 
 A straight stroke moves along one direction only: λ₂ is then, like λ₁, the velocity noise, e₁
 is any direction perpendicular to the stroke, and a tilt about the stroke's axis is invisible.
 That rank deficiency is detected by the eigenvalue ratio ρ: c_M = 0 whenever the second
-in-plane direction carries less than 1/ρ_max times the variance of the out-of-plane motion.
+in-plane direction carries less than 1/ρ_max times the variance of the out-of-plane motion. The
+factor λ₂ / (λ₂ + v_ref²) also asks the second direction to move faster than v_ref: a stroke's
+sideways wobble of a few mm/s is motion the compliant contact allows along n as well (the sponge
+compressed as the tool leans): with the ratio alone c_M reached 0.58 on a stroke over a table
+tilted 20° about x, and the estimate ran 37° off on a stroke over 10°.
 
 Combination, sign and filter. The sign of n_M is chosen so that f · n_M > 0 (the surface pushes
 the tool, it never pulls: n points out of the surface, towards the tool); n_F has that sign by
 construction::
 
-    (N4)  m = c_M n_M + (1 − c_M) c_F n_F,    n_raw = m / ‖m‖,    c = 1 − (1 − c_F)(1 − c_M)
-    (N5)  n_k = normalise(n_{k−1} + a_k (n_raw − n_{k−1})),    a_k = c Δt / (τ + Δt)
-    (N6)  ĉ_k = ĉ_{k−1} + Δt / (τ + Δt) · (c − ĉ_{k−1})
+    (N4)  d_k = a_M c_M (n_M − n_{k−1}) + a (1 − c_M) c_F (n_F − n_{k−1}),
+          a = Δt / (τ + Δt),    a_M = Δt / (τ_M + Δt),    c = 1 − (1 − c_F)(1 − c_M)
+    (N5)  n_k = normalise(n_{k−1} + d_k)
+    (N6)  ĉ_k = ĉ_{k−1} + a (c − ĉ_{k−1})
 
 The motion path leads and the force path fills in where the motion is rank deficient (a
 straight stroke, the tool at rest): the force path is biased by every force on the tool other
@@ -84,9 +91,11 @@ than the surface's — a person's hand while guiding (in the closed loop: a medi
 in-plane tracking forces — whereas the motion path is biased only by motion off the plane (the
 sponge's compression rate), which contact keeps small.
 
-(N5) is a first-order filter of time constant τ / c on the unit sphere: it follows n_raw with τ
-when both paths are confident and holds the estimate when neither is. Before the first contact
-the estimate is the initial guess (the robot's ``force_controlled_axis``) with ĉ = 0.
+(N4)–(N5) is a first-order filter on the unit sphere with one time constant per path: τ / c_F
+towards n_F, whose samples carry the force noise, and τ_M / c_M towards n_M, which is already
+the eigenvector of a moment averaged over T_m, so that a second slow filter would only delay it.
+It holds the estimate when neither path is confident. Before the first contact the estimate is
+the initial guess (the robot's ``force_controlled_axis``) with ĉ = 0.
 
 Contact. With the ``in_contact`` input connected, the tool is in contact while that flag is
 > ½; unconnected, while f · n_{k−1} ≥ ``contact_threshold``. Out of contact nothing is updated
@@ -123,7 +132,7 @@ from pa_drake.params import Params, check_time_step, param
 __all__ = [
     "SurfaceNormalEstimator",
     "SurfaceNormalParams",
-    "combine",
+    "filter_step",
     "force_normal",
     "motion_normal",
     "rotation_weight",
@@ -158,9 +167,21 @@ class SurfaceNormalParams(Params):
         0.4,
         "τ",
         "s",
-        "time constant of the first-order filter on the normal (N5) and its confidence (N6)",
+        "time constant of the filter on the normal towards the force path (N4)–(N5), and of "
+        "its confidence (N6)",
         source="chosen: a 30° initial error below 2° in ≈ 1.1 s; the filtered force noise "
         "(0.3 N on 10 N) < 0.1°",
+        gt=0,
+        le=60,
+    )
+    motion_filter_time_constant: float = param(
+        0.1,
+        "τ_M",
+        "s",
+        "time constant of the filter on the normal towards the motion path (N4)–(N5)",
+        source="chosen: on the synthetic planes of benchmarks/surface_normal.py the error after "
+        "convergence stays ≤ 0.21° (0.15° with τ_M = τ = 0.4 s, 0.24° with 0.05 s), the first "
+        "2° twice as fast (20° circle: 0.45 s against 0.98 s)",
         gt=0,
         le=60,
     )
@@ -179,8 +200,9 @@ class SurfaceNormalParams(Params):
         0.01,
         "v_ref",
         "m/s",
-        "tool speed at which the force path's confidence is halved (N1), and the speed of the "
-        "face's edge at which a turning tool's samples weigh half (N0)",
+        "tool speed at which the force path's confidence is halved (N1), the speed of the face's "
+        "edge at which a turning tool's samples weigh half (N0), and the RMS speed of the "
+        "second direction of motion at which the motion path's confidence is halved (N3)",
         source="chosen: ≈ 3× the velocity noise (3 mm/s), ≈ 10 % of the wiping speed",
         gt=0,
     )
@@ -196,7 +218,8 @@ class SurfaceNormalParams(Params):
         0.1,
         "ρ_max",
         "-",
-        "eigenvalue ratio λ₁/λ₂ at and above which the motion path is rank deficient (N3)",
+        "eigenvalue ratio λ₁/λ₂ at and above which the motion path is rank deficient (N3), and "
+        "λ₂/λ₃ at and above which the motion is not a straight stroke (N1′)",
         source="chosen: a straight stroke gives ρ = 0.85–1.0 (noise on both), a circle or an "
         "ellipse ≤ 0.011",
         gt=0,
@@ -256,12 +279,13 @@ def second_moment_step(
 
 
 def motion_normal(
-    moment: np.ndarray, force: np.ndarray, rank_ratio: float
+    moment: np.ndarray, force: np.ndarray, rank_ratio: float, reference_speed: float
 ) -> tuple[np.ndarray, float, np.ndarray, float]:
     """(N3): the direction of least motion of Σ (3×3), signed so that f · n_M ≥ 0, and its
-    confidence c_M = max(0, 1 − (λ₁/λ₂)/ρ_max) (0 when λ₂ ≈ 0: no in-plane spread); and for
-    (N1′) the direction of most motion e₃ (unit, its sign arbitrary) with the confidence that the
-    motion is a straight stroke, c_S = max(0, 1 − (λ₂/λ₃)/ρ_max) (0 when λ₃ ≈ 0)."""
+    confidence c_M = max(0, 1 − (λ₁/λ₂)/ρ_max) · λ₂/(λ₂ + v_ref²) (0 when λ₂ ≈ 0: no in-plane
+    spread); and for (N1′) the direction of most motion e₃ (unit, its sign arbitrary) with the
+    confidence that the motion is a straight stroke, c_S = max(0, 1 − (λ₂/λ₃)/ρ_max) (0 when
+    λ₃ ≈ 0)."""
     values, vectors = np.linalg.eigh(moment)
     n_m = vectors[:, 0]
     if force @ n_m < 0.0:
@@ -270,7 +294,7 @@ def motion_normal(
     if values[1] <= _TINY_MOMENT:
         return n_m, 0.0, vectors[:, 2], c_s
     c_m = max(0.0, 1.0 - max(values[0], 0.0) / values[1] / rank_ratio)
-    return n_m, c_m, vectors[:, 2], c_s
+    return n_m, c_m * values[1] / (values[1] + reference_speed**2), vectors[:, 2], c_s
 
 
 def sliding_velocity(velocity: np.ndarray, stroke: np.ndarray, c_stroke: float) -> np.ndarray:
@@ -281,16 +305,23 @@ def sliding_velocity(velocity: np.ndarray, stroke: np.ndarray, c_stroke: float) 
     return c_stroke * speed * sigma * stroke + (1.0 - c_stroke) * velocity
 
 
-def combine(
-    n_force: np.ndarray, c_force: float, n_motion: np.ndarray, c_motion: float
-) -> tuple[np.ndarray | None, float]:
-    """(N4): the direction n_raw, the motion path first and the force path weighted by what the
-    motion path leaves, (1 − c_M) c_F (None when both weights are 0), and the combined
-    confidence c = 1 − (1 − c_F)(1 − c_M)."""
-    m = c_motion * n_motion + (1.0 - c_motion) * c_force * n_force
-    size = math.sqrt(float(m @ m))
-    c = 1.0 - (1.0 - c_force) * (1.0 - c_motion)
-    return (m / size if size > 0.0 else None), c
+def filter_step(
+    normal: np.ndarray,
+    n_force: np.ndarray,
+    c_force: float,
+    n_motion: np.ndarray,
+    c_motion: float,
+    a_force: float,
+    a_motion: float,
+) -> np.ndarray:
+    """(N4)–(N5): n_k from n_{k−1} = ``normal``, the motion path first (gain a_M c_M) and the
+    force path weighted by what the motion path leaves (a (1 − c_M) c_F); unit 3-vectors."""
+    step = (
+        normal
+        + a_motion * c_motion * (n_motion - normal)
+        + a_force * (1.0 - c_motion) * c_force * (n_force - normal)
+    )
+    return step / math.sqrt(float(step @ step))
 
 
 class SurfaceNormalEstimator(LeafSystem):
@@ -337,6 +368,7 @@ class SurfaceNormalEstimator(LeafSystem):
         self._params = p
         self._forget = math.exp(-self._dt / p.motion_memory)
         self._alpha = self._dt / (p.filter_time_constant + self._dt)
+        self._alpha_m = self._dt / (p.motion_filter_time_constant + self._dt)
 
         self._u_force = self.DeclareVectorInputPort("contact_force", 3)
         self._u_vel = self.DeclareVectorInputPort("tool_velocity", 3)
@@ -407,21 +439,19 @@ class SurfaceNormalEstimator(LeafSystem):
         in_contact = flag > 0.5 if flag is not None else f @ n >= p.contact_threshold
         if not in_contact:
             return
-        weight = rotation_weight(w, self._radius, p.reference_speed)
+        weight = rotation_weight(w, self._radius, p.reference_speed) * sliding_weight(f, v)
         moment = second_moment_step(
             context.get_discrete_state(self._g_moment).get_value().reshape(3, 3),
             v,
             self._forget,
-            weight * sliding_weight(f, v),
+            weight,
         )
-        n_m, c_m, stroke, c_s = motion_normal(moment, f, p.rank_ratio)
+        n_m, c_m, stroke, c_s = motion_normal(moment, f, p.rank_ratio, p.reference_speed)
         u = sliding_velocity(v, stroke, c_s)
         n_f, c_f = force_normal(f, u, p.reference_force, p.reference_speed)
         c_f *= weight
-        n_raw, c = combine(n_f, c_f, n_m, c_m)
-        if n_raw is not None:
-            step = n + c * self._alpha * (n_raw - n)
-            n = step / math.sqrt(float(step @ step))
+        n = filter_step(n, n_f, c_f, n_m, c_m, self._alpha, self._alpha_m)
+        c = 1.0 - (1.0 - c_f) * (1.0 - c_m)
         scalars: Any = _Scalars(discrete_state.get_mutable_value(self._g_scalars))
         scalars.confidence += self._alpha * (c - scalars.confidence)
         scalars.force_weight = c_f
