@@ -10,7 +10,7 @@ force's mean and RMS error and the smallest κ while the robot wipes alone, whet
 was lost, the path RMS alone in the surface's plane, and the floors missed.
 
 Usage: ``PYTHONPATH=. .venv/bin/python benchmarks/tilted_tables.py [--angles 10 20 30]
-[--axes x y]`` (one run after the other, ≈ 1 min of CPU each).
+[--axes x y] [--shape ellipse|circle|line]`` (one run after the other, ≈ 1 min of CPU each).
 """
 
 import argparse
@@ -27,11 +27,12 @@ SCENARIO = Path(__file__).resolve().parents[1] / "sims" / "wiping_tilted.yaml"
 def tilted(angle_deg: float, axis: str, shape: str = "ellipse"):
     """sims/wiping_tilted.yaml with its table tilted by ``angle_deg`` about ``axis``; ``shape``
     'line' draws a straight stroke of ±6 cm along the surface's x image instead of the ellipse
-    (the floor on the convergence is then 6 s)."""
+    (the floor on the convergence is then 6 s), 'circle' a circle of 4 cm radius."""
     s = load_scenario(SCENARIO)
     if shape != "ellipse":
         segment = s.segments[0]
-        pattern = dataclasses.replace(segment.pattern, shape=shape)
+        size = [0.04, 0.04] if shape == "circle" else segment.pattern.size
+        pattern = dataclasses.replace(segment.pattern, shape=shape, size=size)
         s.segments = [dataclasses.replace(segment, pattern=pattern)]
     normal = (
         hinge_normal([0.0, 0.0, 1.0], angle_deg, 0.0)
@@ -50,7 +51,7 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--angles", type=float, nargs="+", default=[10.0, 20.0, 30.0])
     parser.add_argument("--axes", nargs="+", default=["x", "y"], choices=["x", "y"])
-    parser.add_argument("--shape", default="ellipse", choices=["ellipse", "line"])
+    parser.add_argument("--shape", default="ellipse", choices=["ellipse", "circle", "line"])
     args = parser.parse_args()
     print(
         "| tilt | normal within 2° after contact [s] | largest error after [°] | final [°] "
