@@ -3,7 +3,7 @@
 The paper (§3.2) assumes the surface's orientation is known. This module estimates it from two
 signals the robot has anyway: the contact force f (world frame, the force the surface exerts on
 the tool) and the tool-tip velocity v (world frame). The equations are this module's own,
-numbered (N1)–(N6). In the diagram (pa_drake.diagram, ``task.surface_normal.mode: estimated``)
+numbered (N0)–(N6). In the diagram (pa_drake.diagram, ``task.surface_normal.mode: estimated``)
 f is F_h, the robot's estimate of the external force from its joint torques
 (:mod:`pa_drake.robot.force_estimate`), not the simulator's contact force: like a wrist F/T
 sensor between the flange and a tool that carries the handle, it also holds the person's hand
@@ -114,7 +114,7 @@ output ``normal``           3   n_k of (N5), unit vector out of the surface [-]
 output ``confidence``       1   ĉ_k of (N6), in [0, 1] [-]
 output ``force_normal``     3   n_F of (N1) at the last in-contact sample [-]
 output ``motion_normal``    3   n_M of (N3) at the last in-contact sample [-]
-output ``weights``          2   [w_ω c_F, c_M] of (N0)–(N3) at that sample [-]
+output ``weights``          2   [w c_F, c_M] of (N0)–(N3) at that sample [-]
 ========================= ==== ===================================================================
 """
 
@@ -150,7 +150,7 @@ _TINY_MOMENT = 1e-12
 
 @dataclasses.dataclass
 class SurfaceNormalParams(Params):
-    """Constants of the surface-normal estimate, (N1)–(N6) of the module docstring, and
+    """Constants of the surface-normal estimate, (N0)–(N6) of the module docstring, and
     whether the robot estimates the normal at all (``mode``)."""
 
     mode: str = param(
@@ -273,8 +273,8 @@ def sliding_weight(force: np.ndarray, velocity: np.ndarray) -> float:
 def second_moment_step(
     moment: np.ndarray, velocity: np.ndarray, forget: float, weight: float = 1.0
 ) -> np.ndarray:
-    """(N2): Σ ← Σ + (1 − λ) w (v vᵀ − Σ) with λ = ``forget`` and w = ``weight`` (w_ω of (N0));
-    Σ 3×3 [m²/s²], v [m/s]."""
+    """(N2): Σ ← Σ + (1 − λ) w (v vᵀ − Σ) with λ = ``forget`` and w = ``weight`` (w_ω w_s of
+    (N0)); Σ 3×3 [m²/s²], v [m/s]."""
     return moment + (1.0 - forget) * weight * (np.outer(velocity, velocity) - moment)
 
 
@@ -326,7 +326,7 @@ def filter_step(
 
 class SurfaceNormalEstimator(LeafSystem):
     """The surface's outward unit normal from the contact force and the tool velocity,
-    (N1)–(N6) of the module docstring (which lists the ports).
+    (N0)–(N6) of the module docstring (which lists the ports).
 
     Discrete at ``time_step`` (the control period). State groups (discrete, in the Context):
     ``normal`` (3), ``force_normal`` (3), ``motion_normal`` (3), ``moment`` (9: Σ of (N2), row
