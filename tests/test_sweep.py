@@ -366,10 +366,17 @@ def test_ctrl_c_keeps_the_finished_runs_and_the_same_command_resumes(tmp_path):
 
     f = _write(tmp_path, TINY + "seeds: [0, 1, 2]\n")  # 12 runs: some are left at the signal
     out = tmp_path / "o"
+    # As from a terminal: SIGINT raises KeyboardInterrupt in the child even when this process
+    # was started with SIGINT ignored (a background job of a non-interactive shell), which the
+    # child would inherit.
+    from_a_terminal = (
+        "import runpy, signal; signal.signal(signal.SIGINT, signal.default_int_handler); "
+        "runpy.run_module('pa_drake.cli', run_name='__main__', alter_sys=True)"
+    )
     cmd = [
         sys.executable,
-        "-m",
-        "pa_drake.cli",
+        "-c",
+        from_a_terminal,
         "sweep",
         str(f),
         "--out",
