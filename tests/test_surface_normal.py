@@ -173,8 +173,9 @@ def test_the_sign_points_out_of_the_surface():
     assert np.degrees(np.arccos(np.clip(n @ n_true, -1, 1))) < 0.5
 
 
-def _drive(estimator, samples, dt=1e-3):
-    """Feed (f, v, ω) samples to ``estimator`` one control period each; return the normals."""
+def _drive(estimator, samples, output="normal"):
+    """Feed (f, v, ω) samples to ``estimator`` one update each (ω None: not connected); return
+    the ``output`` port's value after each."""
     ctx = estimator.CreateDefaultContext()
     out = []
     for f, v, w in samples:
@@ -184,7 +185,7 @@ def _drive(estimator, samples, dt=1e-3):
             estimator.GetInputPort("angular_velocity").FixValue(ctx, w)
         state = estimator.EvalUniquePeriodicDiscreteUpdate(ctx)
         ctx.SetDiscreteState(state)
-        out.append(estimator.GetOutputPort("normal").Eval(ctx).copy())
+        out.append(estimator.GetOutputPort(output).Eval(ctx).copy())
     return np.array(out)
 
 
@@ -269,20 +270,13 @@ def test_a_stroke_s_sliding_direction_is_its_own_not_the_compression_s():
         v = np.array([0.12 * math.cos(2.0 * t), rng.normal(0.0, 3e-3), 4e-3 * math.sin(4.0 * t)])
         sliding = np.array([math.copysign(1.0, v[0]), 0.0, 0.0])
         samples.append((np.array([0.0, 0.0, 10.0]) - 3.0 * sliding, v, None))
-    est = SurfaceNormalEstimator((0.0, 0.0, 1.0))
-    ctx = est.CreateDefaultContext()
-    stroke, measured = [], []
     up = np.array([0.0, 0.0, 1.0])
-    for f, v, _ in samples:
-        est.GetInputPort("contact_force").FixValue(ctx, f)
-        est.GetInputPort("tool_velocity").FixValue(ctx, v)
-        ctx.SetDiscreteState(est.EvalUniquePeriodicDiscreteUpdate(ctx))
-        if abs(v[0]) > 0.03:  # away from the reversals, where c_F is small anyway
-            stroke.append(est.GetOutputPort("force_normal").Eval(ctx) @ up)
-            measured.append(force_normal(f, v, 2.0, 0.01)[0] @ up)
-    late = slice(len(stroke) // 2, None)
-    assert np.degrees(np.arccos(np.min(np.array(measured)[late]))) > 3.0
-    assert np.degrees(np.arccos(np.min(np.array(stroke)[late]))) < 1.5
+    stroke = _drive(SurfaceNormalEstimator(up), samples, "force_normal") @ up
+    measured = np.array([force_normal(f, v, 2.0, 0.01)[0] @ up for f, v, _ in samples])
+    # Away from the reversals (where c_F is small anyway), in the second half of the run.
+    keep = np.array([abs(v[0]) > 0.03 for _, v, _ in samples]) & (np.arange(len(samples)) >= 2000)
+    assert np.degrees(np.arccos(measured[keep].min())) > 3.0
+    assert np.degrees(np.arccos(stroke[keep].min())) < 1.5
 
 
 @pytest.mark.parametrize(

@@ -271,7 +271,7 @@ def sliding_weight(force: np.ndarray, velocity: np.ndarray) -> float:
 
 
 def second_moment_step(
-    moment: np.ndarray, velocity: np.ndarray, forget: float, weight: float = 1.0
+    moment: np.ndarray, velocity: np.ndarray, forget: float, weight: float
 ) -> np.ndarray:
     """(N2): Σ ← Σ + (1 − λ) w (v vᵀ − Σ) with λ = ``forget`` and w = ``weight`` (w_ω w_s of
     (N0)); Σ 3×3 [m²/s²], v [m/s]."""
