@@ -256,8 +256,9 @@ class OscillatorParams(Params):
         0.03,
         "μ₀",
         "-",
-        "lock quality: the mean coupling pull over a period relative to ω_i (how far ω_i is from "
-        "the rate the phase actually runs at) at which q starts to fall (q = 0 at 2μ₀)",
+        "lock quality: |1 − ⟨φ̇_i⟩/ω_i| over the last period (how far the ω_i eq. (1) takes, ω̄_i "
+        "with frequency_average = 'period', is from the rate the phase actually ran at) at which "
+        "q starts to fall (q = 0 at 2μ₀)",
         source="chosen: the 3 % frequency floor of the generalisation suite",
         gt=0,
     )
@@ -341,7 +342,8 @@ class OscillatorParams(Params):
         "-",
         "-",
         "what the centre and amplitude windows are periods of: 'omega' 2π/ω_i; 'locked' 2π/ω_i "
-        "at the last tick the axis was locked (its lock quality ≥ 1/2; ω(0) until then)",
+        "at the last tick the axis was locked (its lock quality ≥ 1/2; ω(0) until then), or the "
+        "coordinate's own period between upward crossings (frequency_seed) when that is longer",
         source="chosen: a window of periods of the ω it helps to find grows as a lagging centre "
         "pulls ω_i down, which keeps the centre lagging (docs/design.md §10)",
         choices=("omega", "locked"),

@@ -28,19 +28,18 @@ PROFILE = {
 #: Run id prefix → None (meets every floor) or the measured reason it does not.
 SUBSET = {
     "0006": None,  # 1: circle 4 cm at 2.4 rad/s
-    "0025": None,  # 1: circle in the xz plane at 3 rad/s
-    "0031": None,  # 1: ellipse in the yz plane at 3 rad/s
+    "0016": None,  # 1: ellipse 6 x 3 cm at 0.8 rad/s
+    "0024": None,  # 1: circle in the xz plane at 1 rad/s
     "0053": None,  # 4: the task moved 5 cm, 1.8 rad/s
     "0059": None,  # 4: the task moved 15 cm, 1.8 rad/s
     "0093": None,  # 6: wiping a 10 cm circle at 2.4 rad/s
-    "0003": "1 cm circle at 4 rad/s: Ω right after the approach (3.987 rad/s) but κ ≥ 0.99 "
-    "only after 24.7 s > 20 s",
-    "0033": "2nd harmonic 20 % at 2 rad/s: Ω 1.957 rad/s (2.2 % low), κ ≥ 0.99 after 22.9 s > 20 s",
-    "0034": "2nd harmonic 40 % at 1 rad/s: Ω 0.977 rad/s (2.3 % low), κ never reaches 0.99",
-    "0045": "2:3 Lissajous 4 cm, Ω = 1 rad/s: Ω 1.012, κ ≥ 0.99 after 34.2 s > 25.1 s",
-    "0087": "rhythm 10 %, amplitude 15 %, tremor 2 mm: Ω 2.163 against the person's 2.45 rad/s "
-    "(11.7 %), κ never reaches 0.99",
-    "0089": "the centre drifting 1 cm with 5 % rhythm jitter: Ω within 2.5 % of the person's "
+    "0003": "1 cm circle at 4 rad/s: Ω 3.980 rad/s, but κ ≥ 0.99 only after 25.0 s > 20 s",
+    "0033": "2nd harmonic 20 % at 2 rad/s: κ ≥ 0.99 after 19.7 s with Ω 1.900 rad/s (5.0 % low)",
+    "0034": "2nd harmonic 40 % at 1 rad/s: Ω 1.000 rad/s, κ never reaches 0.99",
+    "0045": "2:3 Lissajous 4 cm, Ω = 1 rad/s: Ω 0.972, κ ≥ 0.99 after 34.4 s > 25.1 s",
+    "0087": "rhythm 10 %, amplitude 15 %, tremor 2 mm: Ω 2.151 rad/s, 12.2 % off the person's "
+    "rhythm, κ never reaches 0.99",
+    "0089": "the centre drifting 1 cm with 5 % rhythm jitter: Ω within 2.6 % of the person's "
     "rhythm, but κ ≥ 0.99 only after 21.9 s > 20 s",
 }
 

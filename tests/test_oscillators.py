@@ -507,9 +507,10 @@ def test_lock_quality_stays_zero_on_a_signal_the_oscillator_cannot_follow():
     assert rig.osc.GetOutputPort("lock_quality").Eval(rig.context())[0] == 0.0
 
 
-def _after_an_approach(params, w=2.4, amplitude=0.025, approach=0.05, t_end=40.0):
+def _after_an_approach(params, w=2.4, amplitude=0.025, approach=0.05, t_end=40.0, logs=False):
     """The hand moves `approach` m along x over 2 s, then draws a circle there: the time from
-    which Ω stays within 3 % of w (None if it does not by t_end)."""
+    which Ω stays within 3 % of w (None if it does not by t_end); with ``logs`` the sample
+    times, Ω and the lock quality q instead."""
     from pydrake.systems.primitives import TrajectorySource
     from pydrake.trajectories import PiecewisePolynomial
 
@@ -525,12 +526,16 @@ def _after_an_approach(params, w=2.4, amplitude=0.025, approach=0.05, t_end=40.0
     b.Connect(adder.get_output_port(), osc.GetInputPort("measured_position"))
     b.Connect(kappa.get_output_port(), osc.GetInputPort("automation_level"))
     log = LogVectorOutput(osc.GetOutputPort("common_frequency"), b, 0.05)
+    q_log = LogVectorOutput(osc.GetOutputPort("lock_quality"), b, 0.05)
     sim = Simulator(b.Build())
     osc.set_initial_offset(
         osc.GetMyMutableContextFromRoot(sim.get_mutable_context()), [0.55 + amplitude, 0.0]
     )
     sim.AdvanceTo(t_end)
     data = log.FindLog(sim.get_context())
+    if logs:
+        q = q_log.FindLog(sim.get_context()).data()[0]
+        return data.sample_times(), data.data()[0], q
     ok = np.abs(data.data()[0] - w) / w < 0.03
     times = data.sample_times()
     return next((times[k] for k in range(len(ok)) if ok[k:].all()), None)
@@ -575,3 +580,31 @@ def test_crossing_seed_leaves_a_locking_oscillator_alone():
         _, w = Rig([2.4], [0.05], [0.5], params=params).run(15.0).log("frequencies")
         logs.append(w)
     np.testing.assert_array_equal(logs[0], logs[1])
+
+
+#: Every option of docs/design.md §8 that acts on the oscillators.
+INVARIANT = dataclasses.replace(
+    NORMALIZED, centre_window="locked", frequency_seed="crossings", basic_frequency="harmonic"
+)
+
+
+@pytest.mark.parametrize("w_signal", [2.04, 2.075, 1.92, 1.85])
+def test_lock_quality_reads_the_rate_the_phase_runs_at(w_signal):
+    # ω held at ω(0) = 2 rad/s (ν_ω ≈ 0): the phase locks to a signal a few % off and runs at its
+    # rate, so μ = 1 − w_signal/ω and q = clip(2 − |μ|/μ₀, 0, 1) with μ₀ = 3 %.
+    params = dataclasses.replace(NORMALIZED, normalized_frequency_gain=1e-9)
+    rig = Rig([w_signal], [0.02], [0.5], params=params).run(30.0)
+    assert rig.log("frequencies")[1][0, -1] == pytest.approx(2.0, abs=1e-6)
+    q = rig.osc.GetOutputPort("lock_quality").Eval(rig.context())[0]
+    expected = min(max(2.0 - abs(1.0 - w_signal / 2.0) / 0.03, 0.0), 1.0)
+    assert q == pytest.approx(expected, abs=0.06)
+
+
+@pytest.mark.parametrize("w, amplitude", [(0.8, 0.03), (0.6, 0.02), (0.6, 0.04)])
+def test_a_window_held_at_the_locked_frequency_still_holds_a_slow_period(w, amplitude):
+    # Until an axis locks, windows held at ω(0) = 2 rad/s span 3.9 s, less than the period of a
+    # task slower than 1.6 rad/s: the midrange then moves with the signal and the fit does not
+    # close (measured: Ω within 3 % after 35-53 s, more than 4 periods).  The coordinate's own
+    # crossing period, when longer, sets the window: Ω within 3 % in less than 4 periods.
+    t_lock = _after_an_approach(INVARIANT, w=w, amplitude=amplitude, t_end=60.0)
+    assert t_lock is not None and t_lock < 4 * 2 * math.pi / w

@@ -34,7 +34,10 @@ Frequency seed (``OscillatorParams.frequency_seed = "crossings"``, :func:`crossi
 the period T_i of each coordinate between upward crossings of p_i minus its low-pass (time
 constant 1/ω_min), with hysteresis ±ρ_h E_i; ω_i ← 2π/T_i when two successive T_i agree within
 ε_T, the axis is not locked (q_i < 1/2) and ω_i is more than ε_ω from 2π/T_i.  Eqs. (5)–(6) only
-capture a frequency inside their locking range, which a small task's approach can leave.
+capture a frequency inside their locking range, which a small task's approach can leave.  With
+``centre_window = "locked"`` the same crossings run (seeding only with the seed option) and the
+centre and amplitude windows span k_c periods of the slower of the locked ω_i and 2π/T_i
+once two successive T_i agree within ε_T (:func:`window_frequencies`).
 
 Compiled (:mod:`pa_drake.jit`): the system calls :func:`oscillators_step` once per tick, which
 runs :func:`centre_buffer_step`, :func:`axis_step` per axis, :func:`crossing_seed_step`,
@@ -145,14 +148,16 @@ FILTER_ROWS = (
     "amplitude",  # Â_i [m]
     "running_omega",  # Σ ω_i over the current block [rad/s]
     "mean_omega",  # ω̄_i, the mean of ω_i over its last period [rad/s]
+    "running_error_sq",  # Σ e_i² over the current block [m²]
+    "phase_total",  # Φ_i, the phase unwrapped since the start [rad]
 )
 FILTER_COUNTERS = ("tick", "block_index")  # ticks into the current block; the block written next
 #: Rows (``_nblocks`` entries each, per axis) of the ``midrange_blocks`` ring buffer.
-BLOCK_ROWS = ("max", "min", "sum", "count", "omega_sum")
+BLOCK_ROWS = ("max", "min", "sum", "count", "omega_sum", "error_sq_sum", "phase_end")
 #: Rows (m entries each) of the ``lock`` group.
 LOCK_ROWS = (
-    "mismatch",  # one-period mean of the pull over ω_i, μ_i
-    "residual_sq",  # one-period mean of e_i² [m²]
+    "mismatch",  # μ_i = |1 − ⟨φ̇_i⟩/ω_i| over the last period (ω̄_i if eq. (1) takes it)
+    "residual_sq",  # ⟨e_i²⟩ over the last period 2π/ω_i [m²]
     "locked_frequency",  # ω_i at the last tick its q_i was ≥ 0.5 [rad/s]
     "phase_held",  # phase the means have run for, up to 2π [rad]
     "quality",  # q_i of the axis at the last tick
@@ -187,7 +192,6 @@ CONSTANT_FIELDS = (
     "midrange_time_constant",  # τ_c, s
     "block_steps",  # ticks per block of the buffer
     "centre_mode",  # 0: midrange, 1: mean, 2: DC law
-    "buffered",  # 1: the buffer runs
     "averaged",  # 1: Ω from ω̄ (frequency_average = "period")
     "harmonic",  # 1: basic_frequency = "harmonic"
     "max_divisor",  # k_max
@@ -217,7 +221,6 @@ CONSTANT_FIELDS = (
     _TAU_C,
     _BLOCK_STEPS,
     _CENTRE_MODE,
-    _BUFFERED,
     _AVERAGED,
     _HARMONIC,
     _MAX_DIVISOR,
@@ -241,8 +244,10 @@ _MIDRANGE, _MEAN, _DC_LAW = 0, 1, 2
     _F_AMP,
     _F_OMEGA,
     _F_MEAN_OMEGA,
+    _F_ERROR_SQ,
+    _F_PHASE,
 ) = range(len(FILTER_ROWS))
-_B_MAX, _B_MIN, _B_SUM, _B_COUNT, _B_OMEGA = range(len(BLOCK_ROWS))
+_B_MAX, _B_MIN, _B_SUM, _B_COUNT, _B_OMEGA, _B_ERROR_SQ, _B_PHASE = range(len(BLOCK_ROWS))
 _L_MISMATCH, _L_RESIDUAL, _L_LOCKED, _L_HELD, _L_QUALITY = range(len(LOCK_ROWS))
 _C_LOW, _C_ENV, _C_SIDE, _C_SINCE_UP, _C_PERIOD, _C_PREVIOUS, _C_SINCE_SEED = range(
     len(CROSSING_ROWS)
@@ -298,7 +303,7 @@ def axis_step(
     offset_learning_rate: float,
     frequency_gain: float,
     error_limit: float,
-) -> tuple[float, float, float, float]:
+) -> tuple[float, float, float]:
     """One explicit-Euler step of eqs. (5)–(10) for one axis; ``alpha``, ``beta`` (α_{0..M},
     β_{0..M}: β_0 unused, β_1 pinned to 0) are updated in place.
 
@@ -307,9 +312,9 @@ def axis_step(
     has k = a, frequency_gain = 1; the normalized form k = ν ω / Â, frequency_gain = (ν_ω / ν) ω,
     ``learning_rate`` η_n ω, and the error in the pull clipped to ±``error_limit`` = ±Â.
     α_0 learns by eq. (9) with c = 0 at ``offset_learning_rate`` (0: held).  Returns
-    ``(phi, omega, error, pull)``: φ after the step wrapped to [0, 2π], ω clamped to
-    [min_frequency, max_frequency], e = p − p̂ evaluated before the step (eq. (7); 0 if not
-    finite) and the pull k e sin φ it exerted.
+    ``(phi, omega, error)``: φ after the step wrapped to [0, 2π], ω clamped to
+    [min_frequency, max_frequency] and e = p − p̂ evaluated before the step (eq. (7); 0 if not
+    finite).
     """
     c1 = math.cos(phi)
     s1 = math.sin(phi)
@@ -333,7 +338,7 @@ def axis_step(
         if c >= 2:
             beta[c] += k * sk  # eq. (10)
         ck, sk = ck * c1 - sk * s1, sk * c1 + ck * s1
-    return phi_next, omega_next, e, pull
+    return phi_next, omega_next, e
 
 
 @kernel
@@ -394,14 +399,39 @@ def _triangular_mean(row_sum, row_count, j, n1, fallback):
 
 
 @kernel
-def centre_buffer_step(filt, blocks, p, w, rate_c, w_win, const):
+def _block_mean(row, j, n):
+    """Mean of ``row`` over the n ring-buffer blocks before j."""
+    nb = row.shape[0]
+    total = 0.0
+    for k in range(n):
+        total += row[(j - 1 - k) % nb]
+    return total / n
+
+
+@kernel
+def _lock_statistics(lock, buf, i, j, n, frequency, block_steps, dt):
+    """Axis i's lock statistics over the n blocks before block j, into the ``lock`` rows
+    (:func:`lock_step`): μ_i = |1 − ⟨φ̇_i⟩/``frequency``| and ⟨e_i²⟩."""
+    nb, m = buf.shape[2], buf.shape[0]
+    v = lock.reshape(len(LOCK_ROWS), m)
+    v[_L_RESIDUAL, i] = _block_mean(buf[i, _B_ERROR_SQ], j, n) / block_steps
+    rate = (buf[i, _B_PHASE, (j - 1) % nb] - buf[i, _B_PHASE, (j - 1 - n) % nb]) / (
+        n * block_steps * dt
+    )
+    v[_L_MISMATCH, i] = abs(1.0 - rate / frequency)
+
+
+@kernel
+def centre_buffer_step(filt, blocks, lock, p, w, rate_c, w_win, const):
     """Advance the centre buffer by one tick (``w``: ω_i before this tick's update) and the two
     filter stages (``rate_c`` per stage), in place.  ``filt`` is the ``midrange_filter`` group
     (:data:`FILTER_ROWS` × m, then :data:`FILTER_COUNTERS`), ``blocks`` the ring buffer (per axis
     :data:`BLOCK_ROWS` × blocks).  At the end of each block, per axis: ω̄_i (the mean of ω_i over
     its last period), c_i (the midrange over the last k_c periods, or the triangular mean over the
     last two periods 2π/ω_i) and Â_i = max((max − min)/2 over the last k_c periods, Â_min),
-    with the windows at ω_i = ``w_win``."""
+    with the windows at ω_i = ``w_win``; and over the same last period the lock statistics of
+    :func:`lock_step` into ``lock``: ⟨φ̇_i⟩, the phase's advance over the period divided by its
+    length, against the ω_i eq. (1) takes (ω̄_i with ``frequency_average``), and ⟨e_i²⟩."""
     m = p.shape[0]
     f = filt[: len(FILTER_ROWS) * m].reshape(len(FILTER_ROWS), m)
     nb = blocks.shape[0] // (len(BLOCK_ROWS) * m)
@@ -423,6 +453,8 @@ def centre_buffer_step(filt, blocks, p, w, rate_c, w_win, const):
             buf[i, _B_SUM, j], f[_F_SUM, i] = f[_F_SUM, i], 0.0
             buf[i, _B_COUNT, j], f[_F_COUNT, i] = f[_F_COUNT, i], 0.0
             buf[i, _B_OMEGA, j], f[_F_OMEGA, i] = f[_F_OMEGA, i], 0.0
+            buf[i, _B_ERROR_SQ, j], f[_F_ERROR_SQ, i] = f[_F_ERROR_SQ, i], 0.0
+            buf[i, _B_PHASE, j] = f[_F_PHASE, i]
         j = (j + 1) % nb
         filt[tick] = 0.0
         filt[tick + 1] = j
@@ -430,10 +462,10 @@ def centre_buffer_step(filt, blocks, p, w, rate_c, w_win, const):
         for i in range(m):
             periods = TWO_PI / w_win[i] / block
             n1 = min(max(round(periods), 1), (nb - 1) // 2)
-            total = 0.0
-            for k in range(n1):
-                total += buf[i, _B_OMEGA, (j - 1 - k) % nb]
-            f[_F_MEAN_OMEGA, i] = total / (n1 * const[_BLOCK_STEPS])
+            steps = const[_BLOCK_STEPS]
+            f[_F_MEAN_OMEGA, i] = _block_mean(buf[i, _B_OMEGA], j, n1) / steps
+            used = f[_F_MEAN_OMEGA, i] if const[_AVERAGED] != 0.0 else w[i]  # eq. (1) takes it
+            _lock_statistics(lock, buf, i, j, n1, used, steps, const[_DT])
             n = min(max(math.ceil(const[_K_C] * periods), 1), nb)
             hi, lo = _window_extremes(buf[i, _B_MAX], buf[i, _B_MIN], j, n)
             if not (hi > -_BIG and lo < _BIG):
@@ -451,25 +483,22 @@ def centre_buffer_step(filt, blocks, p, w, rate_c, w_win, const):
 
 
 @kernel
-def lock_step(lock, w, pulls, errs, amp, has_amp, dt, rho0, mu0):
+def lock_step(lock, w, amp, dt, rho0, mu0):
     """Lock quality q (the ``lock_quality`` output), ``lock`` (:data:`LOCK_ROWS` × m) updated in
-    place.  Per axis, a one-period mean (first order, time constant 2π/ω_i) of the coupling's
-    pull relative to ω_i, μ_i = ⟨k e sin φ⟩/ω_i (how far ω_i is from the rate the phase runs
-    at), and of e_i², whose root over Â_i is the fit's relative residual ρ_i;
-    q = min_i clip(2 − max(ρ_i/ρ₀, |μ_i|/μ₀), 0, 1): 1 once every oscillator has locked and its
-    ω_i matches, 0 while one has not, and 0 until the means hold one period.  Without
-    ``has_amp`` (no centre buffer: the DC-law centre) ρ_i = 0."""
+    place.  Per axis, from the statistics of the last period (the centre buffer's, updated at the
+    end of each block): μ_i = |1 − ⟨φ̇_i⟩/ω_i|, how far the ω_i eq. (1) takes (ω̄_i with the
+    period mean) is from the rate the phase actually ran at, and ρ_i = √⟨e_i²⟩/Â_i, the fit's
+    relative residual; q = min_i clip(2 − max(ρ_i/ρ₀, μ_i/μ₀), 0, 1): 1 once every oscillator has
+    locked and its ω_i matches, 0 while one has not, and 0 until the axis has run one period
+    since the start (or since a seed of :func:`crossing_seed_step`)."""
     m = w.shape[0]
     v = lock.reshape(len(LOCK_ROWS), m)
     q = 1.0
     for i in range(m):
         wi = w[i]
-        r = dt * wi / TWO_PI
-        v[_L_MISMATCH, i] += r * (pulls[i] / wi - v[_L_MISMATCH, i])
-        v[_L_RESIDUAL, i] += r * (errs[i] * errs[i] - v[_L_RESIDUAL, i])
-        rho = math.sqrt(v[_L_RESIDUAL, i]) / amp[i] if has_amp else 0.0
-        qi = 2.0 - max(rho / rho0, abs(v[_L_MISMATCH, i]) / mu0)
-        if v[_L_HELD, i] < TWO_PI:  # the means hold less than one period yet
+        rho = math.sqrt(v[_L_RESIDUAL, i]) / amp[i]
+        qi = 2.0 - max(rho / rho0, v[_L_MISMATCH, i] / mu0)
+        if v[_L_HELD, i] < TWO_PI:  # less than one period of statistics yet
             v[_L_HELD, i] += dt * wi
             qi = 0.0
         if not qi >= 0.0:  # also a NaN
@@ -542,12 +571,29 @@ def crossing_seed_step(cross, p, w, lock, const):
         steady = abs(period - previous) <= const[_SEED_AGREEMENT] * period
         seed = min(max(TWO_PI / period, w_min), w_max)
         off = abs(w[i] / seed - 1.0) > const[_SEED_MISMATCH]
+        if not const[_SEED] != 0.0:
+            continue  # the crossings serve only the windows (centre_window = "locked")
         if steady and off and v[_L_QUALITY, i] < 0.5 and c[_C_SINCE_SEED, i] >= 2.0 * period:
             w[i] = seed
             c[_C_SINCE_SEED, i] = 0.0
-            v[_L_MISMATCH, i] = 0.0
-            v[_L_RESIDUAL, i] = 0.0
             v[_L_HELD, i] = 0.0
+
+
+@kernel
+def window_frequencies(lock, cross, agreement, m):
+    """The frequencies the centre and amplitude windows are periods of with
+    ``centre_window = "locked"``: per axis the ω_i of the last tick it was locked, or the
+    coordinate's own crossing period 2π/T_i when that is slower and steady (the last two periods
+    agree within ``agreement``): a window shorter than the period it has to hold gives a centre
+    that moves with the signal, and a transient (the task moved) makes one long period."""
+    out = np.empty(m)
+    for i in range(m):
+        out[i] = lock[_L_LOCKED * m + i]
+        period = cross[_C_PERIOD * m + i]
+        previous = cross[_C_PREVIOUS * m + i]
+        if period > 0.0 and previous > 0.0 and abs(period - previous) <= agreement * period:
+            out[i] = min(out[i], TWO_PI / period)
+    return out
 
 
 @kernel
@@ -561,20 +607,15 @@ def oscillators_step(p, kappa, internal, w, offset, est, filt, blocks, lock, div
     M = (internal.shape[0] // m - 1) // 2
     dt = const[_DT]
     gate = gate_from_level(kappa)
-    buffered = const[_BUFFERED] != 0.0
     normalized = const[_NORMALIZED] != 0.0
     dc_law = const[_CENTRE_MODE] == _DC_LAW
     amp = filt[_F_AMP * m : (_F_AMP + 1) * m]  # Â (read after the buffer's step)
-    rate_c = 0.0
-    if buffered:
-        rate_c = min(1.0, 2.0 * dt * gate / const[_TAU_C])
-        locked = lock[_L_LOCKED * m : (_L_LOCKED + 1) * m]
-        centre_buffer_step(
-            filt, blocks, p, w, rate_c, locked if const[_LOCKED_WINDOW] != 0.0 else w, const
-        )
+    rate_c = min(1.0, 2.0 * dt * gate / const[_TAU_C])
+    w_win = w
+    if const[_LOCKED_WINDOW] != 0.0:
+        w_win = window_frequencies(lock, cross, const[_SEED_AGREEMENT], m)
+    centre_buffer_step(filt, blocks, lock, p, w, rate_c, w_win, const)
     eta0 = const[_ETA0] if dc_law else 0.0
-    pulls = np.zeros(m)
-    errs = np.zeros(m)
     alpha = np.zeros(M + 1)
     beta = np.zeros(M + 1)
     ia, ib = m, m + m * M  # where α_{·,1..M} and β_{·,1..M} start in ``internal``
@@ -591,7 +632,7 @@ def oscillators_step(p, kappa, internal, w, offset, est, filt, blocks, lock, div
         for c in range(1, M + 1):
             alpha[c] = internal[ia + i * M + c - 1]
             beta[c] = internal[ib + i * M + c - 1] if c >= 2 else 0.0
-        phi, omega, errs[i], pulls[i] = axis_step(
+        phi, omega, err = axis_step(
             internal[i],
             w[i],
             alpha,
@@ -611,6 +652,8 @@ def oscillators_step(p, kappa, internal, w, offset, est, filt, blocks, lock, div
         if not dc_law:  # α_{i,0} follows the buffer's second stage
             stage = filt[_F_STAGE * m + i]
             alpha[0] = offset[i] + rate_c * (stage - offset[i])
+        filt[_F_ERROR_SQ * m + i] += err * err
+        filt[_F_PHASE * m + i] += (phi - internal[i] + math.pi) % TWO_PI - math.pi
         internal[i] = phi
         for c in range(1, M + 1):
             internal[ia + i * M + c - 1] = alpha[c]
@@ -618,13 +661,13 @@ def oscillators_step(p, kappa, internal, w, offset, est, filt, blocks, lock, div
         offset[i] = alpha[0]
         w[i] = omega
         est[i] = fourier_estimate(phi, alpha, beta)
-    if const[_SEED] != 0.0 and gate > 0.0:
+    if (const[_SEED] != 0.0 or const[_LOCKED_WINDOW] != 0.0) and gate > 0.0:
         crossing_seed_step(cross, p, w, lock, const)
     freqs = w  # Ω = min ω_i (eq. (1)), or min ω̄_i
     if const[_AVERAGED] != 0.0:
         freqs = filt[_F_MEAN_OMEGA * m : (_F_MEAN_OMEGA + 1) * m]
     common = _smallest(freqs)
-    q = lock_step(lock, w, pulls, errs, amp, buffered, dt, const[_RHO0], const[_MU0])
+    q = lock_step(lock, w, amp, dt, const[_RHO0], const[_MU0])
     if const[_HARMONIC] != 0.0:
         k = divisor_step(div, freqs, dt, int(const[_MAX_DIVISOR]), const[_TOLERANCE], const[_WMIN])
         common /= k
@@ -694,8 +737,6 @@ class AdaptiveFrequencyOscillators(LeafSystem):
             "midrange_time_constant": params.midrange_time_constant,
             "block_steps": self._block_steps,
             "centre_mode": centre_mode[params.offset_estimator],
-            # The buffer runs for a buffered centre, the normalized form's Â and ω̄.
-            "buffered": params.offset_estimator != "dc_law" or normalized or averaged,
             "averaged": averaged,
             "harmonic": params.basic_frequency == "harmonic",
             "max_divisor": params.harmonic_max_divisor,
@@ -803,7 +844,7 @@ class AdaptiveFrequencyOscillators(LeafSystem):
         return np.concatenate([rows.ravel(), np.zeros(len(FILTER_COUNTERS))])
 
     def _lock0(self, m):
-        """The ``lock`` group (:data:`LOCK_ROWS` × m): empty means, ω locked at ω(0)."""
+        """The ``lock`` group (:data:`LOCK_ROWS` × m): no statistics yet, ω locked at ω(0)."""
         rows = np.zeros((len(LOCK_ROWS), m))
         rows[_L_LOCKED] = float(self._params.initial_frequency)
         return rows.ravel()
@@ -819,12 +860,13 @@ class AdaptiveFrequencyOscillators(LeafSystem):
 
     def _blocks0(self, offset0):
         """The ring buffer (per axis :data:`BLOCK_ROWS` × ``_nblocks``): every block starts as one
-        sample at p_i(0) and a block at ω(0)."""
+        sample at p_i(0), a block at ω(0), no error and the phase at 0."""
         buf = np.empty((len(offset0), len(BLOCK_ROWS), self._nblocks))
         for i, c in enumerate(offset0):
             buf[i, _B_MAX] = buf[i, _B_MIN] = buf[i, _B_SUM] = c
         buf[:, _B_COUNT] = 1.0
         buf[:, _B_OMEGA] = float(self._params.initial_frequency) * self._block_steps
+        buf[:, _B_ERROR_SQ] = buf[:, _B_PHASE] = 0.0
         return buf.ravel()
 
     def set_initial_offset(self, context: Context, offset: npt.ArrayLike) -> None:
