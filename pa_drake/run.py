@@ -35,6 +35,7 @@ from pa_drake import __version__
 from pa_drake.diagram import Simulation, build_simulation, collect_signals
 from pa_drake.metrics import run_metrics, summary_text
 from pa_drake.scenario import Scenario
+from pa_drake.sigint import set_sigint
 
 #: Simulated time kept after a safety stop, to record the arm coming to rest [s].
 SETTLE_AFTER_STOP = 1.0
@@ -71,7 +72,7 @@ class _Interrupt:
 
     def __enter__(self):
         if threading.current_thread() is threading.main_thread():
-            self._previous = signal.signal(signal.SIGINT, self._handle)
+            self._previous = set_sigint(self._handle)
         return self
 
     def _handle(self, signum, frame):
@@ -105,7 +106,7 @@ class _Deferred:
         self.caught = False
         self._previous = None
         if threading.current_thread() is threading.main_thread():
-            self._previous = signal.signal(signal.SIGINT, self._handle)
+            self._previous = set_sigint(self._handle)
         return self
 
     def _handle(self, signum, frame):

@@ -219,3 +219,31 @@ def test_ctrl_c_while_the_files_are_renamed_leaves_one_runs_files(tmp_path, caps
     assert len(calls) >= 2  # every file renamed after the Ctrl-C of the first rename
     assert (out / "metrics.json").exists() and not (out / "replay.html").exists()
     assert json.loads((out / "metrics.json").read_text())["run"]["status"] == "complete"
+
+
+def test_a_sigint_handler_set_outside_python_gives_way_to_the_default_on_exit(monkeypatch):
+    # signal.signal returns None when the previous handler was not set from Python (an embedding
+    # C program); that None cannot be installed back, so the default handler is restored instead
+    # of leaving the run's own handler behind.
+    import signal
+
+    from pa_drake.run import _Deferred, _Interrupt
+
+    real = signal.signal
+    original = signal.getsignal(signal.SIGINT)
+    try:
+        for block in (_Deferred, _Interrupt):
+            calls = []
+
+            def installed_from_c(signum, handler, calls=calls):
+                previous = real(signum, handler)
+                calls.append(handler)
+                return None if len(calls) == 1 else previous
+
+            monkeypatch.setattr(signal, "signal", installed_from_c)
+            with block():
+                assert signal.getsignal(signal.SIGINT) not in (original, signal.SIG_DFL)
+            assert signal.getsignal(signal.SIGINT) is signal.SIG_DFL
+            monkeypatch.setattr(signal, "signal", real)
+    finally:
+        signal.signal(signal.SIGINT, original)

@@ -35,6 +35,7 @@ from typing import TYPE_CHECKING, TextIO
 
 import numpy as np
 
+from pa_drake.sigint import set_sigint
 from pa_drake.sweep import report
 from pa_drake.sweep.spec import RunSpec, Study
 
@@ -198,7 +199,7 @@ def dask_client(workers: int, scheduler: str | None) -> Iterator["Client"]:
     # Ctrl-C is the client's to handle: the worker processes start with SIGINT ignored (an
     # ignored signal stays ignored in a spawned interpreter), so they do not print tracebacks
     # while the client cancels the study and closes the cluster.
-    previous = signal.signal(signal.SIGINT, signal.SIG_IGN)
+    previous = set_sigint(signal.SIG_IGN)
     try:
         with dask.config.set({"distributed.scheduler.allowed-failures": ALLOWED_FAILURES}):
             cluster = LocalCluster(
