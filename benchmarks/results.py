@@ -8,7 +8,8 @@ studies' summaries: nothing in the tables is typed by hand.
   form of the oscillators' laws;
 * ``sims/sweeps/paper_wiping.yaml`` — the wiping experiment (Fig. 4);
 * ``sims/sweeps/intervention_timing.yaml`` — the interventions started at six times each;
-* ``sims/sweeps/generalization.yaml`` — the generalisation suite (``--skip-generalization`` to
+* ``sims/sweeps/generalization.yaml`` — the generalisation suite with every scale-invariant option
+  (``pa_drake.scenario.SCALE_INVARIANT_OPTIONS``; ``--skip-generalization`` to
   leave it out).
 
 The README carries the default free-space table, the wiping table and the generalisation summary
@@ -24,6 +25,7 @@ import sys
 from pathlib import Path
 
 from pa_drake.metrics import pattern_extent
+from pa_drake.scenario import SCALE_INVARIANT_OPTIONS
 from pa_drake.sweep import load_sweep, run_study
 from pa_drake.sweep.report import summary_markdown
 
@@ -93,7 +95,8 @@ def run_all(out: Path, workers: int, names) -> dict:
     """Run (or resume) each study; return name → (study, outcome)."""
     done = {}
     for name in names:
-        study = load_sweep(ROOT / "sims" / "sweeps" / f"{name}.yaml")
+        settings = SCALE_INVARIANT_OPTIONS if name == "generalization" else None
+        study = load_sweep(ROOT / "sims" / "sweeps" / f"{name}.yaml", settings=settings)
         print(f"{name}: {len(study.runs)} runs", flush=True)
         done[name] = (study, run_study(study, out / name, workers=workers))
     return done

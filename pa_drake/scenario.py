@@ -469,6 +469,19 @@ class FaultConfig(Params):
                 )
 
 
+#: Every option of docs/design.md §8 (the scale-invariant forms of the learning laws), as the
+#: dotted scenario paths ``pa-drake sweep --set`` takes: the profile the generalisation suite's
+#: tables in docs/results.md and the README are measured with.
+SCALE_INVARIANT_OPTIONS = {
+    "task.role_allocation.rise_gate": "lock",
+    "task.oscillators.basic_frequency": "harmonic",
+    "task.oscillators.centre_window": "locked",
+    "task.oscillators.coupling_form": "normalized",
+    "task.oscillators.frequency_average": "period",
+    "task.oscillators.frequency_seed": "crossings",
+}
+
+
 @dataclasses.dataclass
 class TaskConfig:
     """What is learned and with which parameters."""

@@ -11,19 +11,13 @@ from pathlib import Path
 
 import pytest
 
+from pa_drake.scenario import SCALE_INVARIANT_OPTIONS
 from pa_drake.sweep import load_sweep, run_study
 
 SUITE = Path(__file__).resolve().parents[1] / "sims" / "sweeps" / "generalization.yaml"
 
 #: The options the subset runs with (``--set`` of docs/results.md).
-PROFILE = {
-    "task.role_allocation.rise_gate": "lock",
-    "task.oscillators.basic_frequency": "harmonic",
-    "task.oscillators.centre_window": "locked",
-    "task.oscillators.coupling_form": "normalized",
-    "task.oscillators.frequency_average": "period",
-    "task.oscillators.frequency_seed": "crossings",
-}
+PROFILE = SCALE_INVARIANT_OPTIONS
 
 #: Run id prefix → None (meets every floor) or the measured reason it does not.
 SUBSET = {
