@@ -1,8 +1,9 @@
 """Compare two runs' metrics.json: the largest relative difference over their numeric results.
 
 Every number in the two files is paired by its path (``segments[1].time_to_automation``); the
-run block (file names, times, command) and the timing fields (``wall_time``,
-``real_time_factor``) are left out, since they describe the run, not its results. The relative
+run block (file names, times, command), the timing fields (``wall_time``,
+``real_time_factor``) and a sweep run's ``task_time`` and ``peak_rss`` are left out, since they
+describe the run, not its results. The relative
 difference of a pair is |a − b| / max(|a|, |b|) (0 when both are 0); a number, ``null`` or key
 present in one file only is reported as a mismatch.
 
@@ -17,7 +18,7 @@ import json
 import math
 import sys
 
-SKIPPED = {"run", "wall_time", "real_time_factor"}
+SKIPPED = {"run", "wall_time", "real_time_factor", "task_time", "peak_rss"}
 
 
 def leaves(value, path=""):

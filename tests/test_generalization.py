@@ -1,10 +1,11 @@
 """A subset of the generalisation suite (sims/sweeps/generalization.yaml) held to its floors.
 
 Twelve runs across the six families, run as ``pa-drake sweep --only ... --set ...`` runs them,
-with the forms of the learning laws that generalise best today (:data:`PROFILE`, docs/design.md
-§8). Each run must meet every floor of :func:`pa_drake.metrics.floors_missed`. A run known to miss
-one is a strict expected failure whose reason is its measured cause (docs/results.md): the test
-fails the day it starts to pass, and the tables must then be updated.
+with the forms of the learning laws that generalise best today
+(:data:`pa_drake.scenario.SCALE_INVARIANT_OPTIONS`, docs/design.md §8). Each run must meet every
+floor of :func:`pa_drake.metrics.floors_missed`. A run known to miss one is a strict expected
+failure whose reason is its measured cause (docs/results.md): the test fails the day it starts to
+pass, and the tables must then be updated.
 """
 
 from pathlib import Path
@@ -15,9 +16,6 @@ from pa_drake.scenario import SCALE_INVARIANT_OPTIONS
 from pa_drake.sweep import load_sweep, run_study
 
 SUITE = Path(__file__).resolve().parents[1] / "sims" / "sweeps" / "generalization.yaml"
-
-#: The options the subset runs with (``--set`` of docs/results.md).
-PROFILE = SCALE_INVARIANT_OPTIONS
 
 #: Run id prefix → None (meets every floor) or the measured reason it does not.
 SUBSET = {
@@ -40,7 +38,7 @@ SUBSET = {
 
 @pytest.fixture(scope="module")
 def results(tmp_path_factory):
-    study = load_sweep(SUITE, only="^(" + "|".join(SUBSET) + ")-", settings=PROFILE)
+    study = load_sweep(SUITE, only="^(" + "|".join(SUBSET) + ")-", settings=SCALE_INVARIANT_OPTIONS)
     assert len(study.runs) == len(SUBSET)
     outcome = run_study(study, tmp_path_factory.mktemp("generalization"), workers=2, progress=False)
     return {rid[:4]: r for rid, r in outcome.results.items()}

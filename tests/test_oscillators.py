@@ -507,10 +507,9 @@ def test_lock_quality_stays_zero_on_a_signal_the_oscillator_cannot_follow():
     assert rig.osc.GetOutputPort("lock_quality").Eval(rig.context())[0] == 0.0
 
 
-def _after_an_approach(params, w=2.4, amplitude=0.025, approach=0.05, t_end=40.0, logs=False):
+def _after_an_approach(params, w=2.4, amplitude=0.025, approach=0.05, t_end=40.0):
     """The hand moves `approach` m along x over 2 s, then draws a circle there: the time from
-    which Ω stays within 3 % of w (None if it does not by t_end); with ``logs`` the sample
-    times, Ω and the lock quality q instead."""
+    which Ω stays within 3 % of w (None if it does not by t_end)."""
     from pydrake.systems.primitives import TrajectorySource
     from pydrake.trajectories import PiecewisePolynomial
 
@@ -526,16 +525,12 @@ def _after_an_approach(params, w=2.4, amplitude=0.025, approach=0.05, t_end=40.0
     b.Connect(adder.get_output_port(), osc.GetInputPort("measured_position"))
     b.Connect(kappa.get_output_port(), osc.GetInputPort("automation_level"))
     log = LogVectorOutput(osc.GetOutputPort("common_frequency"), b, 0.05)
-    q_log = LogVectorOutput(osc.GetOutputPort("lock_quality"), b, 0.05)
     sim = Simulator(b.Build())
     osc.set_initial_offset(
         osc.GetMyMutableContextFromRoot(sim.get_mutable_context()), [0.55 + amplitude, 0.0]
     )
     sim.AdvanceTo(t_end)
     data = log.FindLog(sim.get_context())
-    if logs:
-        q = q_log.FindLog(sim.get_context()).data()[0]
-        return data.sample_times(), data.data()[0], q
     ok = np.abs(data.data()[0] - w) / w < 0.03
     times = data.sample_times()
     return next((times[k] for k in range(len(ok)) if ok[k:].all()), None)

@@ -37,7 +37,7 @@ constant 1/ω_min), with hysteresis ±ρ_h E_i; ω_i ← 2π/T_i when two succes
 capture a frequency inside their locking range, which a small task's approach can leave.  With
 ``centre_window = "locked"`` the same crossings run (seeding only with the seed option) and the
 centre and amplitude windows span k_c periods of the slower of the locked ω_i and 2π/T_i
-once two successive T_i agree within ε_T (:func:`window_frequencies`).
+once two successive T_i agree within ε_T (:func:`window_frequency`).
 
 Compiled (:mod:`pa_drake.jit`): the system calls :func:`oscillators_step` once per tick, which
 runs :func:`centre_buffer_step`, :func:`axis_step` per axis, :func:`crossing_seed_step`,
@@ -422,14 +422,30 @@ def _lock_statistics(lock, buf, i, j, n, frequency, block_steps, dt):
 
 
 @kernel
-def centre_buffer_step(filt, blocks, lock, p, w, rate_c, w_win, const):
+def window_frequency(lock, cross, i, m, agreement):
+    """The frequency axis i's centre and amplitude windows are periods of with
+    ``centre_window = "locked"``: the ω_i of the last tick it was locked, or the coordinate's own
+    crossing period 2π/T_i when that is slower and steady (the last two periods agree within
+    ``agreement``): a window shorter than the period it has to hold gives a centre that moves
+    with the signal, and a transient (the task moved) makes one long period."""
+    locked = lock[_L_LOCKED * m + i]
+    period = cross[_C_PERIOD * m + i]
+    previous = cross[_C_PREVIOUS * m + i]
+    if period > 0.0 and previous > 0.0 and abs(period - previous) <= agreement * period:
+        return min(locked, TWO_PI / period)
+    return locked
+
+
+@kernel
+def centre_buffer_step(filt, blocks, lock, cross, p, w, rate_c, const):
     """Advance the centre buffer by one tick (``w``: ω_i before this tick's update) and the two
     filter stages (``rate_c`` per stage), in place.  ``filt`` is the ``midrange_filter`` group
     (:data:`FILTER_ROWS` × m, then :data:`FILTER_COUNTERS`), ``blocks`` the ring buffer (per axis
     :data:`BLOCK_ROWS` × blocks).  At the end of each block, per axis: ω̄_i (the mean of ω_i over
     its last period), c_i (the midrange over the last k_c periods, or the triangular mean over the
     last two periods 2π/ω_i) and Â_i = max((max − min)/2 over the last k_c periods, Â_min),
-    with the windows at ω_i = ``w_win``; and over the same last period the lock statistics of
+    with the windows at :func:`window_frequency` (ω_i itself unless ``centre_window =
+    "locked"``); and over the same last period the lock statistics of
     :func:`lock_step` into ``lock``: ⟨φ̇_i⟩, the phase's advance over the period divided by its
     length, against the ω_i eq. (1) takes (ω̄_i with ``frequency_average``), and ⟨e_i²⟩."""
     m = p.shape[0]
@@ -460,7 +476,10 @@ def centre_buffer_step(filt, blocks, lock, p, w, rate_c, w_win, const):
         filt[tick + 1] = j
         block = const[_BLOCK_STEPS] * const[_DT]
         for i in range(m):
-            periods = TWO_PI / w_win[i] / block
+            w_win = w[i]
+            if const[_LOCKED_WINDOW] != 0.0:
+                w_win = window_frequency(lock, cross, i, m, const[_SEED_AGREEMENT])
+            periods = TWO_PI / w_win / block
             n1 = min(max(round(periods), 1), (nb - 1) // 2)
             steps = const[_BLOCK_STEPS]
             f[_F_MEAN_OMEGA, i] = _block_mean(buf[i, _B_OMEGA], j, n1) / steps
@@ -532,8 +551,9 @@ def divisor_step(div, freqs, dt, max_divisor, tolerance, min_frequency):
 
 @kernel
 def crossing_seed_step(cross, p, w, lock, const):
-    """The period of each coordinate from its own crossings, and the seed of ω_i from it
-    (``frequency_seed = "crossings"``); ``cross`` (:data:`CROSSING_ROWS` × m), ``w`` and
+    """The period of each coordinate from its own crossings (with ``frequency_seed =
+    "crossings"`` or ``centre_window = "locked"``), and the seed of ω_i from it (with the
+    former only); ``cross`` (:data:`CROSSING_ROWS` × m), ``w`` and
     ``lock`` updated in place.
 
     Per axis: d_i = p_i − LP(p_i), LP a first-order low-pass with time constant 1/ω_min (the
@@ -541,7 +561,8 @@ def crossing_seed_step(cross, p, w, lock, const):
     E_i (1 − dt ω_min / 2π)); an upward crossing is d_i rising above +ρ_h E_i after it was below
     −ρ_h E_i, and T_i the time between two of them.  When two successive T_i agree within ε_T,
     the axis is not locked (q_i < 1/2), |ω_i T_i / 2π − 1| > ε_ω and no seed was made in the
-    last two periods: ω_i ← 2π/T_i (clamped), and the axis's lock means start again."""
+    last two periods: ω_i ← 2π/T_i (clamped), and the axis's lock quality waits one period
+    again."""
     m = w.shape[0]
     dt, w_min, w_max = const[_DT], const[_WMIN], const[_WMAX]
     c = cross.reshape(len(CROSSING_ROWS), m)
@@ -568,32 +589,15 @@ def crossing_seed_step(cross, p, w, lock, const):
         period, previous = c[_C_PERIOD, i], c[_C_PREVIOUS, i]
         if not (period > 0.0 and previous > 0.0 and c[_C_SINCE_UP, i] == 0.0):
             continue  # a seed is considered only at an upward crossing
+        if const[_SEED] == 0.0:
+            continue  # the crossings serve only the windows (centre_window = "locked")
         steady = abs(period - previous) <= const[_SEED_AGREEMENT] * period
         seed = min(max(TWO_PI / period, w_min), w_max)
         off = abs(w[i] / seed - 1.0) > const[_SEED_MISMATCH]
-        if not const[_SEED] != 0.0:
-            continue  # the crossings serve only the windows (centre_window = "locked")
         if steady and off and v[_L_QUALITY, i] < 0.5 and c[_C_SINCE_SEED, i] >= 2.0 * period:
             w[i] = seed
             c[_C_SINCE_SEED, i] = 0.0
             v[_L_HELD, i] = 0.0
-
-
-@kernel
-def window_frequencies(lock, cross, agreement, m):
-    """The frequencies the centre and amplitude windows are periods of with
-    ``centre_window = "locked"``: per axis the ω_i of the last tick it was locked, or the
-    coordinate's own crossing period 2π/T_i when that is slower and steady (the last two periods
-    agree within ``agreement``): a window shorter than the period it has to hold gives a centre
-    that moves with the signal, and a transient (the task moved) makes one long period."""
-    out = np.empty(m)
-    for i in range(m):
-        out[i] = lock[_L_LOCKED * m + i]
-        period = cross[_C_PERIOD * m + i]
-        previous = cross[_C_PREVIOUS * m + i]
-        if period > 0.0 and previous > 0.0 and abs(period - previous) <= agreement * period:
-            out[i] = min(out[i], TWO_PI / period)
-    return out
 
 
 @kernel
@@ -611,10 +615,7 @@ def oscillators_step(p, kappa, internal, w, offset, est, filt, blocks, lock, div
     dc_law = const[_CENTRE_MODE] == _DC_LAW
     amp = filt[_F_AMP * m : (_F_AMP + 1) * m]  # Â (read after the buffer's step)
     rate_c = min(1.0, 2.0 * dt * gate / const[_TAU_C])
-    w_win = w
-    if const[_LOCKED_WINDOW] != 0.0:
-        w_win = window_frequencies(lock, cross, const[_SEED_AGREEMENT], m)
-    centre_buffer_step(filt, blocks, lock, p, w, rate_c, w_win, const)
+    centre_buffer_step(filt, blocks, lock, cross, p, w, rate_c, const)
     eta0 = const[_ETA0] if dc_law else 0.0
     alpha = np.zeros(M + 1)
     beta = np.zeros(M + 1)
