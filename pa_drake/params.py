@@ -591,6 +591,19 @@ class RoleAllocationParams(Params):
         "(docs/design.md §10)",
         choices=("none", "lock"),
     )
+    force_cutoff: float = param(
+        0.0,
+        "f_v",
+        "Hz",
+        "cut-off of the low-pass (two first-order stages) on each component of F_h before "
+        "eq. (4) reads its norm; 0: F_h as estimated (the paper)",
+        source="chosen: 0 by default (eq. (4) as printed); 3 Hz in the generalisation profile: "
+        "above the 3rd harmonic of a 4 rad/s task (1.9 Hz), below physiological tremor "
+        "(8-12 Hz), which a person's hand transmits as force without meaning it "
+        "(docs/design.md §8)",
+        ge=0,
+        lt=100,
+    )
     fault_fall_time: float = param(
         0.5,
         "-",

@@ -8,7 +8,12 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from pydrake.systems.analysis import Simulator
 
-from pa_drake.learning.role_allocation import RoleAllocation, automation_level_step, nan_hold_ticks
+from pa_drake.learning.role_allocation import (
+    RoleAllocation,
+    automation_level_step,
+    force_through_stages,
+    nan_hold_ticks,
+)
 from pa_drake.params import RoleAllocationParams
 
 DT = 1e-3
@@ -370,3 +375,78 @@ def test_a_non_finite_lock_quality_stops_the_rise():
     system.GetInputPort("lock_quality").FixValue(sim.get_mutable_context(), [math.nan])
     sim.AdvanceTo(1.0)
     assert kappa_of(system, sim) == 0.0
+
+
+# ---- the low-pass on F_h before eq. (4) (force_cutoff) -------------------------------------
+
+
+def _stage_coefficient(cutoff):
+    return DT / (DT + 1.0 / (2.0 * math.pi * cutoff))
+
+
+def test_force_stages_step_response_is_the_two_stage_formula():
+    # y_k = β y_{k−1} + α x_k twice, unit step from k = 1: y2_k = 1 − β^k − k α β^k.
+    alpha = _stage_coefficient(3.0)
+    beta = 1.0 - alpha
+    stages = np.zeros(2)
+    got = [math.sqrt(force_through_stages(np.ones(1), stages, alpha)) for _ in range(400)]
+    k = np.arange(1, 401)
+    np.testing.assert_allclose(got, 1.0 - beta**k - k * alpha * beta**k, rtol=1e-12)
+
+
+@pytest.mark.parametrize("frequency", [1.0, 10.0])
+def test_force_stages_pass_a_sinusoid_with_the_gain_of_the_transfer_function(frequency):
+    # Steady state of H(z)² with H = α / (1 − β z⁻¹): amplitude × |H(e^{jωΔt})|².
+    alpha = _stage_coefficient(3.0)
+    w = 2.0 * math.pi * frequency
+    gain = (alpha / abs(1.0 - (1.0 - alpha) * np.exp(-1j * w * DT))) ** 2
+    stages = np.zeros(2)
+    t = np.arange(round(6.0 / DT)) * DT
+    y = [force_through_stages(np.array([math.sin(w * s)]), stages, alpha) for s in t]
+    peak = math.sqrt(max(y[len(t) // 2 :]))
+    assert peak == pytest.approx(gain, rel=1e-3)
+
+
+def _tremor_run(cutoff, amplitude=7.0, frequency=10.0, t_final=6.0):
+    """κ from 0 under a tremor-like force alone (no tracking error)."""
+    params = RoleAllocationParams(force_cutoff=cutoff)
+    system, sim = make(params)
+    port = system.GetInputPort("external_force")
+    ctx = sim.get_mutable_context()
+    out = []
+    for k in range(1, round(t_final / DT) + 1):
+        port.FixValue(ctx, [amplitude * math.sin(2 * math.pi * frequency * k * DT), 0.0, 0.0])
+        sim.AdvanceTo(k * DT)
+        out.append(kappa_of(system, sim))
+    return np.arange(1, len(out) + 1) * DT, np.array(out)
+
+
+def test_a_tremor_force_through_the_filter_leaves_the_free_growth_of_eq_4():
+    # 7 N at 10 Hz through the stages at 3 Hz: about 0.6 N, (0.06)³ ≈ 2e-4 of eq. (4)'s rate,
+    # so κ reaches 1 at the free-growth time f_r ln(1 + 1/(f_r f_min)) = 4.615 s.
+    t, kappa = _tremor_run(3.0)
+    assert t[np.argmax(kappa >= 1.0)] == pytest.approx(4.615, rel=0.01)
+    # Without the filter the same force's peaks (0.34 of the cubic term at 7 N) slow it.
+    t0, kappa0 = _tremor_run(0.0)
+    assert kappa0.max() < 1.0 or t0[np.argmax(kappa0 >= 1.0)] > 4.615 * 1.1
+
+
+def test_a_push_through_the_filter_still_drops_kappa_after_a_bounded_delay():
+    # κ(0) = 1, a 20 N push from t = 0.  The stages pass 90 % of it once 1 − β^k (1 + k α)
+    # ≥ 0.9 (k α ≈ 3.89, 0.21 s at 3 Hz); from then on eq. (4) sees at least 18 N, with which
+    # κ falls from 1 to 0 in (f_r/|c|) ln(1 + 1/(f_r f_min)), c = 1 − 1.8³ (as in the test
+    # above).  The raw force drops it sooner.
+    alpha = _stage_coefficient(3.0)
+    k = np.arange(1, 2000)
+    t90 = k[np.argmax(1.0 - (1.0 - alpha) ** k * (1.0 + k * alpha) >= 0.9)] * DT
+    params = RoleAllocationParams()
+    bound = t90 + params.f_r / (1.8**3 - 1.0) * math.log1p(1.0 / (params.f_r * params.f_min))
+
+    def zero_time(cutoff):
+        params = RoleAllocationParams(initial_level=1.0, force_cutoff=cutoff)
+        system, sim = make(params, force=[20.0, 0.0, 0.0])
+        t, kappa = trace(system, sim, 1.0)
+        return t[np.argmax(kappa <= 0.0)]
+
+    raw, filtered = zero_time(0.0), zero_time(3.0)
+    assert raw < filtered <= bound

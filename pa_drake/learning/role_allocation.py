@@ -13,6 +13,14 @@ when a step would cross it.  With ‖F_h‖ = ‖p̃‖ = 0 the continuous solut
 κ(t) = f_r f_min (e^{t/f_r} − 1), which reaches 1 at t = f_r ln(1 + 1/(f_r f_min)) (4.615 s with
 Table 1); explicit Euler at 1 ms reaches it at the 4618th tick, 4.618 s.
 
+The person's voluntary force (``RoleAllocationParams.force_cutoff`` f_v > 0, beyond the paper):
+eq. (4) reads ‖F_h‖ through two first-order low-pass stages of cut-off f_v each,
+α = Δt / (Δt + 1/(2π f_v)).  A hand's physiological tremor (8–12 Hz) moves the arm's inertia
+and shows in F_h as a force the person does not mean: a 2 mm tremor alone gives a median ‖F_h‖
+of about 7 N, which holds κ near 0 through the cubic term.  With f_v = 3 Hz the stages pass a
+4 rad/s task's 3rd harmonic (1.9 Hz) at 0.71 and a 10 Hz tremor at 0.08, and delay a push by
+2/(2π f_v) ≈ 0.11 s.  With f_v = 0 (default) eq. (4) reads F_h as estimated.
+
 Non-finite inputs.  F_h is a sensor reading and may drop out for a sample or two (a corrupted
 packet, a NaN from the estimator); p and p_d come from the controller and the DMP.
 
@@ -62,6 +70,7 @@ from pydrake.systems.framework import Context, LeafSystem
 
 from pa_drake.jit import kernel
 from pa_drake.params import RoleAllocationParams, check_count, check_time_step
+from pa_drake.robot.force_estimate import filter_coefficient
 
 #: The constants vector of :func:`role_allocation_step`, in order.
 CONSTANT_FIELDS = (
@@ -73,8 +82,9 @@ CONSTANT_FIELDS = (
     "lambda_2",  # N
     "hold_ticks",  # non-finite F_h samples bridged by the last finite one
     "fall_per_tick",  # κ's fall per tick after a sensor fault
+    "force_filter",  # α of each low-pass stage on F_h (1: no filter)
 )
-_DT, _K_MAX, _F_R, _F_MIN, _L1, _L2, _HOLD, _FALL = range(len(CONSTANT_FIELDS))
+_DT, _K_MAX, _F_R, _F_MIN, _L1, _L2, _HOLD, _FALL, _ALPHA = range(len(CONSTANT_FIELDS))
 
 # ------------------------------------------------------------------------------------------
 # Kernels (numba, pa_drake.jit); the system calls role_allocation_step per tick
@@ -125,6 +135,20 @@ def automation_level_step(
 
 
 @kernel
+def force_through_stages(force: np.ndarray, stages: np.ndarray, alpha: float) -> float:
+    """Two first-order low-pass stages y ← y + α (x − y) on each component of ``force``
+    (``stages`` = [first stage; second stage], updated in place); returns the squared norm of
+    the second stage [N²]."""
+    n = force.shape[0]
+    total = 0.0
+    for i in range(n):
+        stages[i] += alpha * (force[i] - stages[i])
+        stages[n + i] += alpha * (stages[i] - stages[n + i])
+        total += stages[n + i] * stages[n + i]
+    return total
+
+
+@kernel
 def role_allocation_step(
     force: np.ndarray,
     p: np.ndarray,
@@ -136,15 +160,19 @@ def role_allocation_step(
     fault: np.ndarray,
     last_force: np.ndarray,
     bad_samples: np.ndarray,
+    filtered: np.ndarray,
     const: np.ndarray,
 ) -> None:
     """One tick of eqs. (2)–(4), the state groups updated in place (``kappa``, ``learning``,
-    ``fault``, ``bad_samples``: 1 entry; ``stiffness`` m; ``last_force`` the last finite F_h).
+    ``fault``, ``bad_samples``: 1 entry; ``stiffness`` m; ``last_force`` the last finite F_h;
+    ``filtered`` the two low-pass stages on F_h, 2 × force_dim).
 
     A non-finite F_h is bridged by the last finite one for ``hold_ticks`` samples, then the
     sensor fault latches: κ falls by ``fall_per_tick`` per tick to 0 and the learning level is
     1 (the person leads and the learners follow).  Otherwise κ steps by eqs. (3)–(4) with the
-    rise gated by ``lock_quality`` clipped to [0, 1] (a NaN closes it), and K_v = κ k_max."""
+    rise gated by ``lock_quality`` clipped to [0, 1] (a NaN closes it), and K_v = κ k_max.
+    With ``force_filter`` α < 1 eq. (4) reads the norm of F_h through two first-order stages
+    y ← y + α (x − y) (:func:`force_through_stages`)."""
     total = 0.0
     for fi in force:
         total += fi * fi
@@ -156,6 +184,9 @@ def role_allocation_step(
         bad_samples[0] += 1.0
         if bad_samples[0] > const[_HOLD]:
             fault[0] = 1.0
+    if const[_ALPHA] < 1.0:
+        total = force_through_stages(last_force, filtered, const[_ALPHA])
+    else:
         total = 0.0
         for fi in last_force:
             total += fi * fi
@@ -206,9 +237,9 @@ class RoleAllocation(LeafSystem):
     ``num_axes`` is m, the dimension of the tracking error p − p_d (and of ``stiffness``);
     ``force_dim`` the dimension of ``external_force``.  Discrete state groups, written together
     at every update: ``automation_level`` (κ, 1), ``stiffness`` (K_v, m), ``learning_level``
-    (1), ``sensor_fault`` (1), the last finite F_h (force_dim) and the number of consecutive
-    non-finite F_h samples (1).  See the module docstring for the equations, the fault handling
-    and the port list.
+    (1), ``sensor_fault`` (1), the last finite F_h (force_dim), the number of consecutive
+    non-finite F_h samples (1) and the two stages of the F_h low-pass (2 force_dim).  See the
+    module docstring for the equations, the fault handling and the port list.
 
     ``start_time`` [s]: before it κ holds its initial level (eq. (3) starts there), e.g. while the
     wiping task's approach brings the sponge onto the table before the person's demonstration.
@@ -246,6 +277,9 @@ class RoleAllocation(LeafSystem):
             "lambda_2": params.lambda_2,
             "hold_ticks": nan_hold_ticks(params.force_hold_time, self._dt),
             "fall_per_tick": self._dt / float(params.fault_fall_time),
+            "force_filter": (
+                filter_coefficient(self._dt, params.force_cutoff) if params.force_cutoff else 1.0
+            ),
         }
         self._const = np.array([float(constants[name]) for name in CONSTANT_FIELDS])
 
@@ -262,9 +296,11 @@ class RoleAllocation(LeafSystem):
         i_fault = self.DeclareDiscreteState(np.zeros(1))
         i_last = self.DeclareDiscreteState(np.zeros(nf))
         i_bad = self.DeclareDiscreteState(np.zeros(1))
+        i_filtered = self.DeclareDiscreteState(np.zeros(2 * nf))
         self._g_kappa, self._g_stiff = int(i_kappa), int(i_stiff)
         self._g_learn, self._g_fault = int(i_learn), int(i_fault)
         self._g_last, self._g_bad = int(i_last), int(i_bad)
+        self._g_filtered = int(i_filtered)
         self.DeclareStateOutputPort("automation_level", i_kappa)
         self.DeclareStateOutputPort("stiffness", i_stiff)
         self.DeclareStateOutputPort("learning_level", i_learn)
@@ -328,5 +364,6 @@ class RoleAllocation(LeafSystem):
             ds.get_mutable_value(self._g_fault),
             ds.get_mutable_value(self._g_last),
             ds.get_mutable_value(self._g_bad),
+            ds.get_mutable_value(self._g_filtered),
             self._const,
         )
