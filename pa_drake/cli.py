@@ -45,6 +45,10 @@ def _cmd_run(args) -> int:
     try:
         text = read_scenario_text(args.scenario)
         scenario = load_scenario_text(text, args.scenario)
+        settings = _settings(args)
+        if settings:
+            text = _with_settings(scenario, settings, args.scenario)
+            scenario = load_scenario_text(text, f"{args.scenario} (--profile/--set)")
         if args.duration is not None:
             # A shorter run keeps the segments that start within it.
             kept = [g for g in scenario.segments if g.start < args.duration] or scenario.segments
@@ -114,16 +118,62 @@ def _cmd_run(args) -> int:
     return 1 if args.check and fails else 0
 
 
+def _settings(args) -> dict:
+    """The dotted scenario settings of ``--profile`` and then ``--set`` (which wins)."""
+    from pa_drake.scenario import PROFILES
+    from pa_drake.sweep.spec import parse_setting
+
+    return {**PROFILES[args.profile], **dict(parse_setting(t) for t in args.set or [])}
+
+
+def _with_settings(scenario, settings: dict, source: str) -> str:
+    """The scenario's YAML text with ``settings`` (dotted paths) set; ScenarioError names a
+    path that is not in the schema."""
+    import dataclasses
+
+    import yaml
+
+    from pa_drake.scenario import ScenarioError
+    from pa_drake.sweep.spec import set_path
+
+    data = dataclasses.asdict(scenario)
+    for key, value in settings.items():
+        try:
+            set_path(data, key, value)
+        except ValueError as e:
+            raise ScenarioError(f"{source}: --set {key}: {e}") from None
+    return yaml.safe_dump(data, sort_keys=False)
+
+
+def _add_settings_options(parser, what: str) -> None:
+    from pa_drake.scenario import PROFILES
+
+    parser.add_argument(
+        "--profile",
+        choices=tuple(PROFILES),
+        default="paper",
+        help="'paper': the paper's forms of the learning laws (default); 'general': every "
+        "option of docs/design.md §8, for tasks and people beyond the paper's",
+    )
+    parser.add_argument(
+        "--set",
+        action="append",
+        metavar="PATH=VALUE",
+        help=f"set a scenario field in {what} (repeatable, after --profile), "
+        "e.g. --set task.dmp.num_basis=80",
+    )
+
+
 def _cmd_sweep(args) -> int:
     import os
 
     from pa_drake.scenario import ScenarioError
     from pa_drake.sweep import load_sweep, run_study
-    from pa_drake.sweep.spec import parse_setting
 
     try:
-        settings = dict(parse_setting(t) for t in args.set or [])
-        study = load_sweep(args.sweep, duration=args.duration, only=args.only, settings=settings)
+        study = load_sweep(
+            args.sweep, duration=args.duration, only=args.only, settings=_settings(args)
+        )
     except ScenarioError as e:
         print(f"error: {e}", file=sys.stderr)
         return 2
@@ -324,6 +374,7 @@ def build_parser() -> argparse.ArgumentParser:
         default=None,
         help="Meshcat's port (default: the first free one from 7000)",
     )
+    _add_settings_options(rp, "the scenario")
     rp.add_argument(
         "--check",
         action="store_true",
@@ -368,13 +419,7 @@ def build_parser() -> argparse.ArgumentParser:
         metavar="REGEX",
         help="run only the runs whose case name, group or run id matches REGEX",
     )
-    wp.add_argument(
-        "--set",
-        action="append",
-        metavar="PATH=VALUE",
-        help="set a scenario field in the base of every run (repeatable), "
-        "e.g. --set task.dmp.num_basis=80; a case's own value wins",
-    )
+    _add_settings_options(wp, "the base of every run (a case's own value wins)")
     wp.add_argument("--keep-signals", action="store_true", help="also write each run's signals.npz")
     wp.add_argument("--quiet", action="store_true", help="no progress display")
     wp.set_defaults(func=_cmd_sweep)

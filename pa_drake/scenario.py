@@ -469,17 +469,22 @@ class FaultConfig(Params):
                 )
 
 
-#: Every option of docs/design.md §8 (the scale-invariant forms of the learning laws), as the
-#: dotted scenario paths ``pa-drake sweep --set`` takes: the profile the generalisation suite's
-#: tables in docs/results.md and the README are measured with.
-SCALE_INVARIANT_OPTIONS = {
+#: Every option of docs/design.md §8 (the scale-invariant forms of the learning laws and the
+#: person's voluntary force), as the dotted scenario paths ``pa-drake sweep --set`` takes: the
+#: profile the generalisation suite's tables in docs/results.md and the README are measured with.
+GENERALIZATION_OPTIONS = {
     "task.role_allocation.rise_gate": "lock",
+    "task.role_allocation.force_cutoff": 3.0,
     "task.oscillators.basic_frequency": "harmonic",
     "task.oscillators.centre_window": "locked",
     "task.oscillators.coupling_form": "normalized",
     "task.oscillators.frequency_average": "period",
     "task.oscillators.frequency_seed": "crossings",
 }
+
+#: The named option sets of ``pa-drake run/sweep --profile``: ``paper`` the paper's forms (the
+#: defaults), ``general`` :data:`GENERALIZATION_OPTIONS`.
+PROFILES: dict[str, dict[str, object]] = {"paper": {}, "general": GENERALIZATION_OPTIONS}
 
 
 @dataclasses.dataclass

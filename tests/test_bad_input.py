@@ -334,3 +334,38 @@ def test_the_sponge_field_predicts_how_far_the_tool_presses_into_the_table():
     force = s["surface_contact_force"][late, 2]
     assert depth.min() > 0.002
     assert float(np.median(force / depth)) == pytest.approx(k, rel=0.1)
+
+
+@pytest.mark.parametrize(
+    "setting,expected",
+    [
+        ("task.dmp.num_basiss=70", "'num_basiss' is not a field of DmpParams (fields: num_basis,"),
+        ("task.dmp.num_basis=-3", "task.dmp.num_basis = -3 is out of range: must be >= 1"),
+        ("task.role_allocation.force_cutoff=500", "force_cutoff = 500"),
+    ],
+)
+def test_a_bad_set_on_run_is_refused_with_one_line(tmp_path, capsys, setting, expected):
+    out = tmp_path / "out"
+    code = main(["run", "sims/free_space_short.yaml", "--set", setting, "--out", str(out)])
+    lines = capsys.readouterr().err.strip().splitlines()
+    assert code == 2
+    assert len(lines) == 1 and expected in lines[0], lines
+    assert not out.exists()
+
+
+def test_the_general_profile_is_recorded_in_the_run(tmp_path, capsys):
+    # The options reach the run's scenario (metrics.json keeps the text that ran); --set wins.
+    import json
+
+    from pa_drake.scenario import GENERALIZATION_OPTIONS, load_scenario_text
+
+    out = tmp_path / "out"
+    args = ["run", "sims/free_space_short.yaml", "--profile", "general", "--duration", "0.01"]
+    code = main([*args, "--set", "task.oscillators.frequency_seed=none", "--out", str(out)])
+    assert code == 0, capsys.readouterr().err
+    text = json.loads((out / "metrics.json").read_text())["run"]["scenario_text"]
+    task = load_scenario_text(text, "recorded").task
+    for key, value in GENERALIZATION_OPTIONS.items():
+        section, field = key.split(".")[1:]
+        expected = "none" if field == "frequency_seed" else value
+        assert getattr(getattr(task, section), field) == expected, key

@@ -2,7 +2,7 @@
 
 Twelve runs across the six families, run as ``pa-drake sweep --only ... --set ...`` runs them,
 with the forms of the learning laws that generalise best today
-(:data:`pa_drake.scenario.SCALE_INVARIANT_OPTIONS`, docs/design.md §8). Each run must meet every
+(:data:`pa_drake.scenario.GENERALIZATION_OPTIONS`, docs/design.md §8). Each run must meet every
 floor of :func:`pa_drake.metrics.floors_missed`. A run known to miss one is a strict expected
 failure whose reason is its measured cause (docs/results.md): the test fails the day it starts to
 pass, and the tables must then be updated.
@@ -12,7 +12,7 @@ from pathlib import Path
 
 import pytest
 
-from pa_drake.scenario import SCALE_INVARIANT_OPTIONS
+from pa_drake.scenario import GENERALIZATION_OPTIONS
 from pa_drake.sweep import load_sweep, run_study
 
 SUITE = Path(__file__).resolve().parents[1] / "sims" / "sweeps" / "generalization.yaml"
@@ -38,7 +38,7 @@ SUBSET = {
 
 @pytest.fixture(scope="module")
 def results(tmp_path_factory):
-    study = load_sweep(SUITE, only="^(" + "|".join(SUBSET) + ")-", settings=SCALE_INVARIANT_OPTIONS)
+    study = load_sweep(SUITE, only="^(" + "|".join(SUBSET) + ")-", settings=GENERALIZATION_OPTIONS)
     assert len(study.runs) == len(SUBSET)
     outcome = run_study(study, tmp_path_factory.mktemp("generalization"), workers=2, progress=False)
     return {rid[:4]: r for rid, r in outcome.results.items()}

@@ -185,7 +185,7 @@ def set_path(data: dict, path: str, value: Any) -> None:
         else:
             if not dataclasses.is_dataclass(tp):
                 raise ValueError(f"'{path}': {step!r} is not a field (its parent is a value)")
-            hints = typing.get_type_hints(tp)
+            hints = {k: v for k, v in typing.get_type_hints(tp).items() if not k.startswith("_")}
             if step not in hints:
                 raise ValueError(
                     f"'{path}': {step!r} is not a field of {tp.__name__} "
