@@ -1,19 +1,18 @@
-"""Regenerate docs/results.md and the README's result tables from the runs' metrics.
+"""Regenerate the result tables of the README and docs/results.md from the runs' metrics.
 
 Runs the studies below with ``pa-drake sweep``'s engine into ``--out`` (a finished run with the
-same scenario is not run again), then writes every table from the runs' ``metrics.json`` and the
-studies' summaries: nothing in the tables is typed by hand.
+same scenario is not run again), then writes each table from the runs' ``metrics.json`` and the
+studies' summaries between ``<!-- RESULTS:name -->`` and ``<!-- /RESULTS:name -->`` markers, in
+both files; the text around the markers is left as it is.
 
-* ``sims/sweeps/paper_free_space.yaml`` — the paper's free-space experiment (Fig. 3) with each
-  form of the oscillators' laws;
-* ``sims/sweeps/paper_wiping.yaml`` — the wiping experiment (Fig. 4);
-* ``sims/sweeps/intervention_timing.yaml`` — the interventions started at six times each;
-* ``sims/sweeps/generalization.yaml`` — the generalisation suite with every scale-invariant option
-  (``pa_drake.scenario.SCALE_INVARIANT_OPTIONS``; ``--skip-generalization`` to
+* ``free_space``: ``sims/sweeps/paper_free_space.yaml``, the paper's free-space experiment
+  (Fig. 3), its default case;
+* ``wiping``: ``sims/sweeps/paper_wiping.yaml``, the wiping experiment (Fig. 4);
+* ``intervention_timing``: ``sims/sweeps/intervention_timing.yaml``, the interventions started
+  at six times each (``--skip-intervention-timing`` to leave it out);
+* ``generalization``: ``sims/sweeps/generalization.yaml``, the generalisation suite with the
+  general profile (``pa_drake.scenario.GENERALIZATION_OPTIONS``; ``--skip-generalization`` to
   leave it out).
-
-The README carries the default free-space table, the wiping table and the generalisation summary
-between ``<!-- RESULTS:name -->`` and ``<!-- /RESULTS:name -->`` markers.
 
 Usage: ``.venv/bin/python benchmarks/results.py [--out out/results] [--workers 2]``
 """
@@ -24,8 +23,7 @@ import re
 import sys
 from pathlib import Path
 
-from pa_drake.metrics import pattern_extent
-from pa_drake.scenario import SCALE_INVARIANT_OPTIONS
+from pa_drake.scenario import GENERALIZATION_OPTIONS
 from pa_drake.sweep import load_sweep, run_study
 from pa_drake.sweep.report import summary_markdown
 
@@ -40,10 +38,9 @@ def _f(x, scale=1.0, digits=2, unit=""):
 def segment_table(metrics: dict) -> str:
     """Per segment of one run: Ω, times to automation and yield, time alone, path error."""
     rows = [
-        "| segment | intended ω (rad/s) | learned Ω (rad/s) | Ω error | κ ≥ 0.99 after (s) | "
-        "κ < 0.1 after (s) | alone for (s) | path RMS alone (mm) | Ω drift | peak force (N) "
-        "| z deviation (mm) |",
-        "|---|---|---|---|---|---|---|---|---|---|---|",
+        "| segment | intended ω (rad/s) | learned Ω (rad/s) | error | κ ≥ 0.99 after (s) | "
+        "κ < 0.1 after (s) | alone for (s) | path RMS alone (mm) | Ω drift | peak force (N) |",
+        "|---|---|---|---|---|---|---|---|---|---|",
     ]
     for s in metrics["segments"]:
         rows.append(
@@ -52,37 +49,33 @@ def segment_table(metrics: dict) -> str:
             f"{_f(s['time_to_automation'], digits=1)} | {_f(s['time_to_yield'])} | "
             f"{_f(s['autonomous_duration'], digits=1)} | {_f(s['autonomous_path_rms'], 1e3)} | "
             f"{_f(s['frequency_drift'], 100, 3, ' %')} | "
-            f"{_f(s['peak_operator_force'], digits=1)} | "
-            f"{_f(s.get('max_z_deviation'), 1e3)} |"
+            f"{_f(s['peak_operator_force'], digits=1)} |"
         )
-    floors = metrics["floors_missed"]
-    rows.append("")
-    rows.append(
-        f"Tank {metrics['tank_min']:.2f}–{metrics['tank_max']:.2f} J; "
-        f"{metrics['sim_time']:.0f} s simulated; floors: "
-        + ("all met." if not floors else "missed: " + "; ".join(floors) + ".")
-    )
     return "\n".join(rows)
 
 
 def wiping_table(metrics: dict) -> str:
-    """The wiping figures over the autonomous part."""
+    """The wiping figures over the autonomous part, against their floors."""
     s = metrics["segments"][0]
     rows = [
-        f"| during autonomous wiping ({_f(metrics['autonomous_time'], digits=1)} s) | measured |",
-        "|---|---|",
-        f"| normal force mean | {_f(metrics['normal_force_mean'], digits=3)} N |",
-        f"| normal force RMS error | {_f(metrics['normal_force_rms_error'], digits=3)} N "
-        f"(range {_f(metrics['normal_force_min'])}–{_f(metrics['normal_force_max'])} N) |",
-        f"| contact lost | {str(metrics['contact_lost']).lower()} |",
-        f"| smallest κ after release | {_f(metrics['min_automation_after_release'], digits=3)} |",
-        f"| in-plane path RMS | {_f(metrics['autonomous_path_rms'], 1e3)} mm |",
-        f"| κ ≥ 0.99 after the demonstration's start | {_f(s['time_to_automation'], digits=1)} s |",
+        f"| during autonomous wiping ({_f(metrics['autonomous_time'], digits=1)} s) | measured "
+        "| floor |",
+        "|---|---|---|",
+        f"| normal force mean (`normal_force_mean`) | {_f(metrics['normal_force_mean'], digits=3)}"
+        " N | 10 ± 0.5 N |",
+        "| normal force RMS error (`normal_force_rms_error`) | "
+        f"{_f(metrics['normal_force_rms_error'], digits=3)} N (range "
+        f"{_f(metrics['normal_force_min'])}–{_f(metrics['normal_force_max'])} N) | < 1.5 N |",
+        f"| contact lost (`contact_lost`) | {str(metrics['contact_lost']).lower()} | false |",
+        "| κ after release (`min_automation_after_release`) | "
+        f"{_f(metrics['min_automation_after_release'], digits=3)} | ≥ 0.95 |",
+        f"| in-plane path RMS | {_f(metrics['autonomous_path_rms'], 1e3)} mm | < 5 mm |",
+        "| κ ≥ 0.99 after the demonstration's start | "
+        f"{_f(s['time_to_automation'], digits=1)} s | ≤ 20 s |",
         f"| learned Ω (intended {s['intended_frequency']:.1f} rad/s) | "
-        f"{_f(s['learned_frequency'], digits=3)} rad/s |",
-        f"| friction seen in the in-plane F_h | {_f(metrics['in_plane_force_rms'], digits=1)} N "
-        "RMS |",
-        f"| floors missed | {'; '.join(metrics['floors_missed']) or 'none'} |",
+        f"{_f(s['learned_frequency'], digits=3)} rad/s | — |",
+        "| friction seen in the in-plane F_h | "
+        f"{_f(metrics['in_plane_force_rms'], digits=1)} N RMS | < λ₂ = 10 N |",
     ]
     return "\n".join(rows)
 
@@ -95,87 +88,43 @@ def run_all(out: Path, workers: int, names) -> dict:
     """Run (or resume) each study; return name → (study, outcome)."""
     done = {}
     for name in names:
-        settings = SCALE_INVARIANT_OPTIONS if name == "generalization" else None
+        settings = GENERALIZATION_OPTIONS if name == "generalization" else None
         study = load_sweep(ROOT / "sims" / "sweeps" / f"{name}.yaml", settings=settings)
         print(f"{name}: {len(study.runs)} runs", flush=True)
         done[name] = (study, run_study(study, out / name, workers=workers))
     return done
 
 
-def results_markdown(done: dict, out: Path) -> tuple[str, dict]:
-    """docs/results.md, and the README's blocks by name."""
+def result_blocks(done: dict, out: Path) -> dict:
+    """The generated tables by block name (``<!-- RESULTS:name -->`` in the README and
+    docs/results.md)."""
     blocks = {}
     fs_study, _ = done["paper_free_space"]
-    parts = [
-        "# Results",
-        "",
-        "Every table below is written by `benchmarks/results.py` from the runs' metrics "
-        "(`metrics.json`, the studies' `summary.md`); the runs are the studies in "
-        "`sims/sweeps/`. Definitions of the figures: [scenarios.md](scenarios.md#metrics).",
-        "",
-    ]
-    parts += ["## Free space (paper §3.1, Fig. 3): `sims/free_space.yaml`", ""]
     for spec in fs_study.runs:
-        table = segment_table(_metrics(out / "paper_free_space", spec.run_id))
-        parts += [f"### {spec.case}", "", table, ""]
         if spec.case == "default":
-            blocks["free_space"] = table
+            blocks["free_space"] = segment_table(_metrics(out / "paper_free_space", spec.run_id))
     ws, _ = done["paper_wiping"]
-    table = wiping_table(_metrics(out / "paper_wiping", ws.runs[0].run_id))
-    blocks["wiping"] = table
-    parts += ["## Wiping (paper §3.2, Fig. 4): `sims/wiping.yaml`", "", table, ""]
-    if "intervention_timing" in done:
-        study, outcome = done["intervention_timing"]
-        parts += [
-            "## When the person intervenes: `sims/sweeps/intervention_timing.yaml`",
-            "",
-            "Each intervention of `sims/free_space.yaml` started at six times over 2.5 s; "
-            "the figures are the moved intervention's (median / worst over the six "
-            "starts).",
-            "",
-            summary_markdown(study, outcome.results),
-        ]
-        blocks["intervention_timing"] = summary_markdown(study, outcome.results).strip()
-    if "generalization" in done:
-        study, outcome = done["generalization"]
-        md = summary_markdown(study, outcome.results)
-        blocks["generalization"] = md.strip()
-        parts += [
-            "## Generalisation: `sims/sweeps/generalization.yaml`",
-            "",
-            "One row per family; each figure is a run's worst over its segments (median / "
-            "worst over the family's runs).",
-            "",
-            md,
-            "",
-            "Runs that miss a floor:",
-            "",
-        ]
-        for spec in study.runs:
-            r = outcome.results.get(spec.run_id)
-            if r is None or (r["status"] == "ok" and not r["metrics"]["floors_missed"]):
-                continue
-            why = r["error"] if r["status"] != "ok" else "; ".join(r["metrics"]["floors_missed"])
-            extent = pattern_extent_of(spec)
-            parts.append(f"* `{spec.run_id}` ({spec.case}{extent}): {why}")
-        parts.append("")
-    return "\n".join(parts), blocks
+    blocks["wiping"] = wiping_table(_metrics(out / "paper_wiping", ws.runs[0].run_id))
+    for name in ("intervention_timing", "generalization"):
+        if name in done:
+            study, outcome = done[name]
+            blocks[name] = summary_markdown(study, outcome.results).strip()
+    return blocks
 
 
-def pattern_extent_of(spec) -> str:
-    from pa_drake.scenario import load_scenario_text
-
-    s = load_scenario_text(spec.scenario_yaml)
-    return f", extent {pattern_extent(s.segments[-1].pattern) * 100:.1f} cm"
-
-
-def update_readme(blocks: dict) -> None:
-    readme = ROOT / "README.md"
-    text = readme.read_text()
+def update_blocks(path: Path, blocks: dict) -> list[str]:
+    """Replace the text between ``<!-- RESULTS:name -->`` and ``<!-- /RESULTS:name -->`` in
+    ``path`` for every block it has; the rest of the file is left as it is. Returns the names
+    replaced."""
+    text = path.read_text()
+    done = []
     for name, table in blocks.items():
         pattern = re.compile(rf"(<!-- RESULTS:{name} -->\n).*?(\n<!-- /RESULTS:{name} -->)", re.S)
-        text = pattern.sub(lambda m, table=table: m.group(1) + table + m.group(2), text)
-    readme.write_text(text)
+        if pattern.search(text):
+            text = pattern.sub(lambda m, table=table: m.group(1) + table + m.group(2), text)
+            done.append(name)
+    path.write_text(text)
+    return done
 
 
 def main(argv=None) -> int:
@@ -192,10 +141,10 @@ def main(argv=None) -> int:
         and not (n == "intervention_timing" and args.skip_intervention_timing)
     ]
     done = run_all(args.out, args.workers, names)
-    text, blocks = results_markdown(done, args.out)
-    (ROOT / "docs" / "results.md").write_text(text)
-    update_readme(blocks)
-    print("wrote docs/results.md and the README's result blocks", file=sys.stderr)
+    blocks = result_blocks(done, args.out)
+    for path in (ROOT / "README.md", ROOT / "docs" / "results.md"):
+        names = update_blocks(path, blocks)
+        print(f"{path.relative_to(ROOT)}: wrote {', '.join(names) or 'no block'}", file=sys.stderr)
     return 0
 
 

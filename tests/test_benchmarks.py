@@ -1,6 +1,6 @@
-"""Smoke test of the performance benchmark (issue 7): ``benchmarks/run.py --quick --json`` runs
-and writes every headline figure as a positive number. No timing thresholds: timings depend on
-the machine and its load."""
+"""Smoke tests of the benchmarks: ``benchmarks/run.py --quick --json`` runs and writes every
+headline figure as a positive number (no timing thresholds: timings depend on the machine and
+its load); ``benchmarks/results.py`` rewrites only its marked blocks."""
 
 import json
 import math
@@ -46,3 +46,19 @@ def test_quick_benchmark_writes_its_figures(tmp_path):
             assert value is None
             continue
         assert isinstance(value, (int, float)) and math.isfinite(value) and value > 0, (key, value)
+
+
+def test_results_replace_only_their_marked_blocks(tmp_path):
+    # benchmarks/results.py writes its tables between the markers and leaves the text around
+    # them (the hand-written causes, the sections it does not generate) as it was.
+    sys.path.insert(0, str(ROOT / "benchmarks"))
+    try:
+        from results import update_blocks
+    finally:
+        sys.path.pop(0)
+    doc = tmp_path / "doc.md"
+    text = "intro\n<!-- RESULTS:a -->\nold a\n<!-- /RESULTS:a -->\nmiddle\n"
+    text += "<!-- RESULTS:b -->\nold\n<!-- /RESULTS:b -->\nend\n"
+    doc.write_text(text)
+    assert update_blocks(doc, {"a": "| new a |", "c": "| nowhere |"}) == ["a"]
+    assert doc.read_text() == text.replace("old a", "| new a |")
