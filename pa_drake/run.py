@@ -31,7 +31,7 @@ import numpy as np
 from pydrake.geometry import Meshcat
 from pydrake.systems.framework import EventStatus
 
-from pa_drake import __version__
+from pa_drake import __version__, precompile
 from pa_drake.diagram import Simulation, build_simulation, collect_signals
 from pa_drake.metrics import run_metrics, summary_text
 from pa_drake.scenario import Scenario
@@ -136,7 +136,9 @@ def simulate(
     """
     stream = stream or sys.stderr
     logging.getLogger("drake").addFilter(_DRAKE_NOTE)  # once: a filter is added only once
+    compiling = precompile.start()  # a first run's kernels, on two processes
     sim = build_simulation(scenario, meshcat=meshcat)
+    precompile.finish(compiling, sim)
     simulator = sim.make_simulator()
     ctx = simulator.get_context()
     kappa_port = sim.systems["role_allocation"].GetOutputPort("automation_level")

@@ -538,8 +538,10 @@ def _tip_to_handle(world, q) -> np.ndarray:
 
 def build_teach_simulation(scenario: Scenario, meshcat: Meshcat) -> Simulation:
     """The teach diagram of a scenario's task (its segments are not used)."""
+    from pa_drake import precompile
     from pa_drake.diagram import build_simulation
 
+    compiling = precompile.start()  # a first session's kernels, on two processes
     params = teach_camera(scenario)
     add_controls(meshcat)
     sim = build_simulation(
@@ -548,6 +550,7 @@ def build_teach_simulation(scenario: Scenario, meshcat: Meshcat) -> Simulation:
         person=make_person(meshcat, params, np.radians(scenario.task.home_joint_positions_deg)),
         review_params=params,
     )
+    precompile.finish(compiling, sim)
     find = {s.get_name(): s for s in sim.diagram.GetSystems()}
     for name in ("hand_monitor", "teach_controls", "gamepad_force"):
         sim.systems[name] = find[name]

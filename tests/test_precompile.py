@@ -1,0 +1,36 @@
+"""The first run's kernels compiled on two processes (pa_drake.precompile): same results."""
+
+import json
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+from pa_drake.precompile import cache_is_cold
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def _run(tmp_path, name, cache):
+    out = tmp_path / name
+    env = {**os.environ, "NUMBA_CACHE_DIR": str(cache)}
+    cmd = [sys.executable, "-m", "pa_drake.cli", "run", "sims/free_space_short.yaml"]
+    cmd += ["--duration", "0.3", "--quiet", "--out", str(out)]
+    done = subprocess.run(cmd, cwd=ROOT, env=env, capture_output=True, text=True, timeout=600)
+    assert done.returncode == 0, done.stderr
+    return json.loads((out / "metrics.json").read_text()), done.stderr
+
+
+def _results(metrics):
+    return {k: v for k, v in metrics.items() if k not in ("run", "wall_time", "real_time_factor")}
+
+
+def test_a_cold_cache_is_filled_and_the_run_is_the_same_as_a_warm_one(tmp_path):
+    cache = tmp_path / "cache"
+    assert cache_is_cold(str(cache))
+    cold, err = _run(tmp_path, "cold", cache)
+    assert "compiling kernels (first run only)" in err
+    assert not cache_is_cold(str(cache))
+    warm, err = _run(tmp_path, "warm", cache)
+    assert "compiling kernels" not in err  # every kernel came from the cache
+    assert _results(cold) == _results(warm)
