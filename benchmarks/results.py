@@ -23,6 +23,7 @@ import re
 import sys
 from pathlib import Path
 
+from pa_drake.metrics import FREE_SPACE_FLOORS, WIPING_FLOORS
 from pa_drake.scenario import GENERALIZATION_OPTIONS
 from pa_drake.sweep import load_sweep, run_study
 from pa_drake.sweep.report import summary_markdown
@@ -55,23 +56,27 @@ def segment_table(metrics: dict) -> str:
 
 
 def wiping_table(metrics: dict) -> str:
-    """The wiping figures over the autonomous part, against their floors."""
+    """The wiping figures over the autonomous part, against their floors (``pa_drake.metrics``)."""
     s = metrics["segments"][0]
+    w, f = WIPING_FLOORS, FREE_SPACE_FLOORS
     rows = [
         f"| during autonomous wiping ({_f(metrics['autonomous_time'], digits=1)} s) | measured "
         "| floor |",
         "|---|---|---|",
         f"| normal force mean (`normal_force_mean`) | {_f(metrics['normal_force_mean'], digits=3)}"
-        " N | 10 ± 0.5 N |",
+        f" N | {w['set_point']:g} ± {w['normal_force_mean_error']:g} N |",
         "| normal force RMS error (`normal_force_rms_error`) | "
         f"{_f(metrics['normal_force_rms_error'], digits=3)} N (range "
-        f"{_f(metrics['normal_force_min'])}–{_f(metrics['normal_force_max'])} N) | < 1.5 N |",
+        f"{_f(metrics['normal_force_min'])}–{_f(metrics['normal_force_max'])} N) | "
+        f"< {w['normal_force_rms_error']:g} N |",
         f"| contact lost (`contact_lost`) | {str(metrics['contact_lost']).lower()} | false |",
         "| κ after release (`min_automation_after_release`) | "
-        f"{_f(metrics['min_automation_after_release'], digits=3)} | ≥ 0.95 |",
-        f"| in-plane path RMS | {_f(metrics['autonomous_path_rms'], 1e3)} mm | < 5 mm |",
+        f"{_f(metrics['min_automation_after_release'], digits=3)} | "
+        f"≥ {w['min_automation_after_release']:g} |",
+        f"| in-plane path RMS | {_f(metrics['autonomous_path_rms'], 1e3)} mm | "
+        f"< {f['circle_path_rms'] * 1e3:g} mm |",
         "| κ ≥ 0.99 after the demonstration's start | "
-        f"{_f(s['time_to_automation'], digits=1)} s | ≤ 20 s |",
+        f"{_f(s['time_to_automation'], digits=1)} s | ≤ {f['time_to_automation']:g} s |",
         f"| learned Ω (intended {s['intended_frequency']:.1f} rad/s) | "
         f"{_f(s['learned_frequency'], digits=3)} rad/s | — |",
         "| friction seen in the in-plane F_h | "
@@ -109,6 +114,14 @@ def result_blocks(done: dict, out: Path) -> dict:
         if name in done:
             study, outcome = done[name]
             blocks[name] = summary_markdown(study, outcome.results).strip()
+    if "generalization" in done:
+        study, outcome = done["generalization"]
+        met = sum(
+            1
+            for r in outcome.results.values()
+            if r["status"] == "ok" and not r["metrics"]["floors_missed"]
+        )
+        blocks["generalization"] += f"\n\n{met} of {len(study.runs)} runs meet every floor."
     return blocks
 
 

@@ -127,21 +127,15 @@ def _settings(args) -> dict:
 
 
 def _with_settings(scenario, settings: dict, source: str) -> str:
-    """The scenario's YAML text with ``settings`` (dotted paths) set; ScenarioError names a
-    path that is not in the schema."""
+    """The scenario's YAML text with ``settings`` (dotted paths) set."""
     import dataclasses
 
     import yaml
 
-    from pa_drake.scenario import ScenarioError
-    from pa_drake.sweep.spec import set_path
+    from pa_drake.sweep.spec import apply_settings
 
     data = dataclasses.asdict(scenario)
-    for key, value in settings.items():
-        try:
-            set_path(data, key, value)
-        except ValueError as e:
-            raise ScenarioError(f"{source}: --set {key}: {e}") from None
+    apply_settings(data, settings, source)
     return yaml.safe_dump(data, sort_keys=False)
 
 
@@ -152,8 +146,9 @@ def _add_settings_options(parser, what: str) -> None:
         "--profile",
         choices=tuple(PROFILES),
         default="paper",
-        help="'paper': the paper's forms of the learning laws (default); 'general': every "
-        "option of docs/design.md §8, for tasks and people beyond the paper's",
+        help="'paper': the scenario as written (the paper's forms unless it sets others; "
+        "default); 'general': every option of docs/design.md §8 set over it, for tasks and "
+        "people beyond the paper's",
     )
     parser.add_argument(
         "--set",

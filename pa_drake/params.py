@@ -596,10 +596,11 @@ class RoleAllocationParams(Params):
         "f_v",
         "Hz",
         "cut-off of the low-pass (two first-order stages) on each component of F_h before "
-        "eq. (4) reads its norm; 0: F_h as estimated (the paper)",
-        source="chosen: 0 by default (eq. (4) as printed); 3 Hz in the generalisation profile: "
+        "eq. (4) reads its norm; 0: F_h as estimated (the paper); else at least 1 Hz",
+        source="chosen: 0 by default (eq. (4) as printed); 3 Hz in the general profile: "
         "above the 3rd harmonic of a 4 rad/s task (1.9 Hz), below physiological tremor "
-        "(8-12 Hz), which a person's hand transmits as force without meaning it "
+        "(8-12 Hz), which a person's hand transmits as force without meaning it; at 1 Hz "
+        "the stages delay a push by 2/(2π f_v) = 0.32 s, about the time a grasp takes to build "
         "(docs/design.md §8)",
         ge=0,
         lt=100,
@@ -615,6 +616,13 @@ class RoleAllocationParams(Params):
         gt=0,
         le=10,
     )
+
+    def _validate_relations(self, owner):
+        if 0 < self.force_cutoff < 1:
+            raise ParameterError(
+                f"{owner}.force_cutoff = {self.force_cutoff!r} is out of range: "
+                "must be 0 (no filter) or >= 1 and < 100 Hz"
+            )
 
 
 # --------------------------------------------------------------------------------------------

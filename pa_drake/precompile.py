@@ -7,7 +7,8 @@ alone (default parameters: a kernel's machine code depends on the types of its a
 on the parameters' values) and runs two of their updates, which compiles and caches their
 kernels, while this process builds the diagram and does the same for the others
 (:func:`warm`, on a throwaway context, so the run itself is unchanged). :func:`finish` waits
-for the child, so the run's first tick loads the child's kernels from the cache.
+for the child, so the run's first tick loads the child's kernels from the cache; :func:`stop`
+ends a child whose parent could not build its diagram.
 
 Nothing happens when the cache already holds the kernels (:func:`cache_is_cold`), under
 ``NUMBA_DISABLE_JIT=1``, or when the child cannot start (the run then compiles everything
@@ -25,7 +26,7 @@ import numpy as np
 
 from pa_drake.jit import CACHE_DIR
 
-__all__ = ["CHILD_SYSTEMS", "KERNEL_SYSTEMS", "cache_is_cold", "finish", "start", "warm"]
+__all__ = ["CHILD_SYSTEMS", "KERNEL_SYSTEMS", "cache_is_cold", "finish", "start", "stop", "warm"]
 
 #: The diagram's systems whose updates call kernels (``Simulation.systems`` names).
 KERNEL_SYSTEMS = (
@@ -45,8 +46,19 @@ CHILD_TIMEOUT = 120.0
 
 
 def cache_is_cold(cache_dir: str = CACHE_DIR) -> bool:
-    """Whether the kernel cache lacks the oscillators' step (a first run on this machine)."""
-    return not any(Path(cache_dir).rglob("*oscillators_step*.nbi"))
+    """Whether the kernel cache lacks this source's oscillators' step: numba's index file of
+    ``oscillators_step`` (named after its module, name, line and Python version) newer than the
+    source file (numba recompiles a kernel whose source changed)."""
+    from pa_drake.learning import oscillators
+
+    code = oscillators.oscillators_step.py_func.__code__
+    source = Path(code.co_filename)
+    name = (
+        f"{source.stem}.{code.co_name}-{code.co_firstlineno}"
+        f".py{sys.version_info.major}{sys.version_info.minor}.nbi"
+    )
+    stamp = source.stat().st_mtime
+    return not any(f.stat().st_mtime >= stamp for f in Path(cache_dir).rglob(name))
 
 
 def start() -> subprocess.Popen | None:
@@ -56,7 +68,7 @@ def start() -> subprocess.Popen | None:
         return None
     try:
         return subprocess.Popen(
-            [sys.executable, "-m", "pa_drake.precompile"],
+            [sys.executable, "-P", "-m", "pa_drake.precompile"],  # -P: not the cwd's sources
             stdin=subprocess.DEVNULL,
             stdout=subprocess.DEVNULL,
             stderr=subprocess.DEVNULL,
@@ -68,7 +80,7 @@ def start() -> subprocess.Popen | None:
 
 def finish(child: subprocess.Popen | None, sim) -> None:
     """With a child running: this process's share of the kernels (the systems of ``sim`` not
-    in :data:`CHILD_SYSTEMS`), then wait for the child."""
+    in :data:`CHILD_SYSTEMS`), then wait for the child (at most :data:`CHILD_TIMEOUT`)."""
     if child is None:
         return
     try:
@@ -77,9 +89,14 @@ def finish(child: subprocess.Popen | None, sim) -> None:
     except subprocess.TimeoutExpired:
         pass
     finally:
-        if child.poll() is None:
-            child.kill()
-            child.wait()
+        stop(child)
+
+
+def stop(child: subprocess.Popen | None) -> None:
+    """End the child if it still runs, and reap it (e.g. when building the diagram failed)."""
+    if child is not None and child.poll() is None:
+        child.kill()
+        child.wait()
 
 
 def _two_updates(system, context) -> None:
@@ -92,12 +109,15 @@ def _two_updates(system, context) -> None:
 def warm(sim, names) -> None:
     """Two periodic updates of each system ``names`` of ``sim``, on a throwaway context at the
     scenario's initial conditions (compiles their kernels)."""
-    root = sim.diagram.CreateDefaultContext()
-    sim.set_initial_conditions(root)
-    for name in names:
-        system = sim.systems.get(name)
-        if system is not None and system.GetUniquePeriodicDiscreteUpdateAttribute() is not None:
-            _two_updates(system, system.GetMyMutableContextFromRoot(root))
+    try:
+        root = sim.diagram.CreateDefaultContext()
+        sim.set_initial_conditions(root)
+        for name in names:
+            system = sim.systems.get(name)
+            if system is not None and system.GetUniquePeriodicDiscreteUpdateAttribute():
+                _two_updates(system, system.GetMyMutableContextFromRoot(root))
+    except Exception:
+        return  # the run compiles what is left at its first tick (and meets the error there)
 
 
 def _warm_learners() -> None:

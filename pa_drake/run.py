@@ -127,8 +127,12 @@ def simulate(
     chunk: float = 1.0,
     stream: TextIO | None = None,
     stop_after_breach: float | None = SETTLE_AFTER_STOP,
+    compile_in_parallel: bool = True,
 ) -> tuple[Simulation, dict, float]:
     """Build and run the scenario's diagram; return (simulation, signals, wall_time).
+
+    With ``compile_in_parallel`` a first run on the machine compiles its kernels on two
+    processes (:mod:`pa_drake.precompile`); a sweep's workers, which run side by side, do not.
 
     The returned simulation carries ``status`` ('complete', 'interrupted' or 'failed') and
     ``end_time`` (the simulated time reached, s). After a safety stop the run goes on for
@@ -136,9 +140,12 @@ def simulate(
     """
     stream = stream or sys.stderr
     logging.getLogger("drake").addFilter(_DRAKE_NOTE)  # once: a filter is added only once
-    compiling = precompile.start()  # a first run's kernels, on two processes
-    sim = build_simulation(scenario, meshcat=meshcat)
-    precompile.finish(compiling, sim)
+    compiling = precompile.start() if compile_in_parallel else None
+    try:
+        sim = build_simulation(scenario, meshcat=meshcat)
+    except BaseException:
+        precompile.stop(compiling)
+        raise
     simulator = sim.make_simulator()
     ctx = simulator.get_context()
     kappa_port = sim.systems["role_allocation"].GetOutputPort("automation_level")
@@ -177,6 +184,7 @@ def simulate(
 
     t = 0.0
     with _Interrupt() as interrupt:
+        precompile.finish(compiling, sim)  # a first run's kernels, on two processes
         simulator.set_monitor(watch)
         try:
             while t < t_end - 1e-9:

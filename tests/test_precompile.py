@@ -6,6 +6,7 @@ import subprocess
 import sys
 from pathlib import Path
 
+from pa_drake import precompile
 from pa_drake.precompile import cache_is_cold
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -34,3 +35,30 @@ def test_a_cold_cache_is_filled_and_the_run_is_the_same_as_a_warm_one(tmp_path):
     warm, err = _run(tmp_path, "warm", cache)
     assert "compiling kernels" not in err  # every kernel came from the cache
     assert _results(cold) == _results(warm)
+
+
+def test_the_child_compiles_the_learners_kernels_and_only_those(tmp_path):
+    cache = tmp_path / "cache"
+    env = {**os.environ, "NUMBA_CACHE_DIR": str(cache)}
+    cmd = [sys.executable, "-P", "-m", "pa_drake.precompile"]
+    subprocess.run(cmd, cwd=tmp_path, env=env, check=True, timeout=600)
+    names = {p.name.split("-")[0] for p in cache.rglob("*.nbi")}
+    assert {"oscillators.oscillators_step", "dmp.dmp_step"} <= names
+    assert not any(n.startswith(("law.", "force_estimate.", "safety.")) for n in names), names
+    assert not cache_is_cold(str(cache))
+
+
+def test_nothing_starts_without_the_jit(monkeypatch):
+    monkeypatch.setenv("NUMBA_DISABLE_JIT", "1")
+    assert precompile.start() is None
+
+
+def test_a_child_that_hangs_is_ended_and_reaped(monkeypatch):
+    monkeypatch.setattr(precompile, "warm", lambda sim, names: None)
+    monkeypatch.setattr(precompile, "CHILD_TIMEOUT", 0.2)
+    child = subprocess.Popen([sys.executable, "-c", "import time; time.sleep(60)"])
+    precompile.finish(child, sim=None)
+    assert child.returncode is not None  # ended and waited for: no zombie
+    other = subprocess.Popen([sys.executable, "-c", "import time; time.sleep(60)"])
+    precompile.stop(other)
+    assert other.returncode is not None

@@ -388,7 +388,8 @@ def test_force_stages_step_response_is_the_two_stage_formula():
     # y_k = β y_{k−1} + α x_k twice, unit step from k = 1: y2_k = 1 − β^k − k α β^k.
     alpha = _stage_coefficient(3.0)
     beta = 1.0 - alpha
-    stages = np.zeros(2)
+    stages = np.zeros(3)
+    assert force_through_stages(np.zeros(1), stages, alpha) == 0.0  # started at 0 N
     got = [math.sqrt(force_through_stages(np.ones(1), stages, alpha)) for _ in range(400)]
     k = np.arange(1, 401)
     np.testing.assert_allclose(got, 1.0 - beta**k - k * alpha * beta**k, rtol=1e-12)
@@ -400,7 +401,7 @@ def test_force_stages_pass_a_sinusoid_with_the_gain_of_the_transfer_function(fre
     alpha = _stage_coefficient(3.0)
     w = 2.0 * math.pi * frequency
     gain = (alpha / abs(1.0 - (1.0 - alpha) * np.exp(-1j * w * DT))) ** 2
-    stages = np.zeros(2)
+    stages = np.zeros(3)
     t = np.arange(round(6.0 / DT)) * DT
     y = [force_through_stages(np.array([math.sin(w * s)]), stages, alpha) for s in t]
     peak = math.sqrt(max(y[len(t) // 2 :]))
@@ -432,7 +433,7 @@ def test_a_tremor_force_through_the_filter_leaves_the_free_growth_of_eq_4():
 
 
 def test_a_push_through_the_filter_still_drops_kappa_after_a_bounded_delay():
-    # κ(0) = 1, a 20 N push from t = 0.  The stages pass 90 % of it once 1 − β^k (1 + k α)
+    # κ(0) = 1, a 20 N push after 0.1 s.  The stages pass 90 % of it once 1 − β^k (1 + k α)
     # ≥ 0.9 (k α ≈ 3.89, 0.21 s at 3 Hz); from then on eq. (4) sees at least 18 N, with which
     # κ falls from 1 to 0 in (f_r/|c|) ln(1 + 1/(f_r f_min)), c = 1 − 1.8³ (as in the test
     # above).  The raw force drops it sooner.
@@ -443,10 +444,50 @@ def test_a_push_through_the_filter_still_drops_kappa_after_a_bounded_delay():
     bound = t90 + params.f_r / (1.8**3 - 1.0) * math.log1p(1.0 / (params.f_r * params.f_min))
 
     def zero_time(cutoff):
+        # No force for 0.1 s (the stages start at 0 N), then the push.
         params = RoleAllocationParams(initial_level=1.0, force_cutoff=cutoff)
-        system, sim = make(params, force=[20.0, 0.0, 0.0])
-        t, kappa = trace(system, sim, 1.0)
-        return t[np.argmax(kappa <= 0.0)]
+        system, sim = make(params)
+        sim.AdvanceTo(0.1)
+        system.GetInputPort("external_force").FixValue(sim.get_mutable_context(), [20.0, 0, 0])
+        for k in range(1, 1001):
+            sim.AdvanceTo(0.1 + k * DT)
+            if kappa_of(system, sim) <= 0.0:
+                return k * DT
+        return math.inf
 
     raw, filtered = zero_time(0.0), zero_time(3.0)
     assert raw < filtered <= bound
+
+
+@pytest.mark.parametrize("start_time", [0.0, 0.5])
+def test_a_force_already_on_the_handle_passes_the_stages_unchanged(start_time):
+    # The stages start at the first F_h they see, so a constant force is a constant output and
+    # κ follows eq. (4) exactly as with the raw force (bit for bit).
+    def kappa_trace(cutoff):
+        params = RoleAllocationParams(force_cutoff=cutoff)
+        system = RoleAllocation(3, 3, params, DT, start_time=start_time)
+        sim = Simulator(system)
+        ctx = sim.get_mutable_context()
+        system.GetInputPort("external_force").FixValue(ctx, [6.0, -3.0, 2.0])
+        for name in ("measured_position", "desired_position"):
+            system.GetInputPort(name).FixValue(ctx, np.zeros(3))
+        sim.Initialize()
+        return trace(system, sim, start_time + 3.0)[1]
+
+    np.testing.assert_array_equal(kappa_trace(3.0), kappa_trace(0.0))
+
+
+def test_a_blind_force_sensor_latches_the_fault_with_the_filter_too():
+    # Non-finite F_h never reaches the stages (the held force does), and a long run of them
+    # latches the sensor fault as without the filter: κ falls to 0, the learners freeze.
+    params = RoleAllocationParams(initial_level=1.0, force_cutoff=3.0)
+    system, sim = make(params, force=[1.0, 0.0, 0.0])
+    sim.AdvanceTo(0.2)
+    system.GetInputPort("external_force").FixValue(sim.get_mutable_context(), [math.nan] * 3)
+    sim.AdvanceTo(0.2 + params.force_hold_time + params.fault_fall_time + 0.05)
+    ctx = sim.get_context()
+    assert system.sensor_fault(ctx)
+    assert kappa_of(system, sim) == 0.0
+    assert system.GetOutputPort("learning_level").Eval(ctx)[0] == 1.0
+    state = ctx.get_discrete_state(system._g_filtered).value()
+    assert np.all(np.isfinite(state))

@@ -14,12 +14,13 @@ when a step would cross it.  With ‖F_h‖ = ‖p̃‖ = 0 the continuous solut
 Table 1); explicit Euler at 1 ms reaches it at the 4618th tick, 4.618 s.
 
 The person's voluntary force (``RoleAllocationParams.force_cutoff`` f_v > 0, beyond the paper):
-eq. (4) reads ‖F_h‖ through two first-order low-pass stages of cut-off f_v each,
-α = Δt / (Δt + 1/(2π f_v)).  A hand's physiological tremor (8–12 Hz) moves the arm's inertia
-and shows in F_h as a force the person does not mean: a 2 mm tremor alone gives a median ‖F_h‖
-of about 7 N, which holds κ near 0 through the cubic term.  With f_v = 3 Hz the stages pass a
-4 rad/s task's 3rd harmonic (1.9 Hz) at 0.71 and a 10 Hz tremor at 0.08, and delay a push by
-2/(2π f_v) ≈ 0.11 s.  With f_v = 0 (default) eq. (4) reads F_h as estimated.
+eq. (4) reads the norm of F_h low-passed per component, through two first-order stages of
+cut-off f_v each, α = Δt / (Δt + 1/(2π f_v)), started at the first F_h they see.  A hand's
+physiological tremor (8–12 Hz) moves the arm's inertia and shows in F_h as a force the person
+does not mean: a 2 mm tremor alone gives a median ‖F_h‖ of about 7 N, which holds κ near 0
+through the cubic term.  With f_v = 3 Hz the stages pass a 4 rad/s task's 3rd harmonic (1.9 Hz)
+at 0.71 and a 10 Hz tremor at 0.08, and delay a push by 2/(2π f_v) ≈ 0.11 s.  With f_v = 0
+(default) eq. (4) reads F_h as estimated.
 
 Non-finite inputs.  F_h is a sensor reading and may drop out for a sample or two (a corrupted
 packet, a NaN from the estimator); p and p_d come from the controller and the DMP.
@@ -137,9 +138,15 @@ def automation_level_step(
 @kernel
 def force_through_stages(force: np.ndarray, stages: np.ndarray, alpha: float) -> float:
     """Two first-order low-pass stages y ← y + α (x − y) on each component of ``force``
-    (``stages`` = [first stage; second stage], updated in place); returns the squared norm of
-    the second stage [N²]."""
+    (``stages`` = [first stage (n); second stage (n); primed], updated in place); returns the
+    squared norm of the second stage [N²].  The first call (primed = 0) starts both stages at
+    ``force``: eq. (4) then sees at once a force already on the handle when it starts."""
     n = force.shape[0]
+    if stages[2 * n] == 0.0:
+        for i in range(n):
+            stages[i] = force[i]
+            stages[n + i] = force[i]
+        stages[2 * n] = 1.0
     total = 0.0
     for i in range(n):
         stages[i] += alpha * (force[i] - stages[i])
@@ -165,7 +172,7 @@ def role_allocation_step(
 ) -> None:
     """One tick of eqs. (2)–(4), the state groups updated in place (``kappa``, ``learning``,
     ``fault``, ``bad_samples``: 1 entry; ``stiffness`` m; ``last_force`` the last finite F_h;
-    ``filtered`` the two low-pass stages on F_h, 2 × force_dim).
+    ``filtered`` the two low-pass stages on F_h, 2 × force_dim, and whether they started).
 
     A non-finite F_h is bridged by the last finite one for ``hold_ticks`` samples, then the
     sensor fault latches: κ falls by ``fall_per_tick`` per tick to 0 and the learning level is
@@ -238,7 +245,7 @@ class RoleAllocation(LeafSystem):
     ``force_dim`` the dimension of ``external_force``.  Discrete state groups, written together
     at every update: ``automation_level`` (κ, 1), ``stiffness`` (K_v, m), ``learning_level``
     (1), ``sensor_fault`` (1), the last finite F_h (force_dim), the number of consecutive
-    non-finite F_h samples (1) and the two stages of the F_h low-pass (2 force_dim).  See the
+    non-finite F_h samples (1) and the two stages of the F_h low-pass (2 force_dim + 1).  See the
     module docstring for the equations, the fault handling and the port list.
 
     ``start_time`` [s]: before it κ holds its initial level (eq. (3) starts there), e.g. while the
@@ -296,7 +303,7 @@ class RoleAllocation(LeafSystem):
         i_fault = self.DeclareDiscreteState(np.zeros(1))
         i_last = self.DeclareDiscreteState(np.zeros(nf))
         i_bad = self.DeclareDiscreteState(np.zeros(1))
-        i_filtered = self.DeclareDiscreteState(np.zeros(2 * nf))
+        i_filtered = self.DeclareDiscreteState(np.zeros(2 * nf + 1))
         self._g_kappa, self._g_stiff = int(i_kappa), int(i_stiff)
         self._g_learn, self._g_fault = int(i_learn), int(i_fault)
         self._g_last, self._g_bad = int(i_last), int(i_bad)

@@ -64,7 +64,7 @@ def execute_run(spec: dict, keep_signals: bool = False) -> dict:
     try:
         scenario = load_scenario_text(spec["scenario_yaml"], f"run {spec['run_id']}")
         check_feasible(scenario, f"run {spec['run_id']}")
-        _, signals, wall = simulate(scenario, progress=False)
+        _, signals, wall = simulate(scenario, progress=False, compile_in_parallel=False)
         out["metrics"] = json.loads(
             json.dumps(run_metrics(scenario, signals, wall), default=json_default)
         )

@@ -396,11 +396,7 @@ def load_sweep(
     base_data = dataclasses.asdict(base)
     if cfg.duration is not None:
         base_data["duration"] = cfg.duration
-    for key, value in (settings or {}).items():
-        try:
-            set_path(base_data, key, value)
-        except ValueError as e:
-            _fail(path, f"--set {key}: {e}")
+    apply_settings(base_data, settings or {}, str(path))
     if settings:
         try:
             checked = resolve_run(base_data, {}, duration, None)
@@ -432,6 +428,16 @@ def load_sweep(
     if not runs:
         _fail(path, f"--only {only!r} matches no run (case names, groups, run ids)")
     return Study(path=path, config=cfg, base=base, runs=runs)
+
+
+def apply_settings(data: dict, settings: dict[str, Any], source: str) -> None:
+    """Set each dotted path of ``settings`` (``--profile``, ``--set``) in the plain-data form
+    of a scenario; ScenarioError names ``source`` and the path that is not in the schema."""
+    for key, value in settings.items():
+        try:
+            set_path(data, key, value)
+        except ValueError as e:
+            raise ScenarioError(f"{source}: --set {e}") from None
 
 
 def parse_setting(text: str) -> tuple[str, Any]:
