@@ -41,14 +41,16 @@ def _cmd_run(args) -> int:
         read_scenario_text,
         validate_scenario,
     )
+    from pa_drake.sweep.spec import scenario_with_settings
 
     try:
         text = read_scenario_text(args.scenario)
         scenario = load_scenario_text(text, args.scenario)
         settings = _settings(args)
         if settings:
-            text = _with_settings(scenario, settings, args.scenario)
-            scenario = load_scenario_text(text, f"{args.scenario} (--profile/--set)")
+            scenario, text = scenario_with_settings(
+                scenario, settings, f"{args.scenario} (--profile/--set)"
+            )
         if args.duration is not None:
             # A shorter run keeps the segments that start within it.
             kept = [g for g in scenario.segments if g.start < args.duration] or scenario.segments
@@ -124,19 +126,6 @@ def _settings(args) -> dict:
     from pa_drake.sweep.spec import parse_setting
 
     return {**PROFILES[args.profile], **dict(parse_setting(t) for t in args.set or [])}
-
-
-def _with_settings(scenario, settings: dict, source: str) -> str:
-    """The scenario's YAML text with ``settings`` (dotted paths) set."""
-    import dataclasses
-
-    import yaml
-
-    from pa_drake.sweep.spec import apply_settings
-
-    data = dataclasses.asdict(scenario)
-    apply_settings(data, settings, source)
-    return yaml.safe_dump(data, sort_keys=False)
 
 
 def _add_settings_options(parser, what: str) -> None:

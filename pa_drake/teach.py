@@ -55,8 +55,9 @@ from pydrake.multibody.tree import BodyIndex
 from pydrake.systems.framework import DiagramBuilder, LeafSystem, OutputPort
 from pydrake.visualization import ApplyVisualizationConfig, VisualizationConfig
 
-from pa_drake.params import OscillatorParams, RoleAllocationParams
+from pa_drake.params import RoleAllocationParams
 from pa_drake.scenario import (
+    GENERALIZATION_OPTIONS,
     PLANES,
     PatternConfig,
     ReleaseConfig,
@@ -64,7 +65,6 @@ from pa_drake.scenario import (
     SegmentConfig,
     TableConfig,
     TaskConfig,
-    validate_scenario,
 )
 
 if TYPE_CHECKING:  # annotations only; pa_drake.diagram is imported where it is used
@@ -123,26 +123,23 @@ RATE_WINDOW = 2.0
 
 def teach_scenario(mode: str) -> Scenario:
     """The built-in task of a mode: ``free space`` (x, y learned, z held) or ``wiping`` (the
-    table of sims/wiping.yaml, z force-controlled), both with the lock gate, the harmonic basic
-    frequency and the locked windows (docs/design.md §8): a person's own circles are of any size
-    and rhythm, and with the paper's forms κ rose before Ω was learned (Ω 0.81 against 2 rad/s
-    in the browser lesson of tests/test_teach.py; within 10 % with the options)."""
+    table of sims/wiping.yaml, z force-controlled), both with the general profile
+    (:data:`pa_drake.scenario.GENERALIZATION_OPTIONS`, docs/design.md §8): a person's own
+    circles are of any size and rhythm, and with the paper's forms κ rose before Ω was learned
+    (Ω 0.81 against 2 rad/s in the browser lesson of tests/test_teach.py)."""
+    from pa_drake.sweep.spec import scenario_with_settings
+
     if mode == "free space":
         scenario = Scenario(
             duration=600.0,
-            task=TaskConfig(
-                learned_axes=["x", "y"],
-                role_allocation=RoleAllocationParams(rise_gate="lock"),
-                oscillators=OscillatorParams(basic_frequency="harmonic", centre_window="locked"),
-            ),
+            task=TaskConfig(learned_axes=["x", "y"]),
             segments=[SegmentConfig(start=0.0)],
         )
     elif mode == "wiping":
         task = TaskConfig(
             learned_axes=["x", "y"],
             force_controlled_axis="z",
-            role_allocation=RoleAllocationParams(rise_gate="lock", lambda_1=0.0125),
-            oscillators=OscillatorParams(basic_frequency="harmonic", centre_window="locked"),
+            role_allocation=RoleAllocationParams(lambda_1=0.0125),
         )
         scenario = Scenario(
             duration=600.0,
@@ -152,8 +149,7 @@ def teach_scenario(mode: str) -> Scenario:
         )
     else:
         raise ValueError(f"mode = {mode!r} is invalid: one of {', '.join(MODES)}")
-    validate_scenario(scenario, f"teach ({mode})")
-    return scenario
+    return scenario_with_settings(scenario, GENERALIZATION_OPTIONS, f"teach ({mode})")[0]
 
 
 def scenario_mode(scenario: Scenario) -> str:

@@ -440,6 +440,16 @@ def apply_settings(data: dict, settings: dict[str, Any], source: str) -> None:
             raise ScenarioError(f"{source}: --set {e}") from None
 
 
+def scenario_with_settings(
+    scenario: Scenario, settings: dict[str, Any], source: str
+) -> tuple[Scenario, str]:
+    """``scenario`` with ``settings`` (dotted paths) set, checked, and its YAML text."""
+    data = dataclasses.asdict(scenario)
+    apply_settings(data, settings, source)
+    text = yaml.safe_dump(data, sort_keys=False)
+    return load_scenario_text(text, source), text
+
+
 def parse_setting(text: str) -> tuple[str, Any]:
     """``PATH=VALUE`` of ``pa-drake sweep --set`` → (path, value); VALUE is read as YAML."""
     key, sep, value = text.partition("=")
