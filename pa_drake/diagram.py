@@ -288,8 +288,12 @@ def build_simulation(
     )
     builder.Connect(deriv.get_output_port(), lowpass.get_input_port())
 
+    learning_start = (
+        scenario.segments[0].start if task.oscillators.learning_start == "demonstration" else 0.0
+    )
     oscillators = builder.AddNamedSystem(
-        "oscillators", AdaptiveFrequencyOscillators(m, task.oscillators, time_step=dt)
+        "oscillators",
+        AdaptiveFrequencyOscillators(m, task.oscillators, time_step=dt, start_time=learning_start),
     )
     dmp = builder.AddNamedSystem("dmp", PeriodicDmp(m, task.dmp, time_step=dt))
     if force_axis is None:

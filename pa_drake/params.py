@@ -348,6 +348,17 @@ class OscillatorParams(Params):
         "pulls ω_i down, which keeps the centre lagging (docs/design.md §10)",
         choices=("omega", "locked"),
     )
+    learning_start: str = param(
+        "run",
+        "-",
+        "-",
+        "when eqs. (5)-(10) start: 'run' at t = 0; 'demonstration' at the first segment's start "
+        "(the person's first demonstration), the state held before it",
+        source="chosen: 'run' by default (the paper learns from its start); before a wiping "
+        "demonstration the force law brings the sponge onto the table, a movement that is not "
+        "the task (docs/design.md §8)",
+        choices=("run", "demonstration"),
+    )
     midrange_time_constant: float = param(
         0.3,
         "τ_c",

@@ -480,6 +480,7 @@ GENERALIZATION_OPTIONS = {
     "task.oscillators.coupling_form": "normalized",
     "task.oscillators.frequency_average": "period",
     "task.oscillators.frequency_seed": "crossings",
+    "task.oscillators.learning_start": "demonstration",
 }
 
 #: The named option sets of ``pa-drake run/sweep --profile``: ``paper`` the paper's forms (the

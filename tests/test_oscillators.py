@@ -603,3 +603,38 @@ def test_a_window_held_at_the_locked_frequency_still_holds_a_slow_period(w, ampl
     # crossing period, when longer, sets the window: Ω within 3 % in less than 4 periods.
     t_lock = _after_an_approach(INVARIANT, w=w, amplitude=amplitude, t_end=60.0)
     assert t_lock is not None and t_lock < 4 * 2 * math.pi / w
+
+
+def test_learning_starts_at_start_time_as_if_the_signal_started_there():
+    # Before start_time the state holds exactly; from it, eqs. (5)-(10) run as they would on
+    # the same signal started at t = 0 (the laws do not depend on t itself).
+    start, w, amp = 1.0, 2.4, 0.05
+
+    def run(start_time, phase):
+        # α_0 starts at p(start_time) = 0 in both runs.
+        osc = AdaptiveFrequencyOscillators(
+            1, NORMALIZED, DT, initial_offset=[0.0], start_time=start_time
+        )
+        b = DiagramBuilder()
+        sine = b.AddSystem(Sine([amp], [w], [phase]))
+        b.AddSystem(osc)
+        kappa = b.AddSystem(ConstantVectorSource([0.0]))
+        b.Connect(sine.get_output_port(0), osc.GetInputPort("measured_position"))
+        b.Connect(kappa.get_output_port(), osc.GetInputPort("automation_level"))
+        sim = Simulator(b.Build())
+        ctx = osc.GetMyContextFromRoot(sim.get_context())
+        return osc, sim, ctx, osc.CreateDefaultContext()
+
+    osc, sim, ctx, held = run(start, -w * start)  # p(start) = 0, as p(0) of the other run
+    sim.AdvanceTo(start - DT)
+    for i in range(ctx.num_discrete_state_groups()):
+        np.testing.assert_array_equal(
+            ctx.get_discrete_state(i).value(), held.get_discrete_state(i).value()
+        )
+    sim.AdvanceTo(start + 3.0)
+    late = osc.GetOutputPort("frequencies").Eval(ctx)[0]
+    osc0, sim0, ctx0, _ = run(0.0, 0.0)
+    sim0.AdvanceTo(3.0)
+    early = osc0.GetOutputPort("frequencies").Eval(ctx0)[0]
+    assert late != NORMALIZED.initial_frequency
+    assert late == pytest.approx(early, rel=1e-9)

@@ -690,6 +690,10 @@ class AdaptiveFrequencyOscillators(LeafSystem):
     ``internal`` = [φ_1..φ_m, then per axis i: α_{i,1..M}, β_{i,1..M}] (m (1 + 2M)).
     Ω and p̂ are stored (recomputed at the end of every step from the new state) so that every
     output is a plain state output port, computed without calling into Python.
+
+    ``start_time`` [s]: before it the state holds (eqs. (5)–(10) start there), e.g. while the
+    force law brings the sponge onto the table before a wiping demonstration
+    (``OscillatorParams.learning_start = "demonstration"``).
     """
 
     def __init__(
@@ -698,10 +702,15 @@ class AdaptiveFrequencyOscillators(LeafSystem):
         params: OscillatorParams | None = None,
         time_step: float = 1e-3,
         initial_offset: npt.ArrayLike | None = None,
+        *,
+        start_time: float = 0.0,
     ) -> None:
         super().__init__()
         m = check_count("num_axes", num_axes)
         self._dt = check_time_step(time_step)
+        if not (isinstance(start_time, (int, float)) and math.isfinite(start_time)):
+            raise ValueError(f"start_time = {start_time!r} is invalid: must be finite [s]")
+        self._start = float(start_time)
         params = OscillatorParams() if params is None else params
         if not isinstance(params, OscillatorParams):
             raise TypeError(f"params must be an OscillatorParams, got {type(params).__name__}")
@@ -889,6 +898,8 @@ class AdaptiveFrequencyOscillators(LeafSystem):
     def _update(self, context, discrete_state):
         # The DiscreteValues handed to the handler start as a copy of the current state; the
         # kernel rewrites the groups in place.
+        if context.get_time() < self._start - 1e-9:
+            return  # before ``start_time`` the state holds
         ds = discrete_state
         common, q = oscillators_step(
             self._p_port.EvalBasicVector(context).value(),
