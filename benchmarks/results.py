@@ -116,12 +116,9 @@ def result_blocks(done: dict, out: Path) -> dict:
             blocks[name] = summary_markdown(study, outcome.results).strip()
     if "generalization" in done:
         study, outcome = done["generalization"]
-        met = sum(
-            1
-            for r in outcome.results.values()
-            if r["status"] == "ok" and not r["metrics"]["floors_missed"]
+        blocks["generalization"] += (
+            f"\n\n{outcome.floors_met} of {len(study.runs)} runs meet every floor."
         )
-        blocks["generalization"] += f"\n\n{met} of {len(study.runs)} runs meet every floor."
     return blocks
 
 

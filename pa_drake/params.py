@@ -154,6 +154,17 @@ def check_count(name: str, value: Any) -> int:
     return int(value)
 
 
+def check_start_time(value: Any) -> float:
+    """A finite time [s] before which a system holds its state, or ValueError naming the value."""
+    if (
+        isinstance(value, bool)
+        or not isinstance(value, (int, float, np.floating))
+        or not math.isfinite(value)
+    ):
+        raise ValueError(f"start_time = {value!r} is invalid: must be finite [s]")
+    return float(value)
+
+
 def check_time_step(value: Any) -> float:
     """A finite period > 0 [s], or ValueError naming the value."""
     if (

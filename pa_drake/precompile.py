@@ -2,13 +2,12 @@
 
 A kernel (:mod:`pa_drake.jit`) is compiled at its first call and cached on disk; on a machine
 whose cache is empty the first run compiles every kernel of its diagram, one after the other.
-:func:`start` splits that work: a child process builds the learners of :data:`CHILD_SYSTEMS`
+:func:`build` splits that work: a child process builds the learners of :data:`CHILD_SYSTEMS`
 alone (default parameters: a kernel's machine code depends on the types of its arguments, not
 on the parameters' values) and runs two of their updates, which compiles and caches their
 kernels, while this process builds the diagram and does the same for the others
-(:func:`warm`, on a throwaway context, so the run itself is unchanged). :func:`finish` waits
-for the child, so the run's first tick loads the child's kernels from the cache; :func:`stop`
-ends a child whose parent could not build its diagram.
+(:func:`warm`, on a throwaway context, so the run itself is unchanged). :func:`build` then
+waits for the child, so the run's first tick loads the child's kernels from the cache.
 
 Nothing happens when the cache already holds the kernels (:func:`cache_is_cold`), under
 ``NUMBA_DISABLE_JIT=1``, or when the child cannot start (the run then compiles everything
@@ -20,13 +19,18 @@ from __future__ import annotations
 import os
 import subprocess
 import sys
+from collections.abc import Callable
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from pa_drake.jit import CACHE_DIR
 
-__all__ = ["CHILD_SYSTEMS", "KERNEL_SYSTEMS", "cache_is_cold", "finish", "start", "stop", "warm"]
+if TYPE_CHECKING:
+    from pa_drake.diagram import Simulation
+
+__all__ = ["CHILD_SYSTEMS", "KERNEL_SYSTEMS", "build", "cache_is_cold", "start", "warm"]
 
 #: The diagram's systems whose updates call kernels (``Simulation.systems`` names).
 KERNEL_SYSTEMS = (
@@ -78,25 +82,25 @@ def start() -> subprocess.Popen | None:
         return None
 
 
-def finish(child: subprocess.Popen | None, sim) -> None:
-    """With a child running: this process's share of the kernels (the systems of ``sim`` not
-    in :data:`CHILD_SYSTEMS`), then wait for the child (at most :data:`CHILD_TIMEOUT`)."""
-    if child is None:
-        return
+def build(make: Callable[[], Simulation], in_parallel: bool = True) -> Simulation:
+    """``make()`` (a diagram's builder), with a first run's kernels compiled meanwhile: with
+    ``in_parallel`` and a child started (:func:`start`), this process then warms the systems not
+    in :data:`CHILD_SYSTEMS` (:func:`warm`) and waits for the child, at most
+    :data:`CHILD_TIMEOUT`. The child is ended and reaped whatever happens (``make`` failing,
+    Ctrl-C)."""
+    child = start() if in_parallel else None
     try:
-        warm(sim, [name for name in KERNEL_SYSTEMS if name not in CHILD_SYSTEMS])
-        child.wait(timeout=CHILD_TIMEOUT)
+        sim = make()
+        if child is not None:
+            warm(sim, [name for name in KERNEL_SYSTEMS if name not in CHILD_SYSTEMS])
+            child.wait(timeout=CHILD_TIMEOUT)
     except subprocess.TimeoutExpired:
         pass
     finally:
-        stop(child)
-
-
-def stop(child: subprocess.Popen | None) -> None:
-    """End the child if it still runs, and reap it (e.g. when building the diagram failed)."""
-    if child is not None and child.poll() is None:
-        child.kill()
-        child.wait()
+        if child is not None and child.poll() is None:
+            child.kill()
+            child.wait()
+    return sim
 
 
 def _two_updates(system, context) -> None:

@@ -140,12 +140,9 @@ def simulate(
     """
     stream = stream or sys.stderr
     logging.getLogger("drake").addFilter(_DRAKE_NOTE)  # once: a filter is added only once
-    compiling = precompile.start() if compile_in_parallel else None
-    try:
-        sim = build_simulation(scenario, meshcat=meshcat)
-    except BaseException:
-        precompile.stop(compiling)
-        raise
+    sim = precompile.build(
+        lambda: build_simulation(scenario, meshcat=meshcat), in_parallel=compile_in_parallel
+    )
     simulator = sim.make_simulator()
     ctx = simulator.get_context()
     kappa_port = sim.systems["role_allocation"].GetOutputPort("automation_level")
@@ -184,7 +181,6 @@ def simulate(
 
     t = 0.0
     with _Interrupt() as interrupt:
-        precompile.finish(compiling, sim)  # a first run's kernels, on two processes
         simulator.set_monitor(watch)
         try:
             while t < t_end - 1e-9:

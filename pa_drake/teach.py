@@ -537,20 +537,16 @@ def build_teach_simulation(scenario: Scenario, meshcat: Meshcat) -> Simulation:
     from pa_drake import precompile
     from pa_drake.diagram import build_simulation
 
-    compiling = precompile.start()  # a first session's kernels, on two processes
-    try:
-        params = teach_camera(scenario)
-        add_controls(meshcat)
-        sim = build_simulation(
+    params = teach_camera(scenario)
+    add_controls(meshcat)
+    sim = precompile.build(  # a first session's kernels, on two processes
+        lambda: build_simulation(
             scenario,
             meshcat=meshcat,
             person=make_person(meshcat, params, np.radians(scenario.task.home_joint_positions_deg)),
             review_params=params,
         )
-    except BaseException:
-        precompile.stop(compiling)
-        raise
-    precompile.finish(compiling, sim)
+    )
     find = {s.get_name(): s for s in sim.diagram.GetSystems()}
     for name in ("hand_monitor", "teach_controls", "gamepad_force"):
         sim.systems[name] = find[name]

@@ -6,6 +6,8 @@ import subprocess
 import sys
 from pathlib import Path
 
+import pytest
+
 from pa_drake import precompile
 from pa_drake.precompile import cache_is_cold
 
@@ -53,12 +55,25 @@ def test_nothing_starts_without_the_jit(monkeypatch):
     assert precompile.start() is None
 
 
+def _sleeping_child():
+    return subprocess.Popen([sys.executable, "-c", "import time; time.sleep(60)"])
+
+
 def test_a_child_that_hangs_is_ended_and_reaped(monkeypatch):
+    children = []
+    monkeypatch.setattr(
+        precompile, "start", lambda: children.append(_sleeping_child()) or children[-1]
+    )
     monkeypatch.setattr(precompile, "warm", lambda sim, names: None)
     monkeypatch.setattr(precompile, "CHILD_TIMEOUT", 0.2)
-    child = subprocess.Popen([sys.executable, "-c", "import time; time.sleep(60)"])
-    precompile.finish(child, sim=None)
-    assert child.returncode is not None  # ended and waited for: no zombie
-    other = subprocess.Popen([sys.executable, "-c", "import time; time.sleep(60)"])
-    precompile.stop(other)
-    assert other.returncode is not None
+    assert precompile.build(lambda: "the diagram") == "the diagram"
+    assert children[-1].returncode is not None  # ended and waited for: no zombie
+
+    def fails():
+        raise RuntimeError("no diagram")
+
+    with pytest.raises(RuntimeError, match="no diagram"):
+        precompile.build(fails)
+    assert children[-1].returncode is not None
+    precompile.build(lambda: None, in_parallel=False)
+    assert len(children) == 2  # no child without in_parallel

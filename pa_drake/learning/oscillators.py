@@ -131,7 +131,13 @@ import numpy.typing as npt
 from pydrake.systems.framework import Context, LeafSystem
 
 from pa_drake.jit import kernel
-from pa_drake.params import OscillatorParams, check_count, check_time_step, check_vector
+from pa_drake.params import (
+    OscillatorParams,
+    check_count,
+    check_start_time,
+    check_time_step,
+    check_vector,
+)
 
 TWO_PI = 2.0 * math.pi
 MIDRANGE_BLOCK = 0.02  # s, block length of the midrange buffer (max/min kept per block)
@@ -708,9 +714,7 @@ class AdaptiveFrequencyOscillators(LeafSystem):
         super().__init__()
         m = check_count("num_axes", num_axes)
         self._dt = check_time_step(time_step)
-        if not (isinstance(start_time, (int, float)) and math.isfinite(start_time)):
-            raise ValueError(f"start_time = {start_time!r} is invalid: must be finite [s]")
-        self._start = float(start_time)
+        self._start = check_start_time(start_time)
         params = OscillatorParams() if params is None else params
         if not isinstance(params, OscillatorParams):
             raise TypeError(f"params must be an OscillatorParams, got {type(params).__name__}")

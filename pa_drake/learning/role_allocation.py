@@ -70,7 +70,12 @@ import numpy as np
 from pydrake.systems.framework import Context, LeafSystem
 
 from pa_drake.jit import kernel
-from pa_drake.params import RoleAllocationParams, check_count, check_time_step
+from pa_drake.params import (
+    RoleAllocationParams,
+    check_count,
+    check_start_time,
+    check_time_step,
+)
 from pa_drake.robot.force_estimate import filter_coefficient
 
 #: The constants vector of :func:`role_allocation_step`, in order.
@@ -263,9 +268,7 @@ class RoleAllocation(LeafSystem):
     ):
         super().__init__()
         params = RoleAllocationParams() if params is None else params
-        if not (isinstance(start_time, (int, float)) and math.isfinite(start_time)):
-            raise ValueError(f"start_time = {start_time!r} is invalid: must be finite [s]")
-        self._start = float(start_time)
+        self._start = check_start_time(start_time)
         m = check_count("num_axes", num_axes)
         nf = check_count("force_dim", force_dim)
         self._dt = check_time_step(time_step)
