@@ -31,7 +31,7 @@ Definitions (SI units; a figure that does not apply is ``None``, written as JSON
   contact) and ``autonomous_path_rms`` (largest over the segments).
 * surface normal (a run that logs the normal the robot follows, :func:`normal_metrics`),
   against the table's true normal (turned by its tilts): ``normal_error_deg`` (at the end),
-  ``normal_convergence_time`` (first contact → first within 2°), ``normal_error_max_deg`` (the
+  ``normal_convergence_time`` (first contact → within 2° for good), ``normal_error_max_deg`` (the
   largest after that, outside the 3 s after each tilt) and ``normal_tilt_recovery_times``.
   On such a surface the in-plane figures are taken in the estimated plane, and the path RMS of a
   ``surface`` pattern in the true plane of the table at the start.
@@ -385,7 +385,8 @@ def normal_metrics(scenario: Scenario, signals: dict, contact_time: float | None
     """The surface-normal estimate against the table's true normal (angles in degrees).
 
     ``normal_error_deg``: the angle at the end of the run; ``normal_convergence_time``: from the
-    first contact to the first sample within :data:`NORMAL_TOLERANCE_DEG`;
+    first contact to the first sample from which the error stays within
+    :data:`NORMAL_TOLERANCE_DEG` until the first tilt starts (or the end; None when never);
     ``normal_error_max_deg``: the largest error after that, leaving out each tilt's window, from
     its start to :data:`TILT_WINDOW` s after its end; ``normal_tilt_recovery_times``: per tilt,
     from its end to the first sample from which the error stays within the tolerance until the
@@ -404,11 +405,11 @@ def normal_metrics(scenario: Scenario, signals: dict, contact_time: float | None
     )
     if contact_time is None:
         return out
-    first = np.flatnonzero(ok & (t >= contact_time))
-    if not first.size:
+    settled = _settled(t, ok, contact_time, tilts[0].start if tilts else end)
+    if settled is None:
         return out
-    out["normal_convergence_time"] = float(t[first[0]]) - contact_time
-    keep = t >= t[first[0]]
+    out["normal_convergence_time"] = settled - contact_time
+    keep = t >= settled
     for i, tilt in enumerate(tilts):
         tilt_end = tilt.start + tilt.duration
         stop = tilts[i + 1].start if i + 1 < len(tilts) else end
@@ -486,9 +487,10 @@ def floors_missed(scenario: Scenario, metrics: dict, floors: dict = TASK_FLOORS)
 
 
 def _normal_floors(scenario: Scenario, metrics: dict, floors: dict) -> list[str]:
-    """The surface-normal estimate's floors: within 2° of the truth within 3 s of the first
-    contact (6 s when the first pattern is a straight stroke), after that within 2° except in
-    the 3 s that follow a tilt, and within 2° for good 3 s after each tilt."""
+    """The surface-normal estimate's floors: within 2° of the truth for good (until the first
+    tilt) within 3 s of the first contact (6 s when the first pattern is a straight stroke),
+    after that within 2° except in the 3 s that follow a tilt, and within 2° for good 3 s after
+    each tilt."""
     fails = []
     tol = NORMAL_TOLERANCE_DEG
     line = scenario.segments[0].pattern.shape == "line"
@@ -496,7 +498,8 @@ def _normal_floors(scenario: Scenario, metrics: dict, floors: dict) -> list[str]
     tc = metrics["normal_convergence_time"]
     if tc is None or tc > limit:
         fails.append(
-            f"surface normal within {tol:g} deg after {_fmt(tc, 1, 1)} s of contact > {limit:g} s"
+            f"surface normal within {tol:g} deg for good after {_fmt(tc, 1, 1)} s of contact "
+            f"> {limit:g} s"
             if tc is not None
             else f"surface normal never within {tol:g} deg of the truth"
         )

@@ -73,6 +73,25 @@ def test_normal_metrics_of_an_estimate_that_turns_onto_the_truth_exponentially()
     assert m["normal_tilt_recovery_times"] is None
 
 
+def test_the_normal_converges_when_it_stays_within_2_degrees_not_when_it_first_passes():
+    """An estimate that passes within 2° 1 s after the contact, swings out to 4° and stays
+    within 2° from 2.5 s after the contact converged at 2.5 s; the largest error after that is
+    the 1.5° it then holds."""
+    from pa_drake.metrics import normal_metrics
+
+    scenario = _tilted_scenario()
+    t = np.arange(0.0, 10.0, 0.005)
+    t_c = 0.7
+    theta = np.select(
+        [t < t_c + 1.0, t < t_c + 2.5], [20.0, np.where(t < t_c + 1.5, 1.0, 4.0)], 1.5
+    )
+    a = np.radians(20.0 - theta)
+    signals = dict(time=t, surface_normal=np.stack([0 * a, -np.sin(a), np.cos(a)], axis=1))
+    m = normal_metrics(scenario, signals, t_c)
+    assert m["normal_convergence_time"] == pytest.approx(2.5, abs=0.006)
+    assert m["normal_error_max_deg"] == pytest.approx(1.5, abs=1e-6)
+
+
 def test_normal_metrics_leave_out_the_window_after_a_tilt_and_time_the_recovery():
     """A 10° tilt about y at 5 s (0.5 s long) that the estimate follows 1.5 s after its end: the
     error inside the window does not count; the recovery is 1.5 s."""

@@ -25,7 +25,9 @@ from pa_drake.robot.surface_normal import (
     SurfaceNormalEstimator,
     SurfaceNormalParams,
     force_normal,
+    motion_normal,
     rotation_weight,
+    second_moment_step,
     sliding_weight,
 )
 
@@ -198,23 +200,34 @@ def _drive(estimator, samples, output="normal"):
 @settings(max_examples=50, deadline=None)
 def test_the_sliding_weight_is_the_same_for_every_sliding_direction(azimuth, mu, f_n, speed):
     """Isotropic Coulomb friction: f = f_n n − μ f_n v̂ makes the same angle with every
-    in-plane sliding direction, so w_s = 1 − (μ²/(1 + μ²))² whatever the direction (no bias in
-    (N2))."""
+    in-plane sliding direction, |v̂ · f̂| = μ/√(1 + μ²), so w_s = 1/(1 + (μ²/(1 + μ²)/c_p²)⁴)
+    whatever the direction (no bias in (N2)), and ≥ 0.91 for μ ≤ 0.5 at c_p = 0.6."""
     n = true_normal("x", 25.0)
     e1 = bench.rotation("x", math.radians(25.0))[:, 0]
     e2 = np.cross(n, e1)
     v = speed * (math.cos(azimuth) * e1 + math.sin(azimuth) * e2)
     f = f_n * n - mu * f_n * v / speed
-    expected = 1.0 - (mu * mu / (1.0 + mu * mu)) ** 2
-    assert sliding_weight(f, v) == pytest.approx(expected, rel=1e-9, abs=1e-12)
+    expected = 1.0 / (1.0 + (mu * mu / (1.0 + mu * mu) / 0.36) ** 4)
+    assert sliding_weight(f, v, 0.6) == pytest.approx(expected, rel=1e-9, abs=1e-12)
+    if mu <= 0.5:
+        assert sliding_weight(f, v, 0.6) >= 0.91
 
 
 def test_the_weights_at_their_reference_points():
-    assert sliding_weight(np.array([0.0, 0.0, 10.0]), np.array([0.0, 0.0, -0.01])) == 0.0
-    assert sliding_weight(np.zeros(3), np.array([0.1, 0.0, 0.0])) == 1.0
-    # r_c ‖ω‖ = v_ref: the face's edge moves at the reference speed, the weight is ½.
-    assert rotation_weight(np.array([0.0, 0.25, 0.0]), 0.04, 0.01) == pytest.approx(0.5)
-    assert rotation_weight(np.array([3.0, 0.0, 0.0]), 0.0, 0.01) == 1.0  # a point tool
+    # The tool pressed straight in: |v̂ · f̂| = 1, w_s = 1/(1 + (1/c_p)⁸).
+    pressed = sliding_weight(np.array([0.0, 0.0, 10.0]), np.array([0.0, 0.0, -0.01]), 0.6)
+    assert pressed == pytest.approx(1.0 / (1.0 + 0.6**-8))
+    assert pressed < 0.02
+    # |v̂ · f̂| = c_p: the weight is ½.
+    c = 0.6
+    v = np.array([math.sqrt(1.0 - c * c), 0.0, -c])
+    assert sliding_weight(np.array([0.0, 0.0, 10.0]), 0.1 * v, c) == pytest.approx(0.5)
+    assert sliding_weight(np.zeros(3), np.array([0.1, 0.0, 0.0]), 0.6) == 1.0
+    # r_c ‖ω‖ = ε ‖v‖: the turn can lean the sample by ε, the weight is ½.
+    v = np.array([0.1, 0.0, 0.0])
+    assert rotation_weight(np.array([0.0, 0.0875, 0.0]), v, 0.04, 0.035) == pytest.approx(0.5)
+    assert rotation_weight(np.array([3.0, 0.0, 0.0]), v, 0.0, 0.035) == 1.0  # a point tool
+    assert rotation_weight(np.zeros(3), np.zeros(3), 0.04, 0.035) == 1.0  # not turning
 
 
 def _circle_on_level_plane(t, rock=(0.0, 0.0), radius=0.04):
@@ -256,6 +269,23 @@ def test_pressing_into_the_surface_does_not_count_as_motion():
     pressed = _drive(SurfaceNormalEstimator(tilted), press + slide)[-1]
     plain = _drive(SurfaceNormalEstimator(tilted), slide)[-1]
     assert np.degrees(np.arccos(np.clip(pressed @ plain, -1.0, 1.0))) < 0.5
+
+
+def test_a_stroke_that_wobbles_gives_the_motion_path_no_confidence():
+    """A stroke along x whose sideways wobble (15 mm/s RMS on y, faster than v_ref) is 25 times
+    the variance of its motion along n (3 mm/s): λ₁/λ₂ = 0.04 < ρ_max, yet the motion spans no
+    plane (λ₂/λ₃ ≈ 0.03), and c_M = 0 (N3)."""
+    rng = np.random.default_rng(3)
+    moment = np.zeros((3, 3))
+    forget = math.exp(-1e-3 / 1.0)
+    for k in range(3000):
+        v = np.array([0.12 * math.cos(2.0 * k * 1e-3), rng.normal(0, 0.015), rng.normal(0, 0.003)])
+        moment = second_moment_step(moment, v, forget, 1.0)
+    values = np.linalg.eigvalsh(moment)
+    assert values[0] / values[1] < 0.1 and values[1] / values[2] < 0.05
+    _, c_m, _, c_s = motion_normal(moment, np.array([0.0, 0.0, 10.0]), 0.1, 0.01)
+    assert c_s > 0.5
+    assert c_m == pytest.approx(0.0, abs=0.5 * (1.0 - c_s))
 
 
 def test_a_stroke_s_sliding_direction_is_its_own_not_the_compression_s():

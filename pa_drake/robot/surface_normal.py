@@ -43,18 +43,22 @@ Turning tool. v is the velocity of the tool tip, the centre of the sponge's face
 only constrains the velocity of the points in contact. While the tool turns at ω (the sponge
 rocking on an edge while its orientation follows the estimate) the tip's velocity differs from a
 contact point's by up to r_c ‖ω‖, r_c the largest distance from the tip to a point of the face,
-all of it possibly along n. Each sample is weighted by how well the tip stands for the contact::
+all of it possibly along n: the sample leans out of the plane by up to r_c ‖ω‖ / ‖v‖. Each sample
+is weighted by that lean against the tolerated one ε, and by how little it moves along f::
 
-    (N0)  w_ω = 1 / (1 + (r_c ‖ω‖ / v_ref)²),    w_s = 1 − (v̂ · f̂)⁴
+    (N0)  w_ω = (ε ‖v‖)² / ((ε ‖v‖)² + (r_c ‖ω‖)²),    w_s = 1 / (1 + (|v̂ · f̂| / c_p)⁸)
 
-w_ω is ½ when the turn moves the face's edge at v_ref, 1 with r_c = 0 (a point tool) or without
-the angular velocity input. w_s leaves out the tool pressed into the surface or lifted off it
-(the sponge compressed at the first contact and while the force law ramps its set-point), which
+w_ω is ½ when the turn can lean the sample by ε, 1 with r_c = 0 (a point tool) or without the
+angular velocity input. w_s leaves out the tool pressed into the surface or lifted off it (the
+sponge compressed at the first contact and while the force law builds the normal force), which
 moves along f and does not slide: with isotropic Coulomb friction every sliding direction makes
-the same angle with f (v̂ · f̂ = −μ / √(1 + μ²)), so w_s weighs all of them alike (≥ 0.96 for
-μ ≤ 0.5, so that T_m stays the memory of a sliding tool). Both paths take w = w_ω w_s: c_F of
-(N1) is multiplied by it (a pressing v̂ along f would remove the normal reaction itself and leave
-the static friction as n_F) and a sample enters (N2) with weight w.
+the same angle with f (|v̂ · f̂| = μ / √(1 + μ²), 0.45 at μ = 0.5), so w_s weighs all of them
+alike (≥ 0.91 for μ ≤ 0.5 with c_p = 0.6), and the steep step at c_p leaves out a tool moving
+within 53° of f. Both paths take w = w_ω w_s: c_F of (N1) is multiplied by it (a pressing v̂
+along f would remove the normal reaction itself and leave the static friction as n_F) and a
+sample enters (N2) with weight w. (N2) forgets in time whatever the weights: a sample left out
+adds nothing, and the memory of an old plane still fades in T_m while the tool turns onto a new
+one.
 
 Motion path (Karayiannidis, Smith, Viña, Kragic, "Online contact point estimation for
 uncalibrated tool use", IEEE ICRA 2014; their adaptive law L̇ = −βL + v vᵀ, ṅ = −γ(I − n nᵀ)L n
@@ -62,18 +66,19 @@ drives n to the minimiser of nᵀ L n): in contact the tool never moves along n,
 direction of least motion, the eigenvector of the smallest eigenvalue of a forgetting-weighted
 second moment of the in-contact velocities::
 
-    (N2)  Σ_k = Σ_{k−1} + (1 − λ) w (v_k v_kᵀ − Σ_{k−1}),    λ = exp(−Δt / T_m)
+    (N2)  Σ_k = λ Σ_{k−1} + (1 − λ) w v_k v_kᵀ,    λ = exp(−Δt / T_m)
     (N3)  Σ = Σᵢ λᵢ eᵢ eᵢᵀ (λ₁ ≤ λ₂ ≤ λ₃, numpy.linalg.eigh),    n_M = ± e₁,
-          ρ = λ₁ / λ₂,    c_M = max(0, 1 − ρ / ρ_max) · λ₂ / (λ₂ + v_ref²)
+          ρ = λ₁ / λ₂,    c_M = max(0, 1 − ρ / ρ_max) · (1 − c_S) · λ₂ / (λ₂ + v_ref²)
 
 A straight stroke moves along one direction only: λ₂ is then, like λ₁, the velocity noise, e₁
 is any direction perpendicular to the stroke, and a tilt about the stroke's axis is invisible.
 That rank deficiency is detected by the eigenvalue ratio ρ: c_M = 0 whenever the second
-in-plane direction carries less than 1/ρ_max times the variance of the out-of-plane motion. The
-factor λ₂ / (λ₂ + v_ref²) also asks the second direction to move faster than v_ref: a stroke's
-sideways wobble of a few mm/s is motion the compliant contact allows along n as well (the sponge
-compressed as the tool leans): with the ratio alone c_M reached 0.58 on a stroke over a table
-tilted 20° about x, and the estimate ran 37° off on a stroke over 10°.
+in-plane direction carries less than 1/ρ_max times the variance of the out-of-plane motion. A
+stroke's sideways wobble of a few mm/s is motion the compliant contact allows along n as well
+(the sponge compressed as the tool leans), so the motion must also span the plane: the factor
+1 − c_S of (N1′) takes the motion path out while the second direction carries less than ρ_max
+of the first's variance (a straight stroke), and λ₂ / (λ₂ + v_ref²) asks the second direction
+to move faster than v_ref.
 
 Combination, sign and filter. The sign of n_M is chosen so that f · n_M > 0 (the surface pushes
 the tool, it never pulls: n points out of the surface, towards the tool); n_F has that sign by
@@ -85,11 +90,13 @@ construction::
     (N6)  ĉ_k = ĉ_{k−1} + a (c − ĉ_{k−1})
 
 The motion path leads and the force path fills in where the motion is rank deficient (a
-straight stroke, the tool at rest): the force path is biased by every force on the tool other
-than the surface's — a person's hand while guiding (in the closed loop: a median 11° off, the
-90th percentile 26°, against 0.8° and 1.8° for the motion path, ellipse on a 20° table), the
-in-plane tracking forces — whereas the motion path is biased only by motion off the plane (the
-sponge's compression rate), which contact keeps small.
+straight stroke, the tool at rest). f is the sum of every force on the tool but the robot's:
+the motion path is biased only by motion off the plane (the sponge's compression rate), which
+contact keeps small, whereas the force path is biased by every force other than the surface's,
+above all a person's hand while guiding. Their hand holds the tool against the robot's push, and
+in quasi-static equilibrium f balances that push whatever the surface's orientation, so that
+while a person guides a straight stroke along the tilt axis the tilt cannot be seen at all
+(docs/design.md §9).
 
 (N4)–(N5) is a first-order filter on the unit sphere with one time constant per path: τ / c_F
 towards n_F, whose samples carry the force noise, and τ_M / c_M towards n_M, which is already
@@ -200,11 +207,32 @@ class SurfaceNormalParams(Params):
         0.01,
         "v_ref",
         "m/s",
-        "tool speed at which the force path's confidence is halved (N1), the speed of the face's "
-        "edge at which a turning tool's samples weigh half (N0), and the RMS speed of the "
-        "second direction of motion at which the motion path's confidence is halved (N3)",
+        "tool speed at which the force path's confidence is halved (N1), and the RMS speed of "
+        "the second direction of motion at which the motion path's confidence is halved (N3)",
         source="chosen: ≈ 3× the velocity noise (3 mm/s), ≈ 10 % of the wiping speed",
         gt=0,
+    )
+    lean_tolerance: float = param(
+        0.035,
+        "ε",
+        "rad",
+        "lean out of the plane that a turning tool can give a sample, r_c ‖ω‖ / ‖v‖, at which "
+        "the sample weighs half (N0)",
+        source="chosen: tan 2°, the accuracy asked of the estimate: a sample the turn can lean "
+        "by 2° weighs half",
+        gt=0,
+        le=1,
+    )
+    pressing_cosine: float = param(
+        0.6,
+        "c_p",
+        "-",
+        "|v̂ · f̂| at which a sample weighs half (N0): above it the tool moves along the force, "
+        "pressed in or lifted off, rather than sliding",
+        source="chosen: above μ/√(1 + μ²) = 0.45 of a tool sliding with μ = 0.5 (w_s ≥ 0.91 "
+        "there), below the 0.8–0.9 of the sponge pressed in at the first contact",
+        gt=0,
+        lt=1,
     )
     reference_force: float = param(
         2.0,
@@ -252,40 +280,47 @@ def force_normal(
 
 
 def rotation_weight(
-    angular_velocity: np.ndarray, contact_radius: float, reference_speed: float
+    angular_velocity: np.ndarray,
+    velocity: np.ndarray,
+    contact_radius: float,
+    lean_tolerance: float,
 ) -> float:
-    """(N0): w_ω = 1 / (1 + (r_c ‖ω‖ / v_ref)²) for ω [rad/s] (3-vector), r_c [m], v_ref [m/s]."""
-    x = contact_radius / reference_speed
-    return 1.0 / (1.0 + x * x * float(angular_velocity @ angular_velocity))
+    """(N0): w_ω = (ε ‖v‖)² / ((ε ‖v‖)² + (r_c ‖ω‖)²) for ω [rad/s] and v [m/s] (3-vectors),
+    r_c [m], ε [rad]; 1 when r_c ‖ω‖ = 0."""
+    edge2 = contact_radius**2 * float(angular_velocity @ angular_velocity)
+    if edge2 == 0.0:
+        return 1.0
+    allowed2 = lean_tolerance**2 * float(velocity @ velocity)
+    return allowed2 / (allowed2 + edge2)
 
 
-def sliding_weight(force: np.ndarray, velocity: np.ndarray) -> float:
-    """(N0): w_s = 1 − (v̂ · f̂)⁴, 1 when f or v is zero (3-vectors, world)."""
+def sliding_weight(force: np.ndarray, velocity: np.ndarray, pressing_cosine: float) -> float:
+    """(N0): w_s = 1 / (1 + (|v̂ · f̂| / c_p)⁸), 1 when f or v is zero (3-vectors, world)."""
     ff = float(force @ force)
     vv = float(velocity @ velocity)
     if ff == 0.0 or vv == 0.0:
         return 1.0
     fv = float(force @ velocity)
-    c2 = fv * fv / (ff * vv)
-    return max(0.0, 1.0 - c2 * c2)
+    x = fv * fv / (ff * vv) / (pressing_cosine * pressing_cosine)
+    return 1.0 / (1.0 + x**4)
 
 
 def second_moment_step(
     moment: np.ndarray, velocity: np.ndarray, forget: float, weight: float
 ) -> np.ndarray:
-    """(N2): Σ ← Σ + (1 − λ) w (v vᵀ − Σ) with λ = ``forget`` and w = ``weight`` (w_ω w_s of
+    """(N2): Σ ← λ Σ + (1 − λ) w v vᵀ with λ = ``forget`` and w = ``weight`` (w_ω w_s of
     (N0)); Σ 3×3 [m²/s²], v [m/s]."""
-    return moment + (1.0 - forget) * weight * (np.outer(velocity, velocity) - moment)
+    return forget * moment + (1.0 - forget) * weight * np.outer(velocity, velocity)
 
 
 def motion_normal(
     moment: np.ndarray, force: np.ndarray, rank_ratio: float, reference_speed: float
 ) -> tuple[np.ndarray, float, np.ndarray, float]:
     """(N3): the direction of least motion of Σ (3×3), signed so that f · n_M ≥ 0, and its
-    confidence c_M = max(0, 1 − (λ₁/λ₂)/ρ_max) · λ₂/(λ₂ + v_ref²) (0 when λ₂ ≈ 0: no in-plane
-    spread); and for (N1′) the direction of most motion e₃ (unit, its sign arbitrary) with the
-    confidence that the motion is a straight stroke, c_S = max(0, 1 − (λ₂/λ₃)/ρ_max) (0 when
-    λ₃ ≈ 0)."""
+    confidence c_M = max(0, 1 − (λ₁/λ₂)/ρ_max) · (1 − c_S) · λ₂/(λ₂ + v_ref²) (0 when λ₂ ≈ 0:
+    no in-plane spread); and for (N1′) the direction of most motion e₃ (unit, its sign
+    arbitrary) with the confidence that the motion is a straight stroke,
+    c_S = max(0, 1 − (λ₂/λ₃)/ρ_max) (0 when λ₃ ≈ 0)."""
     values, vectors = np.linalg.eigh(moment)
     n_m = vectors[:, 0]
     if force @ n_m < 0.0:
@@ -293,7 +328,7 @@ def motion_normal(
     c_s = 0.0 if values[2] <= _TINY_MOMENT else max(0.0, 1.0 - values[1] / values[2] / rank_ratio)
     if values[1] <= _TINY_MOMENT:
         return n_m, 0.0, vectors[:, 2], c_s
-    c_m = max(0.0, 1.0 - max(values[0], 0.0) / values[1] / rank_ratio)
+    c_m = max(0.0, 1.0 - max(values[0], 0.0) / values[1] / rank_ratio) * (1.0 - c_s)
     return n_m, c_m * values[1] / (values[1] + reference_speed**2), vectors[:, 2], c_s
 
 
@@ -439,7 +474,8 @@ class SurfaceNormalEstimator(LeafSystem):
         in_contact = flag > 0.5 if flag is not None else f @ n >= p.contact_threshold
         if not in_contact:
             return
-        weight = rotation_weight(w, self._radius, p.reference_speed) * sliding_weight(f, v)
+        sliding = sliding_weight(f, v, p.pressing_cosine)
+        weight = rotation_weight(w, v, self._radius, p.lean_tolerance) * sliding
         moment = second_moment_step(
             context.get_discrete_state(self._g_moment).get_value().reshape(3, 3),
             v,
