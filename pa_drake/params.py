@@ -406,6 +406,19 @@ class OscillatorParams(Params):
         "ratios are whole (circles, ellipses, figure 8s)",
         choices=("min", "harmonic"),
     )
+    frequency_axis_share: float = param(
+        0.0,
+        "ρ_a",
+        "-",
+        "share of the largest amplitude max_j Â_j at and above which an axis takes part in "
+        "forming Ω (eq. (1)'s minimum and basic_frequency = 'harmonic'); 0: every axis",
+        source="0: eq. (1) as printed. An axis that carries no task of its own (a stroke's "
+        "second axis in a plane a few degrees off the surface's: 4 % of the stroke's range) "
+        "locks on what is left there and eq. (1) takes its ω_i; 0.1 leaves out an axis that "
+        "moves less than a tenth of the largest",
+        ge=0,
+        lt=1,
+    )
     harmonic_max_divisor: int = param(
         3,
         "k_max",

@@ -638,3 +638,24 @@ def test_learning_starts_at_start_time_as_if_the_signal_started_there():
     early = osc0.GetOutputPort("frequencies").Eval(ctx0)[0]
     assert late != NORMALIZED.initial_frequency
     assert late == pytest.approx(early, rel=1e-9)
+
+
+def test_voting_frequencies_leave_out_the_axes_that_barely_move():
+    from pa_drake.learning.oscillators import voting_frequencies
+
+    amp = np.array([0.059, 0.0023])  # a stroke and what a tilted plane leaves on its second axis
+    np.testing.assert_array_equal(voting_frequencies(np.array([2.0, 1.7]), amp, 0.1), [2.0])
+    np.testing.assert_array_equal(voting_frequencies(np.array([2.0, 1.7]), amp, 0.0), [2.0, 1.7])
+    # Every axis at the amplitude floor (no movement yet): all of them vote.
+    floor = np.full(2, 0.001)
+    np.testing.assert_array_equal(voting_frequencies(np.array([2.0, 1.7]), floor, 0.1), [2.0, 1.7])
+
+
+@pytest.mark.parametrize(("share", "expected"), [(0.0, 1.4), (0.1, 2.0)])
+def test_an_axis_that_barely_moves_sets_omega_only_without_the_axis_share(share, expected):
+    # x: a 5 cm stroke at 2 rad/s; y: 2 mm at 1.4 rad/s (4 % of x), which the scale-invariant
+    # coupling locks on. Eq. (1) takes the smaller ω_i, that of the axis with no task; with
+    # ρ_a = 0.1 only x forms Ω.
+    params = dataclasses.replace(NORMALIZED, frequency_axis_share=share)
+    rig = Rig([2.0, 1.4], [0.05, 0.002], [0.5, 0.2], params=params).run(40.0)
+    assert worst_relative_error(rig, "common_frequency", expected, 30.0, 40.0) < 0.03

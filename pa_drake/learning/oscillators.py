@@ -29,6 +29,9 @@ Eqs. (1), (5)–(10) of the paper, one oscillator per learned task coordinate i 
   slowest coordinate holds one task period, which is false for a 2:3 Lissajous curve (x at 2Ω,
   y at 3Ω: eq. (1) returns 2Ω).  A new k is taken once it has held for one period of the Ω it
   gives; k = 1 whenever the ratios are whole, so circles and figure 8s keep eq. (1).
+  With ``frequency_axis_share`` ρ_a > 0, only the axes whose amplitude Â_i (below) is at least
+  ρ_a max_j Â_j form Ω (:func:`voting_frequencies`): an axis that carries no task of its own
+  locks on whatever is left on it, and eq. (1) would take that ω_i.
 
 Frequency seed (``OscillatorParams.frequency_seed = "crossings"``, :func:`crossing_seed_step`):
 the period T_i of each coordinate between upward crossings of p_i minus its low-pass (time
@@ -209,6 +212,7 @@ CONSTANT_FIELDS = (
     "seed_hysteresis",  # ρ_h
     "seed_agreement",  # ε_T
     "seed_mismatch",  # ε_ω
+    "axis_share",  # ρ_a
 )
 (
     _DT,
@@ -238,6 +242,7 @@ CONSTANT_FIELDS = (
     _SEED_HYSTERESIS,
     _SEED_AGREEMENT,
     _SEED_MISMATCH,
+    _AXIS_SHARE,
 ) = range(len(CONSTANT_FIELDS))
 _MIDRANGE, _MEAN, _DC_LAW = 0, 1, 2
 (
@@ -354,6 +359,22 @@ def _smallest(values: np.ndarray) -> float:
     for v in values:
         low = min(low, v)
     return low
+
+
+@kernel
+def voting_frequencies(freqs: np.ndarray, amp: np.ndarray, share: float) -> np.ndarray:
+    """The entries of ``freqs`` whose axis moves with an amplitude Â_i at least ``share`` of
+    the largest Â_j (``frequency_axis_share``): the axes that form Ω (never empty)."""
+    top = amp[0]
+    for a in amp:
+        top = max(top, a)
+    keep = np.empty(freqs.shape[0])
+    n = 0
+    for i in range(freqs.shape[0]):
+        if amp[i] >= share * top:
+            keep[n] = freqs[i]
+            n += 1
+    return keep[:n]
 
 
 @kernel
@@ -673,6 +694,8 @@ def oscillators_step(p, kappa, internal, w, offset, est, filt, blocks, lock, div
     freqs = w  # Ω = min ω_i (eq. (1)), or min ω̄_i
     if const[_AVERAGED] != 0.0:
         freqs = filt[_F_MEAN_OMEGA * m : (_F_MEAN_OMEGA + 1) * m]
+    if const[_AXIS_SHARE] > 0.0:
+        freqs = voting_frequencies(freqs, amp, const[_AXIS_SHARE])
     common = _smallest(freqs)
     q = lock_step(lock, w, amp, dt, const[_RHO0], const[_MU0])
     if const[_HARMONIC] != 0.0:
@@ -762,6 +785,7 @@ class AdaptiveFrequencyOscillators(LeafSystem):
             "seed_hysteresis": params.seed_hysteresis,
             "seed_agreement": params.seed_agreement,
             "seed_mismatch": params.seed_mismatch,
+            "axis_share": params.frequency_axis_share,
         }
         self._const = np.array([float(constants[name]) for name in CONSTANT_FIELDS])
         offset0 = (
