@@ -230,7 +230,7 @@ class SurfaceNormalParams(Params):
         "|v̂ · f̂| at which a sample weighs half (N0): above it the tool moves along the force, "
         "pressed in or lifted off, rather than sliding",
         source="chosen: above μ/√(1 + μ²) = 0.45 of a tool sliding with μ = 0.5 (w_s ≥ 0.91 "
-        "there), below the 0.8–0.9 of the sponge pressed in at the first contact",
+        "there), below the 0.77–0.88 of the sponge pressed in at the first contact",
         gt=0,
         lt=1,
     )
