@@ -481,6 +481,7 @@ GENERALIZATION_OPTIONS = {
     "task.oscillators.frequency_average": "period",
     "task.oscillators.frequency_seed": "crossings",
     "task.oscillators.learning_start": "demonstration",
+    "task.oscillators.frequency_axis_share": 0.1,
 }
 
 #: The named option sets of ``pa-drake run/sweep --profile``: ``paper`` the paper's forms (the
