@@ -10,16 +10,19 @@ force's mean and RMS error and the smallest κ while the robot wipes alone, whet
 was lost, the path RMS alone in the surface's plane, and the floors missed.
 
 Usage: ``PYTHONPATH=. .venv/bin/python benchmarks/tilted_tables.py [--angles 10 20 30]
-[--axes x y] [--shape ellipse|circle|line]`` (one run after the other, ≈ 1 min of CPU each).
+[--axes x y] [--shape ellipse|circle|line] [--profile paper|general] [--set PATH=VALUE]``
+(one run after the other, ≈ 1 min of CPU each; ``--profile``/``--set`` as on ``pa-drake run``).
 """
 
 import argparse
 import dataclasses
 from pathlib import Path
 
+from pa_drake.cli import add_settings_options, settings_from_args
 from pa_drake.metrics import check_wiping_floors, run_metrics
 from pa_drake.run import simulate
-from pa_drake.scenario import hinge_normal, load_scenario, validate_scenario
+from pa_drake.scenario import ScenarioError, hinge_normal, load_scenario, validate_scenario
+from pa_drake.sweep.spec import scenario_with_settings
 
 SCENARIO = Path(__file__).resolve().parents[1] / "sims" / "wiping_tilted.yaml"
 
@@ -43,6 +46,13 @@ def tilted(angle_deg: float, axis: str, shape: str = "ellipse"):
     return validate_scenario(s, f"{SCENARIO.name} tilted {angle_deg:g}° about {axis}")
 
 
+def with_settings(scenario, settings: dict):
+    """``scenario`` with the dotted ``settings`` of --profile/--set (unchanged when empty)."""
+    if not settings:
+        return scenario
+    return scenario_with_settings(scenario, settings, f"{SCENARIO.name} (--profile/--set)")[0]
+
+
 def _f(x, scale=1.0, digits=2):
     return "—" if x is None else f"{x * scale:.{digits}f}"
 
@@ -52,7 +62,15 @@ def main() -> None:
     parser.add_argument("--angles", type=float, nargs="+", default=[10.0, 20.0, 30.0])
     parser.add_argument("--axes", nargs="+", default=["x", "y"], choices=["x", "y"])
     parser.add_argument("--shape", default="ellipse", choices=["ellipse", "circle", "line"])
+    add_settings_options(parser, "every run")
     args = parser.parse_args()
+    try:  # a bad --profile/--set is one line, before anything runs
+        settings = settings_from_args(args)
+        for axis in args.axes:
+            for angle in args.angles:
+                with_settings(tilted(angle, axis, args.shape), settings)
+    except ScenarioError as e:
+        parser.error(str(e))
     print(
         "| tilt | normal within 2° after contact [s] | largest error after [°] | final [°] "
         "| force mean [N] | force RMS error [N] | min κ alone | contact lost | path RMS alone "
@@ -61,7 +79,7 @@ def main() -> None:
     print("|---|---|---|---|---|---|---|---|---|---|")
     for axis in args.axes:
         for angle in args.angles:
-            scenario = tilted(angle, axis, args.shape)
+            scenario = with_settings(tilted(angle, axis, args.shape), settings)
             _, signals, wall = simulate(scenario, progress=False)
             m = run_metrics(scenario, signals, wall)
             missed = m["floors_missed"] + [

@@ -46,7 +46,7 @@ def _cmd_run(args) -> int:
     try:
         text = read_scenario_text(args.scenario)
         scenario = load_scenario_text(text, args.scenario)
-        settings = _settings(args)
+        settings = settings_from_args(args)
         if settings:
             scenario, text = scenario_with_settings(
                 scenario, settings, f"{args.scenario} (--profile/--set)"
@@ -120,7 +120,7 @@ def _cmd_run(args) -> int:
     return 1 if args.check and fails else 0
 
 
-def _settings(args) -> dict:
+def settings_from_args(args) -> dict:
     """The dotted scenario settings of ``--profile`` and then ``--set`` (which wins)."""
     from pa_drake.scenario import PROFILES
     from pa_drake.sweep.spec import parse_setting
@@ -128,7 +128,7 @@ def _settings(args) -> dict:
     return {**PROFILES[args.profile], **dict(parse_setting(t) for t in args.set or [])}
 
 
-def _add_settings_options(parser, what: str) -> None:
+def add_settings_options(parser, what: str) -> None:
     from pa_drake.scenario import PROFILES
 
     parser.add_argument(
@@ -156,7 +156,7 @@ def _cmd_sweep(args) -> int:
 
     try:
         study = load_sweep(
-            args.sweep, duration=args.duration, only=args.only, settings=_settings(args)
+            args.sweep, duration=args.duration, only=args.only, settings=settings_from_args(args)
         )
     except ScenarioError as e:
         print(f"error: {e}", file=sys.stderr)
@@ -358,7 +358,7 @@ def build_parser() -> argparse.ArgumentParser:
         default=None,
         help="Meshcat's port (default: the first free one from 7000)",
     )
-    _add_settings_options(rp, "the scenario")
+    add_settings_options(rp, "the scenario")
     rp.add_argument(
         "--check",
         action="store_true",
@@ -403,7 +403,7 @@ def build_parser() -> argparse.ArgumentParser:
         metavar="REGEX",
         help="run only the runs whose case name, group or run id matches REGEX",
     )
-    _add_settings_options(wp, "the base of every run (a case's own value wins)")
+    add_settings_options(wp, "the base of every run (a case's own value wins)")
     wp.add_argument("--keep-signals", action="store_true", help="also write each run's signals.npz")
     wp.add_argument("--quiet", action="store_true", help="no progress display")
     wp.set_defaults(func=_cmd_sweep)
