@@ -66,33 +66,33 @@ def main() -> None:
     args = parser.parse_args()
     try:  # a bad --profile/--set is one line, before anything runs
         settings = settings_from_args(args)
-        for axis in args.axes:
-            for angle in args.angles:
-                with_settings(tilted(angle, axis, args.shape), settings)
+        runs = [
+            (axis, angle, with_settings(tilted(angle, axis, args.shape), settings))
+            for axis in args.axes
+            for angle in args.angles
+        ]
     except ScenarioError as e:
         parser.error(str(e))
     print(
-        "| tilt | normal within 2° after contact [s] | largest error after [°] | final [°] "
-        "| force mean [N] | force RMS error [N] | min κ alone | contact lost | path RMS alone "
-        "[mm] | floors missed |"
+        "| tilt | normal within 2° for good after contact [s] | largest error after [°] "
+        "| final [°] | force mean [N] | force RMS error [N] | min κ alone | contact lost "
+        "| path RMS alone [mm] | floors missed |"
     )
     print("|---|---|---|---|---|---|---|---|---|---|")
-    for axis in args.axes:
-        for angle in args.angles:
-            scenario = with_settings(tilted(angle, axis, args.shape), settings)
-            _, signals, wall = simulate(scenario, progress=False)
-            m = run_metrics(scenario, signals, wall)
-            missed = m["floors_missed"] + [
-                f for f in check_wiping_floors(m) if not f.startswith("normal force mean")
-            ]
-            print(
-                f"| {angle:g}° about {axis} | {_f(m['normal_convergence_time'])} "
-                f"| {_f(m['normal_error_max_deg'])} | {_f(m['normal_error_deg'])} "
-                f"| {_f(m['normal_force_mean'], 1, 3)} | {_f(m['normal_force_rms_error'], 1, 3)} "
-                f"| {_f(m['min_automation_after_release'], 1, 3)} | {m['contact_lost']} "
-                f"| {_f(m['autonomous_path_rms'], 1e3)} | {'; '.join(missed) or 'none'} |",
-                flush=True,
-            )
+    for axis, angle, scenario in runs:
+        _, signals, wall = simulate(scenario, progress=False)
+        m = run_metrics(scenario, signals, wall)
+        missed = m["floors_missed"] + [
+            f for f in check_wiping_floors(m) if not f.startswith("normal force mean")
+        ]
+        print(
+            f"| {angle:g}° about {axis} | {_f(m['normal_convergence_time'])} "
+            f"| {_f(m['normal_error_max_deg'])} | {_f(m['normal_error_deg'])} "
+            f"| {_f(m['normal_force_mean'], 1, 3)} | {_f(m['normal_force_rms_error'], 1, 3)} "
+            f"| {_f(m['min_automation_after_release'], 1, 3)} | {m['contact_lost']} "
+            f"| {_f(m['autonomous_path_rms'], 1e3)} | {'; '.join(missed) or 'none'} |",
+            flush=True,
+        )
 
 
 if __name__ == "__main__":

@@ -25,9 +25,7 @@ from pa_drake.robot.surface_normal import (
     SurfaceNormalEstimator,
     SurfaceNormalParams,
     force_normal,
-    motion_normal,
     rotation_weight,
-    second_moment_step,
     sliding_weight,
 )
 
@@ -271,21 +269,26 @@ def test_pressing_into_the_surface_does_not_count_as_motion():
     assert np.degrees(np.arccos(np.clip(pressed @ plain, -1.0, 1.0))) < 0.5
 
 
-def test_a_stroke_that_wobbles_gives_the_motion_path_no_confidence():
-    """A stroke along x whose sideways wobble (15 mm/s RMS on y, faster than v_ref) is 25 times
-    the variance of its motion along n (3 mm/s): λ₁/λ₂ = 0.04 < ρ_max, yet the motion spans no
-    plane (λ₂/λ₃ ≈ 0.03), and c_M = 0 (N3)."""
+def test_a_stroke_s_wobble_leaning_off_the_plane_does_not_tilt_the_estimate():
+    """A ±6 cm stroke along x at 2 rad/s on a plane tilted 10° about x, the estimate starting on
+    its normal, Coulomb friction μ = 0.4 along the sliding velocity. The tool wobbles sideways in
+    the plane at 5 mm/s RMS and the compliant contact lets 30 % of the wobble out along n: the
+    least-motion direction leans 17° and λ₁/λ₂ ≈ 0.08 < ρ_max passes the ratio test. The factor
+    1 − c_S of (N3) keeps that motion path out on a stroke, and the force path (exact here)
+    holds the estimate within 2° (without the factor it leaned by up to 10°)."""
     rng = np.random.default_rng(3)
-    moment = np.zeros((3, 3))
-    forget = math.exp(-1e-3 / 1.0)
-    for k in range(3000):
-        v = np.array([0.12 * math.cos(2.0 * k * 1e-3), rng.normal(0, 0.015), rng.normal(0, 0.003)])
-        moment = second_moment_step(moment, v, forget, 1.0)
-    values = np.linalg.eigvalsh(moment)
-    assert values[0] / values[1] < 0.1 and values[1] / values[2] < 0.05
-    _, c_m, _, c_s = motion_normal(moment, np.array([0.0, 0.0, 10.0]), 0.1, 0.01)
-    assert c_s > 0.5
-    assert c_m == pytest.approx(0.0, abs=0.5 * (1.0 - c_s))
+    n = true_normal("x", 10.0)
+    side = np.cross(n, [1.0, 0.0, 0.0])
+    samples = []
+    for k in range(6000):
+        v = np.array([0.12 * math.cos(2e-3 * k), 0.0, 0.0])
+        v = v + rng.normal(0.0, 0.005) * (side + 0.3 * n)
+        sliding = v - (v @ n) * n
+        samples.append((10.0 * n - 4.0 * sliding / np.linalg.norm(sliding), v, None))
+    motion = _drive(SurfaceNormalEstimator(n), samples, "motion_normal")[-1]
+    assert np.degrees(np.arccos(abs(motion @ n))) > 10.0  # the lean is there
+    est = _drive(SurfaceNormalEstimator(n), samples)
+    assert np.degrees(np.arccos(np.clip(est @ n, -1.0, 1.0))).max() < 2.0
 
 
 def test_a_stroke_s_sliding_direction_is_its_own_not_the_compression_s():

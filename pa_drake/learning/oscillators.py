@@ -365,16 +365,7 @@ def _smallest(values: np.ndarray) -> float:
 def voting_frequencies(freqs: np.ndarray, amp: np.ndarray, share: float) -> np.ndarray:
     """The entries of ``freqs`` whose axis moves with an amplitude Â_i at least ``share`` of
     the largest Â_j (``frequency_axis_share``): the axes that form Ω (never empty)."""
-    top = amp[0]
-    for a in amp:
-        top = max(top, a)
-    keep = np.empty(freqs.shape[0])
-    n = 0
-    for i in range(freqs.shape[0]):
-        if amp[i] >= share * top:
-            keep[n] = freqs[i]
-            n += 1
-    return keep[:n]
+    return freqs[amp >= share * amp.max()]
 
 
 @kernel
