@@ -290,8 +290,8 @@ class OscillatorParams(Params):
         0.3,
         "ρ_h",
         "-",
-        "crossing thresholds ±ρ_h E_i, E_i the peak magnitude of the high-passed p_i held over "
-        "2π/ω_min",
+        "crossing thresholds ±ρ_h E_i, E_i the smaller of the high-passed p_i's peaks above "
+        "and below its centre, each released over 2π/ω_min",
         source="chosen: above a tremor of a third of the movement, below the 0.42 a 2nd harmonic "
         "of 40 % leaves between the curve's single maximum and its mean",
         gt=0,

@@ -577,6 +577,89 @@ def test_crossing_seed_leaves_a_locking_oscillator_alone():
     np.testing.assert_array_equal(logs[0], logs[1])
 
 
+def _seed_run(params, w, amplitude, t_end):
+    """p = 0.55 + A cos(ω t) on one axis from ω(0) = ω_min, κ = 0, read at every tick until the
+    first seed (or ``t_end``): (t, φ, ω) of that tick and of the one before."""
+    b = DiagramBuilder()
+    sine = b.AddSystem(Sine([amplitude], [w], [math.pi / 2]))
+    offset = b.AddSystem(ConstantVectorSource([0.55]))
+    adder = b.AddSystem(Adder(2, 1))
+    b.Connect(sine.get_output_port(0), adder.get_input_port(0))
+    b.Connect(offset.get_output_port(), adder.get_input_port(1))
+    kappa = b.AddSystem(ConstantVectorSource([0.0]))
+    params = dataclasses.replace(params, initial_frequency=params.min_frequency)
+    osc = b.AddSystem(AdaptiveFrequencyOscillators(1, params, DT, initial_offset=[0.55]))
+    b.Connect(adder.get_output_port(), osc.GetInputPort("measured_position"))
+    b.Connect(kappa.get_output_port(), osc.GetInputPort("automation_level"))
+    sim = Simulator(b.Build())
+    ctx = osc.GetMyContextFromRoot(sim.get_context())
+    frequency = osc.GetOutputPort("frequencies")
+    before = (0.0, 0.0, params.min_frequency)
+    for k in range(1, round(t_end / DT)):
+        sim.AdvanceTo(k * DT)
+        now = (sim.get_context().get_time(), osc.phases(ctx)[0], frequency.Eval(ctx)[0])
+        if abs(now[2] - before[2]) > 1e-3:
+            return before, now
+        before = now
+    return before, before
+
+
+@pytest.mark.parametrize("w", [0.8, 2.4, 4.0])
+def test_a_seed_also_sets_the_phase_of_the_crossing(w):
+    # p − c = A cos θ, θ = ω t.  The crossing of the high-passed p through +ρ_h E (rising) comes
+    # at θ = asin(ρ_h) − π/2 − atan(ω_min/ω) on a steady sinusoid (a first-order high-pass leads
+    # by atan(ω_min/ω)); the seed's tick sets φ there.  E's release since the peak on the
+    # upper side, 3/4 of a period before, lowers the threshold by e^(−(3/4) ω_min/ω) at most,
+    # and the crossing comes that much earlier in phase.
+    params = dataclasses.replace(INVARIANT, normalized_frequency_gain=1e-9)
+    before, (t, phi, omega) = _seed_run(params, w, 0.03, 6 * 2 * math.pi / w)
+    assert abs(before[2] - params.min_frequency) < 1e-6 and abs(omega - w) < 0.03 * w  # the seed
+    miss = (phi - w * t + math.pi) % (2 * math.pi) - math.pi
+    rho = params.seed_hysteresis
+    released = math.asin(rho) - math.asin(rho * math.exp(-0.75 * params.min_frequency / w))
+    assert -0.01 < miss < released + 0.01
+
+
+def test_crossings_come_from_both_sides_of_a_one_sided_transient():
+    # A 5 cm approach before a 5 mm circle at 2.4 rad/s: the high-passed approach peaks at
+    # 3.2 cm on one side.  The hysteresis is a share of the smaller of the two sides' peaks, so
+    # the circle's own crossings count once the low-pass has caught up with the approach
+    # (1/ω_min · ln(3.2 cm / 5 mm) ≈ 3.7 s after it): the seed and the lock follow within four
+    # periods (2.6 s each).  With the threshold a share of the larger peak (released over
+    # 2π/ω_min) it stayed above the circle for another 8 s, and Ω was within 3 % after 29 s.
+    t_lock = _after_an_approach(INVARIANT, w=2.4, amplitude=0.005, t_end=30.0)
+    assert t_lock is not None and t_lock < 2.0 + 3.7 + 4 * 2 * math.pi / 2.4
+
+
+def test_a_crossing_sooner_than_the_fastest_period_is_chatter():
+    # A 2 cm sinusoid at 1.2 rad/s with a 30 Hz ripple of 1.5 mm while it rises, and thresholds
+    # of ±0.4 mm: at each upward crossing the ripple takes it back and forth across them within
+    # 33 ms.  Those crossings come sooner than 2π/ω_max after the last and do not count, so the
+    # period read is the sinusoid's and the seed takes ω from ω_min to 1.2 rad/s (counted, two
+    # 33 ms periods agree and seed the clamp ω_max = 20 rad/s).
+    from pydrake.systems.primitives import TrajectorySource
+    from pydrake.trajectories import PiecewisePolynomial
+
+    t = np.arange(0.0, 25.0, DT)
+    rising = np.cos(1.2 * t) > 0.0
+    p = 0.02 * np.sin(1.2 * t) + 0.0015 * np.sin(2 * math.pi * 30.0 * t) * rising
+    params = dataclasses.replace(
+        INVARIANT, normalized_frequency_gain=1e-9, seed_hysteresis=0.02, initial_frequency=0.5
+    )
+    b = DiagramBuilder()
+    source = b.AddSystem(TrajectorySource(PiecewisePolynomial.FirstOrderHold(t, p[None, :])))
+    kappa = b.AddSystem(ConstantVectorSource([0.0]))
+    osc = b.AddSystem(AdaptiveFrequencyOscillators(1, params, DT))
+    b.Connect(source.get_output_port(), osc.GetInputPort("measured_position"))
+    b.Connect(kappa.get_output_port(), osc.GetInputPort("automation_level"))
+    log = LogVectorOutput(osc.GetOutputPort("frequencies"), b, 0.01)
+    sim = Simulator(b.Build())
+    sim.AdvanceTo(t[-1])
+    omega = log.FindLog(sim.get_context()).data()[0]
+    assert omega.max() < 1.3
+    assert abs(omega[-1] - 1.2) < 0.03 * 1.2
+
+
 #: Every option of docs/design.md §8 that acts on the oscillators.
 INVARIANT = dataclasses.replace(
     NORMALIZED, centre_window="locked", frequency_seed="crossings", basic_frequency="harmonic"

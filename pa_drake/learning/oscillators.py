@@ -174,7 +174,8 @@ LOCK_ROWS = (
 #: Rows (m entries each) of the ``crossing`` group (``frequency_seed = "crossings"``).
 CROSSING_ROWS = (
     "low_pass",  # first-order low-pass of p_i, time constant 1/ω_min [m]
-    "envelope",  # E_i, peak |p_i − low_pass| held over 2π/ω_min [m]
+    "envelope_up",  # E⁺_i, peak of p_i − low_pass above it, released over 2π/ω_min [m]
+    "envelope_down",  # E⁻_i, the same below it [m]
     "side",  # −1 below −ρ_h E_i, +1 above +ρ_h E_i, 0 not yet either
     "since_up",  # s since the last upward crossing (−1: none yet)
     "period",  # T_i, the last period between upward crossings [s] (0: none)
@@ -260,9 +261,16 @@ _MIDRANGE, _MEAN, _DC_LAW = 0, 1, 2
 ) = range(len(FILTER_ROWS))
 _B_MAX, _B_MIN, _B_SUM, _B_COUNT, _B_OMEGA, _B_ERROR_SQ, _B_PHASE = range(len(BLOCK_ROWS))
 _L_MISMATCH, _L_RESIDUAL, _L_LOCKED, _L_HELD, _L_QUALITY = range(len(LOCK_ROWS))
-_C_LOW, _C_ENV, _C_SIDE, _C_SINCE_UP, _C_PERIOD, _C_PREVIOUS, _C_SINCE_SEED = range(
-    len(CROSSING_ROWS)
-)
+(
+    _C_LOW,
+    _C_ENV_UP,
+    _C_ENV_DOWN,
+    _C_SIDE,
+    _C_SINCE_UP,
+    _C_PERIOD,
+    _C_PREVIOUS,
+    _C_SINCE_SEED,
+) = range(len(CROSSING_ROWS))
 _D_DIVISOR, _D_PENDING, _D_HELD = range(len(DIVISOR_FIELDS))
 
 
@@ -568,20 +576,34 @@ def divisor_step(div, freqs, dt, max_divisor, tolerance, min_frequency):
 
 
 @kernel
-def crossing_seed_step(cross, p, w, lock, const):
+def crossing_seed_step(cross, p, w, internal, amp, lock, const):
     """The period of each coordinate from its own crossings (with ``frequency_seed =
     "crossings"`` or ``centre_window = "locked"``), and the seed of ω_i from it (with the
-    former only); ``cross`` (:data:`CROSSING_ROWS` × m), ``w`` and
-    ``lock`` updated in place.
+    former only); ``cross`` (:data:`CROSSING_ROWS` × m), ``w``, ``internal`` (the layout of
+    :func:`oscillators_step`) and ``lock`` updated in place; ``amp`` is Â.
 
     Per axis: d_i = p_i − LP(p_i), LP a first-order low-pass with time constant 1/ω_min (the
-    coordinate's centre whatever its period, for periods up to 2π/ω_min); E_i = max(|d_i|,
-    E_i (1 − dt ω_min / 2π)); an upward crossing is d_i rising above +ρ_h E_i after it was below
-    −ρ_h E_i, and T_i the time between two of them.  When two successive T_i agree within ε_T,
-    the axis is not locked (q_i < 1/2), |ω_i T_i / 2π − 1| > ε_ω and no seed was made in the
-    last two periods: ω_i ← 2π/T_i (clamped), and the axis's lock quality waits one period
-    again."""
+    coordinate's centre whatever its period, for periods up to 2π/ω_min); the peaks on either
+    side, E⁺_i = max(d_i, E⁺_i r) and E⁻_i = max(−d_i, E⁻_i r), r = 1 − dt ω_min / 2π, and
+    E_i = min(E⁺_i, E⁻_i): a movement swings to both sides of its centre, a one-sided transient
+    (the hand's approach, a task moved elsewhere: the low-pass catching up) only to one, so it
+    does not raise the hysteresis above what the movement itself can cross.  An upward crossing
+    is d_i rising above +ρ_h E_i after it was below −ρ_h E_i, at least 2π/ω_max after the last
+    one (a faster one is chatter at the threshold, not a period), and T_i the time between two
+    of them.  When two successive T_i agree within ε_T, the axis is not locked (q_i < 1/2),
+    |ω_i T_i / 2π − 1| > ε_ω and no seed was made in the last two periods: ω_i ← 2π/T_i
+    (clamped), and the axis's lock quality waits one period again.
+
+    The seed also sets the phase, which the crossing measures as well: with p_i − c_i = A cos θ,
+    d_i = A_d cos θ_d leads it by δ = atan(ω_min/ω_i) (the high-pass p − LP(p)) and crosses
+    +ρ_h E_i ≈ ρ_h A_d rising at θ_d = asin(ρ_h) − π/2.  So φ_i ← asin(ρ_h) − π/2 − δ, the
+    fit's first harmonic α_{i,1} cos φ_i ← Â_i cos φ_i (in phase with p_i, at its half-range),
+    and the harmonics c ≥ 2 are cleared.  Left as they were, the phase and the fit of the old
+    frequency (which also absorbed whatever moved p_i meanwhile: 3.5 Â after a 5 cm approach to
+    a 5 mm circle) leave a residual whose pull drives ω_i away from the seed again within a
+    period."""
     m = w.shape[0]
+    M = (internal.shape[0] // m - 1) // 2
     dt, w_min, w_max = const[_DT], const[_WMIN], const[_WMAX]
     c = cross.reshape(len(CROSSING_ROWS), m)
     v = lock.reshape(len(LOCK_ROWS), m)
@@ -591,17 +613,22 @@ def crossing_seed_step(cross, p, w, lock, const):
             continue
         c[_C_LOW, i] += dt * w_min * (p[i] - c[_C_LOW, i])
         d = p[i] - c[_C_LOW, i]
-        c[_C_ENV, i] = max(abs(d), c[_C_ENV, i] * decay)
-        h = const[_SEED_HYSTERESIS] * c[_C_ENV, i]
-        if c[_C_SINCE_UP, i] >= 0.0:
-            c[_C_SINCE_UP, i] += dt
+        c[_C_ENV_UP, i] = max(d, c[_C_ENV_UP, i] * decay)
+        c[_C_ENV_DOWN, i] = max(-d, c[_C_ENV_DOWN, i] * decay)
+        h = const[_SEED_HYSTERESIS] * min(c[_C_ENV_UP, i], c[_C_ENV_DOWN, i])
+        since_up = c[_C_SINCE_UP, i]
+        if since_up >= 0.0:
+            since_up += dt
+            c[_C_SINCE_UP, i] = since_up
         c[_C_SINCE_SEED, i] += dt
         if d > h and c[_C_SIDE, i] < 0.0:
-            if c[_C_SINCE_UP, i] >= 0.0:
-                c[_C_PREVIOUS, i] = c[_C_PERIOD, i]
-                c[_C_PERIOD, i] = c[_C_SINCE_UP, i]
-            c[_C_SINCE_UP, i] = 0.0
             c[_C_SIDE, i] = 1.0
+            if since_up < 0.0:
+                c[_C_SINCE_UP, i] = 0.0
+            elif since_up * w_max >= TWO_PI:
+                c[_C_PREVIOUS, i] = c[_C_PERIOD, i]
+                c[_C_PERIOD, i] = since_up
+                c[_C_SINCE_UP, i] = 0.0
         elif d < -h:
             c[_C_SIDE, i] = -1.0
         period, previous = c[_C_PERIOD, i], c[_C_PREVIOUS, i]
@@ -616,6 +643,12 @@ def crossing_seed_step(cross, p, w, lock, const):
             w[i] = seed
             c[_C_SINCE_SEED, i] = 0.0
             v[_L_HELD, i] = 0.0
+            theta = math.asin(const[_SEED_HYSTERESIS]) - 0.5 * math.pi - math.atan(w_min / seed)
+            internal[i] = theta % TWO_PI
+            internal[m + i * M] = amp[i]  # α_{i,1}
+            for k in range(1, M):  # α and β of the harmonics c = 2..M
+                internal[m + i * M + k] = 0.0
+                internal[m + m * M + i * M + k] = 0.0
 
 
 @kernel
@@ -681,7 +714,7 @@ def oscillators_step(p, kappa, internal, w, offset, est, filt, blocks, lock, div
         w[i] = omega
         est[i] = fourier_estimate(phi, alpha, beta)
     if (const[_SEED] != 0.0 or const[_LOCKED_WINDOW] != 0.0) and gate > 0.0:
-        crossing_seed_step(cross, p, w, lock, const)
+        crossing_seed_step(cross, p, w, internal, amp, lock, const)
     freqs = w  # Ω = min ω_i (eq. (1)), or min ω̄_i
     if const[_AVERAGED] != 0.0:
         freqs = filt[_F_MEAN_OMEGA * m : (_F_MEAN_OMEGA + 1) * m]
