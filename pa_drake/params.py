@@ -440,6 +440,17 @@ class OscillatorParams(Params):
         lt=0.2,
     )
     num_harmonics: int = param(1, "M", "-", "number of Fourier components in eq. (8)", ge=1, le=10)
+    harmonic_learning: str = param(
+        "always",
+        "",
+        "-",
+        "when eqs. (9)-(10) learn the harmonics c >= 2: 'always', or 'at_period': only while "
+        "ω_i is within seed_mismatch of the coordinate's own steady crossing period 2π/T_i "
+        "(cleared otherwise; needs frequency_seed = 'crossings' or centre_window = 'locked')",
+        source="'always': eqs. (9)-(10) as printed. With M >= 2 an oscillator at half the "
+        "frequency fits a circle by its 2nd harmonic and stays there (docs/design.md §8)",
+        choices=("always", "at_period"),
+    )
     initial_frequency: float = param(
         2.0,
         "ω(0)",
@@ -486,6 +497,17 @@ class OscillatorParams(Params):
             raise ParameterError(
                 f"{owner}.num_harmonics = {self.num_harmonics!r} is invalid: "
                 f"must be a whole number >= 1 and <= 10"
+            )
+        if (
+            self.harmonic_learning == "at_period"
+            and self.frequency_seed != "crossings"
+            and self.centre_window != "locked"
+        ):
+            raise ParameterError(
+                f"{owner}.harmonic_learning = 'at_period' is invalid with frequency_seed = "
+                f"{self.frequency_seed!r} and centre_window = {self.centre_window!r}: it reads "
+                "the crossing period, which runs with frequency_seed = 'crossings' or "
+                "centre_window = 'locked'"
             )
         if self.max_frequency <= self.min_frequency:
             raise ParameterError(

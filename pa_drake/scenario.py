@@ -482,6 +482,8 @@ GENERALIZATION_OPTIONS = {
     "task.oscillators.frequency_seed": "crossings",
     "task.oscillators.learning_start": "demonstration",
     "task.oscillators.frequency_axis_share": 0.1,
+    "task.oscillators.num_harmonics": 3,
+    "task.oscillators.harmonic_learning": "at_period",
 }
 
 #: The named option sets of ``pa-drake run/sweep --profile``: ``paper`` the paper's forms (the

@@ -23,14 +23,14 @@ SUBSET = {
     "0006": None,  # 1: circle 4 cm at 2.4 rad/s
     "0016": None,  # 1: ellipse 6 x 3 cm at 0.8 rad/s
     "0024": None,  # 1: circle in the xz plane at 1 rad/s
+    "0033": None,  # 2: 2nd harmonic 20 % at 2 rad/s (M = 3 once at the coordinate's period)
     "0053": None,  # 4: the task moved 5 cm, 1.8 rad/s
     "0059": None,  # 4: the task moved 15 cm, 1.8 rad/s
     "0083": None,  # 5: a 2 mm tremor (the low-pass on F_h)
     "0093": None,  # 6: wiping a 10 cm circle at 2.4 rad/s
-    "0033": "2nd harmonic 20 % at 2 rad/s: κ ≥ 0.99 after 19.7 s with Ω 1.897 rad/s (5.2 % low)",
-    "0034": "2nd harmonic 40 % at 1 rad/s: Ω 1.000 rad/s, κ never reaches 0.99",
-    "0045": "2:3 Lissajous 4 cm, Ω = 1 rad/s: Ω 0.954 (4.6 % low), κ ≥ 0.99 after 26.9 s > 25.1 s",
-    "0087": "rhythm 10 %, amplitude 15 %, tremor 2 mm: Ω 2.235 rad/s, 8.8 % off the person's "
+    "0034": "2nd harmonic 40 % at 1 rad/s: Ω 0.991 rad/s, κ never reaches 0.99",
+    "0045": "2:3 Lissajous 4 cm, Ω = 1 rad/s: Ω 0.968 (3.2 % low), κ ≥ 0.99 after 26.6 s > 25.1 s",
+    "0087": "rhythm 10 %, amplitude 15 %, tremor 2 mm: Ω 2.229 rad/s, 9.0 % off the person's "
     "rhythm, κ never reaches 0.99",
 }
 

@@ -660,6 +660,22 @@ def test_a_crossing_sooner_than_the_fastest_period_is_chatter():
     assert abs(omega[-1] - 1.2) < 0.03 * 1.2
 
 
+def test_harmonics_wait_until_the_oscillator_is_at_the_coordinates_period():
+    # After the 5 cm approach to a 10 cm circle at 2.4 rad/s, eqs. (9)-(10) with M = 3 fit
+    # the approach and the circle at a fraction of its frequency by the harmonics c >= 2, and
+    # Ω is within 3 % later than with M = 1.  With harmonic_learning = "at_period" the fit is its
+    # first harmonic until ω_x is at the coordinate's own crossing period, as with M = 1.
+    def locked(M, mode):
+        params = dataclasses.replace(INVARIANT, num_harmonics=M, harmonic_learning=mode)
+        return _after_an_approach(params, w=2.4, amplitude=0.05, t_end=45.0)
+
+    alone = locked(1, "always")
+    gated = locked(3, "at_period")
+    assert alone is not None and gated is not None and abs(gated - alone) < 0.5
+    always = locked(3, "always")
+    assert always is None or always > gated + 3.0
+
+
 #: Every option of docs/design.md §8 that acts on the oscillators.
 INVARIANT = dataclasses.replace(
     NORMALIZED, centre_window="locked", frequency_seed="crossings", basic_frequency="harmonic"

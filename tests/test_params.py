@@ -306,3 +306,12 @@ def test_params_markdown_has_a_row_per_field_with_doc_and_source(capsys):
         f"DmpParams.{n}" for n in _documented_fields(DmpParams)
     ]
     assert all(r.count(" | ") == 6 for r in rows)
+
+
+def test_harmonics_at_the_period_need_the_crossings():
+    with pytest.raises(ParameterError) as err:
+        OscillatorParams(harmonic_learning="at_period").validate()
+    msg = str(err.value)
+    assert "OscillatorParams.harmonic_learning = 'at_period'" in msg and "\n" not in msg
+    assert "frequency_seed = 'none'" in msg
+    OscillatorParams(harmonic_learning="at_period", frequency_seed="crossings").validate()

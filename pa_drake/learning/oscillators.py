@@ -214,6 +214,7 @@ CONSTANT_FIELDS = (
     "seed_agreement",  # ε_T
     "seed_mismatch",  # ε_ω
     "axis_share",  # ρ_a
+    "harmonics_at_period",  # 1: harmonic_learning = "at_period"
 )
 (
     _DT,
@@ -244,6 +245,7 @@ CONSTANT_FIELDS = (
     _SEED_AGREEMENT,
     _SEED_MISMATCH,
     _AXIS_SHARE,
+    _HARMONICS_AT_PERIOD,
 ) = range(len(CONSTANT_FIELDS))
 _MIDRANGE, _MEAN, _DC_LAW = 0, 1, 2
 (
@@ -322,6 +324,7 @@ def axis_step(
     offset_learning_rate: float,
     frequency_gain: float,
     error_limit: float,
+    harmonics: bool = True,
 ) -> tuple[float, float, float]:
     """One explicit-Euler step of eqs. (5)–(10) for one axis; ``alpha``, ``beta`` (α_{0..M},
     β_{0..M}: β_0 unused, β_1 pinned to 0) are updated in place.
@@ -333,7 +336,8 @@ def axis_step(
     α_0 learns by eq. (9) with c = 0 at ``offset_learning_rate`` (0: held).  Returns
     ``(phi, omega, error)``: φ after the step wrapped to [0, 2π], ω clamped to
     [min_frequency, max_frequency] and e = p − p̂ evaluated before the step (eq. (7); 0 if not
-    finite).
+    finite).  With ``harmonics`` False only c ≤ 1 learn (α_c, β_c for c ≥ 2 are left as they
+    are).
     """
     c1 = math.cos(phi)
     s1 = math.sin(phi)
@@ -352,7 +356,7 @@ def axis_step(
     k = dt * gate * learning_rate * e
     alpha[0] += dt * gate * offset_learning_rate * e  # eq. (9), c = 0
     ck, sk = c1, s1
-    for c in range(1, alpha.shape[0]):
+    for c in range(1, alpha.shape[0] if harmonics else min(2, alpha.shape[0])):
         alpha[c] += k * ck  # eq. (9)
         if c >= 2:
             beta[c] += k * sk  # eq. (10)
@@ -576,6 +580,21 @@ def divisor_step(div, freqs, dt, max_divisor, tolerance, min_frequency):
 
 
 @kernel
+def at_own_period(cross, w, i, m, const):
+    """Whether ω_i is at axis i's own period (``harmonic_learning = "at_period"``): its last two
+    crossing periods T_i agree within ε_T and |ω_i T_i / 2π − 1| ≤ ε_ω.  An oscillator at a
+    fraction of the coordinate's frequency (ω_i ≈ 2π/(2 T_i)) fits the movement by a harmonic
+    c ≥ 2 as well as at 2π/T_i by c = 1; without crossings yet, the harmonics wait."""
+    c = cross.reshape(len(CROSSING_ROWS), m)
+    period, previous = c[_C_PERIOD, i], c[_C_PREVIOUS, i]
+    if not (period > 0.0 and previous > 0.0):
+        return False
+    if abs(period - previous) > const[_SEED_AGREEMENT] * period:
+        return False
+    return abs(w[i] * period / TWO_PI - 1.0) <= const[_SEED_MISMATCH]
+
+
+@kernel
 def crossing_seed_step(cross, p, w, internal, amp, lock, const):
     """The period of each coordinate from its own crossings (with ``frequency_seed =
     "crossings"`` or ``centre_window = "locked"``), and the seed of ω_i from it (with the
@@ -680,6 +699,11 @@ def oscillators_step(p, kappa, internal, w, offset, est, filt, blocks, lock, div
             e_lim = amp[i]
         else:
             k_phi, g_om, eta, e_lim = const[_A], 1.0, const[_ETA], math.inf
+        harmonics = const[_HARMONICS_AT_PERIOD] == 0.0 or at_own_period(cross, w, i, m, const)
+        if not harmonics:  # the fit is the first harmonic until ω_i is at the axis's period
+            for c in range(2, M + 1):
+                internal[ia + i * M + c - 1] = 0.0
+                internal[ib + i * M + c - 1] = 0.0
         alpha[0] = offset[i]
         for c in range(1, M + 1):
             alpha[c] = internal[ia + i * M + c - 1]
@@ -700,6 +724,7 @@ def oscillators_step(p, kappa, internal, w, offset, est, filt, blocks, lock, div
             eta0,
             g_om,
             e_lim,
+            harmonics,
         )
         if not dc_law:  # α_{i,0} follows the buffer's second stage
             stage = filt[_F_STAGE * m + i]
@@ -810,6 +835,7 @@ class AdaptiveFrequencyOscillators(LeafSystem):
             "seed_agreement": params.seed_agreement,
             "seed_mismatch": params.seed_mismatch,
             "axis_share": params.frequency_axis_share,
+            "harmonics_at_period": params.harmonic_learning == "at_period",
         }
         self._const = np.array([float(constants[name]) for name in CONSTANT_FIELDS])
         offset0 = (
