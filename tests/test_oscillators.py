@@ -507,6 +507,15 @@ def test_lock_quality_stays_zero_on_a_signal_the_oscillator_cannot_follow():
     assert rig.osc.GetOutputPort("lock_quality").Eval(rig.context())[0] == 0.0
 
 
+def _on_oscillators(b, position, m, params, initial_offset=None):
+    """m oscillators added to ``b``, learning from the output port ``position`` at κ = 0."""
+    kappa = b.AddSystem(ConstantVectorSource([0.0]))
+    osc = b.AddSystem(AdaptiveFrequencyOscillators(m, params, DT, initial_offset=initial_offset))
+    b.Connect(position, osc.GetInputPort("measured_position"))
+    b.Connect(kappa.get_output_port(), osc.GetInputPort("automation_level"))
+    return osc
+
+
 def _after_an_approach(params, w=2.4, amplitude=0.025, approach=0.05, t_end=40.0):
     """The hand moves `approach` m along x over 2 s, then draws a circle there: the time from
     which Ω stays within 3 % of w (None if it does not by t_end)."""
@@ -520,10 +529,7 @@ def _after_an_approach(params, w=2.4, amplitude=0.025, approach=0.05, t_end=40.0
     adder = b.AddSystem(Adder(2, 2))
     b.Connect(sine.get_output_port(0), adder.get_input_port(0))
     b.Connect(ramp.get_output_port(), adder.get_input_port(1))
-    kappa = b.AddSystem(ConstantVectorSource([0.0]))
-    osc = b.AddSystem(AdaptiveFrequencyOscillators(2, params, DT))
-    b.Connect(adder.get_output_port(), osc.GetInputPort("measured_position"))
-    b.Connect(kappa.get_output_port(), osc.GetInputPort("automation_level"))
+    osc = _on_oscillators(b, adder.get_output_port(), 2, params)
     log = LogVectorOutput(osc.GetOutputPort("common_frequency"), b, 0.05)
     sim = Simulator(b.Build())
     osc.set_initial_offset(
@@ -586,11 +592,8 @@ def _seed_run(params, w, amplitude, t_end):
     adder = b.AddSystem(Adder(2, 1))
     b.Connect(sine.get_output_port(0), adder.get_input_port(0))
     b.Connect(offset.get_output_port(), adder.get_input_port(1))
-    kappa = b.AddSystem(ConstantVectorSource([0.0]))
     params = dataclasses.replace(params, initial_frequency=params.min_frequency)
-    osc = b.AddSystem(AdaptiveFrequencyOscillators(1, params, DT, initial_offset=[0.55]))
-    b.Connect(adder.get_output_port(), osc.GetInputPort("measured_position"))
-    b.Connect(kappa.get_output_port(), osc.GetInputPort("automation_level"))
+    osc = _on_oscillators(b, adder.get_output_port(), 1, params, initial_offset=[0.55])
     sim = Simulator(b.Build())
     ctx = osc.GetMyContextFromRoot(sim.get_context())
     frequency = osc.GetOutputPort("frequencies")
@@ -648,10 +651,7 @@ def test_a_crossing_sooner_than_the_fastest_period_is_chatter():
     )
     b = DiagramBuilder()
     source = b.AddSystem(TrajectorySource(PiecewisePolynomial.FirstOrderHold(t, p[None, :])))
-    kappa = b.AddSystem(ConstantVectorSource([0.0]))
-    osc = b.AddSystem(AdaptiveFrequencyOscillators(1, params, DT))
-    b.Connect(source.get_output_port(), osc.GetInputPort("measured_position"))
-    b.Connect(kappa.get_output_port(), osc.GetInputPort("automation_level"))
+    osc = _on_oscillators(b, source.get_output_port(), 1, params)
     log = LogVectorOutput(osc.GetOutputPort("frequencies"), b, 0.01)
     sim = Simulator(b.Build())
     sim.AdvanceTo(t[-1])
