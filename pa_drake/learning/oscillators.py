@@ -35,12 +35,17 @@ Eqs. (1), (5)–(10) of the paper, one oscillator per learned task coordinate i 
 
 Frequency seed (``OscillatorParams.frequency_seed = "crossings"``, :func:`crossing_seed_step`):
 the period T_i of each coordinate between upward crossings of p_i minus its low-pass (time
-constant 1/ω_min), with hysteresis ±ρ_h E_i; ω_i ← 2π/T_i when two successive T_i agree within
-ε_T, the axis is not locked (q_i < 1/2) and ω_i is more than ε_ω from 2π/T_i.  Eqs. (5)–(6) only
-capture a frequency inside their locking range, which a small task's approach can leave.  With
-``centre_window = "locked"`` the same crossings run (seeding only with the seed option) and the
-centre and amplitude windows span k_c periods of the slower of the locked ω_i and 2π/T_i
-once two successive T_i agree within ε_T (:func:`window_frequency`).
+constant 1/ω_min), with hysteresis ±ρ_h E_i (E_i the smaller of its peaks on the two sides);
+ω_i ← 2π/T_i when two successive T_i agree within ε_T, the axis is not locked (q_i < 1/2) and
+ω_i is more than ε_ω from 2π/T_i, and the phase and the fit's first harmonic are set from the
+same crossing.  Eqs. (5)–(6) only capture a frequency inside their locking range, which a small
+task's approach can leave.  With ``centre_window = "locked"`` the same crossings run (seeding
+only with the seed option) and the centre and amplitude windows span k_c periods of the slower
+of the locked ω_i and 2π/T_i once two successive T_i agree within ε_T (:func:`window_frequency`).
+With ``harmonic_learning = "at_period"`` eqs. (9)–(10) learn the harmonics c ≥ 2 only while ω_i
+is within ε_ω of that steady 2π/T_i (:func:`at_own_period`), and clear them otherwise: with
+M ≥ 2 an oscillator at a fraction of a coordinate's frequency fits it by a harmonic and can
+settle there.
 
 Compiled (:mod:`pa_drake.jit`): the system calls :func:`oscillators_step` once per tick, which
 runs :func:`centre_buffer_step`, :func:`axis_step` per axis, :func:`crossing_seed_step`,
