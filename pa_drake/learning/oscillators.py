@@ -457,6 +457,27 @@ def _lock_statistics(lock, buf, i, j, n, frequency, block_steps, dt):
 
 
 @kernel
+def steady_period(cross, i, m, agreement):
+    """T_i, axis i's last period between upward crossings, if the one before agrees with it
+    within ``agreement`` (relative); 0 otherwise (fewer than two periods yet, or unsteady)."""
+    period = cross[_C_PERIOD * m + i]
+    previous = cross[_C_PREVIOUS * m + i]
+    if period > 0.0 and previous > 0.0 and abs(period - previous) <= agreement * period:
+        return period
+    return 0.0
+
+
+@kernel
+def clear_harmonics(internal, i, m):
+    """α_{i,c} and β_{i,c} for c = 2..M set to 0 in ``internal`` (the layout of
+    :func:`oscillators_step`)."""
+    M = (internal.shape[0] // m - 1) // 2
+    for c in range(2, M + 1):
+        internal[m + i * M + c - 1] = 0.0
+        internal[m + m * M + i * M + c - 1] = 0.0
+
+
+@kernel
 def window_frequency(lock, cross, i, m, agreement):
     """The frequency axis i's centre and amplitude windows are periods of with
     ``centre_window = "locked"``: the ω_i of the last tick it was locked, or the coordinate's own
@@ -464,11 +485,8 @@ def window_frequency(lock, cross, i, m, agreement):
     ``agreement``): a window shorter than the period it has to hold gives a centre that moves
     with the signal, and a transient (the task moved) makes one long period."""
     locked = lock[_L_LOCKED * m + i]
-    period = cross[_C_PERIOD * m + i]
-    previous = cross[_C_PREVIOUS * m + i]
-    if period > 0.0 and previous > 0.0 and abs(period - previous) <= agreement * period:
-        return min(locked, TWO_PI / period)
-    return locked
+    period = steady_period(cross, i, m, agreement)
+    return min(locked, TWO_PI / period) if period > 0.0 else locked
 
 
 @kernel
@@ -590,13 +608,8 @@ def at_own_period(cross, w, i, m, const):
     crossing periods T_i agree within ε_T and |ω_i T_i / 2π − 1| ≤ ε_ω.  An oscillator at a
     fraction of the coordinate's frequency (ω_i ≈ 2π/(2 T_i)) fits the movement by a harmonic
     c ≥ 2 as well as at 2π/T_i by c = 1; without crossings yet, the harmonics wait."""
-    c = cross.reshape(len(CROSSING_ROWS), m)
-    period, previous = c[_C_PERIOD, i], c[_C_PREVIOUS, i]
-    if not (period > 0.0 and previous > 0.0):
-        return False
-    if abs(period - previous) > const[_SEED_AGREEMENT] * period:
-        return False
-    return abs(w[i] * period / TWO_PI - 1.0) <= const[_SEED_MISMATCH]
+    period = steady_period(cross, i, m, const[_SEED_AGREEMENT])
+    return period > 0.0 and abs(w[i] * period / TWO_PI - 1.0) <= const[_SEED_MISMATCH]
 
 
 @kernel
@@ -655,24 +668,21 @@ def crossing_seed_step(cross, p, w, internal, amp, lock, const):
                 c[_C_SINCE_UP, i] = 0.0
         elif d < -h:
             c[_C_SIDE, i] = -1.0
-        period, previous = c[_C_PERIOD, i], c[_C_PREVIOUS, i]
-        if not (period > 0.0 and previous > 0.0 and c[_C_SINCE_UP, i] == 0.0):
-            continue  # a seed is considered only at an upward crossing
-        if const[_SEED] == 0.0:
-            continue  # the crossings serve only the windows (centre_window = "locked")
-        steady = abs(period - previous) <= const[_SEED_AGREEMENT] * period
+        if c[_C_SINCE_UP, i] != 0.0 or const[_SEED] == 0.0:
+            continue  # a seed only at an upward crossing (without the seed option: windows only)
+        period = steady_period(cross, i, m, const[_SEED_AGREEMENT])
+        if period == 0.0:
+            continue
         seed = min(max(TWO_PI / period, w_min), w_max)
         off = abs(w[i] / seed - 1.0) > const[_SEED_MISMATCH]
-        if steady and off and v[_L_QUALITY, i] < 0.5 and c[_C_SINCE_SEED, i] >= 2.0 * period:
+        if off and v[_L_QUALITY, i] < 0.5 and c[_C_SINCE_SEED, i] >= 2.0 * period:
             w[i] = seed
             c[_C_SINCE_SEED, i] = 0.0
             v[_L_HELD, i] = 0.0
             theta = math.asin(const[_SEED_HYSTERESIS]) - 0.5 * math.pi - math.atan(w_min / seed)
             internal[i] = theta % TWO_PI
             internal[m + i * M] = amp[i]  # α_{i,1}
-            for k in range(1, M):  # α and β of the harmonics c = 2..M
-                internal[m + i * M + k] = 0.0
-                internal[m + m * M + i * M + k] = 0.0
+            clear_harmonics(internal, i, m)
 
 
 @kernel
@@ -706,9 +716,7 @@ def oscillators_step(p, kappa, internal, w, offset, est, filt, blocks, lock, div
             k_phi, g_om, eta, e_lim = const[_A], 1.0, const[_ETA], math.inf
         harmonics = const[_HARMONICS_AT_PERIOD] == 0.0 or at_own_period(cross, w, i, m, const)
         if not harmonics:  # the fit is the first harmonic until ω_i is at the axis's period
-            for c in range(2, M + 1):
-                internal[ia + i * M + c - 1] = 0.0
-                internal[ib + i * M + c - 1] = 0.0
+            clear_harmonics(internal, i, m)
         alpha[0] = offset[i]
         for c in range(1, M + 1):
             alpha[c] = internal[ia + i * M + c - 1]
