@@ -293,8 +293,16 @@ class SimulatedOperator(LeafSystem):
     lead: its stiffness moves towards ``relaxed_stiffness`` in proportion to how far κ has risen
     from ``relax_from`` to the release level (first-order, time constant ``relax_time``), and
     stiffens again when κ falls; the damping scales with the square root of the stiffness.
+    A person who takes the handle of a robot that leads (an intervention: κ ≥ ``relax_from`` at
+    the grasp) means to lead it elsewhere: the arm stays stiff, and the rule ``automation`` waits,
+    until
+    κ has fallen below ``relax_from`` in this segment (the robot has given way).  Without that, a
+    relaxed grip on a robot at κ = 1 that happens to move near the new path pushes a few newtons,
+    κ never falls, and the rule ``automation`` lets go after ``hold`` seconds of the robot
+    running the old task.
 
-    State (discrete groups): internal [grasped, ramp, hold_timer, grasp point(3), relax], and one
+    State (discrete groups): internal [grasped, ramp, hold_timer, grasp point(3), relax,
+    yielded], and one
     group per vector output (segment, hand force, intended position, grip), so that those outputs
     are state output ports (read without a Python call by loggers and the review drawing).
     """
@@ -302,6 +310,7 @@ class SimulatedOperator(LeafSystem):
     _GRASPED, _RAMP, _HOLD = 0, 1, 2
     _G = slice(3, 6)
     _RELAX = 6
+    _YIELDED = 7  # κ < relax_from at some tick since the grasp
 
     def __init__(
         self,
@@ -346,7 +355,7 @@ class SimulatedOperator(LeafSystem):
             "body_spatial_velocities", Value[list[SpatialVelocity]]()
         )
         self._kappa = self.DeclareVectorInputPort("automation_level", 1)
-        self._g_int = self.DeclareDiscreteState(7)
+        self._g_int = self.DeclareDiscreteState(8)
         self._g_seg = self.DeclareDiscreteState(np.array([-1.0]))
         self._g_force = self.DeclareDiscreteState(3)
         self._g_intended = self.DeclareDiscreteState(
@@ -413,6 +422,7 @@ class SimulatedOperator(LeafSystem):
             segment.SetAtIndex(0, k)
             s[self._GRASPED] = 1.0 if k >= 0 else 0.0
             s[self._HOLD] = 0.0
+            s[self._YIELDED] = 0.0
             if k >= 0:
                 x, _ = self._handle_state(context)
                 th = self._th
@@ -427,9 +437,11 @@ class SimulatedOperator(LeafSystem):
         tau = t - seg.start
         kappa = self._kappa.EvalBasicVector(context)[0]
         release = seg.release
+        if kappa < prm.relax_from:
+            s[self._YIELDED] = 1.0
         if s[self._GRASPED] > 0:
             rule = release.rule
-            if rule == "automation":
+            if rule == "automation" and s[self._YIELDED] > 0:
                 s[self._HOLD] = s[self._HOLD] + dt if kappa >= release.level else 0.0
                 if s[self._HOLD] >= release.hold:
                     s[self._GRASPED] = 0.0
@@ -437,6 +449,8 @@ class SimulatedOperator(LeafSystem):
                 s[self._GRASPED] = 0.0
         lo, hi = prm.relax_from, release.level
         target = 1.0 if kappa >= hi else max(0.0, (kappa - lo) / (hi - lo)) if hi > lo else 0.0
+        if s[self._YIELDED] == 0.0:
+            target = 0.0
         s[self._RELAX] += (dt / prm.relax_time) * (target - s[self._RELAX])
         if s[self._GRASPED] > 0:
             s[self._RAMP] = min(1.0, s[self._RAMP] + dt / prm.grasp_time)

@@ -180,7 +180,8 @@ class ReleaseConfig(Params):
     """When the person lets go of the handle.
 
     * ``automation``: once κ ≥ ``level`` has held for ``hold`` seconds (the person feels the robot
-      is stiff, as in the paper's experiments);
+      is stiff, as in the paper's experiments); in a segment that starts with the robot leading
+      (an intervention), only after κ has first fallen below ``operator.relax_from``;
     * ``time``: ``after`` seconds after the segment's start;
     * ``never``: holds on until the next segment (or the end).
     """

@@ -109,3 +109,62 @@ def test_centre_drift_moves_the_whole_path_at_its_velocity():
     np.testing.assert_allclose(moving.velocity(2.0) - still.velocity(2.0), drift, atol=1e-9)
     with pytest.raises(ParameterError, match=r"center_drift = \[0.02, 0.0, 0.0\] is invalid"):
         PatternConfig(center_drift=[0.02, 0.0, 0.0]).validate()
+
+
+def _person_holding(kappa_levels):
+    """A SimulatedOperator alone, its handle held still 10 mm from the start of a slow circle,
+    κ fixed in turn to each (duration, level) of ``kappa_levels``; returns the grip and the
+    force per phase, and the force per metre of hand-to-handle distance."""
+    from pydrake.math import RigidTransform
+    from pydrake.multibody.math import SpatialVelocity
+    from pydrake.multibody.tree import BodyIndex
+    from pydrake.systems.analysis import Simulator
+
+    from pa_drake.operator import SimulatedOperator
+    from pa_drake.scenario import OperatorParams, SegmentConfig
+
+    pattern = PatternConfig(shape="circle", center=[0.5, 0.0, 0.2], size=[0.05, 0.05])
+    pattern.frequency = 0.01  # the hand all but still: its force is the spring's
+    params = OperatorParams()
+    person = SimulatedOperator(
+        [SegmentConfig(start=0.0, pattern=pattern)],
+        params,
+        BodyIndex(1),
+        handle_point=np.zeros(3),
+        tip_to_handle=np.zeros(3),
+    )
+    context = person.CreateDefaultContext()
+    start = IntendedPath(pattern).position(0.0)
+    handle = start + np.array([0.0, 0.0, 0.01])
+    poses = [RigidTransform(), RigidTransform(handle)]
+    person.get_input_port(0).FixValue(context, poses)
+    person.get_input_port(1).FixValue(context, [SpatialVelocity.Zero()] * 2)
+    simulator = Simulator(person, context)
+    out = []
+    t = 0.0
+    for duration, level in kappa_levels:
+        person.get_input_port(2).FixValue(context, [level])
+        t += duration
+        simulator.AdvanceTo(t)
+        grip = person.GetOutputPort("grip").Eval(context)[0]
+        force = np.linalg.norm(person.GetOutputPort("hand_force").Eval(context))
+        gap = np.linalg.norm(person.GetOutputPort("intended_position").Eval(context) - handle)
+        out.append((grip, force / gap))
+    return out, params
+
+
+def test_a_person_who_takes_a_leading_robot_holds_firm_until_it_yields():
+    # Taken at κ = 1 (an intervention), the arm stays at its full stiffness and the release
+    # rule (κ ≥ 0.99 for 2 s) waits: 5 s later the person still holds, with the full k_h.
+    (held,), params = _person_holding([(5.0, 1.0)])
+    assert held == (1.0, pytest.approx(params.stiffness, rel=0.01))
+
+
+def test_a_person_lets_go_of_a_robot_that_yielded_and_took_over():
+    # κ below relax_from first (the robot gave way), then κ = 1: the arm relaxes to
+    # relaxed_stiffness within a few relax_time, and the person lets go after hold + release_time.
+    (low, high), params = _person_holding([(1.0, 0.1), (2.0 + 0.5 + 0.1, 1.0)])
+    assert low == (1.0, pytest.approx(params.stiffness, rel=0.01))
+    assert high == (0.0, 0.0)
+    (_, relaxed), _ = _person_holding([(1.0, 0.1), (1.9, 1.0)])
+    assert relaxed == (1.0, pytest.approx(params.relaxed_stiffness, rel=0.02))
