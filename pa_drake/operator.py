@@ -294,17 +294,15 @@ class SimulatedOperator(LeafSystem):
     from ``relax_from`` to the release level (first-order, time constant ``relax_time``), and
     stiffens again when κ falls; the damping scales with the square root of the stiffness.
     A person who takes the handle of a robot that leads (an intervention: κ ≥ ``relax_from`` at
-    the grasp) means to lead it elsewhere: the arm stays stiff, and the rule ``automation`` waits,
-    until
-    κ has fallen below ``relax_from`` in this segment (the robot has given way).  Without that, a
-    relaxed grip on a robot at κ = 1 that happens to move near the new path pushes a few newtons,
-    κ never falls, and the rule ``automation`` lets go after ``hold`` seconds of the robot
-    running the old task.
+    the grasp) means to lead it elsewhere: the arm stays stiff, and the rule ``automation``
+    waits, until κ has fallen below ``relax_from`` in this segment (the robot has given way).  A
+    relaxed grip on a robot at κ = 1 that moves near the new path would push a few newtons, κ
+    would not fall, and the person would let go after ``hold`` seconds of the old task.
 
     State (discrete groups): internal [grasped, ramp, hold_timer, grasp point(3), relax,
-    yielded], and one
-    group per vector output (segment, hand force, intended position, grip), so that those outputs
-    are state output ports (read without a Python call by loggers and the review drawing).
+    yielded], and one group per vector output (segment, hand force, intended position, grip), so
+    that those outputs are state output ports (read without a Python call by loggers and the
+    review drawing).
     """
 
     _GRASPED, _RAMP, _HOLD = 0, 1, 2
