@@ -446,9 +446,12 @@ class SimulatedOperator(LeafSystem):
             elif rule == "time" and tau >= release.after:
                 s[self._GRASPED] = 0.0
         lo, hi = prm.relax_from, release.level
-        target = 1.0 if kappa >= hi else max(0.0, (kappa - lo) / (hi - lo)) if hi > lo else 0.0
         if s[self._YIELDED] == 0.0:
-            target = 0.0
+            target = 0.0  # a robot that has not given way yet: the arm stays stiff
+        elif kappa >= hi:
+            target = 1.0
+        else:
+            target = max(0.0, (kappa - lo) / (hi - lo)) if hi > lo else 0.0
         s[self._RELAX] += (dt / prm.relax_time) * (target - s[self._RELAX])
         if s[self._GRASPED] > 0:
             s[self._RAMP] = min(1.0, s[self._RAMP] + dt / prm.grasp_time)

@@ -1,11 +1,15 @@
-"""The simulated person's intended paths: geometry and frequency content."""
+"""The simulated person: intended paths (geometry and frequency content), grip and release."""
 
 import numpy as np
 import pytest
+from pydrake.math import RigidTransform
+from pydrake.multibody.math import SpatialVelocity
+from pydrake.multibody.tree import BodyIndex
+from pydrake.systems.analysis import Simulator
 
-from pa_drake.operator import IntendedPath
+from pa_drake.operator import IntendedPath, SimulatedOperator
 from pa_drake.params import ParameterError
-from pa_drake.scenario import PatternConfig
+from pa_drake.scenario import OperatorParams, PatternConfig, SegmentConfig
 
 
 def _spectrum_peak(x, dt):
@@ -113,18 +117,12 @@ def test_centre_drift_moves_the_whole_path_at_its_velocity():
 
 def _person_holding(kappa_levels):
     """A SimulatedOperator alone, its handle held still 10 mm from the start of a slow circle,
-    κ fixed in turn to each (duration, level) of ``kappa_levels``; returns the grip and the
-    force per phase, and the force per metre of hand-to-handle distance."""
-    from pydrake.math import RigidTransform
-    from pydrake.multibody.math import SpatialVelocity
-    from pydrake.multibody.tree import BodyIndex
-    from pydrake.systems.analysis import Simulator
-
-    from pa_drake.operator import SimulatedOperator
-    from pa_drake.scenario import OperatorParams, SegmentConfig
-
-    pattern = PatternConfig(shape="circle", center=[0.5, 0.0, 0.2], size=[0.05, 0.05])
-    pattern.frequency = 0.01  # the hand all but still: its force is the spring's
+    κ fixed in turn to each (duration, level) of ``kappa_levels``.  Returns, at the end of each,
+    (grip, hand force / hand-to-handle distance [N/m]), and the person's parameters."""
+    # 0.01 rad/s: the hand all but still, so that its force is the spring's alone.
+    pattern = PatternConfig(
+        shape="circle", center=[0.5, 0.0, 0.2], size=[0.05, 0.05], frequency=0.01
+    )
     params = OperatorParams()
     person = SimulatedOperator(
         [SegmentConfig(start=0.0, pattern=pattern)],
